@@ -1,0 +1,263 @@
+//! The agents' bodies: one Rapier 2D world per episode, a dynamic ball per agent inside
+//! fixed walls and obstacles. Agents track their commanded velocity like a quadrotor:
+//! a first-order lag with bounded acceleration.
+
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use rapier2d::prelude::*;
+
+use crate::config::{Config, Obstacle};
+
+/// What a collider is, stored in its `user_data` so contact events can be sorted.
+const AGENT: u128 = 0;
+const WALL: u128 = 1;
+const OBSTACLE: u128 = 2;
+
+/// Wall thickness, metres: thick enough that nothing tunnels through at agent speeds.
+const WALL_THICKNESS: f64 = 1.0;
+
+/// Contact starts counted over an episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Contacts {
+    pub agent_wall: u32,
+    pub agent_obstacle: u32,
+    pub agent_agent: u32,
+}
+
+impl Contacts {
+    pub fn total(&self) -> u32 {
+        self.agent_wall + self.agent_obstacle + self.agent_agent
+    }
+}
+
+/// Counts `Started` collision events by the kinds of the two colliders.
+#[derive(Default)]
+struct ContactCounter {
+    agent_wall: AtomicU32,
+    agent_obstacle: AtomicU32,
+    agent_agent: AtomicU32,
+}
+
+impl EventHandler for ContactCounter {
+    fn handle_collision_event(
+        &self,
+        _bodies: &RigidBodySet,
+        colliders: &ColliderSet,
+        event: CollisionEvent,
+        _contact_pair: Option<&ContactPair>,
+    ) {
+        if !event.started() {
+            return;
+        }
+        let kind = |h| colliders.get(h).map(|c| c.user_data);
+        let (Some(a), Some(b)) = (kind(event.collider1()), kind(event.collider2())) else {
+            return;
+        };
+        let counter = match (a.min(b), a.max(b)) {
+            (AGENT, AGENT) => &self.agent_agent,
+            (AGENT, WALL) => &self.agent_wall,
+            (AGENT, OBSTACLE) => &self.agent_obstacle,
+            _ => return,
+        };
+        counter.fetch_add(1, Ordering::Relaxed);
+    }
+
+    fn handle_contact_force_event(
+        &self,
+        _dt: Real,
+        _bodies: &RigidBodySet,
+        _colliders: &ColliderSet,
+        _contact_pair: &ContactPair,
+        _total_force_magnitude: Real,
+    ) {
+    }
+
+    fn handle_soft_body_tear_event(&self, _soft_bodies: &SoftBodySet, _event: &SoftBodyTearEvent) {}
+}
+
+/// The physical team: Rapier world, agent handles and the contact counter.
+pub struct Swarm {
+    world: PhysicsWorld,
+    bodies: Vec<RigidBodyHandle>,
+    counter: ContactCounter,
+    /// Fraction of the velocity error closed in one step: 1 − exp(−dt/τ).
+    lag_gain: f64,
+    /// Largest velocity change in one step: max_accel · dt.
+    max_dv: f64,
+}
+
+fn vec2(p: [f64; 2]) -> Vector {
+    Vector::new(p[0] as Real, p[1] as Real)
+}
+
+impl Swarm {
+    /// Builds the world with one agent at each of `starts`.
+    pub fn new(cfg: &Config, starts: &[[f64; 2]]) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        let ip = &mut world.integration_parameters;
+        ip.dt = cfg.episode.physics_dt as Real;
+        // A handful of slow balls: one solver iteration resolves their contacts.
+        ip.num_solver_iterations = 1;
+
+        let (w, h) = (cfg.area.width, cfg.area.height);
+        let t = WALL_THICKNESS;
+        let walls = world.insert_body(RigidBodyBuilder::fixed());
+        // Left, right, bottom, top; each overlaps the corners so no gap is left.
+        for (centre, half) in [
+            ([-t / 2.0, h / 2.0], [t / 2.0, h / 2.0 + t]),
+            ([w + t / 2.0, h / 2.0], [t / 2.0, h / 2.0 + t]),
+            ([w / 2.0, -t / 2.0], [w / 2.0 + t, t / 2.0]),
+            ([w / 2.0, h + t / 2.0], [w / 2.0 + t, t / 2.0]),
+        ] {
+            let wall = ColliderBuilder::cuboid(half[0] as Real, half[1] as Real)
+                .translation(vec2(centre))
+                .friction(0.0)
+                .user_data(WALL);
+            world.insert_collider(wall, Some(walls));
+        }
+        for o in &cfg.area.obstacles {
+            let collider = match o {
+                Obstacle::Box { center, size } => {
+                    ColliderBuilder::cuboid((size[0] / 2.0) as Real, (size[1] / 2.0) as Real)
+                        .translation(vec2(*center))
+                }
+                Obstacle::Circle { center, radius } => {
+                    ColliderBuilder::ball(*radius as Real).translation(vec2(*center))
+                }
+            };
+            world.insert_collider(collider.friction(0.0).user_data(OBSTACLE), Some(walls));
+        }
+
+        let a = &cfg.agents;
+        let area = std::f64::consts::PI * a.radius * a.radius;
+        let bodies = starts
+            .iter()
+            .map(|&p| {
+                let body =
+                    RigidBodyBuilder::dynamic().translation(vec2(p)).lock_rotations().can_sleep(false);
+                let ball = ColliderBuilder::ball(a.radius as Real)
+                    .density((a.mass / area) as Real)
+                    .friction(0.0)
+                    .restitution(0.0)
+                    .user_data(AGENT)
+                    .active_events(ActiveEvents::COLLISION_EVENTS);
+                world.insert(body, ball).0
+            })
+            .collect();
+        let dt = cfg.episode.physics_dt;
+        Self {
+            world,
+            bodies,
+            counter: ContactCounter::default(),
+            lag_gain: 1.0 - (-dt / a.velocity_tau).exp(),
+            max_dv: a.max_accel * dt,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.bodies.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.bodies.is_empty()
+    }
+
+    /// Agent centres, written into `out` (one entry per agent).
+    pub fn positions(&self, out: &mut [[f64; 2]]) {
+        for (o, &h) in out.iter_mut().zip(&self.bodies) {
+            let t = self.world.bodies[h].translation();
+            *o = [t.x as f64, t.y as f64];
+        }
+    }
+
+    /// Agent velocities, written into `out`.
+    pub fn velocities(&self, out: &mut [[f64; 2]]) {
+        for (o, &h) in out.iter_mut().zip(&self.bodies) {
+            let v = self.world.bodies[h].linvel();
+            *o = [v.x as f64, v.y as f64];
+        }
+    }
+
+    /// Moves each agent's velocity toward its command (lagged, acceleration-bounded), then
+    /// advances the world one physics step; Rapier resolves the contacts.
+    pub fn step(&mut self, commands: &[[f64; 2]]) {
+        for (&h, cmd) in self.bodies.iter().zip(commands) {
+            let body = &mut self.world.bodies[h];
+            let v = body.linvel();
+            let mut dvx = (cmd[0] - v.x as f64) * self.lag_gain;
+            let mut dvy = (cmd[1] - v.y as f64) * self.lag_gain;
+            let dv = dvx.hypot(dvy);
+            if dv > self.max_dv {
+                dvx *= self.max_dv / dv;
+                dvy *= self.max_dv / dv;
+            }
+            body.set_linvel(Vector::new(v.x + dvx as Real, v.y + dvy as Real), true);
+        }
+        self.world.step_with_events(&(), &self.counter);
+    }
+
+    pub fn contacts(&self) -> Contacts {
+        Contacts {
+            agent_wall: self.counter.agent_wall.load(Ordering::Relaxed),
+            agent_obstacle: self.counter.agent_obstacle.load(Ordering::Relaxed),
+            agent_agent: self.counter.agent_agent.load(Ordering::Relaxed),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(swarm: &mut Swarm, cmd: [f64; 2], steps: usize) {
+        let commands = vec![cmd; swarm.len()];
+        for _ in 0..steps {
+            swarm.step(&commands);
+        }
+    }
+
+    #[test]
+    fn velocity_follows_command_with_bounded_acceleration() {
+        let cfg = Config::default();
+        let mut s = Swarm::new(&cfg, &[[10.0, 10.0]]);
+        let mut v = [[0.0; 2]];
+        s.step(&[[1.0, 0.0]]);
+        s.velocities(&mut v);
+        // One step may change the speed by at most max_accel·dt = 0.05 m/s.
+        assert!(v[0][0] > 0.0 && v[0][0] <= 3.0 / 60.0 + 1e-6, "{v:?}");
+        run(&mut s, [1.0, 0.0], 180);
+        s.velocities(&mut v);
+        assert!((v[0][0] - 1.0).abs() < 0.01, "{v:?}");
+    }
+
+    #[test]
+    fn walls_stop_agents_and_count_contacts() {
+        let cfg = Config::default();
+        let mut s = Swarm::new(&cfg, &[[18.0, 10.0]]);
+        run(&mut s, [1.0, 0.0], 600);
+        let mut p = [[0.0; 2]];
+        s.positions(&mut p);
+        assert!(p[0][0] <= 20.0 - 0.25 + 0.01, "{p:?}");
+        assert!(p[0][0] > 19.5, "{p:?}");
+        assert_eq!(s.contacts().agent_wall, 1);
+    }
+
+    #[test]
+    fn agents_bump_into_each_other_and_obstacles() {
+        let mut cfg = Config::default();
+        cfg.agents.count = 2;
+        cfg.area.obstacles.push(Obstacle::Circle { center: [10.0, 15.0], radius: 1.0 });
+        let mut s = Swarm::new(&cfg, &[[5.0, 10.0], [7.0, 10.0]]);
+        for _ in 0..240 {
+            s.step(&[[1.0, 0.0], [-1.0, 0.0]]);
+        }
+        assert!(s.contacts().agent_agent >= 1);
+        let mut s = Swarm::new(&cfg, &[[10.0, 12.0], [3.0, 3.0]]);
+        run(&mut s, [0.0, 1.0], 300);
+        let mut p = [[0.0; 2]; 2];
+        s.positions(&mut p);
+        assert_eq!(s.contacts().agent_obstacle, 1);
+        assert!(cfg.area.obstacles[0].distance(p[0]) > 0.24, "{p:?}");
+    }
+}

@@ -1,0 +1,368 @@
+//! The episode configuration (SPEC section 1): plain serde structs with the SPEC defaults,
+//! and one `validate` that names the offending key and its allowed range.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Everything one episode needs. Sections mirror the TOML file.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub area: AreaConfig,
+    pub field: FieldConfig,
+    pub agents: AgentsConfig,
+    pub policy: PolicyConfig,
+    pub coverage: CoverageConfig,
+    pub episode: EpisodeConfig,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AreaConfig {
+    /// Extent along x, metres.
+    pub width: f64,
+    /// Extent along y, metres.
+    pub height: f64,
+    /// Static obstacles inside the area.
+    pub obstacles: Vec<Obstacle>,
+}
+
+/// An axis-aligned box or a circle, in area coordinates (origin at the lower-left corner).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Obstacle {
+    Box { center: [f64; 2], size: [f64; 2] },
+    Circle { center: [f64; 2], radius: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FieldConfig {
+    /// Distance between neighbouring generators (and their cell size), metres.
+    pub generator_spacing: f64,
+    /// Fixed weight of the ring of border generators.
+    pub border_weight: f64,
+    /// The constant k of the potential k·w / (d² + 1).
+    pub k: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AgentsConfig {
+    pub count: usize,
+    /// Ball radius, metres.
+    pub radius: f64,
+    /// Body mass, kg.
+    pub mass: f64,
+    /// Field force to commanded velocity, (m/s) per unit force.
+    pub velocity_scale: f64,
+    /// Agents closer than this repel each other, metres.
+    pub repulsion_radius: f64,
+    /// Coulomb gain: repulsion magnitude is gain / r².
+    pub repulsion_gain: f64,
+    /// Half-width of the zero-mean uniform velocity noise per axis, m/s.
+    pub noise: f64,
+    /// Commanded speed limit, m/s.
+    pub max_speed: f64,
+    /// Time constant of the first-order velocity lag, s.
+    pub velocity_tau: f64,
+    /// Acceleration bound of the velocity tracking, m/s².
+    pub max_accel: f64,
+    /// Fixed start positions (one per agent); random when absent.
+    pub start_positions: Option<Vec<[f64; 2]>>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PolicyConfig {
+    /// Hidden layer sizes of the network 4 → hidden… → 1.
+    pub hidden: Vec<usize>,
+    /// Seconds between field updates (the first one is at t = 0).
+    pub field_update_interval: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CoverageConfig {
+    /// Side of a square coverage cell, metres.
+    pub cell: f64,
+    /// A cell is covered when its centre is within this distance of an agent; 0 = the cell
+    /// under the agent centre.
+    pub sensor_radius: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EpisodeConfig {
+    /// Simulated seconds.
+    pub duration: f64,
+    /// Rapier time step, s.
+    pub physics_dt: f64,
+    /// Seconds between agent velocity commands (and recorded samples).
+    pub control_interval: f64,
+}
+
+impl Default for AreaConfig {
+    fn default() -> Self {
+        Self { width: 20.0, height: 20.0, obstacles: Vec::new() }
+    }
+}
+
+impl Default for FieldConfig {
+    fn default() -> Self {
+        Self { generator_spacing: 1.0, border_weight: 300.0, k: 1.0 }
+    }
+}
+
+impl Default for AgentsConfig {
+    fn default() -> Self {
+        Self {
+            count: 5,
+            radius: 0.25,
+            mass: 1.0,
+            velocity_scale: 0.02,
+            repulsion_radius: 2.0,
+            repulsion_gain: 1.0,
+            noise: 0.5,
+            max_speed: 1.0,
+            velocity_tau: 0.3,
+            max_accel: 3.0,
+            start_positions: None,
+        }
+    }
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        Self { hidden: vec![3], field_update_interval: 2.0 }
+    }
+}
+
+impl Default for CoverageConfig {
+    fn default() -> Self {
+        Self { cell: 1.0, sensor_radius: 0.0 }
+    }
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        Self { duration: 120.0, physics_dt: 1.0 / 60.0, control_interval: 0.1 }
+    }
+}
+
+/// Most generators or coverage cells one episode may have (keeps memory bounded).
+pub const MAX_GRID_CELLS: f64 = 1.0e6;
+/// Most physics steps in one episode.
+pub const MAX_PHYSICS_STEPS: f64 = 1.0e8;
+
+/// `lo <= value <= hi` and finite, else an error naming `field` and the range.
+fn in_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(Error::config(field, format!("must be in [{lo}, {hi}], got {value}")))
+    }
+}
+
+/// `lo < value <= hi` and finite.
+fn positive_up_to(field: &str, value: f64, hi: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 && value <= hi {
+        Ok(())
+    } else {
+        Err(Error::config(field, format!("must be in (0, {hi}], got {value}")))
+    }
+}
+
+impl Config {
+    /// Parses JSON (as the Python layer sends it), naming the key path of any error.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let cfg: Config = serde_path_to_error::deserialize(de)
+            .map_err(|e| Error::config(e.path().to_string(), e.inner().to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("a Config always serializes")
+    }
+
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        let a = &self.area;
+        positive_up_to("area.width", a.width, 1.0e4)?;
+        positive_up_to("area.height", a.height, 1.0e4)?;
+        for (i, o) in a.obstacles.iter().enumerate() {
+            self.validate_obstacle(i, o)?;
+        }
+
+        let f = &self.field;
+        positive_up_to("field.generator_spacing", f.generator_spacing, 1.0e3)?;
+        let generators = (a.width / f.generator_spacing).ceil() * (a.height / f.generator_spacing).ceil();
+        if generators > MAX_GRID_CELLS {
+            return Err(Error::config(
+                "field.generator_spacing",
+                format!("gives {generators} generators, at most {MAX_GRID_CELLS} allowed"),
+            ));
+        }
+        in_range("field.border_weight", f.border_weight, -1.0e6, 1.0e6)?;
+        in_range("field.k", f.k, 0.0, 1.0e6)?;
+
+        let g = &self.agents;
+        if !(1..=10_000).contains(&g.count) {
+            return Err(Error::config("agents.count", format!("must be in [1, 10000], got {}", g.count)));
+        }
+        positive_up_to("agents.radius", g.radius, 100.0)?;
+        positive_up_to("agents.mass", g.mass, 1.0e6)?;
+        in_range("agents.velocity_scale", g.velocity_scale, 0.0, 1.0e6)?;
+        in_range("agents.repulsion_radius", g.repulsion_radius, 0.0, 1.0e4)?;
+        in_range("agents.repulsion_gain", g.repulsion_gain, 0.0, 1.0e6)?;
+        in_range("agents.noise", g.noise, 0.0, 1.0e3)?;
+        positive_up_to("agents.max_speed", g.max_speed, 1.0e3)?;
+        positive_up_to("agents.velocity_tau", g.velocity_tau, 1.0e3)?;
+        positive_up_to("agents.max_accel", g.max_accel, 1.0e5)?;
+        if 2.0 * g.radius >= a.width.min(a.height) {
+            return Err(Error::config(
+                "agents.radius",
+                format!("an agent of diameter {} does not fit in the area", 2.0 * g.radius),
+            ));
+        }
+        if let Some(starts) = &g.start_positions {
+            self.validate_starts(starts)?;
+        }
+
+        let p = &self.policy;
+        if p.hidden.len() > 8 {
+            return Err(Error::config("policy.hidden", format!("at most 8 layers, got {}", p.hidden.len())));
+        }
+        for (i, &h) in p.hidden.iter().enumerate() {
+            if !(1..=1024).contains(&h) {
+                return Err(Error::config(format!("policy.hidden[{i}]"), format!("must be in [1, 1024], got {h}")));
+            }
+        }
+        positive_up_to("policy.field_update_interval", p.field_update_interval, 1.0e6)?;
+
+        let c = &self.coverage;
+        positive_up_to("coverage.cell", c.cell, 1.0e3)?;
+        let cells = (a.width / c.cell).ceil() * (a.height / c.cell).ceil();
+        if cells > MAX_GRID_CELLS {
+            return Err(Error::config("coverage.cell", format!("gives {cells} cells, at most {MAX_GRID_CELLS} allowed")));
+        }
+        in_range("coverage.sensor_radius", c.sensor_radius, 0.0, 1.0e3)?;
+
+        let e = &self.episode;
+        positive_up_to("episode.duration", e.duration, 1.0e6)?;
+        in_range("episode.physics_dt", e.physics_dt, 1.0e-4, 0.1)?;
+        in_range("episode.control_interval", e.control_interval, e.physics_dt, 1.0e3)?;
+        if e.duration / e.physics_dt > MAX_PHYSICS_STEPS {
+            return Err(Error::config(
+                "episode.duration",
+                format!("needs more than {MAX_PHYSICS_STEPS} physics steps; raise episode.physics_dt"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_obstacle(&self, i: usize, o: &Obstacle) -> Result<()> {
+        let field = format!("area.obstacles[{i}]");
+        let (w, h) = (self.area.width, self.area.height);
+        let center = match o {
+            Obstacle::Box { center, size } => {
+                positive_up_to(&format!("{field}.size[0]"), size[0], w)?;
+                positive_up_to(&format!("{field}.size[1]"), size[1], h)?;
+                center
+            }
+            Obstacle::Circle { center, radius } => {
+                positive_up_to(&format!("{field}.radius"), *radius, w.max(h))?;
+                center
+            }
+        };
+        in_range(&format!("{field}.center[0]"), center[0], 0.0, w)?;
+        in_range(&format!("{field}.center[1]"), center[1], 0.0, h)
+    }
+
+    fn validate_starts(&self, starts: &[[f64; 2]]) -> Result<()> {
+        let field = "agents.start_positions";
+        if starts.len() != self.agents.count {
+            return Err(Error::config(
+                field,
+                format!("has {} positions but agents.count is {}", starts.len(), self.agents.count),
+            ));
+        }
+        let r = self.agents.radius;
+        for (i, p) in starts.iter().enumerate() {
+            in_range(&format!("{field}[{i}][0]"), p[0], r, self.area.width - r)?;
+            in_range(&format!("{field}[{i}][1]"), p[1], r, self.area.height - r)?;
+            if let Some(j) = self.area.obstacles.iter().position(|o| o.distance(*p) < r) {
+                return Err(Error::config(format!("{field}[{i}]"), format!("overlaps area.obstacles[{j}]")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Length of the genome of this config's network (19 for the default 4 → 3 → 1).
+    pub fn genome_size(&self) -> usize {
+        crate::policy::genome_size(&self.policy.hidden)
+    }
+}
+
+impl Obstacle {
+    /// Distance from `p` to the obstacle's surface; negative inside.
+    pub fn distance(&self, p: [f64; 2]) -> f64 {
+        match self {
+            Obstacle::Box { center, size } => {
+                let dx = (p[0] - center[0]).abs() - size[0] / 2.0;
+                let dy = (p[1] - center[1]).abs() - size[1] / 2.0;
+                let outside = dx.max(0.0).hypot(dy.max(0.0));
+                outside + dx.max(dy).min(0.0)
+            }
+            Obstacle::Circle { center, radius } => {
+                (p[0] - center[0]).hypot(p[1] - center[1]) - radius
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_spec_defaults_and_valid() {
+        let c = Config::default();
+        c.validate().unwrap();
+        assert_eq!(c.genome_size(), 19);
+        assert_eq!(c.agents.count, 5);
+        assert_eq!(c.episode.duration, 120.0);
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_its_path() {
+        let err = Config::from_json(r#"{"agents": {"cuont": 3}}"#).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("agents.cuont"), "{msg}");
+    }
+
+    #[test]
+    fn out_of_range_names_field_and_range() {
+        let err = Config::from_json(r#"{"agents": {"max_speed": -1.0}}"#).unwrap_err();
+        assert_eq!(err.to_string(), "config agents.max_speed: must be in (0, 1000], got -1");
+    }
+
+    #[test]
+    fn obstacle_distance_is_signed() {
+        let b = Obstacle::Box { center: [5.0, 5.0], size: [2.0, 2.0] };
+        assert!((b.distance([8.0, 5.0]) - 2.0).abs() < 1e-12);
+        assert!((b.distance([5.0, 5.0]) + 1.0).abs() < 1e-12);
+        let c = Obstacle::Circle { center: [0.0, 0.0], radius: 1.0 };
+        assert!((c.distance([3.0, 4.0]) - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn json_round_trip() {
+        let mut c = Config::default();
+        c.area.obstacles.push(Obstacle::Circle { center: [10.0, 10.0], radius: 2.0 });
+        assert_eq!(Config::from_json(&c.to_json()).unwrap(), c);
+    }
+}

@@ -1,0 +1,182 @@
+//! The coverage grid (SPEC section 1): which cells the team has sensed, and how often.
+
+use crate::config::Config;
+
+/// Square cells over the area, x-major (`index = ix * cells_y + iy`), as Python sees them.
+#[derive(Clone, Debug)]
+pub struct CoverageGrid {
+    pub cells_x: usize,
+    pub cells_y: usize,
+    cell: f64,
+    width: f64,
+    height: f64,
+    sensor_radius: f64,
+    /// Area of each cell inside the search area, m²; zero for cells under obstacles.
+    coverable_area: Vec<f64>,
+    visits: Vec<u32>,
+    covered_m2: f64,
+    covered_cells: usize,
+    total_coverable_m2: f64,
+}
+
+impl CoverageGrid {
+    pub fn new(cfg: &Config) -> Self {
+        let cell = cfg.coverage.cell;
+        let (width, height) = (cfg.area.width, cfg.area.height);
+        let cells_x = (width / cell).ceil() as usize;
+        let cells_y = (height / cell).ceil() as usize;
+        let mut coverable_area = Vec::with_capacity(cells_x * cells_y);
+        for ix in 0..cells_x {
+            for iy in 0..cells_y {
+                let (x0, y0) = (ix as f64 * cell, iy as f64 * cell);
+                let (x1, y1) = ((x0 + cell).min(width), (y0 + cell).min(height));
+                let centre = [(x0 + x1) / 2.0, (y0 + y1) / 2.0];
+                let blocked = cfg.area.obstacles.iter().any(|o| o.distance(centre) < 0.0);
+                coverable_area.push(if blocked { 0.0 } else { (x1 - x0) * (y1 - y0) });
+            }
+        }
+        let total_coverable_m2 = coverable_area.iter().sum();
+        Self {
+            cells_x,
+            cells_y,
+            cell,
+            width,
+            height,
+            sensor_radius: cfg.coverage.sensor_radius,
+            visits: vec![0; coverable_area.len()],
+            coverable_area,
+            covered_m2: 0.0,
+            covered_cells: 0,
+            total_coverable_m2,
+        }
+    }
+
+    /// Forgets all visits, keeping the layout.
+    pub fn reset(&mut self) {
+        self.visits.fill(0);
+        self.covered_m2 = 0.0;
+        self.covered_cells = 0;
+    }
+
+    fn cell_index(&self, v: f64, n: usize) -> usize {
+        ((v / self.cell).floor().max(0.0) as usize).min(n - 1)
+    }
+
+    fn cell_centre(&self, ix: usize, iy: usize) -> [f64; 2] {
+        let x0 = ix as f64 * self.cell;
+        let y0 = iy as f64 * self.cell;
+        [(x0 + (x0 + self.cell).min(self.width)) / 2.0, (y0 + (y0 + self.cell).min(self.height)) / 2.0]
+    }
+
+    /// Whether an agent centred at `p` senses cell (ix, iy).
+    fn senses(&self, p: [f64; 2], ix: usize, iy: usize) -> bool {
+        if self.sensor_radius == 0.0 {
+            self.cell_index(p[0], self.cells_x) == ix && self.cell_index(p[1], self.cells_y) == iy
+        } else {
+            let c = self.cell_centre(ix, iy);
+            (c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2) <= self.sensor_radius.powi(2)
+        }
+    }
+
+    /// Records one agent sample. A visit is counted when a cell enters the agent's footprint:
+    /// it is sensed from `p` but was not from the same agent's previous position `prev`.
+    pub fn observe(&mut self, p: [f64; 2], prev: Option<[f64; 2]>) {
+        let r = self.sensor_radius;
+        let (ix0, ix1) = (self.cell_index(p[0] - r, self.cells_x), self.cell_index(p[0] + r, self.cells_x));
+        let (iy0, iy1) = (self.cell_index(p[1] - r, self.cells_y), self.cell_index(p[1] + r, self.cells_y));
+        for ix in ix0..=ix1 {
+            for iy in iy0..=iy1 {
+                let i = ix * self.cells_y + iy;
+                if self.coverable_area[i] == 0.0 || !self.senses(p, ix, iy) {
+                    continue;
+                }
+                if prev.is_some_and(|q| self.senses(q, ix, iy)) {
+                    continue;
+                }
+                if self.visits[i] == 0 {
+                    self.covered_m2 += self.coverable_area[i];
+                    self.covered_cells += 1;
+                }
+                self.visits[i] = self.visits[i].saturating_add(1);
+            }
+        }
+    }
+
+    pub fn covered_m2(&self) -> f64 {
+        self.covered_m2
+    }
+
+    pub fn covered_cells(&self) -> usize {
+        self.covered_cells
+    }
+
+    pub fn coverable_m2(&self) -> f64 {
+        self.total_coverable_m2
+    }
+
+    pub fn fraction(&self) -> f64 {
+        if self.total_coverable_m2 > 0.0 {
+            self.covered_m2 / self.total_coverable_m2
+        } else {
+            0.0
+        }
+    }
+
+    pub fn visits(&self) -> &[u32] {
+        &self.visits
+    }
+
+    /// Cells under obstacles cannot be covered.
+    pub fn coverable_mask(&self) -> Vec<bool> {
+        self.coverable_area.iter().map(|&a| a > 0.0).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Obstacle;
+
+    #[test]
+    fn agent_centre_covers_its_cell_once_per_entry() {
+        let mut g = CoverageGrid::new(&Config::default());
+        g.observe([0.5, 0.5], None);
+        g.observe([0.6, 0.5], Some([0.5, 0.5]));
+        assert_eq!(g.covered_m2(), 1.0);
+        assert_eq!(g.visits()[0], 1);
+        g.observe([1.5, 0.5], Some([0.6, 0.5]));
+        g.observe([0.5, 0.5], Some([1.5, 0.5]));
+        assert_eq!(g.covered_m2(), 2.0);
+        assert_eq!(g.visits()[0], 2);
+        assert_eq!(g.visits()[20], 1);
+    }
+
+    #[test]
+    fn sensor_radius_covers_a_disc_of_cells() {
+        let mut cfg = Config::default();
+        cfg.coverage.sensor_radius = 1.0;
+        let mut g = CoverageGrid::new(&cfg);
+        g.observe([5.5, 5.5], None);
+        assert_eq!(g.covered_cells(), 5);
+    }
+
+    #[test]
+    fn obstacle_cells_are_not_coverable() {
+        let mut cfg = Config::default();
+        cfg.area.obstacles.push(Obstacle::Box { center: [10.0, 10.0], size: [4.0, 4.0] });
+        let mut g = CoverageGrid::new(&cfg);
+        assert_eq!(g.coverable_m2(), 400.0 - 16.0);
+        g.observe([10.5, 10.5], None);
+        assert_eq!(g.covered_m2(), 0.0);
+    }
+
+    #[test]
+    fn partial_edge_cells_count_their_inside_area() {
+        let mut cfg = Config::default();
+        cfg.area.width = 2.5;
+        cfg.area.height = 1.0;
+        let g = CoverageGrid::new(&cfg);
+        assert_eq!(g.cells_x, 3);
+        assert!((g.coverable_m2() - 2.5).abs() < 1e-12);
+    }
+}

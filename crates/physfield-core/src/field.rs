@@ -1,0 +1,209 @@
+//! The global potential field: generator layout and the force kernel (SPEC eq. 2).
+//!
+//! Generators are kept as structure-of-arrays so the kernel streams three contiguous
+//! slices. Interior generators come first, then the fixed border ring.
+
+use crate::config::Config;
+
+/// Policy weights are bounded to ±this value (paper Section III-C).
+pub const WEIGHT_LIMIT: f64 = 100.0;
+
+/// Generator positions and weights, interior first, then border.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Generators {
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+    pub weights: Vec<f64>,
+    /// How many of the leading generators are interior (policy-controlled).
+    pub interior: usize,
+}
+
+impl Generators {
+    /// The regular grid of SPEC section 1: interior generators at cell centres, the border
+    /// ring half a spacing outside the area (corners included), weights zero for the interior.
+    pub fn layout(cfg: &Config) -> Self {
+        let s = cfg.field.generator_spacing;
+        let nx = (cfg.area.width / s).ceil() as usize;
+        let ny = (cfg.area.height / s).ceil() as usize;
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        // x-major order, matching the (cells_x, cells_y) arrays handed to Python.
+        for i in 0..nx {
+            for j in 0..ny {
+                xs.push((i as f64 + 0.5) * s);
+                ys.push((j as f64 + 0.5) * s);
+            }
+        }
+        let interior = xs.len();
+        let ring_x = |i: isize| (i as f64 + 0.5) * s;
+        for i in -1..=nx as isize {
+            for j in -1..=ny as isize {
+                let on_ring = i == -1 || j == -1 || i == nx as isize || j == ny as isize;
+                if on_ring {
+                    xs.push(ring_x(i));
+                    ys.push(ring_x(j));
+                }
+            }
+        }
+        let mut weights = vec![0.0; xs.len()];
+        weights[interior..].fill(cfg.field.border_weight);
+        Self { xs, ys, weights, interior }
+    }
+
+    pub fn len(&self) -> usize {
+        self.xs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.xs.is_empty()
+    }
+
+    /// The policy-controlled weights.
+    pub fn interior_weights(&self) -> &[f64] {
+        &self.weights[..self.interior]
+    }
+
+    pub fn interior_weights_mut(&mut self) -> &mut [f64] {
+        &mut self.weights[..self.interior]
+    }
+
+    /// F(p) of all generators at `p`.
+    pub fn force(&self, p: [f64; 2], k: f64) -> [f64; 2] {
+        force(p, &self.xs, &self.ys, &self.weights, k)
+    }
+}
+
+/// Potential of one generator of weight `w` at squared distance `d2` (SPEC eq. 1).
+pub fn potential(d2: f64, w: f64, k: f64) -> f64 {
+    k * w / (d2 + 1.0)
+}
+
+/// Accumulator lanes: wide enough for two AVX2 registers, and the summation order is
+/// fixed by the lanes, so every instruction set gives bit-identical sums.
+const LANES: usize = 8;
+
+/// F(p) = Σ 2·k·w·(p − g) / (|p − g|² + 1)² over the given generators.
+///
+/// Dispatches at run time to an AVX2 build of the same loop when the CPU has it. FMA is
+/// deliberately not enabled: fused and unfused results differ in the last bit, and the
+/// same seed must give the same episode on every x86-64 machine.
+pub fn force(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
+    assert!(xs.len() == ys.len() && ys.len() == ws.len(), "generator arrays differ in length");
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            return unsafe { force_avx2(p, xs, ys, ws, k) };
+        }
+    }
+    force_portable(p, xs, ys, ws, k)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn force_avx2(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
+    force_lanes(p, xs, ys, ws, k)
+}
+
+fn force_portable(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
+    force_lanes(p, xs, ys, ws, k)
+}
+
+#[inline(always)]
+fn force_lanes(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
+    let mut fx = [0.0f64; LANES];
+    let mut fy = [0.0f64; LANES];
+    let full = xs.len() / LANES * LANES;
+    let (xc, yc, wc) =
+        (xs[..full].chunks_exact(LANES), ys[..full].chunks_exact(LANES), ws[..full].chunks_exact(LANES));
+    for ((x, y), w) in xc.zip(yc).zip(wc) {
+        for l in 0..LANES {
+            let dx = p[0] - x[l];
+            let dy = p[1] - y[l];
+            let q = dx * dx + dy * dy + 1.0;
+            let s = w[l] / (q * q);
+            fx[l] += s * dx;
+            fy[l] += s * dy;
+        }
+    }
+    for i in full..xs.len() {
+        let l = i - full;
+        let dx = p[0] - xs[i];
+        let dy = p[1] - ys[i];
+        let q = dx * dx + dy * dy + 1.0;
+        let s = ws[i] / (q * q);
+        fx[l] += s * dx;
+        fy[l] += s * dy;
+    }
+    [2.0 * k * lane_sum(&fx), 2.0 * k * lane_sum(&fy)]
+}
+
+/// Pairwise sum of the lanes, in a fixed order.
+#[inline(always)]
+fn lane_sum(v: &[f64; LANES]) -> f64 {
+    ((v[0] + v[4]) + (v[2] + v[6])) + ((v[1] + v[5]) + (v[3] + v[7]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn single_generator_closed_form() {
+        // p − g = (1, 2): |p−g|² + 1 = 6, F = 2·k·w·(1, 2)/36.
+        let f = force([1.0, 2.0], &[0.0], &[0.0], &[3.0], 0.5);
+        assert!((f[0] - 2.0 * 0.5 * 3.0 / 36.0).abs() < 1e-15);
+        assert!((f[1] - 2.0 * 0.5 * 3.0 * 2.0 / 36.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn positive_weight_repels_negative_attracts() {
+        let push = force([1.0, 0.0], &[0.0], &[0.0], &[10.0], 1.0);
+        let pull = force([1.0, 0.0], &[0.0], &[0.0], &[-10.0], 1.0);
+        assert!(push[0] > 0.0 && pull[0] < 0.0);
+    }
+
+    #[test]
+    fn equals_minus_finite_difference_gradient_of_potential() {
+        // F is the negative gradient of Σ f, f = k·w/(d²+1): it points downhill.
+        let xs: Vec<f64> = (0..37).map(|i| (i % 7) as f64 * 1.3).collect();
+        let ys: Vec<f64> = (0..37).map(|i| (i / 7) as f64 * 0.9).collect();
+        let ws: Vec<f64> = (0..37).map(|i| ((i * 37) % 19) as f64 - 9.0).collect();
+        let phi = |p: [f64; 2]| -> f64 {
+            (0..xs.len())
+                .map(|i| potential((p[0] - xs[i]).powi(2) + (p[1] - ys[i]).powi(2), ws[i], 0.7))
+                .sum()
+        };
+        let h = 1e-6;
+        for p in [[0.3, 0.2], [4.1, 2.5], [-1.0, 7.0]] {
+            let f = force(p, &xs, &ys, &ws, 0.7);
+            let gx = (phi([p[0] + h, p[1]]) - phi([p[0] - h, p[1]])) / (2.0 * h);
+            let gy = (phi([p[0], p[1] + h]) - phi([p[0], p[1] - h])) / (2.0 * h);
+            assert!((f[0] + gx).abs() < 1e-6 * (1.0 + gx.abs()), "{f:?} vs {gx}");
+            assert!((f[1] + gy).abs() < 1e-6 * (1.0 + gy.abs()), "{f:?} vs {gy}");
+        }
+    }
+
+    #[test]
+    fn dispatched_and_portable_kernels_agree_bit_for_bit() {
+        let n = 487;
+        let xs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 10.0).collect();
+        let ys: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 10.0).collect();
+        let ws: Vec<f64> = (0..n).map(|i| (i as f64 * 1.7).sin() * 100.0).collect();
+        let a = force([1.5, -2.5], &xs, &ys, &ws, 1.0);
+        let b = force_portable([1.5, -2.5], &xs, &ys, &ws, 1.0);
+        assert_eq!(a[0].to_bits(), b[0].to_bits());
+        assert_eq!(a[1].to_bits(), b[1].to_bits());
+    }
+
+    #[test]
+    fn layout_has_interior_grid_and_border_ring() {
+        let g = Generators::layout(&Config::default());
+        assert_eq!(g.interior, 400);
+        assert_eq!(g.len() - g.interior, 22 * 22 - 400);
+        assert_eq!((g.xs[0], g.ys[0]), (0.5, 0.5));
+        assert_eq!((g.xs[1], g.ys[1]), (0.5, 1.5));
+        assert!(g.weights[g.interior..].iter().all(|&w| w == 300.0));
+        let border_min = g.xs[g.interior..].iter().cloned().fold(f64::INFINITY, f64::min);
+        assert_eq!(border_min, -0.5);
+    }
+}

@@ -1,0 +1,137 @@
+//! The field policy: a small MLP, 4 inputs → hidden… → 1, logistic sigmoid on every layer.
+//!
+//! Genome layout (SPEC section 1), layer after layer: W (inputs × outputs, row-major), then b.
+
+use crate::error::{check_finite, Error, Result};
+use crate::field::WEIGHT_LIMIT;
+
+/// Inputs per generator: mean agent distance, previous weight, x, y (all normalised).
+pub const INPUTS: usize = 4;
+
+/// Number of genes of a 4 → `hidden` → 1 network.
+pub fn genome_size(hidden: &[usize]) -> usize {
+    let mut sizes = vec![INPUTS];
+    sizes.extend_from_slice(hidden);
+    sizes.push(1);
+    sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+}
+
+/// The same sigmoid in every build: `libm` gives identical `exp` results on every platform.
+#[inline]
+pub fn sigmoid(x: f64) -> f64 {
+    1.0 / (1.0 + libm::exp(-x))
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Layer {
+    inputs: usize,
+    outputs: usize,
+    /// inputs × outputs, row-major: `w[i * outputs + j]` links input i to unit j.
+    w: Vec<f64>,
+    b: Vec<f64>,
+}
+
+/// A network built from a genome.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Policy {
+    layers: Vec<Layer>,
+    widest: usize,
+}
+
+impl Policy {
+    pub fn from_genome(hidden: &[usize], genome: &[f64]) -> Result<Self> {
+        let expected = genome_size(hidden);
+        if genome.len() != expected {
+            return Err(Error::input(
+                "genome",
+                format!("has {} genes, the network {INPUTS} → {hidden:?} → 1 needs {expected}", genome.len()),
+            ));
+        }
+        check_finite("genome", genome)?;
+        let mut sizes = vec![INPUTS];
+        sizes.extend_from_slice(hidden);
+        sizes.push(1);
+        let mut rest = genome;
+        let mut layers = Vec::with_capacity(sizes.len() - 1);
+        for pair in sizes.windows(2) {
+            let (inputs, outputs) = (pair[0], pair[1]);
+            let (w, tail) = rest.split_at(inputs * outputs);
+            let (b, tail) = tail.split_at(outputs);
+            layers.push(Layer { inputs, outputs, w: w.to_vec(), b: b.to_vec() });
+            rest = tail;
+        }
+        let widest = sizes.iter().copied().max().unwrap_or(1);
+        Ok(Self { layers, widest })
+    }
+
+    /// Scratch space `forward` needs: two buffers as wide as the widest layer.
+    pub fn scratch(&self) -> Vec<f64> {
+        vec![0.0; 2 * self.widest]
+    }
+
+    /// σ(o) of the output unit for one input vector.
+    pub fn forward(&self, x: &[f64; INPUTS], scratch: &mut [f64]) -> f64 {
+        let (cur, next) = scratch.split_at_mut(self.widest);
+        cur[..INPUTS].copy_from_slice(x);
+        for layer in &self.layers {
+            for j in 0..layer.outputs {
+                let mut acc = layer.b[j];
+                for i in 0..layer.inputs {
+                    acc += cur[i] * layer.w[i * layer.outputs + j];
+                }
+                next[j] = sigmoid(acc);
+            }
+            cur[..layer.outputs].copy_from_slice(&next[..layer.outputs]);
+        }
+        cur[0]
+    }
+
+    /// The new generator weight, −100 + 200·σ(o), always within ±100.
+    pub fn new_weight(&self, x: &[f64; INPUTS], scratch: &mut [f64]) -> f64 {
+        -WEIGHT_LIMIT + 2.0 * WEIGHT_LIMIT * self.forward(x, scratch)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_genome_has_19_genes() {
+        assert_eq!(genome_size(&[3]), 19);
+        assert_eq!(genome_size(&[]), 5);
+        assert_eq!(genome_size(&[3, 2]), 4 * 3 + 3 + 3 * 2 + 2 + 2 + 1);
+    }
+
+    #[test]
+    fn forward_matches_hand_computation() {
+        let genome: Vec<f64> = (0..19).map(|i| (i as f64 - 9.0) / 10.0).collect();
+        let p = Policy::from_genome(&[3], &genome).unwrap();
+        let x = [0.2, -0.5, 0.3, 0.9];
+        let w1 = &genome[0..12];
+        let b1 = &genome[12..15];
+        let w2 = &genome[15..18];
+        let b2 = genome[18];
+        let h: Vec<f64> =
+            (0..3).map(|j| sigmoid((0..4).map(|i| x[i] * w1[i * 3 + j]).sum::<f64>() + b1[j])).collect();
+        let o = sigmoid((0..3).map(|j| h[j] * w2[j]).sum::<f64>() + b2);
+        let got = p.new_weight(&x, &mut p.scratch());
+        assert!((got - (-100.0 + 200.0 * o)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn weights_stay_in_bounds_for_extreme_genomes() {
+        let p = Policy::from_genome(&[3], &[1e6; 19]).unwrap();
+        let mut s = p.scratch();
+        let w = p.new_weight(&[1.0, 1.0, 1.0, 1.0], &mut s);
+        assert!((-100.0..=100.0).contains(&w));
+    }
+
+    #[test]
+    fn wrong_length_or_nan_genome_is_rejected() {
+        assert!(Policy::from_genome(&[3], &[0.0; 18]).unwrap_err().to_string().contains("needs 19"));
+        let mut g = vec![0.0; 19];
+        g[4] = f64::NAN;
+        assert!(Policy::from_genome(&[3], &g).unwrap_err().to_string().contains("element 4"));
+    }
+}
