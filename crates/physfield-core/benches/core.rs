@@ -1,1 +1,60 @@
-fn main(){}
+//! Criterion benchmarks for the budgets of the simulation-core issue: the field kernel per
+//! agent–generator pair, one physics step, one `paper` episode, and batch throughput.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use physfield_core::{agents::Swarm, evaluate, field, run_episode, Config, Generators, Scenario};
+use std::hint::black_box;
+
+fn kernel(c: &mut Criterion) {
+    let g = Generators::layout(&Config::default());
+    let mut group = c.benchmark_group("kernel");
+    group.throughput(Throughput::Elements(g.len() as u64));
+    group.bench_function("force_484_generators", |b| {
+        b.iter(|| field::force(black_box([7.3, 11.1]), &g.xs, &g.ys, &g.weights, 1.0))
+    });
+    group.finish();
+}
+
+fn physics_step(c: &mut Criterion) {
+    let cfg = Config::default();
+    let scn = Scenario::new(cfg.clone()).unwrap();
+    let starts = scn.start_positions(0).unwrap();
+    let mut swarm = Swarm::new(&cfg, &starts);
+    let commands = vec![[0.3, -0.2]; starts.len()];
+    c.bench_function("physics_step_5_agents", |b| b.iter(|| swarm.step(black_box(&commands))));
+}
+
+fn episode(c: &mut Criterion) {
+    let scn = Scenario::new(Config::default()).unwrap();
+    let policy = scn.policy(&[0.3; 19]).unwrap();
+    let mut group = c.benchmark_group("episode");
+    group.sample_size(20);
+    group.bench_function("paper_120s_policy", |b| {
+        b.iter(|| run_episode(&scn, Some(&policy), black_box(1), false).unwrap())
+    });
+    group.bench_function("paper_120s_static", |b| {
+        b.iter(|| run_episode(&scn, None, black_box(1), false).unwrap())
+    });
+    group.finish();
+}
+
+fn batch(c: &mut Criterion) {
+    let mut cfg = Config::default();
+    cfg.episode.duration = 30.0;
+    let scn = Scenario::new(cfg).unwrap();
+    let genomes: Vec<f64> = (0..16 * 19).map(|i| (i as f64 * 0.37).sin()).collect();
+    let pols = physfield_core::policies(&scn, &genomes, 16).unwrap();
+    let seeds = [1u64, 2];
+    let mut group = c.benchmark_group("evaluate_32_episodes_30s");
+    group.sample_size(10);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        group.bench_with_input(BenchmarkId::new("threads", threads), &threads, |b, _| {
+            b.iter(|| pool.install(|| evaluate(&scn, &pols, &seeds).unwrap()))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kernel, physics_step, episode, batch);
+criterion_main!(benches);

@@ -134,8 +134,10 @@ impl Swarm {
         let bodies = starts
             .iter()
             .map(|&p| {
-                let body =
-                    RigidBodyBuilder::dynamic().translation(vec2(p)).lock_rotations().can_sleep(false);
+                let body = RigidBodyBuilder::dynamic()
+                    .translation(vec2(p))
+                    .lock_rotations()
+                    .can_sleep(false);
                 let ball = ColliderBuilder::ball(a.radius as Real)
                     .density((a.mass / area) as Real)
                     .friction(0.0)
@@ -187,7 +189,7 @@ impl Swarm {
             let v = body.linvel();
             let mut dvx = (cmd[0] - v.x as f64) * self.lag_gain;
             let mut dvy = (cmd[1] - v.y as f64) * self.lag_gain;
-            let dv = dvx.hypot(dvy);
+            let dv = (dvx * dvx + dvy * dvy).sqrt();
             if dv > self.max_dv {
                 dvx *= self.max_dv / dv;
                 dvy *= self.max_dv / dv;

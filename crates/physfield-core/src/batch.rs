@@ -13,7 +13,9 @@ pub fn evaluate(scn: &Scenario, policies: &[Option<Policy>], seeds: &[u64]) -> R
     let e = seeds.len();
     (0..policies.len() * e)
         .into_par_iter()
-        .map(|i| run_episode(scn, policies[i / e].as_ref(), seeds[i % e], false).map(|r| r.coverage_m2))
+        .map(|i| {
+            run_episode(scn, policies[i / e].as_ref(), seeds[i % e], false).map(|r| r.coverage_m2)
+        })
         .collect()
 }
 
@@ -23,13 +25,19 @@ pub fn policies(scn: &Scenario, genomes: &[f64], population: usize) -> Result<Ve
     if genomes.len() != population * d {
         return Err(crate::Error::input(
             "genomes",
-            format!("has {} genes, {population} genomes of {d} need {}", genomes.len(), population * d),
+            format!(
+                "has {} genes, {population} genomes of {d} need {}",
+                genomes.len(),
+                population * d
+            ),
         ));
     }
     (0..population)
         .map(|p| {
             scn.policy(&genomes[p * d..(p + 1) * d]).map(Some).map_err(|e| match e {
-                crate::Error::Input { message, .. } => crate::Error::input(format!("genomes[{p}]"), message),
+                crate::Error::Input { message, .. } => {
+                    crate::Error::input(format!("genomes[{p}]"), message)
+                }
                 other => other,
             })
         })

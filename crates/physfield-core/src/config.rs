@@ -199,7 +199,8 @@ impl Config {
 
         let f = &self.field;
         positive_up_to("field.generator_spacing", f.generator_spacing, 1.0e3)?;
-        let generators = (a.width / f.generator_spacing).ceil() * (a.height / f.generator_spacing).ceil();
+        let generators =
+            (a.width / f.generator_spacing).ceil() * (a.height / f.generator_spacing).ceil();
         if generators > MAX_GRID_CELLS {
             return Err(Error::config(
                 "field.generator_spacing",
@@ -211,7 +212,10 @@ impl Config {
 
         let g = &self.agents;
         if !(1..=10_000).contains(&g.count) {
-            return Err(Error::config("agents.count", format!("must be in [1, 10000], got {}", g.count)));
+            return Err(Error::config(
+                "agents.count",
+                format!("must be in [1, 10000], got {}", g.count),
+            ));
         }
         positive_up_to("agents.radius", g.radius, 100.0)?;
         positive_up_to("agents.mass", g.mass, 1.0e6)?;
@@ -234,11 +238,17 @@ impl Config {
 
         let p = &self.policy;
         if p.hidden.len() > 8 {
-            return Err(Error::config("policy.hidden", format!("at most 8 layers, got {}", p.hidden.len())));
+            return Err(Error::config(
+                "policy.hidden",
+                format!("at most 8 layers, got {}", p.hidden.len()),
+            ));
         }
         for (i, &h) in p.hidden.iter().enumerate() {
             if !(1..=1024).contains(&h) {
-                return Err(Error::config(format!("policy.hidden[{i}]"), format!("must be in [1, 1024], got {h}")));
+                return Err(Error::config(
+                    format!("policy.hidden[{i}]"),
+                    format!("must be in [1, 1024], got {h}"),
+                ));
             }
         }
         positive_up_to("policy.field_update_interval", p.field_update_interval, 1.0e6)?;
@@ -247,7 +257,10 @@ impl Config {
         positive_up_to("coverage.cell", c.cell, 1.0e3)?;
         let cells = (a.width / c.cell).ceil() * (a.height / c.cell).ceil();
         if cells > MAX_GRID_CELLS {
-            return Err(Error::config("coverage.cell", format!("gives {cells} cells, at most {MAX_GRID_CELLS} allowed")));
+            return Err(Error::config(
+                "coverage.cell",
+                format!("gives {cells} cells, at most {MAX_GRID_CELLS} allowed"),
+            ));
         }
         in_range("coverage.sensor_radius", c.sensor_radius, 0.0, 1.0e3)?;
 
@@ -258,7 +271,9 @@ impl Config {
         if e.duration / e.physics_dt > MAX_PHYSICS_STEPS {
             return Err(Error::config(
                 "episode.duration",
-                format!("needs more than {MAX_PHYSICS_STEPS} physics steps; raise episode.physics_dt"),
+                format!(
+                    "needs more than {MAX_PHYSICS_STEPS} physics steps; raise episode.physics_dt"
+                ),
             ));
         }
         Ok(())
@@ -295,7 +310,10 @@ impl Config {
             in_range(&format!("{field}[{i}][0]"), p[0], r, self.area.width - r)?;
             in_range(&format!("{field}[{i}][1]"), p[1], r, self.area.height - r)?;
             if let Some(j) = self.area.obstacles.iter().position(|o| o.distance(*p) < r) {
-                return Err(Error::config(format!("{field}[{i}]"), format!("overlaps area.obstacles[{j}]")));
+                return Err(Error::config(
+                    format!("{field}[{i}]"),
+                    format!("overlaps area.obstacles[{j}]"),
+                ));
             }
         }
         Ok(())

@@ -65,7 +65,10 @@ impl CoverageGrid {
     fn cell_centre(&self, ix: usize, iy: usize) -> [f64; 2] {
         let x0 = ix as f64 * self.cell;
         let y0 = iy as f64 * self.cell;
-        [(x0 + (x0 + self.cell).min(self.width)) / 2.0, (y0 + (y0 + self.cell).min(self.height)) / 2.0]
+        [
+            (x0 + (x0 + self.cell).min(self.width)) / 2.0,
+            (y0 + (y0 + self.cell).min(self.height)) / 2.0,
+        ]
     }
 
     /// Whether an agent centred at `p` senses cell (ix, iy).
@@ -82,8 +85,10 @@ impl CoverageGrid {
     /// it is sensed from `p` but was not from the same agent's previous position `prev`.
     pub fn observe(&mut self, p: [f64; 2], prev: Option<[f64; 2]>) {
         let r = self.sensor_radius;
-        let (ix0, ix1) = (self.cell_index(p[0] - r, self.cells_x), self.cell_index(p[0] + r, self.cells_x));
-        let (iy0, iy1) = (self.cell_index(p[1] - r, self.cells_y), self.cell_index(p[1] + r, self.cells_y));
+        let (ix0, ix1) =
+            (self.cell_index(p[0] - r, self.cells_x), self.cell_index(p[0] + r, self.cells_x));
+        let (iy0, iy1) =
+            (self.cell_index(p[1] - r, self.cells_y), self.cell_index(p[1] + r, self.cells_y));
         for ix in ix0..=ix1 {
             for iy in iy0..=iy1 {
                 let i = ix * self.cells_y + iy;

@@ -28,6 +28,13 @@ fn stream(seed: u64, id: u64) -> ChaCha8Rng {
     rng
 }
 
+/// Euclidean distance; plain sqrt, since hypot's overflow care costs 4× here for nothing.
+#[inline]
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
+    (dx * dx + dy * dy).sqrt()
+}
+
 /// A validated config with everything that does not change between episodes precomputed.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -92,7 +99,10 @@ impl Scenario {
         let margin = START_CLEARANCE.max(r);
         let (w, h) = (cfg.area.width, cfg.area.height);
         if w <= 2.0 * margin || h <= 2.0 * margin {
-            return Err(Error::config("area", format!("too small to keep agents {margin} m from the walls")));
+            return Err(Error::config(
+                "area",
+                format!("too small to keep agents {margin} m from the walls"),
+            ));
         }
         let mut rng = stream(seed, STREAM_STARTS);
         let mut starts: Vec<[f64; 2]> = Vec::with_capacity(cfg.agents.count);
@@ -169,7 +179,7 @@ impl Run<'_> {
         let g = &mut self.generators;
         for i in 0..g.interior {
             let (gx, gy) = (g.xs[i], g.ys[i]);
-            let total: f64 = self.positions.iter().map(|p| (p[0] - gx).hypot(p[1] - gy)).sum();
+            let total: f64 = self.positions.iter().map(|p| distance(*p, [gx, gy])).sum();
             let inputs = [
                 total / n / diagonal,
                 g.weights[i] / WEIGHT_LIMIT,
@@ -199,7 +209,7 @@ impl Run<'_> {
             }
             v[0] += a.noise * (2.0 * self.noise.random::<f64>() - 1.0);
             v[1] += a.noise * (2.0 * self.noise.random::<f64>() - 1.0);
-            let speed = v[0].hypot(v[1]);
+            let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
             if speed > a.max_speed {
                 v[0] *= a.max_speed / speed;
                 v[1] *= a.max_speed / speed;
@@ -212,7 +222,7 @@ impl Run<'_> {
         self.swarm.positions(&mut self.positions);
         for (p, q) in self.positions.iter().zip(&self.previous) {
             self.grid.observe(*p, Some(*q));
-            self.distance_flown += (p[0] - q[0]).hypot(p[1] - q[1]);
+            self.distance_flown += distance(*p, *q);
         }
         self.previous.copy_from_slice(&self.positions);
     }

@@ -26,7 +26,9 @@ impl Error {
 /// Rejects NaN and infinities in an input array, naming the argument and the index.
 pub fn check_finite(name: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
-        Some(i) => Err(Error::input(name, format!("element {i} is {} (must be finite)", values[i]))),
+        Some(i) => {
+            Err(Error::input(name, format!("element {i} is {} (must be finite)", values[i])))
+        }
         None => Ok(()),
     }
 }

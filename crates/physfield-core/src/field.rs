@@ -3,7 +3,10 @@
 //! Generators are kept as structure-of-arrays so the kernel streams three contiguous
 //! slices. Interior generators come first, then the fixed border ring.
 
+use rayon::prelude::*;
+
 use crate::config::Config;
+use crate::error::{check_finite, Error, Result};
 
 /// Policy weights are bounded to ±this value (paper Section III-C).
 pub const WEIGHT_LIMIT: f64 = 100.0;
@@ -72,6 +75,31 @@ impl Generators {
     }
 }
 
+/// F at every agent (flat N × 2) from generators (flat G × 2) of the given weights (G),
+/// checked: shapes agree and every value is finite. Flat x, y pairs in, flat pairs out.
+pub fn force_at(agents: &[f64], generators: &[f64], weights: &[f64], k: f64) -> Result<Vec<f64>> {
+    if generators.len() != 2 * weights.len() {
+        return Err(Error::input(
+            "weights",
+            format!(
+                "has {} values but there are {} generators",
+                weights.len(),
+                generators.len() / 2
+            ),
+        ));
+    }
+    check_finite("agents", agents)?;
+    check_finite("generators", generators)?;
+    check_finite("weights", weights)?;
+    if !k.is_finite() {
+        return Err(Error::input("k", format!("must be finite, got {k}")));
+    }
+    let xs: Vec<f64> = generators.iter().step_by(2).copied().collect();
+    let ys: Vec<f64> = generators.iter().skip(1).step_by(2).copied().collect();
+    // Each agent's sum is independent, so splitting agents over threads changes nothing.
+    Ok(agents.par_chunks(2).flat_map_iter(|p| force([p[0], p[1]], &xs, &ys, weights, k)).collect())
+}
+
 /// Potential of one generator of weight `w` at squared distance `d2` (SPEC eq. 1).
 pub fn potential(d2: f64, w: f64, k: f64) -> f64 {
     k * w / (d2 + 1.0)
@@ -83,15 +111,15 @@ const LANES: usize = 8;
 
 /// F(p) = Σ 2·k·w·(p − g) / (|p − g|² + 1)² over the given generators.
 ///
-/// Dispatches at run time to an AVX2 build of the same loop when the CPU has it. FMA is
-/// deliberately not enabled: fused and unfused results differ in the last bit, and the
-/// same seed must give the same episode on every x86-64 machine.
+/// Dispatches at run time to an AVX2 + FMA build of the same loop when the CPU has both;
+/// every path rounds identically, so the same seed gives the same episode on every machine.
 pub fn force(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
     assert!(xs.len() == ys.len() && ys.len() == ws.len(), "generator arrays differ in length");
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA, checked just above.
             return unsafe { force_avx2(p, xs, ys, ws, k) };
         }
     }
@@ -99,42 +127,71 @@ pub fn force(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn force_avx2(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
-    force_lanes(p, xs, ys, ws, k)
+    use std::arch::x86_64::*;
+    // Lanes 0–3 in `[0]`, 4–7 in `[1]`: the same per-lane operations, in the same order,
+    // as `accumulate`, so the portable build gives the same bits.
+    let px = _mm256_set1_pd(p[0]);
+    let py = _mm256_set1_pd(p[1]);
+    let one = _mm256_set1_pd(1.0);
+    let mut fx = [_mm256_setzero_pd(); 2];
+    let mut fy = [_mm256_setzero_pd(); 2];
+    let full = xs.len() / LANES * LANES;
+    for i in (0..full).step_by(LANES) {
+        for half in 0..2 {
+            let at = i + 4 * half;
+            // SAFETY: at + 3 < full <= the length of all three slices.
+            let (x, y, w) = unsafe {
+                (
+                    _mm256_loadu_pd(xs.as_ptr().add(at)),
+                    _mm256_loadu_pd(ys.as_ptr().add(at)),
+                    _mm256_loadu_pd(ws.as_ptr().add(at)),
+                )
+            };
+            let dx = _mm256_sub_pd(px, x);
+            let dy = _mm256_sub_pd(py, y);
+            let q = _mm256_fmadd_pd(dx, dx, _mm256_fmadd_pd(dy, dy, one));
+            let s = _mm256_div_pd(w, _mm256_mul_pd(q, q));
+            fx[half] = _mm256_fmadd_pd(s, dx, fx[half]);
+            fy[half] = _mm256_fmadd_pd(s, dy, fy[half]);
+        }
+    }
+    let mut lx = [0.0f64; LANES];
+    let mut ly = [0.0f64; LANES];
+    // SAFETY: each array holds exactly two 4-lane vectors.
+    unsafe {
+        _mm256_storeu_pd(lx.as_mut_ptr(), fx[0]);
+        _mm256_storeu_pd(lx.as_mut_ptr().add(4), fx[1]);
+        _mm256_storeu_pd(ly.as_mut_ptr(), fy[0]);
+        _mm256_storeu_pd(ly.as_mut_ptr().add(4), fy[1]);
+    }
+    for i in full..xs.len() {
+        accumulate(p, xs[i], ys[i], ws[i], &mut lx[i - full], &mut ly[i - full]);
+    }
+    [2.0 * k * lane_sum(&lx), 2.0 * k * lane_sum(&ly)]
 }
 
 fn force_portable(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
-    force_lanes(p, xs, ys, ws, k)
-}
-
-#[inline(always)]
-fn force_lanes(p: [f64; 2], xs: &[f64], ys: &[f64], ws: &[f64], k: f64) -> [f64; 2] {
     let mut fx = [0.0f64; LANES];
     let mut fy = [0.0f64; LANES];
-    let full = xs.len() / LANES * LANES;
-    let (xc, yc, wc) =
-        (xs[..full].chunks_exact(LANES), ys[..full].chunks_exact(LANES), ws[..full].chunks_exact(LANES));
-    for ((x, y), w) in xc.zip(yc).zip(wc) {
-        for l in 0..LANES {
-            let dx = p[0] - x[l];
-            let dy = p[1] - y[l];
-            let q = dx * dx + dy * dy + 1.0;
-            let s = w[l] / (q * q);
-            fx[l] += s * dx;
-            fy[l] += s * dy;
-        }
-    }
-    for i in full..xs.len() {
-        let l = i - full;
-        let dx = p[0] - xs[i];
-        let dy = p[1] - ys[i];
-        let q = dx * dx + dy * dy + 1.0;
-        let s = ws[i] / (q * q);
-        fx[l] += s * dx;
-        fy[l] += s * dy;
+    for (i, ((&x, &y), &w)) in xs.iter().zip(ys).zip(ws).enumerate() {
+        accumulate(p, x, y, w, &mut fx[i % LANES], &mut fy[i % LANES]);
     }
     [2.0 * k * lane_sum(&fx), 2.0 * k * lane_sum(&fy)]
+}
+
+/// One generator's term, added to one lane. `mul_add` is a correctly rounded fused
+/// multiply-add on every platform (in hardware or software), so fusing costs no
+/// reproducibility and saves a third of the kernel's floating-point operations.
+#[inline(always)]
+fn accumulate(p: [f64; 2], x: f64, y: f64, w: f64, fx: &mut f64, fy: &mut f64) {
+    let dx = p[0] - x;
+    let dy = p[1] - y;
+    let q = dx.mul_add(dx, dy.mul_add(dy, 1.0));
+    let s = w / (q * q);
+    *fx = s.mul_add(dx, *fx);
+    *fy = s.mul_add(dy, *fy);
 }
 
 /// Pairwise sum of the lanes, in a fixed order.
@@ -193,6 +250,28 @@ mod tests {
         let b = force_portable([1.5, -2.5], &xs, &ys, &ws, 1.0);
         assert_eq!(a[0].to_bits(), b[0].to_bits());
         assert_eq!(a[1].to_bits(), b[1].to_bits());
+    }
+
+    #[test]
+    fn kernel_equals_naive_sum_of_terms() {
+        let g = Generators::layout(&Config::default());
+        let mut ws = g.weights.clone();
+        for (i, w) in ws.iter_mut().enumerate().take(g.interior) {
+            *w = ((i * 7919) % 201) as f64 - 100.0;
+        }
+        for p in [[0.1, 0.1], [7.3, 11.1], [19.9, 3.0]] {
+            let mut naive = [0.0, 0.0];
+            for ((x, y), w) in g.xs.iter().zip(&g.ys).zip(&ws) {
+                let (dx, dy) = (p[0] - x, p[1] - y);
+                let q = dx * dx + dy * dy + 1.0;
+                naive[0] += 2.0 * w * dx / (q * q);
+                naive[1] += 2.0 * w * dy / (q * q);
+            }
+            let f = force(p, &g.xs, &g.ys, &ws, 1.0);
+            let scale = naive[0].abs() + naive[1].abs();
+            assert!((f[0] - naive[0]).abs() < 1e-12 * scale, "{f:?} {naive:?}");
+            assert!((f[1] - naive[1]).abs() < 1e-12 * scale, "{f:?} {naive:?}");
+        }
     }
 
     #[test]

@@ -44,7 +44,10 @@ impl Policy {
         if genome.len() != expected {
             return Err(Error::input(
                 "genome",
-                format!("has {} genes, the network {INPUTS} → {hidden:?} → 1 needs {expected}", genome.len()),
+                format!(
+                    "has {} genes, the network {INPUTS} → {hidden:?} → 1 needs {expected}",
+                    genome.len()
+                ),
             ));
         }
         check_finite("genome", genome)?;
@@ -74,16 +77,28 @@ impl Policy {
         let (cur, next) = scratch.split_at_mut(self.widest);
         cur[..INPUTS].copy_from_slice(x);
         for layer in &self.layers {
-            for j in 0..layer.outputs {
-                let mut acc = layer.b[j];
-                for i in 0..layer.inputs {
-                    acc += cur[i] * layer.w[i * layer.outputs + j];
-                }
-                next[j] = sigmoid(acc);
+            for (j, out) in next[..layer.outputs].iter_mut().enumerate() {
+                let weights = layer.w[j..].iter().step_by(layer.outputs);
+                let acc =
+                    cur[..layer.inputs].iter().zip(weights).fold(layer.b[j], |a, (x, w)| a + x * w);
+                *out = sigmoid(acc);
             }
             cur[..layer.outputs].copy_from_slice(&next[..layer.outputs]);
         }
         cur[0]
+    }
+
+    /// New weights for many input rows (flat M × 4), checked for finite inputs.
+    pub fn new_weights(&self, inputs: &[f64]) -> Result<Vec<f64>> {
+        if inputs.len() % INPUTS != 0 {
+            return Err(Error::input("inputs", format!("must have {INPUTS} columns")));
+        }
+        check_finite("inputs", inputs)?;
+        let mut scratch = self.scratch();
+        Ok(inputs
+            .chunks_exact(INPUTS)
+            .map(|x| self.new_weight(&[x[0], x[1], x[2], x[3]], &mut scratch))
+            .collect())
     }
 
     /// The new generator weight, −100 + 200·σ(o), always within ±100.
@@ -112,8 +127,9 @@ mod tests {
         let b1 = &genome[12..15];
         let w2 = &genome[15..18];
         let b2 = genome[18];
-        let h: Vec<f64> =
-            (0..3).map(|j| sigmoid((0..4).map(|i| x[i] * w1[i * 3 + j]).sum::<f64>() + b1[j])).collect();
+        let h: Vec<f64> = (0..3)
+            .map(|j| sigmoid((0..4).map(|i| x[i] * w1[i * 3 + j]).sum::<f64>() + b1[j]))
+            .collect();
         let o = sigmoid((0..3).map(|j| h[j] * w2[j]).sum::<f64>() + b2);
         let got = p.new_weight(&x, &mut p.scratch());
         assert!((got - (-100.0 + 200.0 * o)).abs() < 1e-12);
@@ -129,7 +145,10 @@ mod tests {
 
     #[test]
     fn wrong_length_or_nan_genome_is_rejected() {
-        assert!(Policy::from_genome(&[3], &[0.0; 18]).unwrap_err().to_string().contains("needs 19"));
+        assert!(Policy::from_genome(&[3], &[0.0; 18])
+            .unwrap_err()
+            .to_string()
+            .contains("needs 19"));
         let mut g = vec![0.0; 19];
         g[4] = f64::NAN;
         assert!(Policy::from_genome(&[3], &g).unwrap_err().to_string().contains("element 4"));

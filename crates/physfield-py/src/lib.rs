@@ -1,1 +1,191 @@
+//! `physfield._core`: the Python face of `physfield-core`. It only translates: arrays in
+//! and out, the config as JSON, core errors to Python exceptions, and the GIL released
+//! around every call that simulates.
 
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
+use physfield_core as core;
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+create_exception!(_core, PhysFieldError, PyValueError, "Base class of PhysField errors.");
+create_exception!(_core, ConfigError, PhysFieldError, "A config value is unknown or out of range.");
+create_exception!(_core, InputError, PhysFieldError, "An argument has a wrong shape or value.");
+
+/// The one conversion from core errors, so every call site raises the same way.
+fn py_err(e: core::Error) -> PyErr {
+    match e {
+        core::Error::Config { .. } => ConfigError::new_err(e.to_string()),
+        core::Error::Input { .. } => InputError::new_err(e.to_string()),
+    }
+}
+
+/// Runs heavy core work with the GIL released.
+fn detached<T: Send>(py: Python<'_>, work: impl FnOnce() -> core::Result<T> + Send) -> PyResult<T> {
+    py.detach(work).map_err(py_err)
+}
+
+fn scenario(config_json: &str) -> PyResult<core::Scenario> {
+    core::Config::from_json(config_json).and_then(core::Scenario::new).map_err(py_err)
+}
+
+/// A C-contiguous view of an array argument, or an error naming it.
+fn contiguous<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
+    name: &str,
+    a: &'a PyReadonlyArray<'_, T, D>,
+) -> PyResult<&'a [T]> {
+    a.as_slice().map_err(|_| InputError::new_err(format!("{name}: must be a C-contiguous array")))
+}
+
+use numpy::PyReadonlyArray;
+
+fn check_columns(name: &str, shape: &[usize], columns: usize) -> PyResult<()> {
+    if shape[1] != columns {
+        return Err(InputError::new_err(format!(
+            "{name}: must have shape (n, {columns}), got {shape:?}"
+        )));
+    }
+    Ok(())
+}
+
+/// Validates a config given as JSON; raises ConfigError naming the key.
+#[pyfunction]
+fn validate_config(config_json: &str) -> PyResult<()> {
+    core::Config::from_json(config_json).map(|_| ()).map_err(py_err)
+}
+
+/// Number of genes of the config's network.
+#[pyfunction]
+fn genome_size(config_json: &str) -> PyResult<usize> {
+    Ok(scenario(config_json)?.config.genome_size())
+}
+
+/// F(p) at each agent: (N, 2), (G, 2), (G,) -> (N, 2).
+#[pyfunction]
+#[pyo3(signature = (agents, generators, weights, k=1.0))]
+fn field_force<'py>(
+    py: Python<'py>,
+    agents: PyReadonlyArray2<'py, f64>,
+    generators: PyReadonlyArray2<'py, f64>,
+    weights: PyReadonlyArray1<'py, f64>,
+    k: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    check_columns("agents", agents.shape(), 2)?;
+    check_columns("generators", generators.shape(), 2)?;
+    let n = agents.shape()[0];
+    let (a, g, w) = (
+        contiguous("agents", &agents)?,
+        contiguous("generators", &generators)?,
+        contiguous("weights", &weights)?,
+    );
+    let out = detached(py, || core::field::force_at(a, g, w, k))?;
+    out.into_pyarray(py).reshape([n, 2])
+}
+
+/// New generator weights of a genome's network: (D,), (M, 4) -> (M,).
+#[pyfunction]
+fn policy_forward<'py>(
+    py: Python<'py>,
+    config_json: &str,
+    genome: PyReadonlyArray1<'py, f64>,
+    inputs: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    check_columns("inputs", inputs.shape(), core::policy::INPUTS)?;
+    let scn = scenario(config_json)?;
+    let policy = scn.policy(contiguous("genome", &genome)?).map_err(py_err)?;
+    let x = contiguous("inputs", &inputs)?;
+    Ok(detached(py, || policy.new_weights(x))?.into_pyarray(py))
+}
+
+/// One recorded episode, as a dict of NumPy arrays and numbers.
+#[pyfunction]
+#[pyo3(signature = (config_json, genome, seed))]
+fn simulate<'py>(
+    py: Python<'py>,
+    config_json: &str,
+    genome: Option<PyReadonlyArray1<'py, f64>>,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let scn = scenario(config_json)?;
+    let policy = match &genome {
+        Some(g) => Some(scn.policy(contiguous("genome", g)?).map_err(py_err)?),
+        None => None,
+    };
+    let ep = detached(py, || core::run_episode(&scn, policy.as_ref(), seed, true))?;
+    let rec = ep.recording.expect("a recorded episode has a recording");
+    let agents = scn.config.agents.count;
+    let (cx, cy) = scn.cells();
+    let generators: Vec<f64> = scn.generator_positions().into_iter().flatten().collect();
+    let g = generators.len() / 2;
+    let d = PyDict::new(py);
+    d.set_item("coverage_m2", ep.coverage_m2)?;
+    d.set_item("coverage_fraction", ep.coverage_fraction)?;
+    d.set_item("distance_flown", ep.distance_flown)?;
+    d.set_item("agent_wall", ep.contacts.agent_wall)?;
+    d.set_item("agent_obstacle", ep.contacts.agent_obstacle)?;
+    d.set_item("agent_agent", ep.contacts.agent_agent)?;
+    let t = rec.times.len();
+    let rows = rec.field_times.len();
+    d.set_item("times", rec.times.into_pyarray(py))?;
+    d.set_item("coverage_curve", rec.coverage_curve.into_pyarray(py))?;
+    d.set_item("trajectory", rec.trajectory.into_pyarray(py).reshape([t, agents, 2])?)?;
+    d.set_item("field_times", rec.field_times.into_pyarray(py))?;
+    d.set_item("field_weights", rec.field_weights.into_pyarray(py).reshape([rows, g])?)?;
+    d.set_item("generators", generators.into_pyarray(py).reshape([g, 2])?)?;
+    d.set_item("visits", ep.visits.into_pyarray(py).reshape([cx, cy])?)?;
+    d.set_item("coverable", scn.coverable_mask().into_pyarray(py).reshape([cx, cy])?)?;
+    Ok(d)
+}
+
+/// Coverage m² of every genome on every seed: (P, D) or None (static field), (E,) -> (P, E).
+/// `threads` runs on a pool of that size instead of the global one (all cores).
+#[pyfunction]
+#[pyo3(signature = (config_json, genomes, seeds, threads=None))]
+fn evaluate<'py>(
+    py: Python<'py>,
+    config_json: &str,
+    genomes: Option<PyReadonlyArray2<'py, f64>>,
+    seeds: PyReadonlyArray1<'py, u64>,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let scn = scenario(config_json)?;
+    let policies = match &genomes {
+        Some(g) => {
+            check_columns("genomes", g.shape(), scn.config.genome_size())?;
+            core::policies(&scn, contiguous("genomes", g)?, g.shape()[0]).map_err(py_err)?
+        }
+        None => vec![None],
+    };
+    let s = contiguous("seeds", &seeds)?;
+    let run = || core::evaluate(&scn, &policies, s);
+    let out = match threads {
+        None => detached(py, run)?,
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n.max(1))
+                .build()
+                .map_err(|e| InputError::new_err(format!("threads: {e}")))?;
+            detached(py, || pool.install(run))?
+        }
+    };
+    out.into_pyarray(py).reshape([policies.len(), s.len()])
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("PhysFieldError", py.get_type::<PhysFieldError>())?;
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add_function(wrap_pyfunction!(validate_config, m)?)?;
+    m.add_function(wrap_pyfunction!(genome_size, m)?)?;
+    m.add_function(wrap_pyfunction!(field_force, m)?)?;
+    m.add_function(wrap_pyfunction!(policy_forward, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluate, m)?)?;
+    Ok(())
+}

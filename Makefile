@@ -1,0 +1,47 @@
+# PhysField developer commands. Every target builds what it needs from nothing:
+# a local .venv with the Python dependencies, and the Rust extension (release build).
+
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+export VIRTUAL_ENV := $(abspath $(VENV))
+export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
+
+.PHONY: build demo test lint fmt bench clean
+
+$(VENV)/.deps: pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet "maturin>=1.9,<2" numpy "pydantic>=2.6" "tomli-w>=1.0" "click>=8.1" \
+		"pytest>=8" "hypothesis>=6.100" "ruff>=0.6" "mypy>=1.10"
+	touch $@
+
+# Builds the Rust extension in release mode and installs physfield into .venv.
+build: $(VENV)/.deps
+	maturin develop --release --quiet
+
+demo: build
+	physfield simulate --preset paper --random --seed 0 --out runs/demo-episode
+
+lint: $(VENV)/.deps
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	ruff check .
+	ruff format --check .
+
+test: build lint
+	cargo test -p physfield-core
+	python -m mypy.stubtest physfield._core
+	pytest -q
+
+bench: build
+	cargo bench -p physfield-core --bench core
+	python -m physfield.bench
+
+fmt:
+	cargo fmt --all
+	ruff format .
+	ruff check --fix .
+
+clean:
+	rm -rf $(VENV) target

@@ -1,0 +1,76 @@
+"""``python -m physfield.bench``: the core's speed figures, measured from Python.
+
+Prints medians of repeated runs: the field kernel per agent–generator pair (one thread),
+one ``paper`` episode on one core and its real-time factor, and ``evaluate`` throughput
+on one core versus all cores.
+"""
+
+from __future__ import annotations
+
+import os
+
+# One thread for the global pool, so the kernel figure is per core; evaluate() below
+# builds its own pools. Must be set before the extension first uses rayon.
+os.environ.setdefault("RAYON_NUM_THREADS", "1")
+
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+import physfield as pf
+
+
+def median_seconds(fn: Callable[[], object], repeats: int) -> float:
+    """Median wall time of ``repeats`` calls, after one warm-up call."""
+    fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def main() -> None:
+    cfg = pf.Config.preset("paper")
+    rng = np.random.default_rng(0)
+    ep = pf.simulate(cfg, None, seed=0)
+    border = np.array(
+        [
+            (x, y)
+            for x in np.arange(-0.5, 21.0)
+            for y in np.arange(-0.5, 21.0)
+            if x < 0 or y < 0 or x > 20 or y > 20
+        ]
+    )
+    generators = np.vstack([ep.generators, border])
+    weights = rng.uniform(-100, 100, len(generators))
+    agents = rng.uniform(0, 20, (2000, 2))
+    t_kernel = median_seconds(lambda: pf.field_force(agents, generators, weights), 15)
+    ns_per_pair = t_kernel / (len(agents) * len(generators)) * 1e9
+    print(f"kernel: {ns_per_pair:.2f} ns per agent-generator pair (one thread)")
+
+    genome = rng.standard_normal((1, pf.genome_size(cfg)))
+    t_episode = median_seconds(lambda: pf.evaluate(cfg, genome, [1], threads=1), 9)
+    print(
+        f"episode (paper, 120 s): {t_episode * 1e3:.1f} ms on one core, "
+        f"{cfg.episode.duration / t_episode:,.0f}x real time"
+    )
+
+    short = pf.Config.preset("paper-30s")
+    population = rng.standard_normal((16, pf.genome_size(short)))
+    seeds = [1, 2]
+    episodes = len(population) * len(seeds)
+    cores = os.cpu_count() or 1
+    t_one = median_seconds(lambda: pf.evaluate(short, population, seeds, threads=1), 5)
+    t_all = median_seconds(lambda: pf.evaluate(short, population, seeds, threads=cores), 5)
+    print(
+        f"evaluate ({episodes} x 30 s episodes): {episodes / t_one:.1f} episodes/s on 1 core, "
+        f"{episodes / t_all:.1f} on {cores} cores, speed-up {t_one / t_all:.2f}x"
+    )
+
+
+if __name__ == "__main__":
+    main()

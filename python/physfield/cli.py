@@ -1,0 +1,166 @@
+"""The ``physfield`` command line (SPEC section 6): one verb per job."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from physfield.config import Config, presets
+from physfield.errors import PhysFieldError
+from physfield.simulation import genome_size, simulate
+
+__all__ = ["main"]
+
+
+def _parse_sets(values: tuple[str, ...]) -> dict[str, object]:
+    import tomllib
+
+    overrides: dict[str, object] = {}
+    for item in values:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise click.BadParameter(f"{item!r}: expected section.key=value", param_hint="--set")
+        try:
+            overrides[key.strip()] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            overrides[key.strip()] = raw
+    return overrides
+
+
+def load_config(preset: str | None, config: Path | None, sets: tuple[str, ...]) -> Config:
+    """The config from ``--preset`` or ``--config``, then each ``--set`` applied."""
+    if preset and config:
+        raise click.UsageError("give --preset or --config, not both")
+    cfg = Config.from_toml(config) if config else Config.preset(preset or "paper")
+    return cfg.with_overrides(_parse_sets(sets)) if sets else cfg
+
+
+def load_genome(path: Path) -> np.ndarray:
+    """A genome from a ``.npy`` array or an ``.npz`` holding a ``genome`` array."""
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as err:
+        raise click.BadParameter(f"{path}: cannot read ({err})", param_hint="--genome") from None
+    if isinstance(data, np.lib.npyio.NpzFile):
+        with data:
+            if "genome" not in data.files:
+                raise click.BadParameter(f"{path}: has no 'genome' array", param_hint="--genome")
+            return np.asarray(data["genome"], dtype=np.float64)
+    return np.asarray(data, dtype=np.float64)
+
+
+config_options = [
+    click.option(
+        "--preset",
+        type=click.Choice(presets()),
+        default=None,
+        help="Built-in config (default: paper).",
+    ),
+    click.option(
+        "--config",
+        "config_file",
+        type=click.Path(exists=True, dir_okay=False, path_type=Path),
+        help="TOML config file instead of a preset.",
+    ),
+    click.option(
+        "--set",
+        "sets",
+        multiple=True,
+        metavar="SECTION.KEY=VALUE",
+        help="Override one config value, e.g. --set agents.count=8 (repeatable).",
+    ),
+]
+
+
+def with_config_options(f):  # type: ignore[no-untyped-def]
+    for option in reversed(config_options):
+        f = option(f)
+    return f
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def cli() -> None:
+    """PhysField: multi-agent area coverage with dynamic global potential fields."""
+
+
+@cli.command("simulate")
+@with_config_options
+@click.option(
+    "--genome",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    help="Genome file (.npy, or .npz with a 'genome' array, e.g. a run's best.npz).",
+)
+@click.option(
+    "--random",
+    "random_genome",
+    is_flag=True,
+    help="Use a random genome, genes ~ N(0, 1) drawn from the seed.",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(0, 2**64 - 1),
+    default=0,
+    show_default=True,
+    help="Episode seed: initial weights, start positions, noise.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("runs/episode"),
+    show_default=True,
+    help="Directory for episode.npz.",
+)
+def simulate_cmd(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path | None,
+    random_genome: bool,
+    seed: int,
+    out: Path,
+) -> None:
+    """Run one episode and save it as OUT/episode.npz.
+
+    Without --genome or --random the field is static: the random initial weights are
+    never updated.
+    """
+    if genome and random_genome:
+        raise click.UsageError("give --genome or --random, not both")
+    cfg = load_config(preset, config_file, sets)
+    genes = None
+    if genome:
+        genes = load_genome(genome)
+    elif random_genome:
+        genes = np.random.default_rng(seed).standard_normal(genome_size(cfg))
+    ep = simulate(cfg, genes, seed)
+    path = ep.save(out / "episode.npz")
+    kind = "static field" if genes is None else ("random genome" if random_genome else "genome")
+    click.echo(
+        f"coverage {ep.coverage_m2:.1f} m² ({100 * ep.coverage_fraction:.1f}%) in "
+        f"{cfg.episode.duration:g} s, {kind}, seed {seed}"
+    )
+    click.echo(f"simulated {ep.realtime_factor:,.0f}× faster than real time")
+    click.echo(f"wrote {path}")
+
+
+def main() -> None:
+    """Entry point: runs the CLI, turning PhysField errors into one-line messages."""
+    try:
+        cli(standalone_mode=False)
+    except click.exceptions.Abort:
+        raise SystemExit(130) from None
+    except click.ClickException as err:
+        err.show()
+        raise SystemExit(err.exit_code) from None
+    except PhysFieldError as err:
+        click.echo(f"error: {err}", err=True)
+        raise SystemExit(2) from None
+    except OSError as err:
+        click.echo(f"error: {err}", err=True)
+        raise SystemExit(1) from None
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,188 @@
+"""Typed, validated configuration (SPEC sections 1-3), presets shipped as TOML files.
+
+Pydantic checks types and rejects unknown keys; the value ranges live in one place, the
+Rust core, which every ``Config`` is checked against on construction.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from physfield import _core
+from physfield.errors import ConfigError
+
+__all__ = [
+    "AgentsConfig",
+    "AreaConfig",
+    "BoxObstacle",
+    "CircleObstacle",
+    "Config",
+    "CoverageConfig",
+    "EpisodeConfig",
+    "FieldConfig",
+    "PolicyConfig",
+    "presets",
+]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+class BoxObstacle(_Section):
+    """An axis-aligned box: centre and full size, metres."""
+
+    kind: Literal["box"] = "box"
+    center: tuple[float, float]
+    size: tuple[float, float]
+
+
+class CircleObstacle(_Section):
+    """A circle: centre and radius, metres."""
+
+    kind: Literal["circle"] = "circle"
+    center: tuple[float, float]
+    radius: float
+
+
+Obstacle = Annotated[BoxObstacle | CircleObstacle, Field(discriminator="kind")]
+
+
+class AreaConfig(_Section):
+    """The rectangular search area, origin at its lower-left corner."""
+
+    width: float = 20.0
+    height: float = 20.0
+    obstacles: list[Obstacle] = Field(default_factory=list)
+
+
+class FieldConfig(_Section):
+    """The generator grid and the potential k·w/(d²+1)."""
+
+    generator_spacing: float = 1.0
+    border_weight: float = 300.0
+    k: float = 1.0
+
+
+class AgentsConfig(_Section):
+    """The team: bodies, the velocity command and its tracking."""
+
+    count: int = 5
+    radius: float = 0.25
+    mass: float = 1.0
+    velocity_scale: float = 0.02
+    repulsion_radius: float = 2.0
+    repulsion_gain: float = 1.0
+    noise: float = 0.5
+    max_speed: float = 1.0
+    velocity_tau: float = 0.3
+    max_accel: float = 3.0
+    start_positions: list[tuple[float, float]] | None = None
+
+
+class PolicyConfig(_Section):
+    """The network 4 → hidden… → 1 and how often it reshapes the field."""
+
+    hidden: list[int] = Field(default_factory=lambda: [3])
+    field_update_interval: float = 2.0
+
+
+class CoverageConfig(_Section):
+    """The coverage grid; sensor_radius 0 means the cell under the agent centre."""
+
+    cell: float = 1.0
+    sensor_radius: float = 0.0
+
+
+class EpisodeConfig(_Section):
+    """Episode length and time steps, seconds."""
+
+    duration: float = 120.0
+    physics_dt: float = 1.0 / 60.0
+    control_interval: float = 0.1
+
+
+def _describe(err: ValidationError) -> str:
+    first = err.errors()[0]
+    path = ".".join(str(p) for p in first["loc"])
+    if first["type"] == "extra_forbidden":
+        return f"config {path}: unknown key"
+    return f"config {path}: {first['msg']}"
+
+
+def presets() -> list[str]:
+    """Names of the presets shipped with the package."""
+    files = resources.files("physfield").joinpath("presets").iterdir()
+    return sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml"))
+
+
+class Config(_Section):
+    """A whole simulation config. Build one with ``preset``, ``from_toml`` or ``from_dict``."""
+
+    area: AreaConfig = Field(default_factory=AreaConfig)
+    field: FieldConfig = Field(default_factory=FieldConfig)
+    agents: AgentsConfig = Field(default_factory=AgentsConfig)
+    policy: PolicyConfig = Field(default_factory=PolicyConfig)
+    coverage: CoverageConfig = Field(default_factory=CoverageConfig)
+    episode: EpisodeConfig = Field(default_factory=EpisodeConfig)
+
+    def model_post_init(self, context: Any, /) -> None:
+        self.validate_ranges()
+
+    def validate_ranges(self) -> None:
+        """Checks every value against its allowed range (raises ``ConfigError``)."""
+        _core.validate_config(self.core_json())
+
+    def core_json(self) -> str:
+        """The config as the Rust core reads it."""
+        return json.dumps(self.model_dump(mode="json"))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Config:
+        """Builds a config from nested dicts; unknown keys raise ``ConfigError``."""
+        try:
+            return cls.model_validate(data)
+        except ValidationError as err:
+            # A range error from the core comes wrapped; hand it on as it was raised.
+            original = err.errors()[0].get("ctx", {}).get("error")
+            if isinstance(original, ConfigError):
+                raise original from None
+            raise ConfigError(_describe(err)) from None
+
+    @classmethod
+    def preset(cls, name: str) -> Config:
+        """One of the shipped presets: ``paper`` or ``paper-30s``."""
+        if name not in presets():
+            raise ConfigError(f"preset {name!r}: unknown, choose one of {presets()}")
+        text = resources.files("physfield").joinpath("presets", f"{name}.toml").read_text()
+        return cls.from_dict(tomllib.loads(text))
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Config:
+        """Reads a TOML file; missing keys take their defaults."""
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"config file {path}: {err}") from None
+        return cls.from_dict(data)
+
+    def to_toml(self) -> str:
+        """The full config as TOML text (``from_toml`` reads it back unchanged)."""
+        return tomli_w.dumps(self.model_dump(mode="json", exclude_none=True))
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Config:
+        """A copy with dotted keys replaced, e.g. ``{"agents.count": 8}``."""
+        data = self.model_dump(mode="json")
+        for dotted, value in overrides.items():
+            section, _, key = dotted.partition(".")
+            if section not in data or not isinstance(data[section], dict) or not key:
+                raise ConfigError(f"config {dotted}: unknown key")
+            data[section][key] = value
+        return Config.from_dict(data)

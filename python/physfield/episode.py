@@ -1,0 +1,137 @@
+"""One recorded episode: NumPy arrays, and a lossless ``.npz`` file format."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from physfield.config import Config
+
+__all__ = ["Episode", "atomic_write"]
+
+_ARRAYS = (
+    "times",
+    "coverage_curve",
+    "trajectory",
+    "field_times",
+    "field_weights",
+    "generators",
+    "visits",
+    "coverable",
+)
+
+
+def atomic_write(path: Path, write: Any) -> None:
+    """Calls ``write(file)`` on a temporary file beside ``path``, then renames it into
+    place, so a failed run never leaves a half-written file or clobbers a good one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+@dataclass(frozen=True, eq=False)
+class Episode:
+    """The outcome and recording of one episode (SPEC section 5).
+
+    ``times``, ``coverage_curve`` and ``trajectory`` are sampled every control interval.
+    ``field_weights`` row 0 is the initial random field; each further row is one policy
+    update (the first at t = 0), at ``field_times``. ``visits`` counts, per cell, how
+    often a cell entered an agent's sensor footprint.
+    """
+
+    config: Config
+    seed: int
+    genome: np.ndarray | None
+    coverage_m2: float
+    coverage_fraction: float
+    times: np.ndarray
+    coverage_curve: np.ndarray
+    trajectory: np.ndarray
+    field_times: np.ndarray
+    field_weights: np.ndarray
+    generators: np.ndarray
+    visits: np.ndarray
+    coverable: np.ndarray
+    contacts: dict[str, int]
+    distance_flown: float
+    wall_seconds: float = field(default=float("nan"))
+
+    @property
+    def collisions(self) -> int:
+        """Contact starts of all kinds (agent–wall, agent–obstacle, agent–agent)."""
+        return sum(self.contacts.values())
+
+    @property
+    def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.config.episode.duration / self.wall_seconds
+
+    @classmethod
+    def from_core(
+        cls,
+        raw: dict[str, Any],
+        config: Config,
+        genome: np.ndarray | None,
+        seed: int,
+        wall_seconds: float,
+    ) -> Episode:
+        contacts = {k: int(raw[k]) for k in ("agent_wall", "agent_obstacle", "agent_agent")}
+        return cls(
+            config=config,
+            seed=seed,
+            genome=genome,
+            coverage_m2=float(raw["coverage_m2"]),
+            coverage_fraction=float(raw["coverage_fraction"]),
+            contacts=contacts,
+            distance_flown=float(raw["distance_flown"]),
+            wall_seconds=wall_seconds,
+            **{name: raw[name] for name in _ARRAYS},
+        )
+
+    def save(self, path: str | Path) -> Path:
+        """Writes every array, the config and the scalars to one ``.npz``, atomically."""
+        path = Path(path)
+        meta = {
+            "seed": self.seed,
+            "coverage_m2": self.coverage_m2,
+            "coverage_fraction": self.coverage_fraction,
+            "contacts": self.contacts,
+            "distance_flown": self.distance_flown,
+            "wall_seconds": self.wall_seconds,
+        }
+        arrays = {name: getattr(self, name) for name in _ARRAYS}
+        if self.genome is not None:
+            arrays["genome"] = self.genome
+        arrays["config_toml"] = np.array(self.config.to_toml())
+        arrays["meta_json"] = np.array(json.dumps(meta))
+        atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Episode:
+        """Reads a file written by ``save``."""
+        with np.load(Path(path), allow_pickle=False) as data:
+            meta = json.loads(str(data["meta_json"]))
+            config = Config.from_dict(tomllib.loads(str(data["config_toml"])))
+            genome = data["genome"] if "genome" in data.files else None
+            return cls(
+                config=config,
+                genome=genome,
+                **{name: data[name] for name in _ARRAYS},
+                **meta,
+            )

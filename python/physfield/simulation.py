@@ -1,0 +1,103 @@
+"""The simulation calls of SPEC section 5: thin, checked wrappers over the Rust core.
+
+Arguments are converted to contiguous float64 arrays here, so lists and other dtypes work;
+the core checks shapes against the config and rejects NaN, naming the argument.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from physfield import _core
+from physfield.config import Config
+from physfield.episode import Episode
+from physfield.errors import InputError
+
+__all__ = ["evaluate", "field_force", "genome_size", "policy_forward", "simulate"]
+
+ArrayLike = npt.ArrayLike
+
+
+def _floats(name: str, value: ArrayLike, ndim: int) -> np.ndarray:
+    try:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{name}: cannot be read as float64 numbers ({err})") from None
+    if array.ndim != ndim:
+        raise InputError(f"{name}: must be {ndim}-dimensional, got shape {array.shape}")
+    return array
+
+
+def _seeds(name: str, value: int | Sequence[int] | np.ndarray, ndim: int) -> np.ndarray:
+    array = np.asarray(value)
+    if array.dtype == object or not (array.size == 0 or np.issubdtype(array.dtype, np.integer)):
+        raise InputError(f"{name}: must be integers, got dtype {array.dtype}")
+    if array.ndim != ndim:
+        raise InputError(f"{name}: must be {ndim}-dimensional, got shape {array.shape}")
+    if array.size and (int(array.min()) < 0 or int(array.max()) >= 2**64):
+        raise InputError(f"{name}: must be in [0, 2**64 - 1]")
+    return np.ascontiguousarray(array, dtype=np.uint64).reshape(array.shape)
+
+
+def _config(cfg: Config) -> str:
+    if not isinstance(cfg, Config):
+        raise InputError(f"cfg: must be a physfield.Config, got {type(cfg).__name__}")
+    return cfg.core_json()
+
+
+def genome_size(cfg: Config) -> int:
+    """Number of genes of the config's network (19 for the default 4 → 3 → 1)."""
+    return _core.genome_size(_config(cfg))
+
+
+def field_force(
+    agents: ArrayLike, generators: ArrayLike, weights: ArrayLike, k: float = 1.0
+) -> np.ndarray:
+    """F(p) = Σ 2·k·w·(p − g)/(|p − g|² + 1)² at each agent: (N, 2), (G, 2), (G,) → (N, 2)."""
+    return _core.field_force(
+        _floats("agents", agents, 2),
+        _floats("generators", generators, 2),
+        _floats("weights", weights, 1),
+        float(k),
+    )
+
+
+def policy_forward(cfg: Config, genome: ArrayLike, inputs: ArrayLike) -> np.ndarray:
+    """New generator weights in [-100, 100] for input rows (M, 4), for one genome (D,)."""
+    return _core.policy_forward(
+        _config(cfg), _floats("genome", genome, 1), _floats("inputs", inputs, 2)
+    )
+
+
+def simulate(cfg: Config, genome: ArrayLike | None = None, seed: int = 0) -> Episode:
+    """Runs and records one episode. ``genome=None`` is the static field."""
+    config_json = _config(cfg)
+    genes = None if genome is None else _floats("genome", genome, 1)
+    seed_value = int(_seeds("seed", seed, 0))
+    started = time.perf_counter()
+    raw: dict[str, Any] = _core.simulate(config_json, genes, seed_value)
+    wall = time.perf_counter() - started
+    return Episode.from_core(raw, cfg, genes, seed_value, wall)
+
+
+def evaluate(
+    cfg: Config,
+    genomes: ArrayLike | None,
+    seeds: Sequence[int] | np.ndarray,
+    threads: int | None = None,
+) -> np.ndarray:
+    """Coverage m² of every genome (P, D) on every seed (E,) → (P, E), in parallel.
+
+    ``genomes=None`` evaluates the static field and returns shape (1, E). Episodes are
+    spread over all cores, or over ``threads`` threads; the result is the same either way.
+    """
+    config_json = _config(cfg)
+    genes = None if genomes is None else _floats("genomes", genomes, 2)
+    if threads is not None and (not isinstance(threads, int) or threads < 1):
+        raise InputError(f"threads: must be a positive integer, got {threads!r}")
+    return _core.evaluate(config_json, genes, _seeds("seeds", seeds, 1), threads)

@@ -1,0 +1,66 @@
+"""Property tests over many seeds and configs: physical sanity and coverage bookkeeping."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import physfield as pf
+
+OBSTACLES = [
+    [],
+    [{"kind": "box", "center": [10, 10], "size": [3, 5]}],
+    [
+        {"kind": "circle", "center": [6, 14], "radius": 2},
+        {"kind": "box", "center": [15, 5], "size": [4, 2]},
+    ],
+]
+
+
+@st.composite
+def configs(draw: st.DrawFn) -> pf.Config:
+    return pf.Config.preset("paper").with_overrides(
+        {
+            "episode.duration": draw(st.sampled_from([4.0, 8.0])),
+            "agents.count": draw(st.integers(1, 8)),
+            "agents.noise": draw(st.sampled_from([0.0, 0.5, 2.0])),
+            "agents.velocity_scale": draw(st.sampled_from([0.02, 0.2])),
+            "agents.max_speed": draw(st.sampled_from([1.0, 3.0])),
+            "area.obstacles": draw(st.sampled_from(OBSTACLES)),
+            "coverage.sensor_radius": draw(st.sampled_from([0.0, 1.5])),
+        }
+    )
+
+
+@settings(max_examples=40, deadline=None)
+@given(cfg=configs(), seed=st.integers(0, 2**64 - 1), with_genome=st.booleans())
+def test_episode_invariants(cfg: pf.Config, seed: int, with_genome: bool) -> None:
+    genome = np.random.default_rng(seed % 1000).standard_normal(19) if with_genome else None
+    ep = pf.simulate(cfg, genome, seed)
+    r = cfg.agents.radius
+    tol = 0.02  # contact resolution may leave a sliver of penetration
+
+    # Agents stay inside the walls ...
+    xy = ep.trajectory
+    assert xy[..., 0].min() >= r - tol and xy[..., 0].max() <= cfg.area.width - r + tol
+    assert xy[..., 1].min() >= r - tol and xy[..., 1].max() <= cfg.area.height - r + tol
+    # ... and out of the obstacles.
+    for o in cfg.area.obstacles:
+        c = np.asarray(o.center)
+        if o.kind == "circle":
+            gap = np.linalg.norm(xy - c, axis=-1) - o.radius
+        else:
+            d = np.abs(xy - c) - np.asarray(o.size) / 2
+            gap = np.linalg.norm(np.maximum(d, 0), axis=-1) + np.minimum(d.max(axis=-1), 0)
+        assert gap.min() >= r - tol
+
+    # Coverage never decreases and never exceeds the coverable area.
+    curve = ep.coverage_curve
+    assert np.all(np.diff(curve) >= 0)
+    coverable_m2 = ep.coverable.sum() * cfg.coverage.cell**2
+    assert curve[-1] <= coverable_m2
+    # Visit counts agree with coverage: covered cells are exactly those with visits.
+    assert ep.coverage_m2 == (ep.visits > 0).sum() * cfg.coverage.cell**2
+    assert not np.any(ep.visits[~ep.coverable])
+    assert ep.coverage_fraction == ep.coverage_m2 / coverable_m2
