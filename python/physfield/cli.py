@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import click
@@ -9,6 +10,7 @@ import numpy as np
 
 from physfield.config import Config, presets
 from physfield.errors import PhysFieldError
+from physfield.evolve import GenerationRecord
 from physfield.simulation import genome_size, simulate
 
 __all__ = ["main"]
@@ -145,6 +147,112 @@ def simulate_cmd(
     click.echo(f"wrote {path}")
 
 
+@cli.command("evolve")
+@with_config_options
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Run directory (default: runs/<timestamp>).",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(0, 2**63 - 1),
+    default=None,
+    help="Run seed: initial population, episode seeds, test seeds [evolution.seed].",
+)
+@click.option(
+    "--optimizer",
+    type=click.Choice(["ga", "cma"]),
+    default=None,
+    help="The paper's GA or CMA-ES [evolution.optimizer].",
+)
+@click.option("--population", type=int, default=None, help="Individuals per generation [50].")
+@click.option("--generations", type=int, default=None, help="Generations [20].")
+@click.option(
+    "--episodes",
+    type=int,
+    default=None,
+    help="Episodes per fitness evaluation [evolution.episodes_per_eval, 1].",
+)
+@click.option(
+    "--test-seeds",
+    type=int,
+    default=None,
+    help="Fresh seeds for the final best-vs-random comparison [20].",
+)
+@click.option(
+    "--resume",
+    "resume_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Continue the run in this directory where it stopped.",
+)
+@click.option("--quiet", is_flag=True, help="Print only the final summary.")
+def evolve_cmd(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    out: Path | None,
+    seed: int | None,
+    optimizer: str | None,
+    population: int | None,
+    generations: int | None,
+    episodes: int | None,
+    test_seeds: int | None,
+    resume_dir: Path | None,
+    quiet: bool,
+) -> None:
+    """Evolve the field policy and write a run directory.
+
+    The run directory holds config.toml, history.csv, best.npz, checkpoint.pkl and, at the
+    end, summary.json (the best genome against random genomes and the static field).
+    """
+    from physfield.evolve import CONFIG, evolve
+
+    knobs = {
+        "evolution.seed": seed,
+        "evolution.optimizer": optimizer,
+        "evolution.population": population,
+        "evolution.generations": generations,
+        "evolution.episodes_per_eval": episodes,
+        "evolution.test_seeds": test_seeds,
+    }
+    overrides = {k: v for k, v in knobs.items() if v is not None}
+    if resume_dir is not None:
+        if out is not None and out != resume_dir:
+            raise click.UsageError("--resume names the run directory; drop --out")
+        out = resume_dir
+        given = preset or config_file or sets or overrides
+        stored = resume_dir / CONFIG
+        if not given and stored.exists():
+            cfg = Config.from_toml(stored)
+        else:
+            cfg = load_config(preset, config_file, sets).with_overrides(overrides)
+    else:
+        cfg = load_config(preset, config_file, sets).with_overrides(overrides)
+        if out is None:
+            out = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    e = cfg.evolution
+
+    def report(r: GenerationRecord) -> None:
+        if not quiet:
+            click.echo(
+                f"generation {r.generation + 1:>3}/{e.generations}  mean {r.mean:6.1f} m²  "
+                f"max {r.max:6.1f} m²  best {r.best_so_far:6.1f} m²  {r.wall_seconds:6.1f} s"
+            )
+
+    summary = evolve(cfg, out, resume=resume_dir is not None, on_generation=report)
+    b, r, s = summary["best"], summary["random_genomes"], summary["static_field"]
+    click.echo(
+        f"best genome {b['mean']:.1f} m² [{b['ci95'][0]:.1f}, {b['ci95'][1]:.1f}], "
+        f"random genomes {r['mean']:.1f} [{r['ci95'][0]:.1f}, {r['ci95'][1]:.1f}], "
+        f"static field {s['mean']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}] "
+        f"on {b['n']} test seeds ({100 * summary['best_over_random']:+.0f}% over random)"
+    )
+    click.echo(f"wrote {out}/ (config.toml, history.csv, best.npz, summary.json)")
+
+
 def main() -> None:
     """Entry point: runs the CLI, turning PhysField errors into one-line messages."""
     try:
@@ -152,7 +260,8 @@ def main() -> None:
     except click.exceptions.Abort:
         raise SystemExit(130) from None
     except click.ClickException as err:
-        err.show()
+        hint = " (see --help)" if isinstance(err, click.UsageError) else ""
+        click.echo(f"error: {err.format_message()}{hint}", err=True)
         raise SystemExit(err.exit_code) from None
     except PhysFieldError as err:
         click.echo(f"error: {err}", err=True)

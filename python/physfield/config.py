@@ -26,6 +26,7 @@ __all__ = [
     "Config",
     "CoverageConfig",
     "EpisodeConfig",
+    "EvolutionConfig",
     "FieldConfig",
     "PolicyConfig",
     "presets",
@@ -109,6 +110,21 @@ class EpisodeConfig(_Section):
     control_interval: float = 0.1
 
 
+class EvolutionConfig(_Section):
+    """The search (SPEC section 3): the paper's GA by default, or CMA-ES."""
+
+    optimizer: Literal["ga", "cma"] = "ga"
+    population: int = Field(50, ge=2, le=100_000)
+    generations: int = Field(20, ge=1, le=100_000)
+    episodes_per_eval: int = Field(1, ge=1, le=10_000)
+    selectivity: float = Field(0.05, ge=0.0, le=1.0)
+    mutation_rate: float = Field(0.01, ge=0.0, le=1.0)
+    mutation_sigma: float = Field(0.5, ge=0.0, le=1.0e3)
+    cma_sigma: float = Field(1.0, gt=0.0, le=1.0e3)
+    test_seeds: int = Field(20, ge=2, le=100_000)
+    seed: int = Field(0, ge=0, lt=2**63)
+
+
 def _describe(err: ValidationError) -> str:
     first = err.errors()[0]
     path = ".".join(str(p) for p in first["loc"])
@@ -132,6 +148,7 @@ class Config(_Section):
     policy: PolicyConfig = Field(default_factory=PolicyConfig)
     coverage: CoverageConfig = Field(default_factory=CoverageConfig)
     episode: EpisodeConfig = Field(default_factory=EpisodeConfig)
+    evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
     def model_post_init(self, context: Any, /) -> None:
         self.validate_ranges()
@@ -142,7 +159,7 @@ class Config(_Section):
 
     def core_json(self) -> str:
         """The config as the Rust core reads it."""
-        return json.dumps(self.model_dump(mode="json"))
+        return json.dumps(self.model_dump(mode="json", exclude={"evolution"}))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Config:

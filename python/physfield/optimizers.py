@@ -1,0 +1,115 @@
+"""Search algorithms behind one ask/tell interface (as in pycma), so the evolution loop,
+logging and checkpoints are written once.
+
+Both maximise fitness. Optimizer state is plain Python and NumPy objects, picklable, so a
+checkpoint can hold the optimizer whole, random generator included.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Protocol
+
+import numpy as np
+
+__all__ = ["CMAES", "GeneticAlgorithm", "Optimizer", "roulette_probabilities"]
+
+
+class Optimizer(Protocol):
+    """Proposes a population, then learns from its fitness."""
+
+    def ask(self) -> np.ndarray:
+        """The next population, shape (population, genome size)."""
+        ...
+
+    def tell(self, population: np.ndarray, fitness: np.ndarray) -> None:
+        """The fitness (higher is better) of each row of the population just asked for."""
+        ...
+
+
+def roulette_probabilities(fitness: np.ndarray) -> np.ndarray:
+    """Selection probabilities proportional to fitness.
+
+    Negative fitness is shifted so the worst individual gets zero weight; when every weight
+    is zero (all individuals equal) the choice is uniform.
+    """
+    f = np.asarray(fitness, dtype=np.float64)
+    weights = f - f.min() if f.min() < 0 else f.copy()
+    total = weights.sum()
+    if not np.isfinite(total) or total <= 0:
+        return np.full(len(f), 1.0 / len(f))
+    return weights / total
+
+
+class GeneticAlgorithm:
+    """The paper's GA (SPEC section 3).
+
+    First population ~ N(0, 1). Each generation: the best ``ceil(selectivity · P)`` pass
+    unchanged; every other child takes two roulette-wheel parents, uniform crossover, and
+    mutates each gene with probability ``mutation_rate`` by adding N(0, ``mutation_sigma``).
+    """
+
+    def __init__(
+        self,
+        genome_size: int,
+        population: int = 50,
+        selectivity: float = 0.05,
+        mutation_rate: float = 0.01,
+        mutation_sigma: float = 0.5,
+        seed: int = 0,
+    ) -> None:
+        if population < 2:
+            raise ValueError(f"population: must be at least 2, got {population}")
+        self.genome_size = genome_size
+        self.population = population
+        self.elites = min(population, math.ceil(selectivity * population))
+        self.mutation_rate = mutation_rate
+        self.mutation_sigma = mutation_sigma
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0x6A]))
+        self._next = self.rng.standard_normal((population, genome_size))
+
+    def ask(self) -> np.ndarray:
+        return self._next.copy()
+
+    def tell(self, population: np.ndarray, fitness: np.ndarray) -> None:
+        fitness = np.asarray(fitness, dtype=np.float64)
+        order = np.argsort(-fitness, kind="stable")
+        elites = population[order[: self.elites]]
+        children = self.population - self.elites
+        p = roulette_probabilities(fitness)
+        mothers = population[self.rng.choice(self.population, children, p=p)]
+        fathers = population[self.rng.choice(self.population, children, p=p)]
+        from_mother = self.rng.random((children, self.genome_size)) < 0.5
+        kids = np.where(from_mother, mothers, fathers)
+        mutate = self.rng.random((children, self.genome_size)) < self.mutation_rate
+        kids = kids + mutate * self.rng.normal(0.0, self.mutation_sigma, kids.shape)
+        self._next = np.vstack([elites, kids])
+
+
+class CMAES:
+    """CMA-ES from the ``cma`` (pycma) library, maximising fitness."""
+
+    def __init__(
+        self, genome_size: int, population: int = 50, sigma: float = 1.0, seed: int = 0
+    ) -> None:
+        if population < 2:
+            raise ValueError(f"population: must be at least 2, got {population}")
+        with warnings.catch_warnings():
+            # pycma warns when matplotlib is missing; plotting is not used here.
+            warnings.simplefilter("ignore")
+            import cma
+
+        options = {"popsize": population, "seed": seed + 1, "verbose": -9}
+        self.es = cma.CMAEvolutionStrategy(np.zeros(genome_size), sigma, options)
+        self._asked: list[np.ndarray] | None = None
+
+    def ask(self) -> np.ndarray:
+        if self._asked is None:
+            self._asked = self.es.ask()
+        return np.array(self._asked)
+
+    def tell(self, population: np.ndarray, fitness: np.ndarray) -> None:
+        # pycma minimises: hand it the negated fitness of exactly what it proposed.
+        self.es.tell(self._asked, list(-np.asarray(fitness, dtype=np.float64)))
+        self._asked = None

@@ -1,0 +1,86 @@
+"""The optimizers: the paper's GA operators, and both searches on a known function."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from physfield.optimizers import CMAES, GeneticAlgorithm, roulette_probabilities
+
+
+def test_elitism_keeps_the_best_unchanged() -> None:
+    ga = GeneticAlgorithm(19, population=50, selectivity=0.05, seed=1)
+    population = ga.ask()
+    fitness = np.random.default_rng(0).uniform(0, 100, 50)
+    ga.tell(population, fitness)
+    best3 = population[np.argsort(-fitness)[:3]]
+    assert ga.elites == 3
+    np.testing.assert_array_equal(ga.ask()[:3], best3)
+
+
+def test_roulette_probabilities() -> None:
+    np.testing.assert_allclose(roulette_probabilities([1, 2, 3, 4]), [0.1, 0.2, 0.3, 0.4])
+    # Negative fitness is shifted so the worst gets nothing.
+    np.testing.assert_allclose(roulette_probabilities([-2, 0, 2]), [0, 1 / 3, 2 / 3])
+    # All equal (zero) weights: a uniform choice, never a division by zero.
+    np.testing.assert_allclose(roulette_probabilities([0, 0, 0, 0]), [0.25] * 4)
+    np.testing.assert_allclose(roulette_probabilities([-5, -5]), [0.5, 0.5])
+
+
+def test_parents_are_drawn_in_proportion_to_fitness() -> None:
+    # Individual i carries the gene value i everywhere; without mutation every child gene
+    # comes from a roulette-drawn parent, so value frequencies follow the probabilities.
+    n, d = 8, 19
+    fitness = np.arange(1.0, n + 1)
+    ga = GeneticAlgorithm(d, population=n, selectivity=0.0, mutation_rate=0.0, seed=3)
+    population = np.repeat(np.arange(n, dtype=float)[:, None], d, axis=1)
+    counts = np.zeros(n)
+    for _ in range(3000):  # 48 000 parent draws: sd of a frequency < 0.002
+        ga.tell(population, fitness)
+        counts += np.bincount(ga.ask().ravel().astype(int), minlength=n)
+    np.testing.assert_allclose(counts / counts.sum(), fitness / fitness.sum(), atol=0.01)
+
+
+def test_mutation_rate_over_many_draws() -> None:
+    ga = GeneticAlgorithm(19, population=200, selectivity=0.0, mutation_rate=0.01, seed=4)
+    population = np.zeros((200, 19))
+    mutated = 0
+    for _ in range(50):
+        ga.tell(population, np.ones(200))
+        mutated += np.count_nonzero(ga.ask())
+    genes = 50 * 200 * 19
+    # Binomial(190 000, 0.01): mean 1900, sd ≈ 43.
+    assert abs(mutated - 0.01 * genes) < 5 * np.sqrt(genes * 0.01 * 0.99)
+
+
+def test_mutation_step_has_the_configured_sigma() -> None:
+    ga = GeneticAlgorithm(19, population=500, selectivity=0.0, mutation_rate=1.0, seed=5)
+    ga.tell(np.zeros((500, 19)), np.ones(500))
+    assert ga.ask().std() == pytest.approx(0.5, rel=0.03)
+
+
+def sphere(x: np.ndarray) -> np.ndarray:
+    return -((x - 1.0) ** 2).sum(axis=1)
+
+
+@pytest.mark.parametrize(
+    "make", [lambda: GeneticAlgorithm(19, 50, seed=6), lambda: CMAES(19, 20, seed=6)]
+)
+def test_optimizer_improves_steadily_on_a_sphere(make) -> None:  # type: ignore[no-untyped-def]
+    opt = make()
+    best_so_far = []
+    best = -np.inf
+    for _ in range(60):
+        x = opt.ask()
+        f = sphere(x)
+        opt.tell(x, f)
+        best = max(best, f.max())
+        best_so_far.append(best)
+    first, tenth, last = best_so_far[0], best_so_far[9], best_so_far[-1]
+    assert first < tenth < last
+    assert last > 0.2 * first  # at least 5x closer to the optimum (fitness is -distance²)
+
+
+def test_population_below_two_is_refused() -> None:
+    with pytest.raises(ValueError, match="population"):
+        GeneticAlgorithm(19, population=1)
