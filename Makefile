@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 
-.PHONY: build demo test lint fmt bench clean
+.PHONY: build evolve demo test lint fmt bench clean
 
 $(VENV)/.deps: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,11 @@ $(VENV)/.deps: pyproject.toml
 # Builds the Rust extension in release mode and installs physfield into .venv.
 build: $(VENV)/.deps
 	maturin develop --release --quiet
+
+# The main job: the paper's GA on 30 s episodes (SPEC section 3). A finished run is kept;
+# run it again elsewhere with `physfield evolve --out DIR`.
+evolve: build
+	physfield evolve --preset paper-30s --out runs/demo
 
 demo: build
 	physfield simulate --preset paper --random --seed 0 --out runs/demo-episode
@@ -37,6 +42,7 @@ test: build lint
 bench: build
 	cargo bench -p physfield-core --bench core
 	python -m physfield.bench
+	python -m physfield.bench --evolve
 
 fmt:
 	cargo fmt --all

@@ -1,8 +1,8 @@
 """``python -m physfield.bench``: the core's speed figures, measured from Python.
 
 Prints medians of repeated runs: the field kernel per agent–generator pair (one thread),
-one ``paper`` episode on one core and its real-time factor, and ``evaluate`` throughput
-on one core versus all cores.
+one ``paper`` episode on one core and its real-time factor, ``evaluate`` throughput on one
+core versus all cores, and with ``--evolve`` the paper's full 50 × 20 runs.
 """
 
 from __future__ import annotations
@@ -33,7 +33,31 @@ def median_seconds(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
+def evolution_seconds(preset: str, repeats: int) -> list[float]:
+    """Wall time of whole ``evolve`` runs (50 × 20 and the final comparison), all cores."""
+    from physfield.evolve import evolve
+
+    os.environ["RAYON_NUM_THREADS"] = str(os.cpu_count() or 1)
+    times = []
+    for i in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            start = time.perf_counter()
+            evolve(pf.Config.preset(preset).with_overrides({"evolution.seed": i}), tmp)
+            times.append(time.perf_counter() - start)
+    return times
+
+
 def main() -> None:
+    if "--evolve" in sys.argv:
+        # Real time of the original (ROS + Gazebo at 1x): 1000 episodes of 30 s or 120 s.
+        for preset, original in (("paper-30s", "8.3 h"), ("paper", "33 h")):
+            times = evolution_seconds(preset, 3)
+            print(
+                f"evolve --preset {preset} (50 x 20): median {statistics.median(times):.1f} s "
+                f"of {len(times)} runs ({', '.join(f'{t:.1f}' for t in times)}); "
+                f"the original took {original}"
+            )
+        return
     cfg = pf.Config.preset("paper")
     rng = np.random.default_rng(0)
     ep = pf.simulate(cfg, None, seed=0)
