@@ -14,6 +14,8 @@ import os
 os.environ.setdefault("RAYON_NUM_THREADS", "1")
 
 import statistics
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 
