@@ -13,7 +13,7 @@ $(VENV)/.deps: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet "maturin>=1.9,<2" numpy "pydantic>=2.6" "tomli-w>=1.0" "click>=8.1" "cma>=3.3" \
-		"pytest>=8" "hypothesis>=6.100" "ruff>=0.6" "mypy>=1.10"
+		"pytest>=8" "hypothesis>=6.100" "ruff==0.17.7" "mypy>=1.10"
 	touch $@
 
 # Builds the Rust extension in release mode and installs physfield into .venv.
