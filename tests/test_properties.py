@@ -39,7 +39,10 @@ def test_episode_invariants(cfg: pf.Config, seed: int, with_genome: bool) -> Non
     genome = np.random.default_rng(seed % 1000).standard_normal(19) if with_genome else None
     ep = pf.simulate(cfg, genome, seed)
     r = cfg.agents.radius
-    tol = 0.02  # contact resolution may leave a sliver of penetration
+    # Rapier's contacts are soft: an agent hitting a wall at 3 m/s (5 cm per step) may
+    # overlap it by ~2 cm for a few steps before the solver pushes it out. The centre
+    # itself never crosses a wall or enters an obstacle.
+    tol = 0.05
 
     # Agents stay inside the walls ...
     xy = ep.trajectory
