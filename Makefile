@@ -16,6 +16,11 @@ $(VENV)/.deps: pyproject.toml
 		"pytest>=8" "hypothesis>=6.100" "ruff==0.17.7" "mypy>=1.10"
 	touch $@
 
+# The torch extra (a large CUDA build on PyPI): only the tests and `physfield export` need it.
+$(VENV)/.torch: $(VENV)/.deps
+	$(PY) -m pip install --quiet "torch>=2.2"
+	touch $@
+
 # Builds the Rust extension in release mode and installs physfield into .venv.
 build: $(VENV)/.deps
 	maturin develop --release --quiet
@@ -34,7 +39,7 @@ lint: $(VENV)/.deps
 	ruff check .
 	ruff format --check .
 
-test: build lint
+test: build lint $(VENV)/.torch
 	cargo test -p physfield-core
 	python -m mypy.stubtest physfield._core
 	pytest -q

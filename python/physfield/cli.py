@@ -253,6 +253,44 @@ def evolve_cmd(
     click.echo(f"wrote {out}/ (config.toml, history.csv, best.npz, summary.json)")
 
 
+@cli.command("export")
+@click.argument("source", type=click.Path(exists=True, path_type=Path))
+@with_config_options
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="The torch.export file to write (e.g. policy.pt2); the JSON goes beside it.",
+)
+def export_cmd(
+    source: Path, preset: str | None, config_file: Path | None, sets: tuple[str, ...], out: Path
+) -> None:
+    """Export a genome for a robot: SOURCE is a run directory or a genome file.
+
+    Writes OUT, a torch.export program that maps (M, 4) float64 inputs to (M,) new generator
+    weights and loads with plain torch (torch.export.load(OUT).module()), and OUT.json, the
+    weights with their layout for robots without torch. Needs the torch extra.
+    """
+    try:
+        from physfield.torch import export_policy
+    except ImportError:
+        raise click.ClickException("export needs torch: pip install 'physfield[torch]'") from None
+    from physfield.evolve import BEST, CONFIG
+
+    if source.is_dir():
+        if preset or config_file or sets:
+            raise click.UsageError(
+                "a run directory brings its own config; drop --preset/--config/--set"
+            )
+        cfg = Config.from_toml(source / CONFIG)
+        genome = load_genome(source / BEST)
+    else:
+        cfg = load_config(preset, config_file, sets)
+        genome = load_genome(source)
+    program, weights = export_policy(cfg, genome, out)
+    click.echo(f"wrote {program} and {weights}")
+
+
 def main() -> None:
     """Entry point: runs the CLI, turning PhysField errors into one-line messages."""
     try:
