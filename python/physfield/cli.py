@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -235,12 +236,23 @@ def evolve_cmd(
             out = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
     e = cfg.evolution
 
+    on_terminal = sys.stdout.isatty()
+
     def report(r: GenerationRecord) -> None:
-        if not quiet:
-            click.echo(
-                f"generation {r.generation + 1:>3}/{e.generations}  mean {r.mean:6.1f} m²  "
-                f"max {r.max:6.1f} m²  best {r.best_so_far:6.1f} m²  {r.wall_seconds:6.1f} s"
-            )
+        if quiet:
+            return
+        done = r.generation + 1
+        stats = f"mean {r.mean:6.1f} m²  max {r.max:6.1f} m²  best {r.best_so_far:6.1f} m²"
+        if on_terminal:
+            # A progress bar redrawn in place, with the time left at the pace so far.
+            eta = r.wall_seconds / done * (e.generations - done)
+            filled = round(24 * done / e.generations)
+            bar = "█" * filled + "·" * (24 - filled)
+            end = "\n" if done == e.generations else ""
+            click.echo(f"\r{bar} {done}/{e.generations}  {stats}  ETA {eta:5.1f} s", nl=False)
+            click.echo(end, nl=False)
+        else:
+            click.echo(f"generation {done:>3}/{e.generations}  {stats}  {r.wall_seconds:6.1f} s")
 
     summary = evolve(cfg, out, resume=resume_dir is not None, on_generation=report)
     b, r, s = summary["best"], summary["random_genomes"], summary["static_field"]
