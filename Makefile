@@ -12,7 +12,7 @@ export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 $(VENV)/.deps: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet "maturin>=1.9,<2" numpy "pydantic>=2.6" "tomli-w>=1.0" "click>=8.1" "cma>=3.3" \
+	$(PY) -m pip install --quiet "maturin>=1.9,<2" numpy "pydantic>=2.6" "tomli-w>=1.0" "click>=8.1" "cma>=3.3" "matplotlib>=3.7" \
 		"pytest>=8" "hypothesis>=6.100" "ruff==0.17.7" "mypy>=1.10"
 	touch $@
 
@@ -29,6 +29,7 @@ build: $(VENV)/.deps
 # run it again elsewhere with `physfield evolve --out DIR`.
 evolve: build
 	physfield evolve --preset paper-30s --out runs/demo
+	physfield plot runs/demo
 
 demo: build
 	physfield simulate --preset paper --random --seed 0 --out runs/demo-episode

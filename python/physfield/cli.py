@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import click
 import numpy as np
 
 from physfield.config import Config, presets
+from physfield.episode import Episode
 from physfield.errors import PhysFieldError
 from physfield.evolve import GenerationRecord
 from physfield.simulation import genome_size, simulate
@@ -139,13 +141,139 @@ def simulate_cmd(
         genes = np.random.default_rng(seed).standard_normal(genome_size(cfg))
     ep = simulate(cfg, genes, seed)
     path = ep.save(out / "episode.npz")
+    figures = _try_figures(lambda: _episode_figures(ep, out / "figures"))
     kind = "static field" if genes is None else ("random genome" if random_genome else "genome")
     click.echo(
         f"coverage {ep.coverage_m2:.1f} m² ({100 * ep.coverage_fraction:.1f}%) in "
         f"{cfg.episode.duration:g} s, {kind}, seed {seed}"
     )
     click.echo(f"simulated {ep.realtime_factor:,.0f}× faster than real time")
-    click.echo(f"wrote {path}")
+    click.echo(
+        f"wrote {path}" + (f" and {len(figures)} figures in {out / 'figures'}" if figures else "")
+    )
+
+
+def _episode_figures(ep: Episode, out: Path) -> list[Path]:
+    from physfield.figures import episode_figures
+
+    return episode_figures(ep, out)
+
+
+def _try_figures(make: Callable[[], list[Path]]) -> list[Path]:
+    """Figures when matplotlib is installed; a note, not a failure, when it is not."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        click.echo("(no figures: pip install 'physfield[plot]')", err=True)
+        return []
+    return make()
+
+
+def _plot_extra() -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise click.ClickException(
+            "plotting needs matplotlib: pip install 'physfield[plot]'"
+        ) from None
+
+
+@cli.command("plot")
+@click.argument("sources", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Folder for the figures (default: figures/ beside the first source).",
+)
+def plot_cmd(sources: tuple[Path, ...], out: Path | None) -> None:
+    """Write every figure that applies to run directories or episode files.
+
+    A run gives its learning curve (several runs: overlaid), its best genome's response,
+    one of its episodes and its coverage over time against random genomes and the static
+    field; an episode.npz gives its heatmap, trajectories, field snapshots and response.
+    """
+    _plot_extra()
+    from physfield.figures import episode_figures, is_run, run_figures
+
+    runs = [s for s in sources if is_run(s)]
+    episodes = [s for s in sources if not is_run(s)]
+    for e in episodes:
+        if e.is_dir():
+            raise click.BadParameter(f"{e}: neither a run directory nor an episode file")
+    first = sources[0]
+    out = out or (first / "figures" if first.is_dir() else first.parent / "figures")
+    files = run_figures(runs, out) if runs else []
+    for e in episodes:
+        files += episode_figures(Episode.load(e), out, stem=e.stem)
+    for f in files:
+        click.echo(str(f))
+
+
+@cli.command("animate")
+@click.argument("episode", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="file.gif (Pillow), or file.mp4 when ffmpeg is installed.",
+)
+@click.option(
+    "--fps", type=click.IntRange(1, 60), default=10, show_default=True, help="Frames per second."
+)
+@click.option(
+    "--speed",
+    type=click.FloatRange(min=0.1),
+    default=5.0,
+    show_default=True,
+    help="Simulated seconds per second of animation.",
+)
+def animate_cmd(episode: Path, out: Path, fps: int, speed: float) -> None:
+    """Animate an episode.npz: agents over the field weights, covered cells filling in."""
+    _plot_extra()
+    from physfield.animate import animate
+
+    path, frames = animate(Episode.load(episode), out, fps=fps, speed=speed)
+    click.echo(f"wrote {path} ({frames} frames)")
+
+
+@cli.group("experiment")
+def experiment() -> None:
+    """Experiments of the paper, reproduced."""
+
+
+@experiment.command("shapes")
+@with_config_options
+@click.option(
+    "--seeds",
+    type=click.IntRange(2, 10_000),
+    default=30,
+    show_default=True,
+    help="Episodes per shape, the same seeds for every shape.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("runs/shapes"),
+    show_default=True,
+    help="Folder for the results.",
+)
+def shapes_cmd(
+    preset: str | None, config_file: Path | None, sets: tuple[str, ...], seeds: int, out: Path
+) -> None:
+    """Weight-vs-distance response shapes (Section VI): fit each into a genome, run each on
+    the same seeds, and write shapes.csv, shapes.md and a figure. Needs torch and matplotlib."""
+    _plot_extra()
+    try:
+        from physfield.experiment import run_shapes
+    except ImportError:
+        raise click.ClickException(
+            "the experiment needs torch: pip install 'physfield[torch]'"
+        ) from None
+    cfg = load_config(preset, config_file, sets)
+    run_shapes(cfg, seeds, out)
+    click.echo((out / "shapes.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (shapes.csv, shapes.md, shapes.png, shapes.svg)")
 
 
 @cli.command("evolve")

@@ -1,0 +1,105 @@
+"""Animation of an episode: agents moving over the field, covered cells filling in."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+
+from physfield.episode import Episode
+from physfield.plot import FIELD_CMAP, _area
+
+__all__ = ["animate", "frame_samples"]
+
+
+def frame_samples(ep: Episode, fps: int, speed: float) -> np.ndarray:
+    """Indices of the recorded samples shown, one per frame: ``speed`` simulated seconds
+    per wall second at ``fps`` frames per second, the last sample always included."""
+    step = max(1, round(speed / fps / (ep.times[1] - ep.times[0]))) if len(ep.times) > 1 else 1
+    samples = np.arange(0, len(ep.times), step)
+    return samples if samples[-1] == len(ep.times) - 1 else np.append(samples, len(ep.times) - 1)
+
+
+def _covered_up_to(ep: Episode) -> np.ndarray:
+    """For each cell, the first sample at which an agent centre lay in it (inf if never).
+
+    Replays the recorded positions; with sensor_radius > 0 or between samples the episode's
+    own counter (shown as the number) is exact, the picture an approximation.
+    """
+    c = ep.config.coverage.cell
+    nx, ny = ep.visits.shape
+    first = np.full((nx, ny), np.inf)
+    ix = np.clip((ep.trajectory[..., 0] / c).astype(int), 0, nx - 1)
+    iy = np.clip((ep.trajectory[..., 1] / c).astype(int), 0, ny - 1)
+    for t in range(len(ep.times) - 1, -1, -1):
+        first[ix[t], iy[t]] = t
+    # Cells covered only between samples (or by a sensor radius) appear at the end.
+    first[ep.visits > 0] = np.minimum(first[ep.visits > 0], len(ep.times) - 1)
+    first[~ep.coverable] = np.inf
+    return first
+
+
+def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) -> tuple[Path, int]:
+    """Writes a GIF (or an MP4, when ``out`` ends in .mp4 and ffmpeg is present).
+
+    Returns the path and the number of frames.
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    samples = frame_samples(ep, fps, speed)
+    field_rows = np.searchsorted(ep.field_times, ep.times[samples], side="right") - 1
+    first_covered = _covered_up_to(ep)
+    cfg = ep.config
+    xs, ys = np.unique(ep.generators[:, 0]), np.unique(ep.generators[:, 1])
+    s = cfg.field.generator_spacing
+    c = cfg.coverage.cell
+
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    field = ax.imshow(
+        ep.field_weights[0].reshape(len(xs), len(ys)).T,
+        origin="lower",
+        extent=(xs[0] - s / 2, xs[-1] + s / 2, ys[0] - s / 2, ys[-1] + s / 2),
+        cmap=FIELD_CMAP,
+        vmin=-100,
+        vmax=100,
+        alpha=0.6,
+    )
+    nx, ny = ep.visits.shape
+    covered = ax.imshow(
+        np.zeros((ny, nx, 4)), origin="lower", extent=(0, nx * c, 0, ny * c), zorder=2
+    )
+    agents = ax.scatter(*ep.trajectory[0].T, c="k", s=40, zorder=4)
+    label = ax.text(0.02, 1.02, "", transform=ax.transAxes)
+    _area(ax, cfg)
+
+    def draw(frame: int) -> list[object]:
+        t = samples[frame]
+        field.set_data(ep.field_weights[field_rows[frame]].reshape(len(xs), len(ys)).T)
+        rgba = np.zeros((ny, nx, 4))
+        rgba[(first_covered <= t).T] = (0.1, 0.1, 0.1, 0.35)
+        covered.set_data(rgba)
+        agents.set_offsets(ep.trajectory[t])
+        label.set_text(f"t = {ep.times[t]:6.1f} s   covered {ep.coverage_curve[t]:5.0f} m²")
+        return [field, covered, agents, label]
+
+    animation = FuncAnimation(fig, draw, frames=len(samples), blit=False)
+    if out.suffix == ".mp4" and shutil.which("ffmpeg"):
+        writer: PillowWriter | FFMpegWriter = FFMpegWriter(fps=fps)
+    else:
+        out = out.with_suffix(".gif")
+        writer = PillowWriter(fps=fps)
+    tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
+    try:
+        animation.save(tmp, writer=writer, dpi=80)
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
+    return out, len(samples)

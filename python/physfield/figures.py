@@ -1,0 +1,66 @@
+"""Which figures apply to what: an episode file, or a run directory."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from physfield import plot
+from physfield.config import Config
+from physfield.episode import Episode
+from physfield.simulation import genome_size, simulate
+
+__all__ = ["episode_figures", "is_run", "run_figures"]
+
+COMPARISON_SEEDS = 10
+
+
+def is_run(path: Path) -> bool:
+    return path.is_dir() and (path / "history.csv").exists() and (path / "config.toml").exists()
+
+
+def episode_figures(ep: Episode, out: Path, stem: str = "episode") -> list[Path]:
+    """Heatmap, trajectories, field snapshots, and the response of its genome."""
+    files = [
+        plot.coverage_heatmap(ep, out / f"{stem}_heatmap"),
+        plot.trajectories(ep, out / f"{stem}_trajectories"),
+        plot.field_snapshots(ep, out / f"{stem}_field"),
+    ]
+    if ep.genome is not None:
+        files.append(plot.weight_response(ep.config, ep.genome, out / f"{stem}_response"))
+    return files
+
+
+def coverage_comparison(cfg: Config, genome: np.ndarray, seeds: Sequence[int], out: Path) -> Path:
+    """Coverage over time of a genome, random genomes and the static field, same seeds."""
+    rng = np.random.default_rng(0)
+    controllers = {
+        "best genome": lambda seed: simulate(cfg, genome, seed),
+        "random genome": lambda seed: simulate(cfg, rng.standard_normal(genome_size(cfg)), seed),
+        "static field": lambda seed: simulate(cfg, None, seed),
+    }
+    curves = {}
+    for label, run in controllers.items():
+        episodes = [run(int(s)) for s in seeds]
+        curves[label] = (episodes[0].times, np.array([e.coverage_curve for e in episodes]))
+    return plot.coverage_over_time(curves, out, f"{len(seeds)} test seeds, mean and 95% CI")
+
+
+def run_figures(runs: Sequence[Path], out: Path) -> list[Path]:
+    """The learning curve of all runs, and for the first: its best genome's response, one
+    of its episodes, and coverage over time against random genomes and the static field."""
+    from physfield.evolve import BEST, CONFIG, test_seeds
+
+    files = [plot.learning_curve(runs, out / "learning_curve")]
+    run = runs[0]
+    cfg = Config.from_toml(run / CONFIG)
+    if not (run / BEST).exists():
+        return files
+    with np.load(run / BEST) as best:
+        genome = np.asarray(best["genome"], dtype=np.float64)
+    seeds = test_seeds(cfg.evolution.seed, COMPARISON_SEEDS)
+    files += episode_figures(simulate(cfg, genome, int(seeds[0])), out, stem="best")
+    files.append(coverage_comparison(cfg, genome, seeds, out / "coverage_over_time"))
+    return files

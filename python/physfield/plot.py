@@ -1,0 +1,205 @@
+"""Figures of runs and episodes (``pip install physfield[plot]``), headless (Agg).
+
+Every function draws one figure, writes it as PNG and SVG, and returns the PNG's path.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
+
+from physfield.config import Config
+from physfield.episode import Episode, atomic_write
+from physfield.simulation import policy_forward
+from physfield.stats import t_critical_95
+
+__all__ = [
+    "coverage_heatmap",
+    "coverage_over_time",
+    "field_snapshots",
+    "learning_curve",
+    "save",
+    "trajectories",
+    "weight_response",
+]
+
+DPI = 100
+FIELD_CMAP = "RdBu_r"  # red repels (positive weight), blue attracts
+
+
+def save(fig: Figure, path: Path) -> Path:
+    """Writes ``path`` with suffixes .png and .svg atomically, and closes the figure."""
+    png = path.with_suffix(".png")
+    for target, fmt in ((png, "png"), (path.with_suffix(".svg"), "svg")):
+        atomic_write(target, lambda f, fmt=fmt: fig.savefig(f, format=fmt, dpi=DPI))
+    plt.close(fig)
+    return png
+
+
+def _area(ax: plt.Axes, cfg: Config) -> None:
+    """Area outline and obstacles, in metres."""
+    ax.add_patch(Rectangle((0, 0), cfg.area.width, cfg.area.height, fill=False, lw=1.5))
+    for o in cfg.area.obstacles:
+        if o.kind == "box":
+            corner = (o.center[0] - o.size[0] / 2, o.center[1] - o.size[1] / 2)
+            patch = Rectangle(corner, o.size[0], o.size[1], color="0.3", zorder=3)
+        else:
+            patch = Circle(o.center, o.radius, color="0.3", zorder=3)
+        ax.add_patch(patch)
+    ax.set_xlim(-0.6, cfg.area.width + 0.6)
+    ax.set_ylim(-0.6, cfg.area.height + 0.6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def _field_image(ax: plt.Axes, ep: Episode, row: int) -> matplotlib.image.AxesImage:
+    """Interior generator weights of one field row, as the grid they form."""
+    xs, ys = np.unique(ep.generators[:, 0]), np.unique(ep.generators[:, 1])
+    grid = ep.field_weights[row].reshape(len(xs), len(ys)).T
+    s = ep.config.field.generator_spacing
+    extent = (xs[0] - s / 2, xs[-1] + s / 2, ys[0] - s / 2, ys[-1] + s / 2)
+    return ax.imshow(
+        grid, origin="lower", extent=extent, cmap=FIELD_CMAP, vmin=-100, vmax=100, alpha=0.85
+    )
+
+
+def coverage_heatmap(ep: Episode, path: Path) -> Path:
+    """Visits per cell, obstacle cells greyed, coverage in the title."""
+    cfg = ep.config
+    fig, ax = plt.subplots(figsize=(6, 5))
+    visits = np.ma.masked_where(~ep.coverable | (ep.visits == 0), ep.visits).T
+    c = cfg.coverage.cell
+    extent = (0, ep.visits.shape[0] * c, 0, ep.visits.shape[1] * c)
+    image = ax.imshow(visits, origin="lower", extent=extent, cmap="viridis", vmin=1)
+    fig.colorbar(image, ax=ax, label="visits")
+    _area(ax, cfg)
+    ax.set_title(
+        f"coverage {ep.coverage_m2:.0f} m² ({100 * ep.coverage_fraction:.1f}%) "
+        f"in {cfg.episode.duration:g} s, seed {ep.seed}"
+    )
+    return save(fig, path)
+
+
+def trajectories(ep: Episode, path: Path) -> Path:
+    """Every agent's path over the final field weights; start ○, end ×."""
+    fig, ax = plt.subplots(figsize=(6, 5))
+    image = _field_image(ax, ep, -1)
+    fig.colorbar(image, ax=ax, label="generator weight")
+    ax.scatter(*ep.generators.T, s=4, c="k", marker="D", alpha=0.3)
+    for a in range(ep.trajectory.shape[1]):
+        xy = ep.trajectory[:, a]
+        (line,) = ax.plot(*xy.T, lw=1.2)
+        ax.plot(*xy[0], "o", mfc="none", color=line.get_color(), ms=8)
+        ax.plot(*xy[-1], "x", color=line.get_color(), ms=8, mew=2)
+    _area(ax, ep.config)
+    ax.set_title(f"trajectories over the final field (t = {ep.field_times[-1]:g} s)")
+    return save(fig, path)
+
+
+def field_snapshots(ep: Episode, path: Path, count: int = 4) -> Path:
+    """The field at ``count`` times of the episode, and the agents there."""
+    rows = np.unique(np.linspace(0, len(ep.field_times) - 1, count).round().astype(int))
+    fig, axes = plt.subplots(
+        1, len(rows), figsize=(3.6 * len(rows) + 1, 3.8), squeeze=False, layout="constrained"
+    )
+    for ax, row in zip(axes[0], rows, strict=True):
+        image = _field_image(ax, ep, row)
+        t = ep.field_times[row]
+        sample = int(np.searchsorted(ep.times, t))
+        ax.scatter(*ep.trajectory[min(sample, len(ep.times) - 1)].T, c="k", s=25, zorder=4)
+        _area(ax, ep.config)
+        label = "initial random field" if row == 0 else f"after the update at t = {t:g} s"
+        ax.set_title(label, fontsize=10)
+        if ax is not axes[0, 0]:
+            ax.set_ylabel("")
+    fig.colorbar(image, ax=list(axes[0]), label="generator weight", shrink=0.8)
+    return save(fig, path)
+
+
+def weight_response(
+    cfg: Config, genome: np.ndarray, path: Path, previous_weight: float = 0.0
+) -> Path:
+    """New weight versus mean agent distance (the paper's Figures 4-9): the line holds the
+    generator at the area centre, the band spans all generator positions."""
+    d = np.linspace(0, 0.8, 81)
+    centre = np.column_stack([d, np.full_like(d, previous_weight / 100), d * 0 + 0.5, d * 0 + 0.5])
+    positions = np.linspace(0.025, 0.975, 20)
+    px, py = np.meshgrid(positions, positions)
+    responses = []
+    for x, y in zip(px.ravel(), py.ravel(), strict=True):
+        inputs = np.column_stack([d, np.full_like(d, previous_weight / 100), d * 0 + x, d * 0 + y])
+        responses.append(policy_forward(cfg, genome, inputs))
+    spread = np.array(responses)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.fill_between(d, spread.min(axis=0), spread.max(axis=0), alpha=0.25, label="all positions")
+    ax.plot(d, policy_forward(cfg, genome, centre), lw=2, label="generator at the centre")
+    ax.axhline(0, color="0.5", lw=0.8)
+    ax.set_ylim(-105, 105)
+    ax.set_xlabel("mean agent distance / area diagonal")
+    ax.set_ylabel("new weight")
+    ax.set_title(f"network response (previous weight {previous_weight:g})")
+    ax.legend()
+    return save(fig, path)
+
+
+def _read_history(run: Path) -> dict[str, np.ndarray]:
+    with open(run / "history.csv") as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def learning_curve(runs: Sequence[Path], path: Path) -> Path:
+    """Mean ± std and best coverage per generation, one colour per run."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for run in runs:
+        h = _read_history(Path(run))
+        g = h["generation"] + 1
+        (line,) = ax.plot(g, h["mean"], lw=2, label=f"{Path(run).name}: mean")
+        ax.fill_between(
+            g, h["mean"] - h["std"], h["mean"] + h["std"], color=line.get_color(), alpha=0.2
+        )
+        ax.plot(
+            g,
+            h["max"],
+            "--",
+            color=line.get_color(),
+            lw=1,
+            label=f"{Path(run).name}: best of generation",
+        )
+    ax.set_xlabel("generation")
+    ax.set_ylabel("coverage (m²)")
+    ax.set_title("learning curve: population mean ± std, and best")
+    ax.legend(fontsize=8)
+    return save(fig, path)
+
+
+def coverage_over_time(
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray]], path: Path, title: str = ""
+) -> Path:
+    """Mean coverage over time with a 95% band, per controller: label → (times, (E, T))."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, (times, values) in curves.items():
+        mean = values.mean(axis=0)
+        n = len(values)
+        if n > 1:
+            half = t_critical_95(n - 1) * values.std(axis=0, ddof=1) / np.sqrt(n)
+        else:
+            half = np.zeros_like(mean)
+        (line,) = ax.plot(times, mean, lw=2, label=f"{label} (n = {n})")
+        ax.fill_between(times, mean - half, mean + half, color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("covered area (m²)")
+    ax.set_title(title or "coverage over time, mean and 95% CI")
+    ax.legend()
+    return save(fig, path)
