@@ -224,7 +224,7 @@ def plot_cmd(sources: tuple[Path, ...], out: Path | None) -> None:
 @click.option(
     "--speed",
     type=click.FloatRange(min=0.1),
-    default=5.0,
+    default=10.0,
     show_default=True,
     help="Simulated seconds per second of animation.",
 )
