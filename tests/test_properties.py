@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import physfield as pf
+from physfield.config import CONTROLLERS
 
 OBSTACLES = [
     [],
@@ -29,11 +30,12 @@ def configs(draw: st.DrawFn) -> pf.Config:
             "agents.max_speed": draw(st.sampled_from([1.0, 3.0])),
             "area.obstacles": draw(st.sampled_from(OBSTACLES)),
             "coverage.sensor_radius": draw(st.sampled_from([0.0, 1.5])),
+            "controller.kind": draw(st.sampled_from(CONTROLLERS)),
         }
     )
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(cfg=configs(), seed=st.integers(0, 2**64 - 1), with_genome=st.booleans())
 def test_episode_invariants(cfg: pf.Config, seed: int, with_genome: bool) -> None:
     genome = np.random.default_rng(seed % 1000).standard_normal(19) if with_genome else None

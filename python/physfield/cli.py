@@ -43,7 +43,10 @@ def load_config(preset: str | None, config: Path | None, sets: tuple[str, ...]) 
 
 
 def load_genome(path: Path) -> np.ndarray:
-    """A genome from a ``.npy`` array or an ``.npz`` holding a ``genome`` array."""
+    """A genome from a ``.npy`` array, an ``.npz`` holding a ``genome`` array, or a run
+    directory (its ``best.npz``)."""
+    if path.is_dir():
+        path = path / "best.npz"
     try:
         data = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as err:
@@ -274,6 +277,62 @@ def shapes_cmd(
     run_shapes(cfg, seeds, out)
     click.echo((out / "shapes.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (shapes.csv, shapes.md, shapes.png, shapes.svg)")
+
+
+ALL_CONTROLLERS = "static-field,random-walk,repulsive,pherphys,stico,lawnmower"
+
+
+@cli.command("compare")
+@with_config_options
+@click.option(
+    "--controllers",
+    default=ALL_CONTROLLERS,
+    show_default=True,
+    help="Comma-separated; physfield:FILE_OR_RUN runs a genome (e.g. runs/demo/best.npz).",
+)
+@click.option(
+    "--seeds",
+    type=click.IntRange(1, 100_000),
+    default=30,
+    show_default=True,
+    help="Episodes per controller, the same seeds for all.",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(0, 2**63 - 1),
+    default=0,
+    show_default=True,
+    help="Where the episode seeds are drawn from.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("runs/compare"),
+    show_default=True,
+    help="Folder for compare.csv, compare.md and the figure.",
+)
+def compare_cmd(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    controllers: str,
+    seeds: int,
+    seed: int,
+    out: Path,
+) -> None:
+    """Run several controllers on the same seeds and compare coverage, time to 50% and
+    90%, redundancy, contacts and distance flown (mean ± 95% CI)."""
+    from physfield.compare import compare, markdown_table, parse_controllers, write_results
+
+    cfg = load_config(preset, config_file, sets)
+    specs = parse_controllers(controllers, load_genome)
+    episode_seeds = [
+        int(s) for s in np.random.SeedSequence([seed, 5]).generate_state(seeds, np.uint64)
+    ]
+    results = compare(cfg, specs, episode_seeds)
+    files = write_results(results, out)
+    click.echo(markdown_table(results), nl=False)
+    click.echo(f"wrote {', '.join(str(f) for f in files)}")
 
 
 @cli.command("evolve")

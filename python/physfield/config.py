@@ -19,11 +19,13 @@ from physfield import _core
 from physfield.errors import ConfigError
 
 __all__ = [
+    "CONTROLLERS",
     "AgentsConfig",
     "AreaConfig",
     "BoxObstacle",
     "CircleObstacle",
     "Config",
+    "ControllerConfig",
     "CoverageConfig",
     "EpisodeConfig",
     "EvolutionConfig",
@@ -110,6 +112,58 @@ class EpisodeConfig(_Section):
     control_interval: float = 0.1
 
 
+class RepulsiveConfig(_Section):
+    """Howard, Matarić & Sukhatme (2002) deployment: 1/r² repulsion within ``range``."""
+
+    agent_gain: float = 10.0
+    wall_gain: float = 1.0
+    range: float = 10.0
+    velocity_scale: float = 1.0
+
+
+class PherphysConfig(_Section):
+    """Virtual pheromones with physics: drop interval, weight, half-life, evaporation."""
+
+    drop_interval: float = 1.0
+    initial_weight: float = 100.0
+    half_life: float = 20.0
+    min_weight: float = 1.0
+
+
+class SticoConfig(_Section):
+    """StiCo: circle radius, trail marks, the antenna ahead, and a reversal cooldown."""
+
+    circle_radius: float = 1.5
+    drop_interval: float = 0.2
+    trail_lifetime: float = 60.0
+    sense_distance: float = 0.6
+    sense_radius: float = 0.3
+    cooldown: float = 1.0
+
+
+class LawnmowerConfig(_Section):
+    """Boustrophedon: lane spacing (0 = the sensor width) and waypoint arrival radius."""
+
+    lane_spacing: float = 0.0
+    arrival_radius: float = 0.2
+
+
+ControllerKind = Literal[
+    "physfield", "static-field", "random-walk", "repulsive", "pherphys", "stico", "lawnmower"
+]
+CONTROLLERS: tuple[str, ...] = ControllerKind.__args__  # type: ignore[attr-defined]
+
+
+class ControllerConfig(_Section):
+    """What drives the agents: the paper's field controller, or a baseline."""
+
+    kind: ControllerKind = "physfield"
+    repulsive: RepulsiveConfig = Field(default_factory=RepulsiveConfig)
+    pherphys: PherphysConfig = Field(default_factory=PherphysConfig)
+    stico: SticoConfig = Field(default_factory=SticoConfig)
+    lawnmower: LawnmowerConfig = Field(default_factory=LawnmowerConfig)
+
+
 class EvolutionConfig(_Section):
     """The search (SPEC section 3): the paper's GA by default, or CMA-ES."""
 
@@ -148,6 +202,7 @@ class Config(_Section):
     policy: PolicyConfig = Field(default_factory=PolicyConfig)
     coverage: CoverageConfig = Field(default_factory=CoverageConfig)
     episode: EpisodeConfig = Field(default_factory=EpisodeConfig)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
     evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
     def model_post_init(self, context: Any, /) -> None:
@@ -198,8 +253,13 @@ class Config(_Section):
         """A copy with dotted keys replaced, e.g. ``{"agents.count": 8}``."""
         data = self.model_dump(mode="json")
         for dotted, value in overrides.items():
-            section, _, key = dotted.partition(".")
-            if section not in data or not isinstance(data[section], dict) or not key:
+            *path, key = dotted.split(".")
+            node = data
+            for part in path:
+                node = node.get(part) if isinstance(node, dict) else None
+                if not isinstance(node, dict):
+                    break
+            if not path or not isinstance(node, dict) or not key:
                 raise ConfigError(f"config {dotted}: unknown key")
-            data[section][key] = value
+            node[key] = value
         return Config.from_dict(data)

@@ -69,12 +69,41 @@ class Episode:
     coverable: np.ndarray
     contacts: dict[str, int]
     distance_flown: float
+    controller_stats: dict[str, int] = field(default_factory=dict)
     wall_seconds: float = field(default=float("nan"))
 
     @property
     def collisions(self) -> int:
         """Contact starts of all kinds (agent–wall, agent–obstacle, agent–agent)."""
         return sum(self.contacts.values())
+
+    @property
+    def coverable_m2(self) -> float:
+        return float(self.coverable.sum()) * self.config.coverage.cell**2
+
+    def time_to(self, fraction: float) -> float:
+        """First sample time at which ``fraction`` of the coverable area is covered (NaN if
+        never)."""
+        reached = np.nonzero(self.coverage_curve >= fraction * self.coverable_m2 - 1e-9)[0]
+        return float(self.times[reached[0]]) if len(reached) else float("nan")
+
+    @property
+    def redundancy(self) -> float:
+        """Visits per covered cell: 1 means no cell was entered twice."""
+        covered = int((self.visits > 0).sum())
+        return float(self.visits.sum()) / covered if covered else float("nan")
+
+    def metrics(self) -> dict[str, float]:
+        """The comparison metrics of one episode."""
+        return {
+            "coverage_m2": self.coverage_m2,
+            "coverage_fraction": self.coverage_fraction,
+            "time_to_50": self.time_to(0.5),
+            "time_to_90": self.time_to(0.9),
+            "redundancy": self.redundancy,
+            "contacts": float(self.collisions),
+            "distance_flown": self.distance_flown,
+        }
 
     @property
     def realtime_factor(self) -> float:
@@ -91,6 +120,7 @@ class Episode:
         wall_seconds: float,
     ) -> Episode:
         contacts = {k: int(raw[k]) for k in ("agent_wall", "agent_obstacle", "agent_agent")}
+        stats = {k: int(raw[k]) for k in ("reversals", "pheromones")}
         return cls(
             config=config,
             seed=seed,
@@ -98,6 +128,7 @@ class Episode:
             coverage_m2=float(raw["coverage_m2"]),
             coverage_fraction=float(raw["coverage_fraction"]),
             contacts=contacts,
+            controller_stats=stats,
             distance_flown=float(raw["distance_flown"]),
             wall_seconds=wall_seconds,
             **{name: raw[name] for name in _ARRAYS},
@@ -111,6 +142,7 @@ class Episode:
             "coverage_m2": self.coverage_m2,
             "coverage_fraction": self.coverage_fraction,
             "contacts": self.contacts,
+            "controller_stats": self.controller_stats,
             "distance_flown": self.distance_flown,
             "wall_seconds": self.wall_seconds,
         }

@@ -15,6 +15,123 @@ pub struct Config {
     pub policy: PolicyConfig,
     pub coverage: CoverageConfig,
     pub episode: EpisodeConfig,
+    pub controller: ControllerConfig,
+}
+
+/// Which method drives the agents; `physfield` is the paper's, the rest are baselines.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// The policy reshapes the field every `field_update_interval` (static without a genome).
+    #[default]
+    Physfield,
+    /// The random initial field, never updated, whatever genome is given.
+    StaticField,
+    /// The agents' noise term alone.
+    RandomWalk,
+    /// Howard, Matarić & Sukhatme (2002): agents repel each other, the walls and obstacles.
+    Repulsive,
+    /// Virtual pheromones with physics (the paper's reference [4]).
+    Pherphys,
+    /// StiCo (Ranjbar-Sahraei et al. 2012): circling agents reverse on sensing a trail.
+    Stico,
+    /// Boustrophedon sweeps, one strip per agent.
+    Lawnmower,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    pub kind: ControllerKind,
+    pub repulsive: RepulsiveConfig,
+    pub pherphys: PherphysConfig,
+    pub stico: SticoConfig,
+    pub lawnmower: LawnmowerConfig,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RepulsiveConfig {
+    /// Gain of the 1/r² repulsion between agents.
+    pub agent_gain: f64,
+    /// Gain of the 1/r² repulsion from walls and obstacle surfaces.
+    pub wall_gain: f64,
+    /// Forces from farther than this are not sensed, metres.
+    pub range: f64,
+    /// Force to commanded velocity, (m/s) per unit force.
+    pub velocity_scale: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PherphysConfig {
+    /// Seconds between two pheromones dropped by one agent.
+    pub drop_interval: f64,
+    /// Weight of a fresh pheromone (same kernel as a generator: k·w/(d² + 1)).
+    pub initial_weight: f64,
+    /// Seconds for a pheromone's weight to halve.
+    pub half_life: f64,
+    /// Pheromones weaker than this evaporate.
+    pub min_weight: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SticoConfig {
+    /// Radius of each agent's circle, metres.
+    pub circle_radius: f64,
+    /// Seconds between two trail marks of one agent.
+    pub drop_interval: f64,
+    /// Seconds a trail mark lasts.
+    pub trail_lifetime: f64,
+    /// How far ahead of the agent its antenna senses, metres.
+    pub sense_distance: f64,
+    /// Radius of the antenna's sensing disc, metres.
+    pub sense_radius: f64,
+    /// Seconds after a reversal before the next one.
+    pub cooldown: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LawnmowerConfig {
+    /// Lane spacing, metres; 0 = the sensor width (2·sensor_radius, or one coverage cell).
+    pub lane_spacing: f64,
+    /// A waypoint is reached within this distance, metres.
+    pub arrival_radius: f64,
+}
+
+impl Default for RepulsiveConfig {
+    /// Agents push each other ten times harder than the walls push them, so a team of
+    /// five on 20 m × 20 m spreads out instead of huddling where the walls' pushes cancel.
+    fn default() -> Self {
+        Self { agent_gain: 10.0, wall_gain: 1.0, range: 10.0, velocity_scale: 1.0 }
+    }
+}
+
+impl Default for PherphysConfig {
+    fn default() -> Self {
+        Self { drop_interval: 1.0, initial_weight: 100.0, half_life: 20.0, min_weight: 1.0 }
+    }
+}
+
+impl Default for SticoConfig {
+    fn default() -> Self {
+        Self {
+            circle_radius: 1.5,
+            drop_interval: 0.2,
+            trail_lifetime: 60.0,
+            sense_distance: 0.6,
+            sense_radius: 0.3,
+            cooldown: 1.0,
+        }
+    }
+}
+
+impl Default for LawnmowerConfig {
+    fn default() -> Self {
+        Self { lane_spacing: 0.0, arrival_radius: 0.2 }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -264,6 +381,27 @@ impl Config {
         }
         in_range("coverage.sensor_radius", c.sensor_radius, 0.0, 1.0e3)?;
 
+        let r = &self.controller.repulsive;
+        in_range("controller.repulsive.agent_gain", r.agent_gain, 0.0, 1.0e6)?;
+        in_range("controller.repulsive.wall_gain", r.wall_gain, 0.0, 1.0e6)?;
+        positive_up_to("controller.repulsive.range", r.range, 1.0e4)?;
+        in_range("controller.repulsive.velocity_scale", r.velocity_scale, 0.0, 1.0e6)?;
+        let ph = &self.controller.pherphys;
+        positive_up_to("controller.pherphys.drop_interval", ph.drop_interval, 1.0e4)?;
+        in_range("controller.pherphys.initial_weight", ph.initial_weight, 0.0, 1.0e6)?;
+        positive_up_to("controller.pherphys.half_life", ph.half_life, 1.0e6)?;
+        positive_up_to("controller.pherphys.min_weight", ph.min_weight, 1.0e6)?;
+        let st = &self.controller.stico;
+        positive_up_to("controller.stico.circle_radius", st.circle_radius, 1.0e3)?;
+        positive_up_to("controller.stico.drop_interval", st.drop_interval, 1.0e4)?;
+        positive_up_to("controller.stico.trail_lifetime", st.trail_lifetime, 1.0e6)?;
+        in_range("controller.stico.sense_distance", st.sense_distance, 0.0, 1.0e3)?;
+        positive_up_to("controller.stico.sense_radius", st.sense_radius, 1.0e3)?;
+        in_range("controller.stico.cooldown", st.cooldown, 0.0, 1.0e4)?;
+        let lm = &self.controller.lawnmower;
+        in_range("controller.lawnmower.lane_spacing", lm.lane_spacing, 0.0, 1.0e3)?;
+        positive_up_to("controller.lawnmower.arrival_radius", lm.arrival_radius, 1.0e3)?;
+
         let e = &self.episode;
         positive_up_to("episode.duration", e.duration, 1.0e6)?;
         in_range("episode.physics_dt", e.physics_dt, 1.0e-4, 0.1)?;
@@ -326,6 +464,25 @@ impl Config {
 }
 
 impl Obstacle {
+    /// The point of the obstacle nearest to `p` (`p` itself when inside).
+    pub fn nearest_point(&self, p: [f64; 2]) -> [f64; 2] {
+        match self {
+            Obstacle::Box { center, size } => [
+                p[0].clamp(center[0] - size[0] / 2.0, center[0] + size[0] / 2.0),
+                p[1].clamp(center[1] - size[1] / 2.0, center[1] + size[1] / 2.0),
+            ],
+            Obstacle::Circle { center, radius } => {
+                let d = [p[0] - center[0], p[1] - center[1]];
+                let r = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                if r <= *radius {
+                    p
+                } else {
+                    [center[0] + d[0] * radius / r, center[1] + d[1] * radius / r]
+                }
+            }
+        }
+    }
+
     /// Distance from `p` to the obstacle's surface; negative inside.
     pub fn distance(&self, p: [f64; 2]) -> f64 {
         match self {

@@ -7,47 +7,42 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::agents::{Contacts, Swarm};
 use crate::config::Config;
+use crate::controllers::{self, Controller, ControllerStats};
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
-use crate::field::{Generators, WEIGHT_LIMIT};
+use crate::field::Generators;
 use crate::policy::Policy;
 
 /// Independent random streams of one episode, so that, say, a change in the agent count
 /// leaves the initial field weights of a seed untouched.
-const STREAM_WEIGHTS: u64 = 0;
+pub(crate) const STREAM_WEIGHTS: u64 = 0;
 const STREAM_STARTS: u64 = 1;
 const STREAM_NOISE: u64 = 2;
+pub(crate) const STREAM_CONTROLLER: u64 = 3;
 
 /// Start positions keep at least this far from walls and obstacles (SPEC section 1), metres.
 const START_CLEARANCE: f64 = 1.0;
 const START_ATTEMPTS: usize = 100_000;
 
-fn stream(seed: u64, id: u64) -> ChaCha8Rng {
+pub(crate) fn stream(seed: u64, id: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(id);
     rng
-}
-
-/// Euclidean distance; plain sqrt, since hypot's overflow care costs 4× here for nothing.
-#[inline]
-fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
-    (dx * dx + dy * dy).sqrt()
 }
 
 /// A validated config with everything that does not change between episodes precomputed.
 #[derive(Clone, Debug)]
 pub struct Scenario {
     pub config: Config,
-    generators: Generators,
+    pub(crate) generators: Generators,
     grid: CoverageGrid,
     steps: usize,
     steps_per_control: usize,
-    steps_per_update: usize,
+    pub(crate) steps_per_update: usize,
 }
 
 /// Number of whole physics steps in `seconds`, at least one.
-fn whole_steps(seconds: f64, dt: f64) -> usize {
+pub(crate) fn whole_steps(seconds: f64, dt: f64) -> usize {
     ((seconds / dt).round() as usize).max(1)
 }
 
@@ -147,6 +142,7 @@ pub struct EpisodeResult {
     pub coverage_m2: f64,
     pub coverage_fraction: f64,
     pub contacts: Contacts,
+    pub controller: ControllerStats,
     /// Total path length of all agents, metres.
     pub distance_flown: f64,
     /// Cells x-major (`ix * cells_y + iy`).
@@ -156,73 +152,23 @@ pub struct EpisodeResult {
 
 /// Mutable state of a running episode, kept together so the loop reads like the model.
 struct Run<'a> {
-    scn: &'a Scenario,
-    policy: Option<&'a Policy>,
-    generators: Generators,
+    controller: Box<dyn Controller + 'a>,
     swarm: Swarm,
     grid: CoverageGrid,
     noise: ChaCha8Rng,
     positions: Vec<[f64; 2]>,
     previous: Vec<[f64; 2]>,
     commands: Vec<[f64; 2]>,
-    scratch: Vec<f64>,
     distance_flown: f64,
 }
 
 impl Run<'_> {
-    /// Every interior generator gets its new weight from the network (SPEC "Policy").
-    fn update_field(&mut self) {
-        let Some(policy) = self.policy else { return };
-        let cfg = &self.scn.config;
-        let diagonal = cfg.area.width.hypot(cfg.area.height);
-        let n = self.positions.len() as f64;
-        let g = &mut self.generators;
-        for i in 0..g.interior {
-            let (gx, gy) = (g.xs[i], g.ys[i]);
-            let total: f64 = self.positions.iter().map(|p| distance(*p, [gx, gy])).sum();
-            let inputs = [
-                total / n / diagonal,
-                g.weights[i] / WEIGHT_LIMIT,
-                gx / cfg.area.width,
-                gy / cfg.area.height,
-            ];
-            g.weights[i] = policy.new_weight(&inputs, &mut self.scratch);
-        }
-    }
-
-    /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed.
-    fn command_agents(&mut self) {
-        let cfg = &self.scn.config;
-        let a = &cfg.agents;
-        let r2_max = a.repulsion_radius * a.repulsion_radius;
-        for (i, p) in self.positions.iter().enumerate() {
-            let f = self.generators.force(*p, cfg.field.k);
-            let mut v = [a.velocity_scale * f[0], a.velocity_scale * f[1]];
-            for (j, q) in self.positions.iter().enumerate() {
-                let d = [p[0] - q[0], p[1] - q[1]];
-                let r2 = d[0] * d[0] + d[1] * d[1];
-                if j != i && r2 < r2_max && r2 > 0.0 {
-                    let s = a.repulsion_gain / (r2 * r2.sqrt());
-                    v[0] += s * d[0];
-                    v[1] += s * d[1];
-                }
-            }
-            v[0] += a.noise * (2.0 * self.noise.random::<f64>() - 1.0);
-            v[1] += a.noise * (2.0 * self.noise.random::<f64>() - 1.0);
-            let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
-            if speed > a.max_speed {
-                v[0] *= a.max_speed / speed;
-                v[1] *= a.max_speed / speed;
-            }
-            self.commands[i] = v;
-        }
-    }
-
     fn observe_coverage(&mut self) {
         self.swarm.positions(&mut self.positions);
         for (p, q) in self.positions.iter().zip(&self.previous) {
             self.grid.observe(*p, Some(*q));
-            self.distance_flown += distance(*p, *q);
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            self.distance_flown += (dx * dx + dy * dy).sqrt();
         }
         self.previous.copy_from_slice(&self.positions);
     }
@@ -236,13 +182,16 @@ impl Recording {
     }
 
     fn field(&mut self, t: f64, run: &Run) {
-        self.field_times.push(t);
-        self.field_weights.extend_from_slice(run.generators.interior_weights());
+        if let Some(weights) = run.controller.field_weights() {
+            self.field_times.push(t);
+            self.field_weights.extend_from_slice(weights);
+        }
     }
 }
 
-/// Runs one episode. `policy = None` is the static field: the random initial weights stay.
-/// With `record = false` nothing is allocated after setup.
+/// Runs one episode with the config's controller. For `physfield`, `policy = None` is the
+/// static field: the random initial weights stay. With `record = false` nothing is
+/// allocated after setup.
 pub fn run_episode(
     scn: &Scenario,
     policy: Option<&Policy>,
@@ -251,22 +200,14 @@ pub fn run_episode(
 ) -> Result<EpisodeResult> {
     let cfg = &scn.config;
     let starts = scn.start_positions(seed)?;
-    let mut generators = scn.generators.clone();
-    let mut weight_rng = stream(seed, STREAM_WEIGHTS);
-    for w in generators.interior_weights_mut() {
-        *w = weight_rng.random_range(-WEIGHT_LIMIT..=WEIGHT_LIMIT);
-    }
     let mut run = Run {
-        scn,
-        policy,
-        generators,
+        controller: controllers::build(scn, policy, seed, &starts),
         swarm: Swarm::new(cfg, &starts),
         grid: scn.grid.clone(),
         noise: stream(seed, STREAM_NOISE),
         positions: starts.clone(),
         previous: starts.clone(),
         commands: vec![[0.0; 2]; starts.len()],
-        scratch: policy.map(Policy::scratch).unwrap_or_default(),
         distance_flown: 0.0,
     };
     for p in &starts {
@@ -281,14 +222,13 @@ pub fn run_episode(
     let dt = cfg.episode.physics_dt;
     for step in 0..scn.steps {
         let t = step as f64 * dt;
-        if policy.is_some() && step % scn.steps_per_update == 0 {
-            run.update_field();
+        if run.controller.before_step(step, t, &run.positions) {
             if let Some(rec) = recording.as_mut() {
                 rec.field(t, &run);
             }
         }
         if step % scn.steps_per_control == 0 {
-            run.command_agents();
+            run.controller.command(t, &run.positions, &mut run.commands, &mut run.noise);
         }
         run.swarm.step(&run.commands);
         run.observe_coverage();
@@ -304,6 +244,7 @@ pub fn run_episode(
         coverage_m2: run.grid.covered_m2(),
         coverage_fraction: run.grid.fraction(),
         contacts: run.swarm.contacts(),
+        controller: run.controller.stats(),
         distance_flown: run.distance_flown,
         visits: run.grid.visits().to_vec(),
         recording,

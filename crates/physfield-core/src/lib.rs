@@ -17,6 +17,7 @@
 pub mod agents;
 pub mod batch;
 pub mod config;
+pub mod controllers;
 pub mod coverage;
 pub mod episode;
 pub mod error;
@@ -25,7 +26,7 @@ pub mod policy;
 
 pub use agents::Contacts;
 pub use batch::{evaluate, policies};
-pub use config::{Config, Obstacle};
+pub use config::{Config, ControllerKind, Obstacle};
 pub use episode::{run_episode, EpisodeResult, Recording, Scenario};
 pub use error::{Error, Result};
 pub use field::Generators;

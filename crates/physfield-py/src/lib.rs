@@ -128,6 +128,8 @@ fn simulate<'py>(
     d.set_item("agent_wall", ep.contacts.agent_wall)?;
     d.set_item("agent_obstacle", ep.contacts.agent_obstacle)?;
     d.set_item("agent_agent", ep.contacts.agent_agent)?;
+    d.set_item("reversals", ep.controller.reversals)?;
+    d.set_item("pheromones", ep.controller.pheromones)?;
     let t = rec.times.len();
     let rows = rec.field_times.len();
     d.set_item("times", rec.times.into_pyarray(py))?;

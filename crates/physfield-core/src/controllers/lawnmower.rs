@@ -1,0 +1,94 @@
+//! Boustrophedon coverage, the planned and centralised upper reference: the area is split
+//! into one vertical strip per agent and each agent sweeps its strip back and forth in
+//! lanes one sensor width apart, at full speed, slowing only to reach each turn.
+
+use rand_chacha::ChaCha8Rng;
+
+use super::Controller;
+use crate::config::Config;
+
+pub struct Lawnmower {
+    /// The lane ends each agent visits in order.
+    waypoints: Vec<Vec<[f64; 2]>>,
+    next: Vec<usize>,
+    max_speed: f64,
+    arrival_radius: f64,
+}
+
+/// Lane ends of one strip [x0, x1] × [0, height], lanes `spacing` apart.
+pub fn strip_waypoints(x0: f64, x1: f64, height: f64, spacing: f64) -> Vec<[f64; 2]> {
+    let lanes = ((x1 - x0) / spacing).round().max(1.0) as usize;
+    let lane_width = (x1 - x0) / lanes as f64;
+    let margin = (spacing / 2.0).min(height / 2.0);
+    let (low, high) = (margin, height - margin);
+    let mut points = Vec::with_capacity(2 * lanes);
+    for lane in 0..lanes {
+        let x = x0 + (lane as f64 + 0.5) * lane_width;
+        let (a, b) = if lane % 2 == 0 { (low, high) } else { (high, low) };
+        points.push([x, a]);
+        points.push([x, b]);
+    }
+    points
+}
+
+impl Lawnmower {
+    /// Strips are assigned left to right in the order of the agents' start x, so nobody
+    /// crosses the whole area to reach theirs.
+    pub fn new(cfg: &Config, starts: &[[f64; 2]]) -> Self {
+        let n = starts.len();
+        let lm = &cfg.controller.lawnmower;
+        let spacing = if lm.lane_spacing > 0.0 {
+            lm.lane_spacing
+        } else if cfg.coverage.sensor_radius > 0.0 {
+            2.0 * cfg.coverage.sensor_radius
+        } else {
+            cfg.coverage.cell
+        };
+        let strip = cfg.area.width / n as f64;
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| starts[a][0].total_cmp(&starts[b][0]));
+        let mut waypoints = vec![Vec::new(); n];
+        for (k, &agent) in order.iter().enumerate() {
+            let (x0, x1) = (k as f64 * strip, (k + 1) as f64 * strip);
+            waypoints[agent] = strip_waypoints(x0, x1, cfg.area.height, spacing);
+        }
+        Self {
+            waypoints,
+            next: vec![0; n],
+            max_speed: cfg.agents.max_speed,
+            arrival_radius: lm.arrival_radius,
+        }
+    }
+}
+
+impl Controller for Lawnmower {
+    fn command(
+        &mut self,
+        _t: f64,
+        positions: &[[f64; 2]],
+        commands: &mut [[f64; 2]],
+        _n: &mut ChaCha8Rng,
+    ) {
+        for (i, &p) in positions.iter().enumerate() {
+            let route = &self.waypoints[i];
+            let mut d = [0.0, 0.0];
+            let mut dist = 0.0;
+            while self.next[i] < route.len() {
+                let target = route[self.next[i]];
+                d = [target[0] - p[0], target[1] - p[1]];
+                dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                if dist >= self.arrival_radius {
+                    break;
+                }
+                self.next[i] += 1;
+            }
+            commands[i] = if self.next[i] >= route.len() || dist == 0.0 {
+                [0.0, 0.0]
+            } else {
+                // Full speed, easing in over the last metre so the lag does not overshoot.
+                let speed = self.max_speed.min(dist);
+                [speed * d[0] / dist, speed * d[1] / dist]
+            };
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! What drives the agents: the paper's field controller and the baselines it must beat.
+//! Every controller sees the same world, agents, speed limit, seeds and coverage metric;
+//! only the commanded velocities differ.
+
+mod field;
+mod lawnmower;
+mod pherphys;
+mod random_walk;
+mod repulsive;
+mod stico;
+
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::ControllerKind;
+use crate::episode::Scenario;
+use crate::policy::Policy;
+
+pub use field::FieldController;
+pub use lawnmower::Lawnmower;
+pub use pherphys::Pherphys;
+pub use random_walk::RandomWalk;
+pub use repulsive::Repulsive;
+pub use stico::Stico;
+
+/// Counts a controller reports about its own behaviour.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ControllerStats {
+    /// StiCo: circling-direction reversals on sensing a trail or a wall.
+    pub reversals: u32,
+    /// PherPhys and StiCo: pheromones or trail marks alive at the end.
+    pub pheromones: u32,
+}
+
+/// One episode's controller. `before_step` runs before every physics step, `command`
+/// every control interval.
+pub trait Controller {
+    /// Housekeeping at physics step `step` (time `t`); true when the field changed.
+    fn before_step(&mut self, _step: usize, _t: f64, _positions: &[[f64; 2]]) -> bool {
+        false
+    }
+
+    /// Writes every agent's commanded velocity. `noise` is the episode's noise stream.
+    fn command(
+        &mut self,
+        t: f64,
+        positions: &[[f64; 2]],
+        commands: &mut [[f64; 2]],
+        noise: &mut ChaCha8Rng,
+    );
+
+    /// Interior generator weights, for field-based controllers.
+    fn field_weights(&self) -> Option<&[f64]> {
+        None
+    }
+
+    fn stats(&self) -> ControllerStats {
+        ControllerStats::default()
+    }
+}
+
+/// The controller the config asks for. `policy` only matters for `physfield`.
+pub fn build<'a>(
+    scn: &'a Scenario,
+    policy: Option<&'a Policy>,
+    seed: u64,
+    starts: &[[f64; 2]],
+) -> Box<dyn Controller + 'a> {
+    match scn.config.controller.kind {
+        ControllerKind::Physfield => Box::new(FieldController::new(scn, policy, seed)),
+        ControllerKind::StaticField => Box::new(FieldController::new(scn, None, seed)),
+        ControllerKind::RandomWalk => Box::new(RandomWalk::new(&scn.config)),
+        ControllerKind::Repulsive => Box::new(Repulsive::new(&scn.config)),
+        ControllerKind::Pherphys => Box::new(Pherphys::new(scn)),
+        ControllerKind::Stico => Box::new(Stico::new(scn, seed)),
+        ControllerKind::Lawnmower => Box::new(Lawnmower::new(&scn.config, starts)),
+    }
+}
+
+/// Coulomb repulsion of agent `i` from the others closer than `radius`: gain·d/r³.
+pub(crate) fn coulomb(positions: &[[f64; 2]], i: usize, radius: f64, gain: f64) -> [f64; 2] {
+    let p = positions[i];
+    let mut v = [0.0, 0.0];
+    for (j, q) in positions.iter().enumerate() {
+        let d = [p[0] - q[0], p[1] - q[1]];
+        let r2 = d[0] * d[0] + d[1] * d[1];
+        if j != i && r2 < radius * radius && r2 > 0.0 {
+            let s = gain / (r2 * r2.sqrt());
+            v[0] += s * d[0];
+            v[1] += s * d[1];
+        }
+    }
+    v
+}
+
+/// Zero-mean uniform noise in [−amplitude, amplitude] per axis.
+pub(crate) fn uniform_noise(rng: &mut ChaCha8Rng, amplitude: f64) -> [f64; 2] {
+    use rand::Rng;
+    [amplitude * (2.0 * rng.random::<f64>() - 1.0), amplitude * (2.0 * rng.random::<f64>() - 1.0)]
+}
+
+/// `v` scaled down to at most `max` in magnitude.
+pub(crate) fn clip(v: [f64; 2], max: f64) -> [f64; 2] {
+    let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if speed > max {
+        [v[0] * max / speed, v[1] * max / speed]
+    } else {
+        v
+    }
+}
+
+pub(crate) fn add(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] + b[0], a[1] + b[1]]
+}
+
+pub(crate) fn scale(a: [f64; 2], s: f64) -> [f64; 2] {
+    [a[0] * s, a[1] * s]
+}

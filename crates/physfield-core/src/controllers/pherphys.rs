@@ -1,0 +1,102 @@
+//! PherPhys (the paper's reference [4]): every agent drops a virtual pheromone at a fixed
+//! interval; a pheromone's weight halves every `half_life` seconds and repels agents with
+//! the generators' own kernel, 2·k·w·(p − g)/(|p − g|² + 1)², so its push tapers with
+//! distance. The border ring keeps agents in as it does for the field controller; agents
+//! also repel each other (Coulomb) and carry the same zero-mean noise.
+
+use rand_chacha::ChaCha8Rng;
+
+use super::{add, clip, coulomb, scale, uniform_noise, Controller, ControllerStats};
+use crate::config::{Config, PherphysConfig};
+use crate::episode::{whole_steps, Scenario};
+use crate::field;
+
+pub struct Pherphys<'a> {
+    cfg: &'a Config,
+    params: &'a PherphysConfig,
+    steps_per_drop: usize,
+    /// (x, y, time dropped) of every live pheromone, oldest first.
+    marks: Vec<(f64, f64, f64)>,
+    /// Kernel input: the border ring, then the live pheromones.
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    ws: Vec<f64>,
+    border: usize,
+}
+
+impl<'a> Pherphys<'a> {
+    pub fn new(scn: &'a Scenario) -> Self {
+        let cfg = &scn.config;
+        let g = &scn.generators;
+        let border = g.len() - g.interior;
+        Self {
+            cfg,
+            params: &cfg.controller.pherphys,
+            steps_per_drop: whole_steps(
+                cfg.controller.pherphys.drop_interval,
+                cfg.episode.physics_dt,
+            ),
+            marks: Vec::new(),
+            xs: g.xs[g.interior..].to_vec(),
+            ys: g.ys[g.interior..].to_vec(),
+            ws: g.weights[g.interior..].to_vec(),
+            border,
+        }
+    }
+
+    /// Weight at time `t` of a pheromone dropped at `dropped`.
+    pub fn weight(&self, dropped: f64, t: f64) -> f64 {
+        self.params.initial_weight * 0.5f64.powf((t - dropped) / self.params.half_life)
+    }
+
+    /// The weights of all live pheromones at time `t`, oldest first.
+    pub fn weights_at(&self, t: f64) -> Vec<f64> {
+        self.marks.iter().map(|m| self.weight(m.2, t)).collect()
+    }
+}
+
+impl Controller for Pherphys<'_> {
+    fn before_step(&mut self, step: usize, t: f64, positions: &[[f64; 2]]) -> bool {
+        if step % self.steps_per_drop == 0 {
+            let min = self.params.min_weight;
+            let alive = self
+                .marks
+                .iter()
+                .position(|m| self.weight(m.2, t) >= min)
+                .unwrap_or(self.marks.len());
+            self.marks.drain(..alive);
+            self.marks.extend(positions.iter().map(|p| (p[0], p[1], t)));
+        }
+        false
+    }
+
+    fn command(
+        &mut self,
+        t: f64,
+        positions: &[[f64; 2]],
+        commands: &mut [[f64; 2]],
+        noise: &mut ChaCha8Rng,
+    ) {
+        self.xs.truncate(self.border);
+        self.ys.truncate(self.border);
+        self.ws.truncate(self.border);
+        for &(x, y, dropped) in &self.marks {
+            self.xs.push(x);
+            self.ys.push(y);
+            self.ws.push(self.weight(dropped, t));
+        }
+        let a = &self.cfg.agents;
+        for (i, &p) in positions.iter().enumerate() {
+            let f = field::force(p, &self.xs, &self.ys, &self.ws, self.cfg.field.k);
+            let v = add(
+                scale(f, a.velocity_scale),
+                coulomb(positions, i, a.repulsion_radius, a.repulsion_gain),
+            );
+            commands[i] = clip(add(v, uniform_noise(noise, a.noise)), a.max_speed);
+        }
+    }
+
+    fn stats(&self) -> ControllerStats {
+        ControllerStats { pheromones: self.marks.len() as u32, ..Default::default() }
+    }
+}

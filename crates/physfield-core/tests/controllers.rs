@@ -1,0 +1,117 @@
+//! Behaviour checks that each baseline is the method it claims to be.
+
+use physfield_core::controllers::{Controller, Pherphys};
+use physfield_core::{run_episode, Config, ControllerKind, Scenario};
+
+fn scenario(kind: ControllerKind, edit: impl FnOnce(&mut Config)) -> Scenario {
+    let mut cfg = Config::default();
+    cfg.controller.kind = kind;
+    edit(&mut cfg);
+    Scenario::new(cfg).unwrap()
+}
+
+fn final_positions(scn: &Scenario, seed: u64) -> Vec<[f64; 2]> {
+    let rec = run_episode(scn, None, seed, true).unwrap().recording.unwrap();
+    let n = scn.config.agents.count;
+    rec.trajectory[rec.trajectory.len() - 2 * n..].chunks(2).map(|c| [c[0], c[1]]).collect()
+}
+
+/// Mean distance from each agent to its nearest neighbour: how evenly a team is deployed.
+fn mean_nearest_neighbour(p: &[[f64; 2]]) -> f64 {
+    let nearest = |i: usize| {
+        (0..p.len())
+            .filter(|&j| j != i)
+            .map(|j| (p[i][0] - p[j][0]).hypot(p[i][1] - p[j][1]))
+            .fold(f64::INFINITY, f64::min)
+    };
+    (0..p.len()).map(nearest).sum::<f64>() / p.len() as f64
+}
+
+#[test]
+fn every_controller_is_deterministic_per_seed() {
+    use ControllerKind::*;
+    for kind in [Physfield, StaticField, RandomWalk, Repulsive, Pherphys, Stico, Lawnmower] {
+        let scn = scenario(kind, |c| c.episode.duration = 8.0);
+        let a = run_episode(&scn, None, 3, true).unwrap();
+        let b = run_episode(&scn, None, 3, true).unwrap();
+        assert_eq!(a, b, "{kind:?}");
+        assert!(a.coverage_m2 > 0.0, "{kind:?}");
+    }
+}
+
+#[test]
+fn lawnmower_covers_its_strip_in_the_time_its_length_needs() {
+    // One agent, 6 × 6 m, 1 m lanes: 6 lanes of 5 m plus 5 turns of 1 m is 35 m of path,
+    // about 40 s at 1 m/s with the start and the slow-downs.
+    let scn = scenario(ControllerKind::Lawnmower, |c| {
+        c.area.width = 6.0;
+        c.area.height = 6.0;
+        c.agents.count = 1;
+        c.agents.start_positions = Some(vec![[1.0, 1.0]]);
+        c.episode.duration = 50.0;
+    });
+    let ep = run_episode(&scn, None, 0, false).unwrap();
+    assert!(ep.coverage_fraction >= 0.97, "{}", ep.coverage_fraction);
+    // Five agents on the default area sweep their own strips: a quarter of the area in 30 s.
+    let scn = scenario(ControllerKind::Lawnmower, |c| c.episode.duration = 30.0);
+    let ep = run_episode(&scn, None, 1, false).unwrap();
+    assert!(ep.coverage_m2 >= 100.0, "{}", ep.coverage_m2);
+}
+
+#[test]
+fn stico_reverses_on_meeting_a_trail_and_not_alone() {
+    // A lone agent circling mid-area never meets another trail or a wall.
+    let alone = scenario(ControllerKind::Stico, |c| {
+        c.agents.count = 1;
+        c.agents.start_positions = Some(vec![[10.0, 10.0]]);
+        c.episode.duration = 30.0;
+    });
+    assert_eq!(run_episode(&alone, None, 0, false).unwrap().controller.reversals, 0);
+    // Two agents whose circles overlap cross each other's trails.
+    let pair = scenario(ControllerKind::Stico, |c| {
+        c.agents.count = 2;
+        c.agents.start_positions = Some(vec![[9.0, 10.0], [11.0, 10.0]]);
+        c.episode.duration = 30.0;
+    });
+    assert!(run_episode(&pair, None, 0, false).unwrap().controller.reversals >= 1);
+}
+
+#[test]
+fn pheromone_weights_decay_at_the_configured_rate() {
+    let scn = scenario(ControllerKind::Pherphys, |c| {
+        c.controller.pherphys.half_life = 10.0;
+        c.controller.pherphys.initial_weight = 80.0;
+    });
+    let mut ph = Pherphys::new(&scn);
+    ph.before_step(0, 0.0, &[[5.0, 5.0], [6.0, 6.0]]);
+    assert_eq!(ph.weights_at(0.0), vec![80.0, 80.0]);
+    let w = ph.weights_at(10.0);
+    assert!((w[0] - 40.0).abs() < 1e-12 && (w[1] - 40.0).abs() < 1e-12, "{w:?}");
+    assert!((ph.weights_at(30.0)[0] - 10.0).abs() < 1e-12);
+    // Pheromones below min_weight evaporate: 80 · 2^(−t/10) < 1 after 63.2 s.
+    ph.before_step(70 * 60, 70.0, &[[1.0, 1.0]]); // drops happen every 60 steps (1 s)
+    assert_eq!(ph.weights_at(70.0), vec![80.0]);
+}
+
+#[test]
+fn repulsive_agents_end_more_spread_out_than_random_walkers() {
+    let edit = |c: &mut Config| c.episode.duration = 60.0;
+    let repulsive = scenario(ControllerKind::Repulsive, edit);
+    let random = scenario(ControllerKind::RandomWalk, edit);
+    let seeds = 0..6;
+    let spread = |scn: &Scenario| -> f64 {
+        seeds.clone().map(|s| mean_nearest_neighbour(&final_positions(scn, s))).sum::<f64>() / 6.0
+    };
+    let (r, w) = (spread(&repulsive), spread(&random));
+    assert!(r > 1.2 * w, "repulsive {r:.2} m vs random walk {w:.2} m");
+}
+
+#[test]
+fn static_field_ignores_the_genome() {
+    let scn = scenario(ControllerKind::StaticField, |c| c.episode.duration = 5.0);
+    let policy = scn.policy(&[0.5; 19]).unwrap();
+    let with = run_episode(&scn, Some(&policy), 2, true).unwrap();
+    let without = run_episode(&scn, None, 2, true).unwrap();
+    assert_eq!(with, without);
+    assert_eq!(with.recording.unwrap().field_times, vec![0.0]);
+}

@@ -1,0 +1,123 @@
+"""``physfield compare``: every controller on the same seeds, the same world and metric.
+
+Episodes run in a thread pool: each ``simulate`` call releases the GIL, so all cores work.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from physfield.config import CONTROLLERS, Config
+from physfield.episode import Episode, atomic_write
+from physfield.errors import ConfigError
+from physfield.simulation import simulate
+from physfield.stats import describe
+
+__all__ = ["METRICS", "ControllerSpec", "compare", "markdown_table", "parse_controllers"]
+
+METRICS = (
+    "coverage_m2",
+    "coverage_fraction",
+    "time_to_50",
+    "time_to_90",
+    "redundancy",
+    "contacts",
+    "distance_flown",
+)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A controller to compare: its kind, and for ``physfield`` the genome it runs."""
+
+    label: str
+    kind: str
+    genome: np.ndarray | None = None
+
+
+def parse_controllers(text: str, load_genome) -> list[ControllerSpec]:  # type: ignore[no-untyped-def]
+    """``physfield:FILE,static-field,...``: a genome file (or run directory) after a colon."""
+    specs = []
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        kind, _, source = item.partition(":")
+        if kind not in CONTROLLERS:
+            raise ConfigError(f"--controllers {kind!r}: unknown, choose from {list(CONTROLLERS)}")
+        if kind == "physfield" and not source:
+            raise ConfigError("--controllers physfield needs a genome: physfield:FILE_OR_RUN")
+        genome = load_genome(Path(source)) if source else None
+        specs.append(ControllerSpec(label=item if source else kind, kind=kind, genome=genome))
+    if not specs:
+        raise ConfigError("--controllers: name at least one controller")
+    return specs
+
+
+def compare(cfg: Config, specs: list[ControllerSpec], seeds: list[int]) -> dict[str, list[Episode]]:
+    """Every controller on every seed, in parallel; episodes per controller in seed order."""
+    jobs = [(spec, seed) for spec in specs for seed in seeds]
+
+    def run(job: tuple[ControllerSpec, int]) -> Episode:
+        spec, seed = job
+        return simulate(cfg.with_overrides({"controller.kind": spec.kind}), spec.genome, seed)
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        episodes = list(pool.map(run, jobs))
+    n = len(seeds)
+    return {spec.label: episodes[i * n : (i + 1) * n] for i, spec in enumerate(specs)}
+
+
+def _cell(values: np.ndarray) -> str:
+    finite = values[np.isfinite(values)]
+    if len(finite) == 0:
+        return "never"
+    stats = describe(finite)
+    half = (stats["ci95"][1] - stats["ci95"][0]) / 2 if len(finite) > 1 else math.nan
+    text = f"{stats['mean']:.3g} ± {half:.2g}" if math.isfinite(half) else f"{stats['mean']:.3g}"
+    return text if len(finite) == len(values) else f"{text} ({len(finite)}/{len(values)})"
+
+
+def markdown_table(results: dict[str, list[Episode]]) -> str:
+    """Mean ± 95% CI half-width of every metric per controller; "(k/n)" where only k of n
+    episodes reached the mark."""
+    header = "| controller | " + " | ".join(METRICS) + " |"
+    lines = [header, "|" + "---|" * (len(METRICS) + 1)]
+    for label, episodes in results.items():
+        cells = [_cell(np.array([ep.metrics()[m] for ep in episodes])) for m in METRICS]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_results(results: dict[str, list[Episode]], out: Path) -> list[Path]:
+    """compare.csv (one row per episode), compare.md, and the coverage-over-time figure."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(["controller", "seed", *METRICS])
+    for label, episodes in results.items():
+        for ep in episodes:
+            writer.writerow([label, ep.seed, *(repr(ep.metrics()[m]) for m in METRICS)])
+    out.mkdir(parents=True, exist_ok=True)
+    csv_bytes = text.getvalue().encode()
+    md = markdown_table(results).encode()
+    atomic_write(out / "compare.csv", lambda f: f.write(csv_bytes))
+    atomic_write(out / "compare.md", lambda f: f.write(md))
+    files = [out / "compare.csv", out / "compare.md"]
+    try:
+        from physfield import plot
+    except ImportError:
+        return files
+    curves = {
+        label: (eps[0].times, np.array([e.coverage_curve for e in eps]))
+        for label, eps in results.items()
+    }
+    n = len(next(iter(results.values())))
+    files.append(
+        plot.coverage_over_time(curves, out / "coverage_over_time", f"{n} seeds, mean and 95% CI")
+    )
+    return files

@@ -1,0 +1,103 @@
+"""Baselines through the Python API and ``physfield compare``."""
+
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import physfield as pf
+from physfield.compare import METRICS, compare, markdown_table, parse_controllers
+from physfield.config import CONTROLLERS
+
+
+@pytest.mark.parametrize("kind", CONTROLLERS)
+def test_every_controller_runs_through_simulate_and_evaluate(kind: str) -> None:
+    cfg = pf.Config.preset("paper").with_overrides(
+        {"episode.duration": 6.0, "controller.kind": kind}
+    )
+    genome = np.zeros(19) if kind == "physfield" else None
+    ep = pf.simulate(cfg, genome, seed=2)
+    assert ep.coverage_m2 > 0
+    scores = pf.evaluate(cfg, None if genome is None else genome[None], [2])
+    assert scores[0, 0] == ep.coverage_m2
+    # Only the field controllers have a field to record.
+    assert (len(ep.field_times) > 0) == (kind in ("physfield", "static-field"))
+
+
+def test_metrics_of_an_episode() -> None:
+    cfg = pf.Config.preset("paper").with_overrides(
+        {
+            "episode.duration": 60.0,
+            "controller.kind": "lawnmower",
+            "area.width": 6.0,
+            "area.height": 6.0,
+            "agents.count": 1,
+        }
+    )
+    ep = pf.simulate(cfg, None, seed=0)
+    m = ep.metrics()
+    assert m["coverage_fraction"] == pytest.approx(1.0)
+    assert 0 < m["time_to_50"] < m["time_to_90"] <= 60
+    assert ep.coverage_curve[np.searchsorted(ep.times, m["time_to_50"])] >= 18
+    assert 1.0 <= m["redundancy"] < 1.5
+    assert math.isnan(
+        pf.simulate(cfg.with_overrides({"episode.duration": 2.0}), None, 0).time_to(0.9)
+    )
+
+
+def test_compare_small_case_has_every_controller(tmp_path: Path) -> None:
+    cfg = pf.Config.preset("paper").with_overrides({"episode.duration": 5.0})
+    np.save(tmp_path / "g.npy", np.ones(19))
+    names = (
+        "physfield:"
+        + str(tmp_path / "g.npy")
+        + ",static-field,random-walk,repulsive,pherphys,stico,lawnmower"
+    )
+    specs = parse_controllers(names, lambda p: np.load(p))
+    results = compare(cfg, specs, [1, 2, 3])
+    assert len(results) == 7 and all(len(eps) == 3 for eps in results.values())
+    table = markdown_table(results)
+    for spec in specs:
+        assert f"| {spec.label} |" in table
+    # Same seeds: each controller's first episode is exactly simulate() on seed 1.
+    lawn = cfg.with_overrides({"controller.kind": "lawnmower"})
+    assert results["lawnmower"][0].coverage_m2 == pf.simulate(lawn, None, 1).coverage_m2
+    assert "nan" not in table
+
+
+def test_compare_cli_writes_csv_table_and_figure(tmp_path: Path) -> None:
+    out = tmp_path / "cmp"
+    args = [
+        "--controllers",
+        "static-field,lawnmower",
+        "--seeds",
+        "3",
+        "--set",
+        "episode.duration=5",
+    ]
+    result = subprocess.run(
+        [sys.executable, "-m", "physfield.cli", "compare", *args, "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "| lawnmower |" in result.stdout
+    with open(out / "compare.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 6 and set(rows[0]) == {"controller", "seed", *METRICS}
+    for row in rows:
+        assert not math.isnan(float(row["coverage_m2"]))
+    assert (out / "coverage_over_time.png").exists()
+
+
+def test_unknown_controller_is_refused() -> None:
+    with pytest.raises(pf.ConfigError, match="'sweeper': unknown"):
+        parse_controllers("sweeper", np.load)
+    with pytest.raises(pf.ConfigError, match="needs a genome"):
+        parse_controllers("physfield", np.load)
