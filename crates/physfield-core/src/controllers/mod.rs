@@ -76,6 +76,18 @@ pub fn build<'a>(
     }
 }
 
+/// Renews a trail of marks kept oldest first: drops the marks before the first one still
+/// `alive`, then appends the `fresh` ones. (PherPhys pheromones and StiCo trails.)
+pub(crate) fn renew_marks<M>(
+    marks: &mut Vec<M>,
+    alive: impl Fn(&M) -> bool,
+    fresh: impl IntoIterator<Item = M>,
+) {
+    let first_alive = marks.iter().position(alive).unwrap_or(marks.len());
+    marks.drain(..first_alive);
+    marks.extend(fresh);
+}
+
 /// Coulomb repulsion of agent `i` from the others closer than `radius`: gain·d/r³.
 pub(crate) fn coulomb(positions: &[[f64; 2]], i: usize, radius: f64, gain: f64) -> [f64; 2] {
     let p = positions[i];

@@ -6,7 +6,7 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use super::{add, clip, coulomb, scale, uniform_noise, Controller, ControllerStats};
+use super::{add, clip, coulomb, renew_marks, scale, uniform_noise, Controller, ControllerStats};
 use crate::config::{Config, PherphysConfig};
 use crate::episode::{whole_steps, Scenario};
 use crate::field;
@@ -22,6 +22,11 @@ pub struct Pherphys<'a> {
     ys: Vec<f64>,
     ws: Vec<f64>,
     border: usize,
+}
+
+/// w0 · 2^(−age / half_life).
+fn decayed(params: &PherphysConfig, dropped: f64, t: f64) -> f64 {
+    params.initial_weight * 0.5f64.powf((t - dropped) / params.half_life)
 }
 
 impl<'a> Pherphys<'a> {
@@ -46,7 +51,7 @@ impl<'a> Pherphys<'a> {
 
     /// Weight at time `t` of a pheromone dropped at `dropped`.
     pub fn weight(&self, dropped: f64, t: f64) -> f64 {
-        self.params.initial_weight * 0.5f64.powf((t - dropped) / self.params.half_life)
+        decayed(self.params, dropped, t)
     }
 
     /// The weights of all live pheromones at time `t`, oldest first.
@@ -58,14 +63,8 @@ impl<'a> Pherphys<'a> {
 impl Controller for Pherphys<'_> {
     fn before_step(&mut self, step: usize, t: f64, positions: &[[f64; 2]]) -> bool {
         if step % self.steps_per_drop == 0 {
-            let min = self.params.min_weight;
-            let alive = self
-                .marks
-                .iter()
-                .position(|m| self.weight(m.2, t) >= min)
-                .unwrap_or(self.marks.len());
-            self.marks.drain(..alive);
-            self.marks.extend(positions.iter().map(|p| (p[0], p[1], t)));
+            let (params, fresh) = (self.params, positions.iter().map(|p| (p[0], p[1], t)));
+            renew_marks(&mut self.marks, |m| decayed(params, m.2, t) >= params.min_weight, fresh);
         }
         false
     }

@@ -7,7 +7,7 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Controller, ControllerStats};
+use super::{renew_marks, Controller, ControllerStats};
 use crate::config::{Config, SticoConfig};
 use crate::episode::{stream, whole_steps, Scenario, STREAM_CONTROLLER};
 
@@ -69,10 +69,8 @@ impl Controller for Stico<'_> {
     fn before_step(&mut self, step: usize, t: f64, positions: &[[f64; 2]]) -> bool {
         if step % self.steps_per_drop == 0 {
             let lifetime = self.params.trail_lifetime;
-            let alive =
-                self.marks.iter().position(|m| t - m.3 < lifetime).unwrap_or(self.marks.len());
-            self.marks.drain(..alive);
-            self.marks.extend(positions.iter().enumerate().map(|(i, p)| (p[0], p[1], i, t)));
+            let fresh = positions.iter().enumerate().map(|(i, p)| (p[0], p[1], i, t));
+            renew_marks(&mut self.marks, |m| t - m.3 < lifetime, fresh);
         }
         false
     }
