@@ -9,16 +9,22 @@ export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 
 .PHONY: build evolve demo test lint fmt bench clean
 
+# pyproject.toml is the one list of dependencies: this prints the runtime ones and those of
+# the extras named in $(1).
+requirements = $(PY) -c "import sys, tomllib; p = tomllib.load(open('pyproject.toml', 'rb'))['project']; \
+	x = p['optional-dependencies']; print('\n'.join(p['dependencies'] + [r for e in sys.argv[1:] for r in x[e]]))" $(1)
+
 $(VENV)/.deps: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet "maturin>=1.9,<2" numpy "pydantic>=2.6" "tomli-w>=1.0" "click>=8.1" "cma>=3.3" "matplotlib>=3.7" \
-		"pytest>=8" "hypothesis>=6.100" "ruff==0.17.7" "mypy>=1.10"
+	$(PY) -m pip install --quiet --upgrade pip "maturin>=1.9,<2"
+	$(call requirements,dev plot) > $(VENV)/requirements.txt
+	$(PY) -m pip install --quiet -r $(VENV)/requirements.txt
 	touch $@
 
 # The torch extra (a large CUDA build on PyPI): only the tests and `physfield export` need it.
 $(VENV)/.torch: $(VENV)/.deps
-	$(PY) -m pip install --quiet "torch>=2.2"
+	$(call requirements,torch) > $(VENV)/requirements-torch.txt
+	$(PY) -m pip install --quiet -r $(VENV)/requirements-torch.txt
 	touch $@
 
 # Builds the Rust extension in release mode and installs physfield into .venv.

@@ -172,17 +172,18 @@ def _summary(cfg: Config, best_genome: np.ndarray) -> dict[str, Any]:
     best = evaluate(cfg, best_genome[None, :], seeds)[0]
     random_scores = evaluate(cfg, randoms, seeds)
     static = evaluate(cfg, None, seeds)[0]
+    # Random genomes: the interval is over the per-genome means, the std over all episodes.
     random_stats = describe(random_scores.mean(axis=1))
     random_stats["std"] = float(random_scores.std(ddof=1))
-    best_stats = describe(best)
+    best_stats, static_stats = describe(best), describe(static)
     return {
         "test_seeds": [int(s) for s in seeds],
         "episode_seconds": cfg.episode.duration,
         "best": best_stats,
         "random_genomes": random_stats,
-        "static_field": describe(static),
+        "static_field": static_stats,
         "best_over_random": best_stats["mean"] / random_stats["mean"] - 1.0,
-        "best_over_static": best_stats["mean"] / describe(static)["mean"] - 1.0,
+        "best_over_static": best_stats["mean"] / static_stats["mean"] - 1.0,
     }
 
 
