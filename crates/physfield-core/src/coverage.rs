@@ -59,7 +59,8 @@ impl CoverageGrid {
     }
 
     fn cell_index(&self, v: f64, n: usize) -> usize {
-        ((v / self.cell).floor().max(0.0) as usize).min(n - 1)
+        // Truncation is floor for the non-negative values left by max(0), without a libm call.
+        ((v / self.cell).max(0.0) as usize).min(n - 1)
     }
 
     fn cell_centre(&self, ix: usize, iy: usize) -> [f64; 2] {

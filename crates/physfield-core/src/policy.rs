@@ -26,7 +26,8 @@ pub fn sigmoid(x: f64) -> f64 {
 struct Layer {
     inputs: usize,
     outputs: usize,
-    /// inputs × outputs, row-major: `w[i * outputs + j]` links input i to unit j.
+    /// outputs × inputs (the genome's W transposed), so each unit reads its weights
+    /// contiguously: `w[j * inputs + i]` links input i to unit j.
     w: Vec<f64>,
     b: Vec<f64>,
 }
@@ -60,7 +61,9 @@ impl Policy {
             let (inputs, outputs) = (pair[0], pair[1]);
             let (w, tail) = rest.split_at(inputs * outputs);
             let (b, tail) = tail.split_at(outputs);
-            layers.push(Layer { inputs, outputs, w: w.to_vec(), b: b.to_vec() });
+            let transposed =
+                (0..outputs).flat_map(|j| (0..inputs).map(move |i| w[i * outputs + j])).collect();
+            layers.push(Layer { inputs, outputs, w: transposed, b: b.to_vec() });
             rest = tail;
         }
         let widest = sizes.iter().copied().max().unwrap_or(1);
@@ -77,10 +80,9 @@ impl Policy {
         let (cur, next) = scratch.split_at_mut(self.widest);
         cur[..INPUTS].copy_from_slice(x);
         for layer in &self.layers {
-            for (j, out) in next[..layer.outputs].iter_mut().enumerate() {
-                let weights = layer.w[j..].iter().step_by(layer.outputs);
-                let acc =
-                    cur[..layer.inputs].iter().zip(weights).fold(layer.b[j], |a, (x, w)| a + x * w);
+            let rows = layer.w.chunks_exact(layer.inputs);
+            for ((out, weights), &b) in next[..layer.outputs].iter_mut().zip(rows).zip(&layer.b) {
+                let acc = cur[..layer.inputs].iter().zip(weights).fold(b, |a, (x, w)| a + x * w);
                 *out = sigmoid(acc);
             }
             cur[..layer.outputs].copy_from_slice(&next[..layer.outputs]);
