@@ -53,8 +53,8 @@ test: build lint $(VENV)/.torch
 
 bench: build
 	cargo bench -p physfield-core --bench core
-	python -m physfield.bench
-	python -m physfield.bench --evolve
+	physfield bench
+	physfield bench --evolve
 
 fmt:
 	cargo fmt --all

@@ -49,8 +49,8 @@ def evolution_seconds(preset: str, repeats: int) -> list[float]:
     return times
 
 
-def main() -> None:
-    if "--evolve" in sys.argv:
+def main(evolve: bool = "--evolve" in sys.argv) -> None:
+    if evolve:
         # Real time of the original (ROS + Gazebo at 1x): 1000 episodes of 30 s or 120 s.
         for preset, original in (("paper-30s", "8.3 h"), ("paper", "33 h")):
             times = evolution_seconds(preset, 3)

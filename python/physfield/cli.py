@@ -279,6 +279,16 @@ def shapes_cmd(
     click.echo(f"wrote {out}/ (shapes.csv, shapes.md, shapes.png, shapes.svg)")
 
 
+@cli.command("bench")
+@click.option("--evolve", is_flag=True, help="Time whole 50 × 20 evolve runs instead (minutes).")
+def bench_cmd(evolve: bool) -> None:
+    """Print the speed figures: field kernel per pair, one paper episode on one core, and
+    evaluate throughput on one core versus all (criterion has the same in cargo bench)."""
+    from physfield import bench
+
+    bench.main(evolve=evolve)
+
+
 ALL_CONTROLLERS = "static-field,random-walk,repulsive,pherphys,stico,lawnmower"
 
 
