@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 
 from physfield.episode import Episode
-from physfield.plot import FIELD_CMAP, _area
+from physfield.plot import FIELD_CMAP, draw_area
 
 __all__ = ["animate", "frame_samples"]
 
@@ -77,7 +77,7 @@ def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) ->
     )
     agents = ax.scatter(*ep.trajectory[0].T, c="k", s=40, zorder=4)
     label = ax.text(0.02, 1.02, "", transform=ax.transAxes)
-    _area(ax, cfg)
+    draw_area(ax, cfg)
 
     def draw(frame: int) -> list[object]:
         t = samples[frame]

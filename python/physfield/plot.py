@@ -24,8 +24,10 @@ from physfield.simulation import policy_forward
 from physfield.stats import t_critical_95
 
 __all__ = [
+    "FIELD_CMAP",
     "coverage_heatmap",
     "coverage_over_time",
+    "draw_area",
     "field_snapshots",
     "learning_curve",
     "save",
@@ -46,7 +48,7 @@ def save(fig: Figure, path: Path) -> Path:
     return png
 
 
-def _area(ax: plt.Axes, cfg: Config) -> None:
+def draw_area(ax: plt.Axes, cfg: Config) -> None:
     """Area outline and obstacles, in metres."""
     ax.add_patch(Rectangle((0, 0), cfg.area.width, cfg.area.height, fill=False, lw=1.5))
     for o in cfg.area.obstacles:
@@ -83,7 +85,7 @@ def coverage_heatmap(ep: Episode, path: Path) -> Path:
     extent = (0, ep.visits.shape[0] * c, 0, ep.visits.shape[1] * c)
     image = ax.imshow(visits, origin="lower", extent=extent, cmap="viridis", vmin=1)
     fig.colorbar(image, ax=ax, label="visits")
-    _area(ax, cfg)
+    draw_area(ax, cfg)
     ax.set_title(
         f"coverage {ep.coverage_m2:.0f} m² ({100 * ep.coverage_fraction:.1f}%) "
         f"in {cfg.episode.duration:g} s, seed {ep.seed}"
@@ -102,7 +104,7 @@ def trajectories(ep: Episode, path: Path) -> Path:
         (line,) = ax.plot(*xy.T, lw=1.2)
         ax.plot(*xy[0], "o", mfc="none", color=line.get_color(), ms=8)
         ax.plot(*xy[-1], "x", color=line.get_color(), ms=8, mew=2)
-    _area(ax, ep.config)
+    draw_area(ax, ep.config)
     ax.set_title(f"trajectories over the final field (t = {ep.field_times[-1]:g} s)")
     return save(fig, path)
 
@@ -118,7 +120,7 @@ def field_snapshots(ep: Episode, path: Path, count: int = 4) -> Path:
         t = ep.field_times[row]
         sample = int(np.searchsorted(ep.times, t))
         ax.scatter(*ep.trajectory[min(sample, len(ep.times) - 1)].T, c="k", s=25, zorder=4)
-        _area(ax, ep.config)
+        draw_area(ax, ep.config)
         label = "initial random field" if row == 0 else f"after the update at t = {t:g} s"
         ax.set_title(label, fontsize=10)
         if ax is not axes[0, 0]:
