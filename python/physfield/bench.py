@@ -62,16 +62,9 @@ def main(evolve: bool = "--evolve" in sys.argv) -> None:
         return
     cfg = pf.Config.preset("paper")
     rng = np.random.default_rng(0)
-    ep = pf.simulate(cfg, None, seed=0)
-    border = np.array(
-        [
-            (x, y)
-            for x in np.arange(-0.5, 21.0)
-            for y in np.arange(-0.5, 21.0)
-            if x < 0 or y < 0 or x > 20 or y > 20
-        ]
-    )
-    generators = np.vstack([ep.generators, border])
+    # As many generators as the paper grid and its border ring (22 x 22); the kernel's
+    # cost does not depend on where they are.
+    generators = rng.uniform(-0.5, 20.5, (22 * 22, 2))
     weights = rng.uniform(-100, 100, len(generators))
     agents = rng.uniform(0, 20, (2000, 2))
     t_kernel = median_seconds(lambda: pf.field_force(agents, generators, weights), 15)

@@ -24,12 +24,6 @@ pub struct Contacts {
     pub agent_agent: u32,
 }
 
-impl Contacts {
-    pub fn total(&self) -> u32 {
-        self.agent_wall + self.agent_obstacle + self.agent_agent
-    }
-}
-
 /// Counts `Started` collision events by the kinds of the two colliders.
 #[derive(Default)]
 struct ContactCounter {

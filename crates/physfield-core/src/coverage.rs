@@ -51,13 +51,6 @@ impl CoverageGrid {
         }
     }
 
-    /// Forgets all visits, keeping the layout.
-    pub fn reset(&mut self) {
-        self.visits.fill(0);
-        self.covered_m2 = 0.0;
-        self.covered_cells = 0;
-    }
-
     fn cell_index(&self, v: f64, n: usize) -> usize {
         // Truncation is floor for the non-negative values left by max(0), without a libm call.
         ((v / self.cell).max(0.0) as usize).min(n - 1)

@@ -71,10 +71,6 @@ impl Scenario {
         (0..g.interior).map(|i| [g.xs[i], g.ys[i]]).collect()
     }
 
-    pub fn physics_steps(&self) -> usize {
-        self.steps
-    }
-
     pub fn cells(&self) -> (usize, usize) {
         (self.grid.cells_x, self.grid.cells_y)
     }
