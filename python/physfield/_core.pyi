@@ -1,5 +1,6 @@
 """Type stubs of the Rust extension module (kept by hand; see crates/physfield-py)."""
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -43,4 +44,5 @@ def evaluate(
     seeds: npt.NDArray[np.uint64],
     threads: int | None = None,
     tile: int | None = None,
+    progress: Callable[[int], object] | None = None,
 ) -> npt.NDArray[np.float64]: ...

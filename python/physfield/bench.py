@@ -2,7 +2,8 @@
 
 Prints medians of repeated runs: the field kernel per agent–generator pair (one thread),
 one ``paper`` episode on one core and its real-time factor, ``evaluate`` throughput on one
-core versus all cores, and with ``--evolve`` the paper's full 50 × 20 runs.
+core versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, and with
+``--cluster`` a Dask cluster on this machine against local ``evaluate``.
 """
 
 from __future__ import annotations
@@ -49,7 +50,57 @@ def evolution_seconds(preset: str, repeats: int) -> list[float]:
     return times
 
 
-def main(evolve: bool = "--evolve" in sys.argv) -> None:
+def cluster_figures(repeats: int = 7) -> None:
+    """A ``paper-30s`` GA generation (50 × 4 episodes) on Dask clusters of one and two
+    1-thread worker processes (LocalCluster, 127.0.0.1), and local ``evaluate`` on as
+    many threads, interleaved so that the machine's noise falls on all alike."""
+    from distributed import Client, LocalCluster
+
+    from physfield.distributed import DaskBackend
+
+    cfg = pf.Config.preset("paper-30s")
+    population = np.random.default_rng(0).standard_normal((50, pf.genome_size(cfg)))
+    seeds = [11, 12, 13, 14]
+    episodes = population.shape[0] * len(seeds)
+    times: dict[str, list[float]] = {}
+    local = None
+    for workers in (1, 2):
+        with (
+            LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                worker_dashboard_address="127.0.0.1:0",
+            ) as cluster,
+            Client(cluster, set_as_default=False) as client,
+        ):
+            backend = DaskBackend(client)
+            result = backend.evaluate(cfg, population, seeds)  # warm-up: imports, caches
+            local = pf.evaluate(cfg, population, seeds, threads=workers)
+            assert (result == local).all(), "the cluster's result differs from the local one"
+            for _ in range(repeats):
+                start = time.perf_counter()
+                backend.evaluate(cfg, population, seeds)
+                middle = time.perf_counter()
+                pf.evaluate(cfg, population, seeds, threads=workers)
+                end = time.perf_counter()
+                times.setdefault(f"cluster {workers}", []).append(middle - start)
+                times.setdefault(f"local {workers}", []).append(end - middle)
+    med = {name: statistics.median(t) for name, t in times.items()}
+    for name, t in med.items():
+        print(f"{name:>10}: {t * 1e3:7.1f} ms per generation, {episodes / t:6.1f} episodes/s")
+    print(
+        f"2 workers against 1: {med['cluster 1'] / med['cluster 2']:.2f}x the episodes per "
+        f"second; cluster overhead on 2 cores: "
+        f"{100 * (med['cluster 2'] / med['local 2'] - 1):+.1f}% against local evaluate"
+    )
+
+
+def main(evolve: bool = "--evolve" in sys.argv, cluster: bool = "--cluster" in sys.argv) -> None:
+    if cluster:
+        cluster_figures()
+        return
     if evolve:
         # Real time of the original (ROS + Gazebo at 1x): 1000 episodes of 30 s or 120 s.
         for preset, original in (("paper-30s", "8.3 h"), ("paper", "33 h")):

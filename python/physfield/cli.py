@@ -7,13 +7,15 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar
 
 import click
 import numpy as np
 
+from physfield.backend import Backend, open_backend
 from physfield.config import Config, presets
 from physfield.episode import Episode
 from physfield.errors import PhysFieldError
@@ -100,6 +102,41 @@ def with_config_options(f):  # type: ignore[no-untyped-def]
     for option in reversed(config_options):
         f = option(f)
     return f
+
+
+cluster_options = [
+    click.option(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="Run the episodes on this Dask scheduler's workers (pip install "
+        "'physfield[distributed]'); the results are the same as here.",
+    ),
+    click.option(
+        "--worker-wait",
+        "worker_wait",
+        type=click.FloatRange(min=0.1, max=86_400.0),
+        default=60.0,
+        show_default=True,
+        help="Seconds to wait for a Dask worker (or a lost scheduler) before stopping.",
+    ),
+]
+
+
+def with_cluster_options(f):  # type: ignore[no-untyped-def]
+    for option in reversed(cluster_options):
+        f = option(f)
+    return f
+
+
+@contextmanager
+def backend_for(scheduler: str | None, worker_wait: float) -> Iterator[Backend]:
+    """This machine's cores, or the Dask cluster at ``scheduler``, closed afterwards."""
+    backend = open_backend(scheduler, worker_wait)
+    try:
+        yield backend
+    finally:
+        backend.close()
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -301,8 +338,15 @@ def experiment() -> None:
     show_default=True,
     help="Folder for the results.",
 )
+@with_cluster_options
 def shapes_cmd(
-    preset: str | None, config_file: Path | None, sets: tuple[str, ...], seeds: int, out: Path
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
 ) -> None:
     """Weight-vs-distance response shapes (Section VI): fit each into a genome, run each on
     the same seeds, and write shapes.csv, shapes.md and a figure. Needs torch and matplotlib."""
@@ -314,7 +358,8 @@ def shapes_cmd(
             "the experiment needs torch: pip install 'physfield[torch]'"
         ) from None
     cfg = load_config(preset, config_file, sets)
-    run_shapes(cfg, seeds, out)
+    with backend_for(scheduler, worker_wait) as backend:
+        run_shapes(cfg, seeds, out, backend=backend)
     click.echo((out / "shapes.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (shapes.csv, shapes.md, shapes.png, shapes.svg)")
 
@@ -342,6 +387,7 @@ def shapes_cmd(
     show_default=True,
     help="Folder for failures.csv, failures.md and the figure.",
 )
+@with_cluster_options
 def failures_cmd(
     preset: str | None,
     config_file: Path | None,
@@ -349,6 +395,8 @@ def failures_cmd(
     genome: Path,
     seeds: int,
     out: Path,
+    scheduler: str | None,
+    worker_wait: float,
 ) -> None:
     """Every controller (the genome's field, coverage-field, the walks, PherPhys, StiCo,
     repulsive, static field, lawnmower with and without replanning) on the same seeds,
@@ -362,19 +410,26 @@ def failures_cmd(
     else:
         cfg = load_config(preset, config_file, sets)
     genes = load_genome(genome)
-    run_failures(cfg, genes, seeds, out)
+    with backend_for(scheduler, worker_wait) as backend:
+        run_failures(cfg, genes, seeds, out, backend=backend)
     click.echo((out / "failures.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (failures.csv, failures.md, failures_coverage.png)")
 
 
 @cli.command("bench")
 @click.option("--evolve", is_flag=True, help="Time whole 50 × 20 evolve runs instead (minutes).")
-def bench_cmd(evolve: bool) -> None:
+@click.option(
+    "--cluster",
+    is_flag=True,
+    help="Time a GA generation on local Dask clusters of 1 and 2 workers against local "
+    "evaluate instead (needs the distributed extra).",
+)
+def bench_cmd(evolve: bool, cluster: bool) -> None:
     """Print the speed figures: field kernel per pair, one paper episode on one core, and
     evaluate throughput on one core versus all (criterion has the same in cargo bench)."""
     from physfield import bench
 
-    bench.main(evolve=evolve)
+    bench.main(evolve=evolve, cluster=cluster)
 
 
 ALL_CONTROLLERS = "static-field,random-walk,correlated-walk,repulsive,pherphys,stico,lawnmower"
@@ -418,6 +473,7 @@ ALL_CONTROLLERS = "static-field,random-walk,correlated-walk,repulsive,pherphys,s
     help="Also score every controller with this coverage sensor radius, metres, beside the "
     "config's own (a second table; equal to it: one table).",
 )
+@with_cluster_options
 def compare_cmd(
     preset: str | None,
     config_file: Path | None,
@@ -427,6 +483,8 @@ def compare_cmd(
     seed: int,
     out: Path,
     sensor_radius: float,
+    scheduler: str | None,
+    worker_wait: float,
 ) -> None:
     """Run several controllers on the same seeds and compare coverage, time to 50% and
     90%, redundancy, contacts and distance flown (mean ± 95% CI).
@@ -447,7 +505,8 @@ def compare_cmd(
         int(s) for s in np.random.SeedSequence([seed, 5]).generate_state(seeds, np.uint64)
     ]
     radii = list(dict.fromkeys([cfg.coverage.sensor_radius, sensor_radius]))
-    results = compare_sensors(cfg, specs, episode_seeds, radii)
+    with backend_for(scheduler, worker_wait) as backend:
+        results = compare_sensors(cfg, specs, episode_seeds, radii, backend)
     files = write_results(results, out)
     click.echo(markdown_report(results), nl=False)
     click.echo(f"wrote {', '.join(str(f) for f in files)}")
@@ -495,6 +554,7 @@ def compare_cmd(
     help="Continue the run in this directory where it stopped.",
 )
 @click.option("--quiet", is_flag=True, help="Print only the final summary.")
+@with_cluster_options
 def evolve_cmd(
     preset: str | None,
     config_file: Path | None,
@@ -508,6 +568,8 @@ def evolve_cmd(
     test_seeds: int | None,
     resume_dir: Path | None,
     quiet: bool,
+    scheduler: str | None,
+    worker_wait: float,
 ) -> None:
     """Evolve the field policy and write a run directory.
 
@@ -540,31 +602,19 @@ def evolve_cmd(
         cfg = load_config(preset, config_file, sets).with_overrides(overrides)
         if out is None:
             out = Path("runs") / time.strftime("%Y%m%d-%H%M%S")
-    e = cfg.evolution
-
-    on_terminal = sys.stdout.isatty()
-
-    def report(r: GenerationRecord) -> None:
-        if quiet:
-            return
-        done = r.generation + 1
-        stats = f"mean {r.mean:6.1f} m²  max {r.max:6.1f} m²  best {r.best_so_far:6.1f} m²"
-        if on_terminal:
-            # A progress bar redrawn in place, with the time left at the pace so far.
-            eta = r.wall_seconds / done * (e.generations - done)
-            filled = round(24 * done / e.generations)
-            bar = "█" * filled + "·" * (24 - filled)
-            end = "\n" if done == e.generations else ""
-            click.echo(f"\r{bar} {done}/{e.generations}  {stats}  ETA {eta:5.1f} s", nl=False)
-            click.echo(end, nl=False)
-        else:
-            click.echo(f"generation {done:>3}/{e.generations}  {stats}  {r.wall_seconds:6.1f} s")
-
-    summary = _run_interruptibly(
-        lambda stop: evolve(
-            cfg, out, resume=resume_dir is not None, on_generation=report, should_stop=stop
+    progress = EvolveProgress(cfg, quiet=quiet, on_terminal=sys.stdout.isatty())
+    with backend_for(scheduler, worker_wait) as backend, progress:
+        summary = _run_interruptibly(
+            lambda stop: evolve(
+                cfg,
+                out,
+                resume=resume_dir is not None,
+                on_generation=progress.generation,
+                should_stop=stop,
+                backend=backend,
+                on_episodes=progress.episodes,
+            )
         )
-    )
     b, r, s = summary["best"], summary["random_genomes"], summary["static_field"]
     click.echo(
         f"best genome {b['mean']:.1f} m² [{b['ci95'][0]:.1f}, {b['ci95'][1]:.1f}], "
@@ -573,6 +623,47 @@ def evolve_cmd(
         f"on {b['n']} test seeds ({100 * summary['best_over_random']:+.0f}% over random)"
     )
     click.echo(f"wrote {out}/ (config.toml, history.csv, history.npz, best.npz, summary.json)")
+
+
+class EvolveProgress:
+    """What ``evolve`` prints as it runs. On a terminal: a tqdm bar counting finished
+    episodes (so long episodes and big populations, here or on a cluster, do not sit
+    silent for a generation), with the last generation's statistics. Elsewhere (a log
+    file, CI): one plain line per generation."""
+
+    def __init__(self, cfg: Config, quiet: bool, on_terminal: bool) -> None:
+        e = cfg.evolution
+        self.generations = e.generations
+        self.total = e.generations * e.population * e.episodes_per_eval
+        self.quiet, self.on_terminal = quiet, on_terminal
+        self.bar: Any = None
+
+    def __enter__(self) -> EvolveProgress:
+        if self.on_terminal and not self.quiet:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, unit="ep", dynamic_ncols=True, leave=True)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+    def episodes(self, done: int) -> None:
+        if self.bar is not None:
+            # On resume the first count jumps over the generations already done.
+            self.bar.update(done - self.bar.n)
+
+    def generation(self, r: GenerationRecord) -> None:
+        if self.quiet:
+            return
+        done = r.generation + 1
+        stats = f"mean {r.mean:6.1f} m²  max {r.max:6.1f} m²  best {r.best_so_far:6.1f} m²"
+        if self.bar is not None:
+            self.bar.set_description(f"generation {done}/{self.generations}")
+            self.bar.set_postfix_str(stats, refresh=True)
+        else:
+            click.echo(f"generation {done:>3}/{self.generations}  {stats}  {r.wall_seconds:6.1f} s")
 
 
 def _run_interruptibly(work: Callable[[Callable[[], bool]], T]) -> T:

@@ -1,6 +1,7 @@
 """``physfield compare``: every controller on the same seeds, the same world and metric.
 
-Episodes run in a thread pool: each ``simulate`` call releases the GIL, so all cores work.
+Episodes run on a backend: this machine's cores (a thread pool; each ``simulate`` call
+releases the GIL) or a Dask cluster, with the same results.
 """
 
 from __future__ import annotations
@@ -8,17 +9,15 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from physfield.backend import Backend, LocalBackend
 from physfield.config import CONTROLLERS, Config
 from physfield.episode import Episode, atomic_write
 from physfield.errors import ConfigError
-from physfield.simulation import simulate
 from physfield.stats import describe
 
 __all__ = [
@@ -78,27 +77,32 @@ def parse_controllers(text: str, load_genome) -> list[ControllerSpec]:  # type: 
     return specs
 
 
-def compare(cfg: Config, specs: list[ControllerSpec], seeds: list[int]) -> dict[str, list[Episode]]:
+def compare(
+    cfg: Config,
+    specs: list[ControllerSpec],
+    seeds: list[int],
+    backend: Backend | None = None,
+) -> dict[str, list[Episode]]:
     """Every controller on every seed, in parallel; episodes per controller in seed order."""
-    jobs = [(spec, seed) for spec in specs for seed in seeds]
-
-    def run(job: tuple[ControllerSpec, int]) -> Episode:
-        spec, seed = job
+    jobs = []
+    for spec in specs:
         own = cfg.with_overrides({"controller.kind": spec.kind, **dict(spec.overrides)})
-        return simulate(own, spec.genome, seed)
-
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        episodes = list(pool.map(run, jobs))
+        jobs += [(own, spec.genome, seed) for seed in seeds]
+    episodes = (backend or LocalBackend()).simulate_many(jobs)
     n = len(seeds)
     return {spec.label: episodes[i * n : (i + 1) * n] for i, spec in enumerate(specs)}
 
 
 def compare_sensors(
-    cfg: Config, specs: list[ControllerSpec], seeds: list[int], sensor_radii: list[float]
+    cfg: Config,
+    specs: list[ControllerSpec],
+    seeds: list[int],
+    sensor_radii: list[float],
+    backend: Backend | None = None,
 ) -> dict[float, dict[str, list[Episode]]]:
     """``compare`` once per coverage sensor radius (0 = the paper's cell under the agent)."""
     return {
-        r: compare(cfg.with_overrides({"coverage.sensor_radius": r}), specs, seeds)
+        r: compare(cfg.with_overrides({"coverage.sensor_radius": r}), specs, seeds, backend)
         for r in sensor_radii
     }
 

@@ -37,12 +37,13 @@ from typing import Any
 
 import numpy as np
 
+from physfield.backend import Backend, LocalBackend
 from physfield.config import Config
 from physfield.episode import atomic_write
-from physfield.errors import PhysFieldError
+from physfield.errors import ClusterError, PhysFieldError
 from physfield.files import FileFormatError, read_npz
 from physfield.optimizers import CMAES, GeneticAlgorithm, Optimizer
-from physfield.simulation import evaluate, genome_size
+from physfield.simulation import genome_size
 from physfield.stats import describe
 
 __all__ = [
@@ -338,14 +339,14 @@ def _restore(path: Path, cfg: Config) -> dict[str, Any]:
     }
 
 
-def _summary(cfg: Config, best_genome: np.ndarray) -> dict[str, Any]:
+def _summary(cfg: Config, best_genome: np.ndarray, backend: Backend) -> dict[str, Any]:
     e = cfg.evolution
     seeds = test_seeds(e.seed, e.test_seeds)
     rng = np.random.default_rng(np.random.SeedSequence([e.seed, 3]))
     randoms = rng.standard_normal((e.test_seeds, genome_size(cfg)))
-    best = evaluate(cfg, best_genome[None, :], seeds)[0]
-    random_scores = evaluate(cfg, randoms, seeds)
-    static = evaluate(cfg, None, seeds)[0]
+    best = backend.evaluate(cfg, best_genome[None, :], seeds)[0]
+    random_scores = backend.evaluate(cfg, randoms, seeds)
+    static = backend.evaluate(cfg, None, seeds)[0]
     # Random genomes: the interval is over the per-genome means, the std over all episodes.
     random_stats = describe(random_scores.mean(axis=1))
     random_stats["std"] = float(random_scores.std(ddof=1))
@@ -367,13 +368,19 @@ def evolve(
     resume: bool = False,
     on_generation: Callable[[GenerationRecord], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    backend: Backend | None = None,
+    on_episodes: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Runs (or resumes) an evolution into ``out`` and returns its summary.
 
     ``should_stop`` is asked after every whole generation; when it says yes the run stops
     with ``Interrupted``, its checkpoint that of the generation just written. A write that
     fails (a full disk, a read-only directory) stops the run with ``RunError``, the last
-    checkpoint intact."""
+    checkpoint intact. ``backend`` runs the episodes (this machine's cores by default, or
+    a ``physfield.distributed.DaskBackend``); the files are the same on any backend, and a
+    run may be resumed on another. A cluster that fails stops the run with
+    ``ClusterError``, the last checkpoint intact. ``on_episodes`` is called as episodes
+    finish with the number of the run's generation episodes done so far."""
     out = Path(out)
     _refuse_if_locked(out)
     if _prepare(cfg, out, resume):
@@ -381,7 +388,14 @@ def evolve(
     out.mkdir(parents=True, exist_ok=True)
     with _run_lock(out):
         try:
-            return _evolve_locked(cfg, out, resume, on_generation, should_stop)
+            return _evolve_locked(
+                cfg, out, resume, on_generation, should_stop, backend or LocalBackend(), on_episodes
+            )
+        except ClusterError as err:
+            raise ClusterError(
+                f"{err}; the last checkpoint is intact: continue with physfield evolve "
+                f"--resume {out}"
+            ) from None
         except OSError as err:
             raise RunError(
                 f"--out {out}: cannot write ({err.strerror or err}); the last checkpoint is "
@@ -395,6 +409,8 @@ def _evolve_locked(
     resume: bool,
     on_generation: Callable[[GenerationRecord], None] | None,
     should_stop: Callable[[], bool] | None,
+    backend: Backend,
+    on_episodes: Callable[[int], None] | None,
 ) -> dict[str, Any]:
     e = cfg.evolution
     checkpoint = out / CHECKPOINT
@@ -420,7 +436,10 @@ def _evolve_locked(
     while state["generation"] < e.generations:
         g = state["generation"]
         population = optimizer.ask()
-        scores = evaluate(cfg, population, generation_seeds(e.seed, g, e.episodes_per_eval))
+        before = g * e.population * e.episodes_per_eval
+        progress = None if on_episodes is None else (lambda n, b=before: on_episodes(b + n))
+        seeds = generation_seeds(e.seed, g, e.episodes_per_eval)
+        scores = backend.evaluate(cfg, population, seeds, progress=progress)
         fitness = scores.mean(axis=1)
         optimizer.tell(population, fitness)
         top = int(np.argmax(fitness))
@@ -454,7 +473,7 @@ def _evolve_locked(
                 f"interrupted after generation {g}; continue with physfield evolve --resume {out}"
             )
 
-    summary = _summary(cfg, state["best"]["genome"])
+    summary = _summary(cfg, state["best"]["genome"], backend)
     summary["wall_seconds"] = time.perf_counter() - started
     text = json.dumps(summary, indent=2).encode()
     atomic_write(out / SUMMARY, lambda f: f.write(text))

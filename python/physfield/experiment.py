@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from physfield.backend import Backend, LocalBackend
 from physfield.config import Config
 from physfield.episode import atomic_write
-from physfield.simulation import evaluate, policy_forward
+from physfield.simulation import policy_forward
 from physfield.stats import describe
 
 __all__ = ["SHAPES", "run_shapes"]
@@ -34,7 +35,9 @@ SHAPES: dict[str, Callable[[np.ndarray], np.ndarray]] = {
 }
 
 
-def run_shapes(cfg: Config, seeds: int, out: Path, seed: int = 0) -> dict[str, dict[str, object]]:
+def run_shapes(
+    cfg: Config, seeds: int, out: Path, seed: int = 0, backend: Backend | None = None
+) -> dict[str, dict[str, object]]:
     """Fits every shape, runs each on the same ``seeds`` fresh seeds, writes
     ``shapes.csv``, ``shapes.md`` and ``shapes.png``/``.svg`` into ``out``."""
     from physfield import plot
@@ -46,8 +49,9 @@ def run_shapes(cfg: Config, seeds: int, out: Path, seed: int = 0) -> dict[str, d
         genome, rmse = fit_genome(cfg, lambda x, shape=shape: np.clip(shape(x[:, 0]), -100, 100))
         genomes.append(genome)
         fits[name] = rmse
-    scores = evaluate(cfg, np.array(genomes), test)
-    static = evaluate(cfg, None, test)[0]
+    backend = backend or LocalBackend()
+    scores = backend.evaluate(cfg, np.array(genomes), test)
+    static = backend.evaluate(cfg, None, test)[0]
     results: dict[str, dict[str, object]] = {}
     for (name, _), genome, row in zip(SHAPES.items(), genomes, scores, strict=True):
         results[name] = {**describe(row), "fit_rmse": fits[name], "genome": genome}
@@ -111,7 +115,12 @@ FAILURE_CONTROLLERS = (
 
 
 def run_failures(
-    cfg: Config, genome: np.ndarray, seeds: int, out: Path, seed: int = 0
+    cfg: Config,
+    genome: np.ndarray,
+    seeds: int,
+    out: Path,
+    seed: int = 0,
+    backend: Backend | None = None,
 ) -> dict[str, dict[str, dict[str, object]]]:
     """Every controller (the genome's field first) on the same fresh seeds, without and
     with agent failures (the config's, or 2 agents in [20, 60] s when it has none).
@@ -133,7 +142,7 @@ def run_failures(
         ControllerSpec(label, kind, None, extra) for label, kind, extra in FAILURE_CONTROLLERS
     ]
     test = [int(s) for s in np.random.SeedSequence([seed, 6]).generate_state(seeds, np.uint64)]
-    results = {name: compare(c, specs, test) for name, c in conditions.items()}
+    results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}
 
     out.mkdir(parents=True, exist_ok=True)
     text = io.StringIO()

@@ -7,7 +7,7 @@ the core checks shapes against the config and rejects NaN, naming the argument.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -91,12 +91,16 @@ def evaluate(
     seeds: Sequence[int] | np.ndarray,
     threads: int | None = None,
     tile: int | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """Coverage m² of every genome (P, D) on every seed (E,) → (P, E), in parallel.
 
     ``genomes=None`` evaluates the static field and returns shape (1, E). Episodes run in
     tiles that share one Rapier world (``tile`` episodes each, 1 to 32; chosen when None),
     spread over all cores or over ``threads`` threads; the result is the same either way.
+    ``progress``, when given, is called from this thread about every 0.1 s and at the end
+    with the number of episodes finished so far; if it raises, the call stops early and
+    raises that.
     """
     config_json = _config(cfg)
     genes = None if genomes is None else _floats("genomes", genomes, 2)
@@ -104,4 +108,6 @@ def evaluate(
         raise InputError(f"threads: must be a positive integer, got {threads!r}")
     if tile is not None and (not isinstance(tile, int) or isinstance(tile, bool)):
         raise InputError(f"tile: must be an integer, got {tile!r}")
-    return _core.evaluate(config_json, genes, _seeds("seeds", seeds, 1), threads, tile)
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress: must be callable, got {type(progress).__name__}")
+    return _core.evaluate(config_json, genes, _seeds("seeds", seeds, 1), threads, tile, progress)

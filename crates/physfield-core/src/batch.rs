@@ -1,6 +1,8 @@
 //! Many independent episodes in parallel: the (policy, seed) grid is cut into tiles of
 //! episodes that share one Rapier world, one rayon task per tile, results in input order.
 
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
 use rayon::prelude::*;
 
 use crate::agents::MAX_ARENAS;
@@ -14,10 +16,12 @@ pub const AUTO_TILE_MAX: usize = MAX_ARENAS;
 
 /// Episodes per tile for `jobs` episodes: two tiles per thread at least (so one slow tile
 /// does not leave a thread idle at the end), otherwise as many episodes per tile as pays.
-/// With one thread there is nothing to balance: one tile as large as a world holds.
+/// With one thread there is nothing to balance: tiles as large as a world holds.
 pub fn auto_tile(jobs: usize) -> usize {
     let threads = rayon::current_num_threads().max(1);
-    let tiles = if threads == 1 { 1 } else { 2 * threads };
+    let wanted = if threads == 1 { 1 } else { 2 * threads };
+    // Tiles of equal size: 100 episodes are 4 tiles of 25, not 32 + 32 + 32 + 4.
+    let tiles = wanted.max(jobs.div_ceil(AUTO_TILE_MAX));
     jobs.div_ceil(tiles).clamp(1, AUTO_TILE_MAX)
 }
 
@@ -31,6 +35,27 @@ pub fn evaluate(
     seeds: &[u64],
     tile: Option<usize>,
 ) -> Result<Vec<f64>> {
+    evaluate_watched(scn, policies, seeds, tile, &Progress::default())
+}
+
+/// What a caller on another thread can see of a running [`evaluate_watched`]: how many
+/// episodes have finished, and a flag that skips the tiles not yet started.
+#[derive(Debug, Default)]
+pub struct Progress {
+    pub done: AtomicUsize,
+    pub cancel: AtomicBool,
+}
+
+/// [`evaluate`], counting finished episodes into `progress.done` (a whole tile at a time).
+/// Once `progress.cancel` is set, tiles not yet started are skipped and their entries are
+/// NaN: the caller is about to discard the result.
+pub fn evaluate_watched(
+    scn: &Scenario,
+    policies: &[Option<Policy>],
+    seeds: &[u64],
+    tile: Option<usize>,
+    progress: &Progress,
+) -> Result<Vec<f64>> {
     let e = seeds.len();
     let jobs: Vec<(Option<&Policy>, u64)> =
         (0..policies.len() * e).map(|i| (policies[i / e].as_ref(), seeds[i % e])).collect();
@@ -38,7 +63,15 @@ pub fn evaluate(
     let tiles: Vec<Vec<Result<f64>>> = jobs
         .par_chunks(k)
         .map(|chunk| {
-            run_tile(scn, chunk, false).into_iter().map(|r| r.map(|ep| ep.coverage_m2)).collect()
+            if progress.cancel.load(Ordering::Relaxed) {
+                return vec![Ok(f64::NAN); chunk.len()];
+            }
+            let scores: Vec<Result<f64>> = run_tile(scn, chunk, false)
+                .into_iter()
+                .map(|r| r.map(|ep| ep.coverage_m2))
+                .collect();
+            progress.done.fetch_add(chunk.len(), Ordering::Relaxed);
+            scores
         })
         .collect();
     tiles.into_iter().flatten().collect()
@@ -104,6 +137,24 @@ mod tests {
         let a = one.install(|| evaluate(&scn, &pols, &seeds, None)).unwrap();
         let b = two.install(|| evaluate(&scn, &pols, &seeds, None)).unwrap();
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn progress_counts_every_episode_and_cancel_skips_tiles() {
+        let mut cfg = Config::default();
+        cfg.episode.duration = 2.0;
+        let scn = Scenario::new(cfg).unwrap();
+        let pols = vec![None; 2];
+        let seeds: Vec<u64> = (0..5).collect();
+        let progress = Progress::default();
+        let out = evaluate_watched(&scn, &pols, &seeds, Some(3), &progress).unwrap();
+        assert_eq!(progress.done.load(Ordering::Relaxed), 10);
+        assert_eq!(out, evaluate(&scn, &pols, &seeds, Some(3)).unwrap());
+        let cancelled = Progress::default();
+        cancelled.cancel.store(true, Ordering::Relaxed);
+        let out = evaluate_watched(&scn, &pols, &seeds, Some(3), &cancelled).unwrap();
+        assert!(out.iter().all(|v| v.is_nan()));
+        assert_eq!(cancelled.done.load(Ordering::Relaxed), 0);
     }
 
     #[test]

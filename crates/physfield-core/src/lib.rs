@@ -27,7 +27,7 @@ pub mod scenario;
 pub mod sigmoid;
 
 pub use agents::Contacts;
-pub use batch::{evaluate, policies};
+pub use batch::{evaluate, evaluate_watched, policies, Progress};
 pub use config::{Config, ControllerKind, Obstacle};
 pub use episode::{run_episode, EpisodeResult, Recording, Scenario};
 pub use error::{Error, Result};

@@ -12,9 +12,19 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-create_exception!(_core, PhysFieldError, PyValueError, "Base class of PhysField errors.");
-create_exception!(_core, ConfigError, PhysFieldError, "A config value is unknown or out of range.");
-create_exception!(_core, InputError, PhysFieldError, "An argument has a wrong shape or value.");
+create_exception!(physfield._core, PhysFieldError, PyValueError, "Base class of PhysField errors.");
+create_exception!(
+    physfield._core,
+    ConfigError,
+    PhysFieldError,
+    "A config value is unknown or out of range."
+);
+create_exception!(
+    physfield._core,
+    InputError,
+    PhysFieldError,
+    "An argument has a wrong shape or value."
+);
 
 /// The one conversion from core errors, so every call site raises the same way.
 fn py_err(e: core::Error) -> PyErr {
@@ -33,17 +43,73 @@ fn detached<T: Send>(
 ) -> PyResult<T> {
     match py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(work))) {
         Ok(result) => result.map_err(py_err),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".to_string());
-            Err(PhysFieldError::new_err(format!(
-                "{call}: internal error ({what}); please report it with the config and seed"
-            )))
-        }
+        Err(panic) => Err(panic_error(call, panic)),
     }
+}
+
+fn panic_error(call: &str, panic: Box<dyn std::any::Any + Send>) -> PyErr {
+    let what = panic
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| panic.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string());
+    PhysFieldError::new_err(format!(
+        "{call}: internal error ({what}); please report it with the config and seed"
+    ))
+}
+
+/// [`detached`], calling `callback(episodes_done)` from this thread (with the GIL) about
+/// every 0.1 s while the work runs on another. If the callback raises (a KeyboardInterrupt,
+/// say), tiles not yet started are skipped and its exception is what the call raises.
+fn watched<T: Send>(
+    py: Python<'_>,
+    call: &str,
+    work: impl FnOnce() -> core::Result<T> + Send,
+    watch: &core::Progress,
+    callback: &Bound<'_, PyAny>,
+) -> PyResult<T> {
+    use std::sync::atomic::Ordering;
+    use std::sync::mpsc;
+    use std::time::Duration;
+
+    std::thread::scope(|scope| {
+        let (sender, mut receiver) = mpsc::channel();
+        scope.spawn(move || {
+            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work));
+            // The receiver outlives this thread (the scope joins it first).
+            let _ = sender.send(outcome);
+        });
+        let mut raised: Option<PyErr> = None;
+        let outcome = loop {
+            // The receiver travels into the GIL-free closure and back (it is Send, not Sync).
+            let (waited, back) = py.detach(move || {
+                let waited = receiver.recv_timeout(Duration::from_millis(100));
+                (waited, receiver)
+            });
+            receiver = back;
+            match waited {
+                Ok(outcome) => break outcome,
+                Err(mpsc::RecvTimeoutError::Timeout) if raised.is_none() => {
+                    if let Err(err) = callback.call1((watch.done.load(Ordering::Relaxed),)) {
+                        watch.cancel.store(true, Ordering::Relaxed);
+                        raised = Some(err);
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    unreachable!("the worker sends before it ends")
+                }
+            }
+        };
+        if let Some(err) = raised {
+            return Err(err);
+        }
+        callback.call1((watch.done.load(Ordering::Relaxed),))?;
+        match outcome {
+            Ok(result) => result.map_err(py_err),
+            Err(panic) => Err(panic_error(call, panic)),
+        }
+    })
 }
 
 fn scenario(config_json: &str) -> PyResult<core::Scenario> {
@@ -172,7 +238,7 @@ fn simulate<'py>(
 /// `threads` runs on a pool of that size instead of the global one (all cores); `tile`
 /// fixes the episodes per Rapier world (1 to 32) instead of choosing.
 #[pyfunction]
-#[pyo3(signature = (config_json, genomes, seeds, threads=None, tile=None))]
+#[pyo3(signature = (config_json, genomes, seeds, threads=None, tile=None, progress=None))]
 fn evaluate<'py>(
     py: Python<'py>,
     config_json: &str,
@@ -180,6 +246,7 @@ fn evaluate<'py>(
     seeds: PyReadonlyArray1<'py, u64>,
     threads: Option<usize>,
     tile: Option<usize>,
+    progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let scn = scenario(config_json)?;
     let policies = match &genomes {
@@ -197,16 +264,26 @@ fn evaluate<'py>(
             tile.unwrap_or(0)
         )));
     }
-    let run = || core::evaluate(&scn, &policies, s, tile);
-    let out = match threads {
-        None => detached(py, "evaluate", run)?,
-        Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new()
+    let pool = match threads {
+        None => None,
+        Some(n) => Some(
+            rayon::ThreadPoolBuilder::new()
                 .num_threads(n.max(1))
                 .build()
-                .map_err(|e| InputError::new_err(format!("threads: {e}")))?;
-            detached(py, "evaluate", || pool.install(run))?
+                .map_err(|e| InputError::new_err(format!("threads: {e}")))?,
+        ),
+    };
+    let watch = core::Progress::default();
+    let run = || {
+        let work = || core::evaluate_watched(&scn, &policies, s, tile, &watch);
+        match &pool {
+            None => work(),
+            Some(pool) => pool.install(work),
         }
+    };
+    let out = match progress {
+        None => detached(py, "evaluate", run)?,
+        Some(callback) => watched(py, "evaluate", run, &watch, &callback)?,
     };
     out.into_pyarray(py).reshape([policies.len(), s.len()])
 }

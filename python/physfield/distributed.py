@@ -1,0 +1,342 @@
+"""Episodes on a Dask cluster (the ``distributed`` extra): ``DaskBackend``.
+
+The (genome, seed) grid is cut into blocks of about a second of work; each block is one
+Dask task that calls the Rust batch on the worker with all of the worker's threads and the
+GIL released. Genomes are scattered once per call (one generation), not sent per task.
+Episodes draw only from their own seeds, so the result is bit-identical to a local
+``evaluate`` whatever the cluster does: a task whose worker dies simply runs again
+elsewhere. A cluster with no worker, or a lost scheduler, is waited for ``worker_wait``
+seconds and then reported in one line (``ClusterError``).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import queue
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+import physfield
+from physfield import _core
+from physfield.backend import Progress, SimulateJob
+from physfield.config import Config
+from physfield.episode import Episode
+from physfield.errors import ClusterError
+from physfield.simulation import _floats, _seeds, genome_size, simulate
+
+__all__ = ["DaskBackend", "identity"]
+
+#: About this much work per task: long enough that Dask's per-task cost (a few ms) is
+#: noise, short enough that progress moves and a lost worker costs little.
+TASK_SECONDS = 1.0
+
+#: Rough core time of one agent-step of the tiled batch on a current x86-64 core (README,
+#: "Performance"); only used to size tasks.
+AGENT_STEP_SECONDS = 0.25e-6
+
+
+def _client_type() -> Any:
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ClusterError("--scheduler needs Dask: pip install 'physfield[distributed]'") from None
+    return Client
+
+
+def identity() -> dict[str, str]:
+    """What must match between client and workers: the physfield and core versions."""
+    defaults = json.dumps(_core.default_config(), sort_keys=True).encode()
+    return {
+        "physfield": physfield.__version__,
+        "core defaults": hashlib.sha256(defaults).hexdigest()[:16],
+    }
+
+
+@functools.lru_cache(maxsize=16)
+def _worker_config(config_text: str) -> tuple[str, str, Config]:
+    """The worker's own reading of a config: its core JSON and its fingerprint."""
+    cfg = Config.from_dict(json.loads(config_text))
+    return cfg.core_json(), _fingerprint(cfg), cfg
+
+
+def _fingerprint(cfg: Config) -> str:
+    return hashlib.sha256((cfg.to_toml() + cfg.core_json()).encode()).hexdigest()[:16]
+
+
+def _checked(expected: dict[str, str], config_text: str, fingerprint: str) -> tuple[str, Config]:
+    """Runs on a worker: refuses a physfield or a config reading that differs from the
+    client's, in one line that names both."""
+    mine = identity()
+    if mine != expected:
+        raise ClusterError(
+            f"worker has physfield {mine} but the client {expected}: install the same "
+            f"physfield on every worker"
+        )
+    core_json, own, cfg = _worker_config(config_text)
+    if own != fingerprint:
+        raise ClusterError(
+            f"worker reads the config as {own} but the client as {fingerprint}: install the "
+            f"same physfield on every worker"
+        )
+    return core_json, cfg
+
+
+def _worker_threads() -> int:
+    from distributed import get_worker
+
+    return max(1, int(get_worker().state.nthreads))
+
+
+def _evaluate_block(
+    expected: dict[str, str],
+    config_text: str,
+    fingerprint: str,
+    genomes: np.ndarray | None,
+    rows: tuple[int, int],
+    seeds: np.ndarray,
+) -> np.ndarray:
+    """One task: a block of rows × seeds of the grid, on all of the worker's threads."""
+    core_json, _ = _checked(expected, config_text, fingerprint)
+    # Arrays Dask deserializes may sit at unaligned offsets of a frame: copy where needed.
+    block = None if genomes is None else np.require(genomes[rows[0] : rows[1]], None, "CA")
+    return _core.evaluate(core_json, block, np.require(seeds, None, "CA"), _worker_threads(), None)
+
+
+def _simulate_jobs(
+    expected: dict[str, str],
+    config_text: str,
+    fingerprint: str,
+    genome: np.ndarray | None,
+    seeds: list[int],
+) -> list[Episode]:
+    """One task: recorded episodes of one config and genome on several seeds."""
+    _, cfg = _checked(expected, config_text, fingerprint)
+    return [simulate(cfg, genome, seed) for seed in seeds]
+
+
+def _blocks(rows: int, cols: int, per_task: int) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    """Cuts a rows × cols grid into blocks of about ``per_task`` cells, whole rows where
+    a row is smaller than that, row-major."""
+    if cols >= per_task:
+        col_step, row_step = per_task, 1
+    else:
+        col_step, row_step = cols, max(1, per_task // cols)
+    return [
+        ((r, min(r + row_step, rows)), (c, min(c + col_step, cols)))
+        for r in range(0, rows, row_step)
+        for c in range(0, cols, col_step)
+    ]
+
+
+def episode_seconds(cfg: Config) -> float:
+    """An estimate of one episode's core time, to size tasks."""
+    steps = cfg.episode.duration / cfg.episode.physics_dt
+    return steps * cfg.agents.count * AGENT_STEP_SECONDS
+
+
+class DaskBackend:
+    """Episodes on the Dask cluster at ``scheduler`` (``tcp://HOST:PORT``, or a
+    ``distributed.Client``). ``worker_wait``: seconds to wait for a worker (or the
+    scheduler) before giving up with ``ClusterError``. ``task_seconds``: about how much
+    work goes into one task (smaller: finer progress and cheaper lost workers, more
+    per-task overhead; 0: one episode per task)."""
+
+    def __init__(
+        self, scheduler: Any, worker_wait: float = 60.0, task_seconds: float = TASK_SECONDS
+    ) -> None:
+        client_type = _client_type()
+        self.worker_wait = float(worker_wait)
+        self.task_seconds = float(task_seconds)
+        self._own_client = not isinstance(scheduler, client_type)
+        if self._own_client:
+            try:
+                self.client = client_type(
+                    scheduler, timeout=min(self.worker_wait, 30.0), set_as_default=False
+                )
+            except (OSError, TimeoutError) as err:
+                raise ClusterError(
+                    f"--scheduler {scheduler}: cannot connect ({err or type(err).__name__})"
+                ) from None
+        else:
+            self.client = scheduler
+        self.address = str(self.client.scheduler.address)
+        self._identity = identity()
+        self._check_workers()
+
+    def _check_workers(self) -> None:
+        """Refuses, in one line, a connected worker whose physfield differs from ours."""
+        for worker, theirs in self.client.run(identity).items():
+            if theirs != self._identity:
+                raise ClusterError(
+                    f"worker {worker} has physfield {theirs} but this client "
+                    f"{self._identity}: install the same physfield on every worker"
+                )
+
+    def close(self) -> None:
+        if self._own_client:
+            self.client.close()
+
+    def __enter__(self) -> DaskBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _threads(self) -> int:
+        try:
+            return max(1, sum(self.client.nthreads().values()))
+        except (OSError, TimeoutError):
+            return 1
+
+    def _per_task(self, cfg: Config, episodes: int) -> int:
+        """Episodes per task: about ``task_seconds`` each, and at least one task per thread
+        of the cluster so that every worker gets some."""
+        by_time = max(1, int(self.task_seconds / max(episode_seconds(cfg), 1e-9)))
+        by_threads = math.ceil(episodes / self._threads())
+        return max(1, min(by_time, by_threads))
+
+    def _config(self, cfg: Config) -> tuple[str, str]:
+        return json.dumps(cfg.model_dump(mode="json")), _fingerprint(cfg)
+
+    def evaluate(
+        self,
+        cfg: Config,
+        genomes: np.ndarray | None,
+        seeds: Sequence[int] | np.ndarray,
+        progress: Progress | None = None,
+    ) -> np.ndarray:
+        seed_array = _seeds("seeds", seeds, 1)
+        genes = None if genomes is None else _floats("genomes", genomes, 2)
+        if genes is not None and genes.shape[1] != genome_size(cfg):
+            raise physfield.InputError(
+                f"genomes: must have {genome_size(cfg)} columns, got {genes.shape[1]}"
+            )
+        rows = 1 if genes is None else len(genes)
+        out = np.empty((rows, len(seed_array)))
+        if out.size == 0:
+            return out
+        blocks = _blocks(rows, len(seed_array), self._per_task(cfg, out.size))
+        text, fingerprint = self._config(cfg)
+        shared = None if genes is None else self._broadcast(genes)
+        futures = [
+            self.client.submit(
+                _evaluate_block,
+                self._identity,
+                text,
+                fingerprint,
+                shared,
+                r,
+                seed_array[c[0] : c[1]],
+                pure=False,
+            )
+            for r, c in blocks
+        ]
+        sizes = [(r[1] - r[0]) * (c[1] - c[0]) for r, c in blocks]
+        for (r, c), block in zip(blocks, self._gather(futures, sizes, progress), strict=True):
+            out[r[0] : r[1], c[0] : c[1]] = block
+        return out
+
+    def simulate_many(self, jobs: Sequence[SimulateJob]) -> list[Episode]:
+        # Jobs of one config and genome in a row go out together, a task's worth at a time.
+        groups: list[tuple[Config, np.ndarray | None, list[int]]] = []
+        for cfg, genome, seed in jobs:
+            last = groups[-1] if groups else None
+            per_task = max(1, int(self.task_seconds / max(episode_seconds(cfg), 1e-9)))
+            if (
+                last is not None
+                and last[0] is cfg
+                and last[1] is genome
+                and len(last[2]) < per_task
+            ):
+                last[2].append(int(seed))
+            else:
+                groups.append((cfg, genome, [int(seed)]))
+        futures = []
+        for cfg, genome, seeds in groups:
+            text, fingerprint = self._config(cfg)
+            futures.append(
+                self.client.submit(
+                    _simulate_jobs, self._identity, text, fingerprint, genome, seeds, pure=False
+                )
+            )
+        results = self._gather(futures, [len(g[2]) for g in groups], None)
+        return [ep for episodes in results for ep in episodes]
+
+    def _broadcast(self, genes: np.ndarray) -> Any:
+        """The genomes, sent once to every worker (a scattered future). Scheduling is then
+        free of data locality: with the genomes on one worker only, Dask would run every
+        task there."""
+        waited = time.monotonic()
+        while True:
+            problem = self._problem()
+            if problem is None:
+                try:
+                    return self.client.scatter(genes, hash=False, broadcast=True, timeout=30)
+                except (OSError, ValueError) as err:  # the workers left in between
+                    problem = f"{self._problem() or 'cannot send the genomes'} ({err})"
+            if time.monotonic() - waited >= self.worker_wait:
+                raise ClusterError(f"{problem} (waited {self.worker_wait:g} s)")
+            time.sleep(0.25)
+
+    def _problem(self) -> str | None:
+        """Why the cluster cannot make progress now, or None."""
+        if self.client.status != "running":
+            return f"lost the Dask scheduler at {self.address}"
+        try:
+            if not self.client.nthreads():
+                return f"no Dask worker is connected to {self.address}"
+        except (OSError, TimeoutError):
+            return f"lost the Dask scheduler at {self.address}"
+        return None
+
+    def _gather(self, futures: list[Any], sizes: list[int], progress: Progress | None) -> list[Any]:
+        """The futures' results in order, counting finished episodes into ``progress``;
+        raises the first task's error as it was raised on the worker."""
+        from distributed.scheduler import KilledWorker
+
+        # Futures report here as they finish (from the client's thread), so a result is
+        # seen at once, and the wait between reports checks the cluster's health.
+        finished_queue: queue.SimpleQueue[int] = queue.SimpleQueue()
+        for i, future in enumerate(futures):
+            future.add_done_callback(lambda _, i=i: finished_queue.put(i))
+        results: list[Any] = [None] * len(futures)
+        remaining = set(range(len(futures)))
+        finished = 0
+        stuck_since: float | None = None
+        try:
+            while remaining:
+                try:
+                    i = finished_queue.get(timeout=0.25)
+                except queue.Empty:
+                    problem = self._problem()
+                    if problem is None:
+                        stuck_since = None
+                    elif stuck_since is None:
+                        stuck_since = time.monotonic()
+                    elif time.monotonic() - stuck_since >= self.worker_wait:
+                        raise ClusterError(f"{problem} (waited {self.worker_wait:g} s)") from None
+                    continue
+                future = futures[i]
+                if future.status == "cancelled":
+                    raise ClusterError(f"lost the Dask scheduler at {self.address}")
+                try:
+                    results[i] = future.result()
+                except KilledWorker as err:
+                    raise ClusterError(
+                        f"a task killed every worker it ran on ({err}); see the workers' logs"
+                    ) from None
+                remaining.discard(i)
+                finished += sizes[i]
+                stuck_since = None
+                if progress is not None:
+                    progress(finished)
+        finally:
+            if remaining and self.client.status == "running":
+                self.client.cancel([futures[i] for i in remaining])
+        return results
