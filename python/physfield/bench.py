@@ -50,7 +50,7 @@ def evolution_seconds(preset: str, repeats: int) -> list[float]:
     return times
 
 
-def cluster_figures(repeats: int = 7) -> None:
+def cluster_figures(repeats: int = 11) -> None:
     """A ``paper-30s`` GA generation (50 × 4 episodes) on Dask clusters of one and two
     1-thread worker processes (LocalCluster, 127.0.0.1), and local ``evaluate`` on as
     many threads, interleaved so that the machine's noise falls on all alike."""
