@@ -17,13 +17,13 @@ requirements = $(PY) -c "import sys, tomllib; p = tomllib.load(open('pyproject.t
 $(VENV)/.deps: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip "maturin>=1.9,<2"
-	$(call requirements,dev plot distributed) > $(VENV)/requirements.txt
+	$(call requirements,dev plot distributed rl) > $(VENV)/requirements.txt
 	$(PY) -m pip install --quiet -r $(VENV)/requirements.txt
 	touch $@
 
 # The torch extra (a large CUDA build on PyPI): only the tests and `physfield export` need it.
 $(VENV)/.torch: $(VENV)/.deps
-	$(call requirements,torch) > $(VENV)/requirements-torch.txt
+	$(call requirements,torch ppo) > $(VENV)/requirements-torch.txt
 	$(PY) -m pip install --quiet -r $(VENV)/requirements-torch.txt
 	touch $@
 

@@ -15,6 +15,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.markers import MarkerStyle
 from matplotlib.path import Path as Path_
 
+from physfield.config import Config
 from physfield.episode import Episode
 from physfield.plot import FIELD_CMAP, draw_area, last_known
 
@@ -27,7 +28,7 @@ def _marker_path(name: str) -> Path_:
 # Working agents are dots; a failed one is a cross where it fell.
 MARKERS = {False: _marker_path("o"), True: _marker_path("X")}
 
-__all__ = ["animate", "frame_samples"]
+__all__ = ["animate", "frame_samples", "render_frame"]
 
 
 def frame_samples(ep: Episode, fps: int, speed: float) -> np.ndarray:
@@ -120,3 +121,49 @@ def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) ->
         tmp.unlink(missing_ok=True)
         plt.close(fig)
     return out, len(samples)
+
+
+def render_frame(
+    cfg: Config,
+    generators: np.ndarray,
+    weights: np.ndarray | None,
+    visits: np.ndarray,
+    positions: np.ndarray,
+    working: np.ndarray,
+    t: float,
+    dpi: int = 80,
+) -> np.ndarray:
+    """One frame in the animation's style, as an RGB array (height, width, 3) uint8: the
+    field (when ``weights`` is given), the sensed cells, the agents (a failed one crossed)
+    and the area. The RL environments' ``render()``."""
+    fig, ax = plt.subplots(figsize=(5.5, 5.5), dpi=dpi)
+    try:
+        if weights is not None:
+            xs, ys = np.unique(generators[:, 0]), np.unique(generators[:, 1])
+            s = cfg.field.generator_spacing
+            ax.imshow(
+                weights.reshape(len(xs), len(ys)).T,
+                origin="lower",
+                extent=(xs[0] - s / 2, xs[-1] + s / 2, ys[0] - s / 2, ys[-1] + s / 2),
+                cmap=FIELD_CMAP,
+                vmin=-100,
+                vmax=100,
+                alpha=0.6,
+            )
+        c = cfg.coverage.cell
+        nx, ny = visits.shape
+        rgba = np.zeros((ny, nx, 4))
+        rgba[(visits > 0).T] = (0.1, 0.1, 0.1, 0.35)
+        ax.imshow(rgba, origin="lower", extent=(0, nx * c, 0, ny * c), zorder=2)
+        failed = ~np.asarray(working, dtype=bool)
+        agents = ax.scatter(*positions.T, c=["0.6" if f else "k" for f in failed], s=40, zorder=4)
+        agents.set_paths([MARKERS[bool(f)] for f in failed])
+        covered = float((visits > 0).sum()) * c * c
+        ax.text(
+            0.02, 1.02, f"t = {t:6.1f} s   sensed cells {covered:5.0f} m²", transform=ax.transAxes
+        )
+        draw_area(ax, cfg)
+        fig.canvas.draw()
+        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()  # type: ignore[attr-defined]
+    finally:
+        plt.close(fig)

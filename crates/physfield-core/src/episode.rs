@@ -5,7 +5,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use crate::agents::{Contacts, World};
-use crate::controllers::{self, Controller, ControllerStats, View};
+use crate::controllers::{self, Controller, ControllerStats, Steered, View};
 use crate::coverage::CoverageGrid;
 use crate::error::Result;
 use crate::policy::Policy;
@@ -45,17 +45,18 @@ pub struct EpisodeResult {
 
 /// One episode in progress in a shared world: everything but the bodies, which live in the
 /// tile's `World` under `arena`. Kept together so the step reads like the model.
-struct Run<'a> {
+/// (`stepping` drives runs one decision at a time through the same two calls.)
+pub(crate) struct Run<'a> {
     scn: &'a Scenario,
-    arena: usize,
-    controller: Box<dyn Controller + 'a>,
-    grid: CoverageGrid,
+    pub(crate) arena: usize,
+    pub(crate) controller: Box<dyn Controller + 'a>,
+    pub(crate) grid: CoverageGrid,
     noise: ChaCha8Rng,
-    positions: Vec<[f64; 2]>,
+    pub(crate) positions: Vec<[f64; 2]>,
     previous: Vec<[f64; 2]>,
     commands: Vec<[f64; 2]>,
     /// False once an agent has failed.
-    working: Vec<bool>,
+    pub(crate) working: Vec<bool>,
     failures: FailureTimes,
     failed_at: Vec<Option<f64>>,
     distance_flown: f64,
@@ -81,7 +82,8 @@ impl Recording {
 }
 
 impl<'a> Run<'a> {
-    /// Sets the episode up in its own arena of `world`, at t = 0.
+    /// Sets the episode up in its own arena of `world`, at t = 0, with the config's
+    /// controller.
     fn start(
         scn: &'a Scenario,
         policy: Option<&'a Policy>,
@@ -90,11 +92,36 @@ impl<'a> Run<'a> {
         world: &mut World,
     ) -> Result<Self> {
         let starts = scn.start_positions(seed)?;
+        let controller = controllers::build(scn, policy, seed, &starts);
+        Ok(Self::start_with(scn, controller, seed, &starts, record, world))
+    }
+
+    /// `start` for an episode an outside caller steers.
+    pub(crate) fn start_steered(
+        scn: &'a Scenario,
+        steered: Steered,
+        seed: u64,
+        world: &mut World,
+    ) -> Result<Self> {
+        let starts = scn.start_positions(seed)?;
+        let controller = controllers::build_steered(scn, steered, seed, starts.len());
+        Ok(Self::start_with(scn, controller, seed, &starts, false, world))
+    }
+
+    fn start_with(
+        scn: &'a Scenario,
+        controller: Box<dyn Controller + 'a>,
+        seed: u64,
+        starts: &[[f64; 2]],
+        record: bool,
+        world: &mut World,
+    ) -> Self {
+        let starts = starts.to_vec();
         let n = starts.len();
         let mut run = Run {
             scn,
             arena: world.add_arena(&scn.config, &starts),
-            controller: controllers::build(scn, policy, seed, &starts),
+            controller,
             grid: scn.grid.clone(),
             noise: stream(seed, STREAM_NOISE),
             positions: starts.clone(),
@@ -114,7 +141,15 @@ impl<'a> Run<'a> {
             rec.sample(0.0, &run.grid, &run.positions, &run.working);
             rec.field(0.0, run.controller.as_ref());
         }
-        Ok(run)
+        run
+    }
+
+    /// `decide` of the controller at the moment before physics step `step`.
+    pub(crate) fn decide(&mut self, policy: &Policy, step: usize, out: &mut [f64]) -> bool {
+        let Run { controller, positions, working, grid, scn, .. } = self;
+        let t = step as f64 * scn.config.episode.physics_dt;
+        let view = View { step, t, positions, working, coverage: grid };
+        controller.decide(policy, &view, out)
     }
 
     /// Agents fail at the first sample instant at or after their failure time, before that
@@ -134,7 +169,7 @@ impl<'a> Run<'a> {
 
     /// Before physics step `step`: the controller's housekeeping, commands every control
     /// interval, and the bodies' velocity tracking.
-    fn before_physics(&mut self, step: usize, world: &mut World) {
+    pub(crate) fn before_physics(&mut self, step: usize, world: &mut World) {
         let t = step as f64 * self.scn.config.episode.physics_dt;
         let Run { controller, positions, working, grid, commands, noise, recording, .. } = self;
         let view = View { step, t, positions, working, coverage: grid };
@@ -151,7 +186,7 @@ impl<'a> Run<'a> {
 
     /// After physics step `step`: the working agents sense and fly, failures fall due, and
     /// every control interval (and at the end) a sample is recorded.
-    fn after_physics(&mut self, step: usize, world: &mut World) {
+    pub(crate) fn after_physics(&mut self, step: usize, world: &mut World) {
         let done = step + 1;
         let t = done as f64 * self.scn.config.episode.physics_dt;
         world.positions(self.arena, &mut self.positions);

@@ -25,6 +25,7 @@ pub mod field;
 pub mod policy;
 pub mod scenario;
 pub mod sigmoid;
+pub mod stepping;
 
 pub use agents::Contacts;
 pub use batch::{evaluate, evaluate_watched, policies, Progress};

@@ -132,6 +132,11 @@ impl Scenario {
         (0..g.interior).map(|i| [g.xs[i], g.ys[i]]).collect()
     }
 
+    /// Physics steps in one episode.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
     pub fn cells(&self) -> (usize, usize) {
         (self.grid.cells_x, self.grid.cells_y)
     }

@@ -6,7 +6,7 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{add, clip, coulomb, scale, uniform_noise, Controller, View};
+use super::{add, clip, coulomb, scale, uniform_noise, Controller, Steering, View};
 use crate::config::{PolicyInput, WEIGHT_LIMIT};
 use crate::field::Generators;
 use crate::policy::Policy;
@@ -20,6 +20,8 @@ enum Rule<'a> {
     Network(&'a Policy),
     /// The hand-set coverage rule.
     Coverage { covered: f64, uncovered: f64 },
+    /// Weights decided outside (an RL environment), applied at the next update.
+    Steered { next: Vec<f64>, pending: bool },
 }
 
 pub struct FieldController<'a> {
@@ -53,6 +55,13 @@ impl<'a> FieldController<'a> {
         let c = &scn.config.controller.coverage_field;
         let rule = Rule::Coverage { covered: c.covered_weight, uncovered: c.uncovered_weight };
         Self::with_rule(scn, rule, seed)
+    }
+
+    /// The field with its weights set from outside at every update (`Steering::Weights`);
+    /// an update with no decision leaves the weights as they are.
+    pub fn steered(scn: &'a Scenario, seed: u64) -> Self {
+        let next = vec![0.0; scn.generators.interior];
+        Self::with_rule(scn, Rule::Steered { next, pending: false }, seed)
     }
 
     fn with_rule(scn: &'a Scenario, rule: Rule<'a>, seed: u64) -> Self {
@@ -125,6 +134,14 @@ impl<'a> FieldController<'a> {
     /// generators in one batch. (A generator's inputs read only its own previous weight, so
     /// updating them all at once is updating them one by one.)
     fn update_field(&mut self, policy: &Policy, view: &View) {
+        self.gather_inputs(view);
+        let g = self.generators.interior;
+        let weights = &mut self.generators.weights[..g];
+        policy.new_weights_batch(&self.batch, g, weights, &mut self.work);
+    }
+
+    /// Every interior generator's inputs into `batch`, input-major.
+    fn gather_inputs(&mut self, view: &View) {
         let g = self.generators.interior;
         let mut inputs = std::mem::take(&mut self.inputs);
         for i in 0..g {
@@ -134,8 +151,6 @@ impl<'a> FieldController<'a> {
             }
         }
         self.inputs = inputs;
-        let weights = &mut self.generators.weights[..g];
-        policy.new_weights_batch(&self.batch, g, weights, &mut self.work);
     }
 }
 
@@ -157,7 +172,30 @@ impl Controller for FieldController<'_> {
                 }
                 true
             }
+            Rule::Steered { ref next, ref mut pending } => {
+                let changed = std::mem::take(pending);
+                if changed {
+                    self.generators.weights[..next.len()].copy_from_slice(next);
+                }
+                changed
+            }
         }
+    }
+
+    fn steer(&mut self, steering: Steering) {
+        if let (Rule::Steered { next, pending }, Steering::Weights(w)) = (&mut self.rule, steering)
+        {
+            next.copy_from_slice(w);
+            *pending = true;
+        }
+    }
+
+    /// What `update_field` would write, the same bits, into `out` instead.
+    fn decide(&mut self, policy: &Policy, view: &View, out: &mut [f64]) -> bool {
+        self.gather_inputs(view);
+        let g = self.generators.interior;
+        policy.new_weights_batch(&self.batch, g, &mut out[..g], &mut self.work);
+        true
     }
 
     /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed.

@@ -2,6 +2,7 @@
 //! Every controller sees the same world, agents, speed limit, seeds and coverage metric;
 //! only the commanded velocities differ.
 
+mod commanded;
 mod correlated_walk;
 mod field;
 mod lawnmower;
@@ -17,6 +18,7 @@ use crate::coverage::CoverageGrid;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 
+pub use commanded::Commanded;
 pub use correlated_walk::CorrelatedWalk;
 pub use field::FieldController;
 pub use lawnmower::Lawnmower;
@@ -47,9 +49,26 @@ pub struct View<'a> {
     pub coverage: &'a CoverageGrid,
 }
 
+/// What an outside caller (an RL environment) decides for a steered episode.
+pub enum Steering<'s> {
+    /// The interior generators' next weights, applied at the next field update.
+    Weights(&'s [f64]),
+    /// Every agent's velocity command until the next control step.
+    Velocities(&'s [[f64; 2]]),
+}
+
+/// Who decides in an episode an outside caller steps (`stepping`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Steered {
+    /// The caller sets the field's weights every update; the agents follow the field.
+    Field,
+    /// The caller commands every agent's velocity every control interval.
+    Agents,
+}
+
 /// One episode's controller. `before_step` runs before every physics step, `command`
-/// every control interval.
-pub trait Controller {
+/// every control interval. (`Send`: a batch of steered episodes moves between threads.)
+pub trait Controller: Send {
     /// Housekeeping before a physics step; true when the field changed.
     fn before_step(&mut self, _view: &View) -> bool {
         false
@@ -61,6 +80,15 @@ pub trait Controller {
 
     /// Agent `agent` has just failed.
     fn on_failure(&mut self, _agent: usize, _view: &View) {}
+
+    /// Takes an outside decision; controllers built by `build_steered` use it.
+    fn steer(&mut self, _steering: Steering) {}
+
+    /// The weights the network `policy` would set now, written into `out`, without
+    /// changing anything (field controllers only; false for others).
+    fn decide(&mut self, _policy: &Policy, _view: &View, _out: &mut [f64]) -> bool {
+        false
+    }
 
     /// Interior generator weights, for field-based controllers.
     fn field_weights(&self) -> Option<&[f64]> {
@@ -89,6 +117,20 @@ pub fn build<'a>(
         ControllerKind::Lawnmower => Box::new(Lawnmower::new(&scn.config, starts)),
         ControllerKind::CorrelatedWalk => Box::new(CorrelatedWalk::new(&scn.config, seed)),
         ControllerKind::CoverageField => Box::new(FieldController::coverage_field(scn, seed)),
+    }
+}
+
+/// The controller of an episode an outside caller steps: the field controller with its
+/// weights set from outside, or agents commanded directly.
+pub fn build_steered<'a>(
+    scn: &'a Scenario,
+    steered: Steered,
+    seed: u64,
+    agents: usize,
+) -> Box<dyn Controller + 'a> {
+    match steered {
+        Steered::Field => Box::new(FieldController::steered(scn, seed)),
+        Steered::Agents => Box::new(Commanded::new(&scn.config, agents)),
     }
 }
 

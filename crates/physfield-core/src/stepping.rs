@@ -1,0 +1,522 @@
+//! Episodes an outside caller steps one decision at a time (RL environments): a batch of N
+//! episodes of one scenario, in tiles that share Rapier worlds as `batch` does, stepped
+//! together over rayon. Either the caller sets the field's weights every update (`Field`:
+//! the paper's problem) or commands every agent's velocity every control interval
+//! (`Agents`). Fed the decisions a genome makes, a `Field` episode gives the same bits as
+//! `run_episode` with that genome: both run the same `Run` through the same calls.
+
+use rayon::prelude::*;
+
+use crate::agents::{World, MAX_ARENAS};
+use crate::config::WEIGHT_LIMIT;
+use crate::controllers::{Steered, Steering};
+use crate::episode::{Run, Scenario};
+use crate::error::{Error, Result};
+use crate::policy::Policy;
+
+/// What each agent observes in an `Agents` batch, and how it is laid out.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct AgentView {
+    /// Side of the square coverage patch around the agent's cell, cells (odd).
+    pub patch: usize,
+    /// How many nearest working teammates are seen.
+    pub neighbours: usize,
+}
+
+impl AgentView {
+    /// Floats per agent: position (2), velocity (2), the patch, and per teammate its
+    /// offset (2) and a presence flag.
+    pub fn size(&self) -> usize {
+        4 + self.patch * self.patch + 3 * self.neighbours
+    }
+}
+
+/// Channels of a `Field` observation, each cells_x × cells_y: coverage, agents, weights,
+/// obstacles.
+pub const FIELD_CHANNELS: usize = 4;
+
+struct Tile<'a> {
+    world: World,
+    runs: Vec<Run<'a>>,
+}
+
+type Tiles<'a> = Vec<Tile<'a>>;
+
+self_cell::self_cell!(
+    /// The scenario and the tiles whose runs borrow it, kept together.
+    struct Cell {
+        owner: Scenario,
+        #[covariant]
+        dependent: Tiles,
+    }
+);
+
+/// N steered episodes of one scenario, all at the same step.
+pub struct Episodes {
+    cell: Option<Cell>,
+    steered: Steered,
+    view: AgentView,
+    tile: usize,
+    len: usize,
+    step: usize,
+    /// Per coverage cell, the interior generator nearest its centre (`Field` weights channel).
+    nearest_generator: Vec<usize>,
+}
+
+fn tiles_of<'a>(
+    scn: &'a Scenario,
+    steered: Steered,
+    seeds: &[u64],
+    tile: usize,
+) -> Result<Tiles<'a>> {
+    seeds
+        .chunks(tile)
+        .map(|chunk| {
+            let mut world = World::new(&scn.config);
+            let runs = chunk
+                .iter()
+                .map(|&seed| Run::start_steered(scn, steered, seed, &mut world))
+                .collect::<Result<Vec<_>>>()?;
+            Ok(Tile { world, runs })
+        })
+        .collect()
+}
+
+fn check(name: &str, values: &[f64], expected: usize, limit: f64) -> Result<()> {
+    if values.len() != expected {
+        return Err(Error::input(
+            name,
+            format!("has {} values, expected {expected}", values.len()),
+        ));
+    }
+    match values.iter().position(|v| !v.is_finite() || v.abs() > limit) {
+        Some(i) => Err(Error::input(
+            name,
+            format!("element {i} is {} (must be finite, in [-{limit}, {limit}])", values[i]),
+        )),
+        None => Ok(()),
+    }
+}
+
+impl Episodes {
+    /// `seeds.len()` episodes at t = 0, `tile` per Rapier world (`None`: as `batch` chooses,
+    /// for the current rayon pool).
+    pub fn new(
+        scn: Scenario,
+        steered: Steered,
+        view: AgentView,
+        seeds: &[u64],
+        tile: Option<usize>,
+    ) -> Result<Self> {
+        if view.patch % 2 == 0 {
+            return Err(Error::input("patch", format!("must be odd, got {}", view.patch)));
+        }
+        let tile =
+            tile.unwrap_or_else(|| crate::batch::auto_tile(seeds.len())).clamp(1, MAX_ARENAS);
+        let nearest_generator = nearest_generators(&scn);
+        let mut episodes =
+            Self { cell: None, steered, view, tile, len: seeds.len(), step: 0, nearest_generator };
+        episodes.cell = Some(Cell::try_new(scn, |scn| tiles_of(scn, steered, seeds, tile))?);
+        Ok(episodes)
+    }
+
+    fn cell(&self) -> &Cell {
+        self.cell.as_ref().expect("episodes always hold their tiles between calls")
+    }
+
+    /// Starts every episode again at t = 0 with new seeds (as many as before or not).
+    pub fn reset(&mut self, seeds: &[u64]) -> Result<()> {
+        let scn = self.cell.take().expect("tiles between calls").into_owner();
+        let (steered, tile) = (self.steered, self.tile);
+        // On an error (a team that does not fit cannot happen for a scenario that fitted
+        // before, but seeds differ) the scenario is rebuilt empty of episodes.
+        match Cell::try_new(scn.clone(), |scn| tiles_of(scn, steered, seeds, tile)) {
+            Ok(cell) => {
+                self.cell = Some(cell);
+                self.len = seeds.len();
+                self.step = 0;
+                Ok(())
+            }
+            Err(e) => {
+                self.cell = Some(Cell::new(scn, |_| Vec::new()));
+                self.len = 0;
+                Err(e)
+            }
+        }
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        self.cell().borrow_owner()
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Physics steps done; the time is `step × physics_dt`.
+    pub fn step(&self) -> usize {
+        self.step
+    }
+
+    /// True once the episodes have run their `duration`.
+    pub fn finished(&self) -> bool {
+        self.step >= self.scenario().steps
+    }
+
+    pub fn agents(&self) -> usize {
+        self.scenario().config.agents.count
+    }
+
+    /// Interior generators: the length of one episode's `Field` decision.
+    pub fn generators(&self) -> usize {
+        self.scenario().generators.interior
+    }
+
+    /// Physics steps per decision: a field update interval (`Field`) or a control
+    /// interval (`Agents`).
+    pub fn steps_per_decision(&self) -> usize {
+        let scn = self.scenario();
+        match self.steered {
+            Steered::Field => scn.steps_per_update,
+            Steered::Agents => scn.steps_per_control,
+        }
+    }
+
+    fn runs(&self) -> impl Iterator<Item = &Run<'_>> {
+        self.cell().borrow_dependent().iter().flat_map(|t| t.runs.iter())
+    }
+
+    /// Runs every episode to its next decision point (or its end), in parallel over tiles,
+    /// after `steer` gave each run its decision; each episode's newly covered m².
+    fn advance(&mut self, steer: impl Fn(usize, &mut Run) + Sync) -> Result<Vec<f64>> {
+        if self.finished() {
+            return Err(Error::input("step", "the episodes are over: reset them first"));
+        }
+        let start = self.step;
+        let end = (start + self.steps_per_decision()).min(self.scenario().steps);
+        let tile = self.tile;
+        let mut gains = vec![0.0; self.len];
+        let cell = self.cell.as_mut().expect("tiles between calls");
+        cell.with_dependent_mut(|_, tiles| {
+            tiles.par_iter_mut().zip(gains.par_chunks_mut(tile)).enumerate().for_each(
+                |(t, (tile_runs, gains))| {
+                    let Tile { world, runs } = tile_runs;
+                    let before: Vec<f64> = runs.iter().map(|r| r.grid.covered_m2()).collect();
+                    for (i, run) in runs.iter_mut().enumerate() {
+                        steer(t * tile + i, run);
+                    }
+                    for step in start..end {
+                        for run in runs.iter_mut() {
+                            run.before_physics(step, world);
+                        }
+                        world.step();
+                        for run in runs.iter_mut() {
+                            run.after_physics(step, world);
+                        }
+                    }
+                    for ((g, run), b) in gains.iter_mut().zip(runs.iter()).zip(before) {
+                        *g = run.grid.covered_m2() - b;
+                    }
+                },
+            );
+        });
+        self.step = end;
+        Ok(gains)
+    }
+
+    /// `Field`: sets every episode's interior weights to `scale × values` (N × G, each
+    /// value in [−100/scale, 100/scale]) and runs one field update interval. `name` is the
+    /// argument's name in errors. Returns each episode's newly covered m².
+    pub fn advance_field(&mut self, values: &[f64], scale: f64, name: &str) -> Result<Vec<f64>> {
+        if self.steered != Steered::Field {
+            return Err(Error::input(name, "these episodes steer agents, not the field"));
+        }
+        let g = self.generators();
+        check(name, values, self.len * g, WEIGHT_LIMIT / scale)?;
+        let weights: Vec<f64> = values.iter().map(|v| (v * scale).clamp(-100.0, 100.0)).collect();
+        self.advance(|i, run| run.controller.steer(Steering::Weights(&weights[i * g..(i + 1) * g])))
+    }
+
+    /// `Agents`: commands every agent's velocity, `max_speed × actions` (N × agents × 2,
+    /// each in [−1, 1], the vector clipped to `max_speed`), for one control interval.
+    /// Failed agents' actions are ignored. Returns each episode's newly covered m².
+    pub fn advance_agents(&mut self, actions: &[f64]) -> Result<Vec<f64>> {
+        if self.steered != Steered::Agents {
+            return Err(Error::input("actions", "these episodes steer the field, not agents"));
+        }
+        let a = self.agents();
+        check("actions", actions, self.len * a * 2, 1.0)?;
+        let v = self.scenario().config.agents.max_speed;
+        let velocities: Vec<[f64; 2]> =
+            actions.chunks_exact(2).map(|c| [c[0] * v, c[1] * v]).collect();
+        self.advance(|i, run| {
+            run.controller.steer(Steering::Velocities(&velocities[i * a..(i + 1) * a]))
+        })
+    }
+
+    /// `Field`: the weights the network `policy` would set now in every episode (N × G),
+    /// the same bits as `run_episode` with it would compute at this update.
+    pub fn policy_weights(&mut self, policy: &Policy) -> Result<Vec<f64>> {
+        if self.steered != Steered::Field {
+            return Err(Error::input("genome", "these episodes steer agents, not the field"));
+        }
+        let (g, step) = (self.generators(), self.step);
+        let mut out = vec![0.0; self.len * g];
+        let mut chunks = out.chunks_mut(g);
+        let cell = self.cell.as_mut().expect("tiles between calls");
+        cell.with_dependent_mut(|_, tiles| {
+            for run in tiles.iter_mut().flat_map(|t| t.runs.iter_mut()) {
+                run.decide(policy, step, chunks.next().expect("one row per episode"));
+            }
+        });
+        Ok(out)
+    }
+
+    /// Visit counts of every episode's coverage grid, N × cells (x-major).
+    pub fn visits(&self) -> Vec<u32> {
+        self.runs().flat_map(|r| r.grid.visits().iter().copied()).collect()
+    }
+
+    /// Covered m² of every episode (N).
+    pub fn covered_m2(&self) -> Vec<f64> {
+        self.runs().map(|r| r.grid.covered_m2()).collect()
+    }
+
+    /// Agent centres, N × agents × 2 (failed agents where they stopped).
+    pub fn positions(&self, out: &mut [f64]) {
+        for (o, p) in out.chunks_exact_mut(2).zip(self.runs().flat_map(|r| r.positions.iter())) {
+            o.copy_from_slice(p);
+        }
+    }
+
+    /// Which agents still work, N × agents.
+    pub fn working(&self, out: &mut [bool]) {
+        for (o, w) in out.iter_mut().zip(self.runs().flat_map(|r| r.working.iter())) {
+            *o = *w;
+        }
+    }
+
+    /// Interior weights of every episode, N × G.
+    pub fn weights(&self, out: &mut [f64]) {
+        let g = self.generators();
+        for (o, run) in out.chunks_exact_mut(g).zip(self.runs()) {
+            o.copy_from_slice(run.controller.field_weights().unwrap_or(&vec![0.0; g]));
+        }
+    }
+
+    /// `Field` observations, N × 4 × cells_x × cells_y: coverage (1 sensed), agents (count
+    /// of working agents whose centre lies in the cell), weights (the nearest interior
+    /// generator's, / 100), obstacles (1 where a cell cannot be covered).
+    pub fn field_observation(&self, out: &mut [f32]) {
+        let scn = self.scenario();
+        let (cx, cy) = scn.cells();
+        let cells = cx * cy;
+        let cell = scn.config.coverage.cell;
+        let coverable = scn.coverable_mask();
+        for (o, run) in out.chunks_exact_mut(FIELD_CHANNELS * cells).zip(self.runs()) {
+            let (coverage, rest) = o.split_at_mut(cells);
+            let (agents, rest) = rest.split_at_mut(cells);
+            let (weights, obstacles) = rest.split_at_mut(cells);
+            for (c, &v) in coverage.iter_mut().zip(run.grid.visits()) {
+                *c = if v > 0 { 1.0 } else { 0.0 };
+            }
+            agents.fill(0.0);
+            for (p, _) in run.positions.iter().zip(&run.working).filter(|(_, &ok)| ok) {
+                let ix = ((p[0] / cell).max(0.0) as usize).min(cx - 1);
+                let iy = ((p[1] / cell).max(0.0) as usize).min(cy - 1);
+                agents[ix * cy + iy] += 1.0;
+            }
+            let w = run.controller.field_weights().unwrap_or(&[]);
+            for (o, &g) in weights.iter_mut().zip(&self.nearest_generator) {
+                *o = w.get(g).map_or(0.0, |w| (w / WEIGHT_LIMIT) as f32);
+            }
+            for (o, &ok) in obstacles.iter_mut().zip(&coverable) {
+                *o = if ok { 0.0 } else { 1.0 };
+            }
+        }
+    }
+
+    /// `Agents` observations, N × agents × `AgentView::size`, every value in [−1, 1]: the
+    /// position over the area's size, the velocity over `max_speed`, the patch of cells
+    /// around the agent's (dx-major; 1 sensed, 0 not yet, −1 outside the area or under an
+    /// obstacle), then the nearest working teammates, nearest first: offset over the area
+    /// diagonal and 1 (0, 0, 0 where there are fewer). A failed agent sees zeros.
+    pub fn agent_observation(&self, out: &mut [f32]) {
+        let scn = self.scenario();
+        let cfg = &scn.config;
+        let (cx, cy) = scn.cells();
+        let cell = cfg.coverage.cell;
+        let (w, h, v) = (cfg.area.width, cfg.area.height, cfg.agents.max_speed);
+        let diagonal = libm::hypot(w, h);
+        let coverable = scn.coverable_mask();
+        let size = self.view.size();
+        let half = (self.view.patch / 2) as i64;
+        let mut velocities = vec![[0.0; 2]; self.agents()];
+        let mut order: Vec<(f64, usize)> = Vec::new();
+        let mut rows = out.chunks_exact_mut(size);
+        for (tile, run) in self.tiles_and_runs() {
+            tile.world.velocities(run.arena, &mut velocities);
+            let visits = run.grid.visits();
+            for (i, p) in run.positions.iter().enumerate() {
+                let o = rows.next().expect("one row per agent");
+                o.fill(0.0);
+                if !run.working[i] {
+                    continue;
+                }
+                let clamp = |x: f64| x.clamp(-1.0, 1.0) as f32;
+                o[0] = clamp(p[0] / w);
+                o[1] = clamp(p[1] / h);
+                o[2] = clamp(velocities[i][0] / v);
+                o[3] = clamp(velocities[i][1] / v);
+                let ix = ((p[0] / cell).max(0.0) as i64).min(cx as i64 - 1);
+                let iy = ((p[1] / cell).max(0.0) as i64).min(cy as i64 - 1);
+                let mut k = 4;
+                for dx in -half..=half {
+                    for dy in -half..=half {
+                        let (x, y) = (ix + dx, iy + dy);
+                        let inside = x >= 0 && y >= 0 && x < cx as i64 && y < cy as i64;
+                        let c = if inside { x as usize * cy + y as usize } else { 0 };
+                        o[k] = if !inside || !coverable[c] {
+                            -1.0
+                        } else if visits[c] > 0 {
+                            1.0
+                        } else {
+                            0.0
+                        };
+                        k += 1;
+                    }
+                }
+                order.clear();
+                for (j, q) in run.positions.iter().enumerate() {
+                    if j != i && run.working[j] {
+                        let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                        order.push((dx * dx + dy * dy, j));
+                    }
+                }
+                order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                for &(_, j) in order.iter().take(self.view.neighbours) {
+                    let q = run.positions[j];
+                    o[k] = clamp((q[0] - p[0]) / diagonal);
+                    o[k + 1] = clamp((q[1] - p[1]) / diagonal);
+                    o[k + 2] = 1.0;
+                    k += 3;
+                }
+            }
+        }
+    }
+
+    fn tiles_and_runs(&self) -> impl Iterator<Item = (&Tile<'_>, &Run<'_>)> {
+        self.cell().borrow_dependent().iter().flat_map(|t| t.runs.iter().map(move |r| (t, r)))
+    }
+}
+
+/// For every coverage cell, the interior generator nearest its centre.
+fn nearest_generators(scn: &Scenario) -> Vec<usize> {
+    let (cx, cy) = scn.cells();
+    let cell = scn.config.coverage.cell;
+    let g = &scn.generators;
+    let mut out = Vec::with_capacity(cx * cy);
+    for ix in 0..cx {
+        for iy in 0..cy {
+            let c = [(ix as f64 + 0.5) * cell, (iy as f64 + 0.5) * cell];
+            let nearest = (0..g.interior)
+                .min_by(|&a, &b| {
+                    let da = (g.xs[a] - c[0]).powi(2) + (g.ys[a] - c[1]).powi(2);
+                    let db = (g.xs[b] - c[0]).powi(2) + (g.ys[b] - c[1]).powi(2);
+                    da.total_cmp(&db)
+                })
+                .unwrap_or(0);
+            out.push(nearest);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::episode::run_episode;
+
+    const VIEW: AgentView = AgentView { patch: 7, neighbours: 4 };
+
+    fn scenario(duration: f64) -> Scenario {
+        let mut cfg = Config::default();
+        cfg.episode.duration = duration;
+        Scenario::new(cfg).unwrap()
+    }
+
+    #[test]
+    fn a_field_fed_a_genomes_decisions_is_that_genomes_episode() {
+        let scn = scenario(9.0);
+        let genome: Vec<f64> = (0..19).map(|i| (i as f64 * 0.41).sin() * 2.0).collect();
+        let policy = scn.policy(&genome).unwrap();
+        let seeds = [5, 8, 13];
+        let mut eps = Episodes::new(scn.clone(), Steered::Field, VIEW, &seeds, Some(2)).unwrap();
+        let initial = eps.covered_m2();
+        let mut total = [0.0; 3];
+        while !eps.finished() {
+            let w = eps.policy_weights(&policy).unwrap();
+            for (t, g) in total.iter_mut().zip(eps.advance_field(&w, 1.0, "weights").unwrap()) {
+                *t += g;
+            }
+        }
+        for (i, &seed) in seeds.iter().enumerate() {
+            let alone = run_episode(&scn, Some(&policy), seed, true).unwrap();
+            assert_eq!(eps.covered_m2()[i].to_bits(), alone.coverage_m2.to_bits());
+            let mut positions = vec![0.0; 3 * 5 * 2];
+            eps.positions(&mut positions);
+            let last = alone.recording.unwrap().trajectory;
+            assert_eq!(&positions[i * 10..(i + 1) * 10], &last[last.len() - 10..]);
+            // The rewards add up to what was covered after the start.
+            assert!((initial[i] + total[i] - alone.coverage_m2).abs() < 1e-9);
+        }
+        assert!(eps.advance_field(&vec![0.0; 3 * 400], 100.0, "action").is_err());
+    }
+
+    #[test]
+    fn agents_are_the_same_whatever_the_tile_and_position_in_the_batch() {
+        let scn = scenario(3.0);
+        let actions = |n: usize, step: usize| -> Vec<f64> {
+            (0..n * 10).map(|k| (((k % 10) + step) as f64 * 0.7).sin()).collect()
+        };
+        let run = |seeds: &[u64], tile: usize| {
+            let mut e =
+                Episodes::new(scn.clone(), Steered::Agents, VIEW, seeds, Some(tile)).unwrap();
+            let mut step = 0;
+            let mut rewards = Vec::new();
+            while !e.finished() {
+                rewards.push(e.advance_agents(&actions(seeds.len(), step)).unwrap());
+                step += 1;
+            }
+            let mut obs = vec![0.0f32; seeds.len() * 5 * VIEW.size()];
+            e.agent_observation(&mut obs);
+            (e.covered_m2(), obs, rewards)
+        };
+        let (alone, alone_obs, _) = run(&[21], 1);
+        let (many, many_obs, rewards) = run(&[3, 21, 4, 5], 3);
+        assert_eq!(alone[0].to_bits(), many[1].to_bits());
+        let size = 5 * VIEW.size();
+        assert_eq!(&alone_obs[..], &many_obs[size..2 * size]);
+        assert_eq!(rewards.len(), 30);
+        assert!(many_obs.iter().all(|v| (-1.0..=1.0).contains(v)));
+    }
+
+    #[test]
+    fn bad_decisions_are_named() {
+        let scn = scenario(1.0);
+        let mut e = Episodes::new(scn, Steered::Agents, VIEW, &[1, 2], None).unwrap();
+        let err = e.advance_agents(&[0.0; 3]).unwrap_err().to_string();
+        assert!(err.starts_with("actions: has 3 values, expected 20"), "{err}");
+        let mut bad = vec![0.0; 20];
+        bad[7] = f64::NAN;
+        let err = e.advance_agents(&bad).unwrap_err().to_string();
+        assert!(err.starts_with("actions: element 7 is NaN"), "{err}");
+        bad[7] = 1.5;
+        assert!(e.advance_agents(&bad).is_err());
+    }
+}
