@@ -97,7 +97,58 @@ def cluster_figures(repeats: int = 11) -> None:
     )
 
 
-def main(evolve: bool = "--evolve" in sys.argv, cluster: bool = "--cluster" in sys.argv) -> None:
+def env_figures(repeats: int = 5) -> None:
+    """The RL environments' batched steps: ``coverage_v0.batch`` with 1024 environments of
+    5 agents (0.1 s control steps) on all cores, and ``FieldVectorEnv`` with 64; the share
+    of each batched step's wall time spent outside the core (Python, conversions)."""
+    from physfield.envs import FieldVectorEnv, coverage_v0
+
+    cores = os.cpu_count() or 1
+    rng = np.random.default_rng(0)
+    for threads in sorted({1, cores}):
+        batch = coverage_v0.batch(1024, threads=threads)
+        actions = rng.uniform(-1, 1, (1024, batch.agents, 2))
+        rates, overheads = [], []
+        for r in range(repeats):
+            batch.reset(seed=r)
+            batch.step(actions)  # warm-up
+            core, start = batch.core_seconds, time.perf_counter()
+            steps = 100
+            for _ in range(steps):
+                batch.step(actions)
+            wall = time.perf_counter() - start
+            rates.append(1024 * steps / wall)
+            overheads.append(1 - (batch.core_seconds - core) / wall)
+        print(
+            f"coverage_v0.batch(1024), {threads} thread(s): "
+            f"{statistics.median(rates):,.0f} environment steps/s "
+            f"({6 * statistics.median(rates):,.0f} arena-steps/s), Python overhead "
+            f"{100 * statistics.median(overheads):.1f}% of the step (median of {repeats})"
+        )
+    env = FieldVectorEnv(64)
+    actions = rng.uniform(-1, 1, (64, 400)).astype(np.float32)
+    rates = []
+    for r in range(repeats):
+        env.reset(seed=r)
+        start = time.perf_counter()
+        for _ in range(10):
+            env.step(actions)
+        rates.append(64 * 10 / (time.perf_counter() - start))
+    print(
+        f"FieldVectorEnv(64), {cores} thread(s): {statistics.median(rates):,.0f} decisions/s "
+        f"(2 s of simulated flight each)"
+    )
+
+
+def main(
+    evolve: bool = "--evolve" in sys.argv,
+    cluster: bool = "--cluster" in sys.argv,
+    envs: bool = "--envs" in sys.argv,
+) -> None:
+    if envs:
+        # The environments build their own thread pools; the global one stays at 1.
+        env_figures()
+        return
     if cluster:
         cluster_figures()
         return

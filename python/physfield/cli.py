@@ -424,12 +424,17 @@ def failures_cmd(
     help="Time a GA generation on local Dask clusters of 1 and 2 workers against local "
     "evaluate instead (needs the distributed extra).",
 )
-def bench_cmd(evolve: bool, cluster: bool) -> None:
+@click.option(
+    "--envs",
+    is_flag=True,
+    help="Time the RL environments' batched steps instead (needs the rl extra).",
+)
+def bench_cmd(evolve: bool, cluster: bool, envs: bool) -> None:
     """Print the speed figures: field kernel per pair, one paper episode on one core, and
     evaluate throughput on one core versus all (criterion has the same in cargo bench)."""
     from physfield import bench
 
-    bench.main(evolve=evolve, cluster=cluster)
+    bench.main(evolve=evolve, cluster=cluster, envs=envs)
 
 
 ALL_CONTROLLERS = "static-field,random-walk,correlated-walk,repulsive,pherphys,stico,lawnmower"

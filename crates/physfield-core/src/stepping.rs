@@ -61,6 +61,8 @@ pub struct Episodes {
     step: usize,
     /// Per coverage cell, the interior generator nearest its centre (`Field` weights channel).
     nearest_generator: Vec<usize>,
+    /// Per coverage cell, whether it can be covered.
+    coverable: Vec<bool>,
 }
 
 fn tiles_of<'a>(
@@ -114,8 +116,17 @@ impl Episodes {
         let tile =
             tile.unwrap_or_else(|| crate::batch::auto_tile(seeds.len())).clamp(1, MAX_ARENAS);
         let nearest_generator = nearest_generators(&scn);
-        let mut episodes =
-            Self { cell: None, steered, view, tile, len: seeds.len(), step: 0, nearest_generator };
+        let coverable = scn.coverable_mask();
+        let mut episodes = Self {
+            cell: None,
+            steered,
+            view,
+            tile,
+            len: seeds.len(),
+            step: 0,
+            nearest_generator,
+            coverable,
+        };
         episodes.cell = Some(Cell::try_new(scn, |scn| tiles_of(scn, steered, seeds, tile))?);
         Ok(episodes)
     }
@@ -316,7 +327,7 @@ impl Episodes {
         let (cx, cy) = scn.cells();
         let cells = cx * cy;
         let cell = scn.config.coverage.cell;
-        let coverable = scn.coverable_mask();
+        let coverable = &self.coverable;
         for (o, run) in out.chunks_exact_mut(FIELD_CHANNELS * cells).zip(self.runs()) {
             let (coverage, rest) = o.split_at_mut(cells);
             let (agents, rest) = rest.split_at_mut(cells);
@@ -334,7 +345,7 @@ impl Episodes {
             for (o, &g) in weights.iter_mut().zip(&self.nearest_generator) {
                 *o = w.get(g).map_or(0.0, |w| (w / WEIGHT_LIMIT) as f32);
             }
-            for (o, &ok) in obstacles.iter_mut().zip(&coverable) {
+            for (o, &ok) in obstacles.iter_mut().zip(coverable) {
                 *o = if ok { 0.0 } else { 1.0 };
             }
         }
@@ -346,71 +357,75 @@ impl Episodes {
     /// obstacle), then the nearest working teammates, nearest first: offset over the area
     /// diagonal and 1 (0, 0, 0 where there are fewer). A failed agent sees zeros.
     pub fn agent_observation(&self, out: &mut [f32]) {
+        let per_tile = self.tile * self.agents() * self.view.size();
+        let tiles = self.cell().borrow_dependent();
+        out.par_chunks_mut(per_tile).zip(tiles.par_iter()).for_each(|(out, tile)| {
+            let per_run = self.agents() * self.view.size();
+            for (o, run) in out.chunks_mut(per_run).zip(&tile.runs) {
+                self.observe_agents(tile, run, o);
+            }
+        });
+    }
+
+    /// One episode's agent observations into `out` (agents × size).
+    fn observe_agents(&self, tile: &Tile, run: &Run, out: &mut [f32]) {
         let scn = self.scenario();
         let cfg = &scn.config;
         let (cx, cy) = scn.cells();
         let cell = cfg.coverage.cell;
         let (w, h, v) = (cfg.area.width, cfg.area.height, cfg.agents.max_speed);
         let diagonal = libm::hypot(w, h);
-        let coverable = scn.coverable_mask();
+        let coverable = &self.coverable;
         let size = self.view.size();
         let half = (self.view.patch / 2) as i64;
-        let mut velocities = vec![[0.0; 2]; self.agents()];
-        let mut order: Vec<(f64, usize)> = Vec::new();
-        let mut rows = out.chunks_exact_mut(size);
-        for (tile, run) in self.tiles_and_runs() {
-            tile.world.velocities(run.arena, &mut velocities);
-            let visits = run.grid.visits();
-            for (i, p) in run.positions.iter().enumerate() {
-                let o = rows.next().expect("one row per agent");
-                o.fill(0.0);
-                if !run.working[i] {
-                    continue;
-                }
-                let clamp = |x: f64| x.clamp(-1.0, 1.0) as f32;
-                o[0] = clamp(p[0] / w);
-                o[1] = clamp(p[1] / h);
-                o[2] = clamp(velocities[i][0] / v);
-                o[3] = clamp(velocities[i][1] / v);
-                let ix = ((p[0] / cell).max(0.0) as i64).min(cx as i64 - 1);
-                let iy = ((p[1] / cell).max(0.0) as i64).min(cy as i64 - 1);
-                let mut k = 4;
-                for dx in -half..=half {
-                    for dy in -half..=half {
-                        let (x, y) = (ix + dx, iy + dy);
-                        let inside = x >= 0 && y >= 0 && x < cx as i64 && y < cy as i64;
-                        let c = if inside { x as usize * cy + y as usize } else { 0 };
-                        o[k] = if !inside || !coverable[c] {
-                            -1.0
-                        } else if visits[c] > 0 {
-                            1.0
-                        } else {
-                            0.0
-                        };
-                        k += 1;
-                    }
-                }
-                order.clear();
-                for (j, q) in run.positions.iter().enumerate() {
-                    if j != i && run.working[j] {
-                        let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
-                        order.push((dx * dx + dy * dy, j));
-                    }
-                }
-                order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                for &(_, j) in order.iter().take(self.view.neighbours) {
-                    let q = run.positions[j];
-                    o[k] = clamp((q[0] - p[0]) / diagonal);
-                    o[k + 1] = clamp((q[1] - p[1]) / diagonal);
-                    o[k + 2] = 1.0;
-                    k += 3;
+        let mut velocities = vec![[0.0; 2]; run.positions.len()];
+        let mut order: Vec<(f64, usize)> = Vec::with_capacity(run.positions.len());
+        tile.world.velocities(run.arena, &mut velocities);
+        let visits = run.grid.visits();
+        for ((i, p), o) in run.positions.iter().enumerate().zip(out.chunks_exact_mut(size)) {
+            o.fill(0.0);
+            if !run.working[i] {
+                continue;
+            }
+            let clamp = |x: f64| x.clamp(-1.0, 1.0) as f32;
+            o[0] = clamp(p[0] / w);
+            o[1] = clamp(p[1] / h);
+            o[2] = clamp(velocities[i][0] / v);
+            o[3] = clamp(velocities[i][1] / v);
+            let ix = ((p[0] / cell).max(0.0) as i64).min(cx as i64 - 1);
+            let iy = ((p[1] / cell).max(0.0) as i64).min(cy as i64 - 1);
+            let mut k = 4;
+            for dx in -half..=half {
+                for dy in -half..=half {
+                    let (x, y) = (ix + dx, iy + dy);
+                    let inside = x >= 0 && y >= 0 && x < cx as i64 && y < cy as i64;
+                    let c = if inside { x as usize * cy + y as usize } else { 0 };
+                    o[k] = if !inside || !coverable[c] {
+                        -1.0
+                    } else if visits[c] > 0 {
+                        1.0
+                    } else {
+                        0.0
+                    };
+                    k += 1;
                 }
             }
+            order.clear();
+            for (j, q) in run.positions.iter().enumerate() {
+                if j != i && run.working[j] {
+                    let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                    order.push((dx * dx + dy * dy, j));
+                }
+            }
+            order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for &(_, j) in order.iter().take(self.view.neighbours) {
+                let q = run.positions[j];
+                o[k] = clamp((q[0] - p[0]) / diagonal);
+                o[k + 1] = clamp((q[1] - p[1]) / diagonal);
+                o[k + 2] = 1.0;
+                k += 3;
+            }
         }
-    }
-
-    fn tiles_and_runs(&self) -> impl Iterator<Item = (&Tile<'_>, &Run<'_>)> {
-        self.cell().borrow_dependent().iter().flat_map(|t| t.runs.iter().map(move |r| (t, r)))
     }
 }
 

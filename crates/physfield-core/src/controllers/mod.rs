@@ -67,8 +67,9 @@ pub enum Steered {
 }
 
 /// One episode's controller. `before_step` runs before every physics step, `command`
-/// every control interval. (`Send`: a batch of steered episodes moves between threads.)
-pub trait Controller: Send {
+/// every control interval. (`Send + Sync`: a batch of steered episodes is stepped and
+/// observed from several threads.)
+pub trait Controller: Send + Sync {
     /// Housekeeping before a physics step; true when the field changed.
     fn before_step(&mut self, _view: &View) -> bool {
         false
