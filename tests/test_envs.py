@@ -3,7 +3,11 @@ batches and threads, equivalence with ``simulate``, and refusals of bad actions.
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -196,3 +200,24 @@ def test_render_returns_the_animation_frame() -> None:
     pz = coverage_v0.parallel_env(config=short(), render_mode="rgb_array")
     pz.reset(seed=0)
     assert pz.render().shape == frame.shape  # type: ignore[union-attr]
+
+
+def test_the_ppo_example_trains_and_scores(tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3")  # the ppo extra, which `make test` installs
+    example = Path(__file__).resolve().parent.parent / "examples" / "ppo_field.py"
+    result = subprocess.run(
+        [sys.executable, str(example), "--minutes", "0.02", "--envs", "2", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["decisions"] > 0 and len(summary["test_seeds"]) == 20
+    assert set(summary["scores"]) == {
+        "ppo (deterministic)",
+        "ppo (sampled)",
+        "uniform random actions",
+    }
+    rows = (tmp_path / "learning_curve.csv").read_text().splitlines()
+    assert rows[0] == "decisions,wall_seconds,mean_return_m2" and len(rows) >= 2
