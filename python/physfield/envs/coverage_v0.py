@@ -17,7 +17,6 @@ every agent is truncated.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
@@ -125,15 +124,20 @@ class CoverageEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
         self.agents: list[str] = []
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
         self._rng = np.random.default_rng()
-
-    @functools.cache  # noqa: B019 (one space object per agent, as PettingZoo asks)
-    def observation_space(self, agent: str) -> gym.spaces.Box:
+        # One space object per agent, the same one on every call, as PettingZoo asks.
         size = self._batch.observation_size
-        return gym.spaces.Box(-1.0, 1.0, (size,), dtype=np.float32)
+        self.observation_spaces = {
+            a: gym.spaces.Box(-1.0, 1.0, (size,), dtype=np.float32) for a in self.possible_agents
+        }
+        self.action_spaces = {
+            a: gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32) for a in self.possible_agents
+        }
 
-    @functools.cache  # noqa: B019
+    def observation_space(self, agent: str) -> gym.spaces.Box:
+        return self.observation_spaces[agent]
+
     def action_space(self, agent: str) -> gym.spaces.Box:
-        return gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        return self.action_spaces[agent]
 
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
