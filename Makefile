@@ -55,6 +55,8 @@ bench: build
 	cargo bench -p physfield-core --bench core
 	physfield bench
 	physfield bench --evolve
+	physfield bench --cluster
+	physfield bench --envs
 
 # Reliability trials (README "Reliability"): 10 000 fuzzed configs, and 20 SIGKILLed runs.
 fuzz: build
