@@ -167,7 +167,11 @@ class DaskBackend:
             self.client = scheduler
         self.address = str(self.client.scheduler.address)
         self._identity = identity()
-        self._check_workers()
+        try:
+            self._check_workers()
+        except BaseException:
+            self.close()
+            raise
 
     def _check_workers(self) -> None:
         """Refuses, in one line, a connected worker whose physfield differs from ours."""
