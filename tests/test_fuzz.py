@@ -1,7 +1,8 @@
 """Fuzzing with hypothesis: generated configs (every section, obstacles, start positions,
 failures, policy inputs), genomes and seeds. Each either raises a ConfigError or InputError
 that names a key, or simulates with the agents inside the area and out of the obstacles,
-coverage monotone and finite. No other outcome is allowed. CI runs a few hundred examples;
+coverage monotone and finite; valid ones also step through both RL environments soundly.
+No other outcome is allowed. CI runs a few hundred examples;
 ``make fuzz`` runs ``PHYSFIELD_FUZZ_EXAMPLES`` (10 000) and prints how many of each outcome
 it saw."""
 
@@ -161,3 +162,46 @@ def test_fuzzed_configs_are_refused_by_name_or_simulate_soundly(
     assert np.isfinite(curve).all() and np.all(np.diff(curve) >= 0)
     assert math.isfinite(ep.coverage_m2) and ep.coverage_m2 == curve[-1]
     OUTCOMES["simulated"] += 1
+
+
+@settings(
+    max_examples=max(1, EXAMPLES // 3),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(
+    raw=raw_configs(),
+    seed=st.integers(0, 2**63 - 1),
+    patch=st.sampled_from([1, 3, 7, 9]),
+    neighbours=st.integers(0, 6),
+)
+def test_fuzzed_configs_step_soundly_in_both_environments(
+    raw: dict[str, object], seed: int, patch: int, neighbours: int
+) -> None:
+    from physfield.envs import FieldEnv, coverage_v0
+
+    try:
+        cfg = pf.Config.from_dict(raw)
+        field = FieldEnv(cfg)
+        agents = coverage_v0.batch(2, config=cfg, patch=patch, neighbours=neighbours, threads=1)
+        obs, info = field.reset(seed=seed)
+        team = agents.reset(seed=seed % 2**32)
+    except (pf.ConfigError, pf.InputError) as err:
+        assert NAMED.match(str(err)), str(err)
+        OUTCOMES[f"environments: {type(err).__name__}"] += 1
+        return
+    rng = np.random.default_rng(seed % 997)
+    total, truncated = info["covered_m2"], False
+    while not truncated:
+        obs, reward, _, truncated, info = field.step(field.action_space.sample())
+        assert field.observation_space.contains(obs) and reward >= 0
+        total += reward
+    assert total == pytest.approx(info["covered_m2"], abs=1e-9)
+    done, start = False, agents.covered_m2()
+    gained = np.zeros(2)
+    while not done:
+        team, rewards, _, done = agents.step(rng.uniform(-1, 1, (2, agents.agents, 2)))
+        assert np.isfinite(team).all() and (np.abs(team) <= 1).all() and (rewards >= 0).all()
+        gained += rewards
+    np.testing.assert_allclose(start + gained, agents.covered_m2(), atol=1e-9)
+    OUTCOMES["environments: stepped"] += 1
