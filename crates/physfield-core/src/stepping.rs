@@ -139,8 +139,8 @@ impl Episodes {
     pub fn reset(&mut self, seeds: &[u64]) -> Result<()> {
         let scn = self.cell.take().expect("tiles between calls").into_owner();
         let (steered, tile) = (self.steered, self.tile);
-        // On an error (a team that does not fit cannot happen for a scenario that fitted
-        // before, but seeds differ) the scenario is rebuilt empty of episodes.
+        // Random start placement can fail for a new seed where it worked for the old ones:
+        // then no episode is left (len 0) and the error is returned.
         match Cell::try_new(scn.clone(), |scn| tiles_of(scn, steered, seeds, tile)) {
             Ok(cell) => {
                 self.cell = Some(cell);
