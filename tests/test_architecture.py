@@ -53,3 +53,19 @@ def test_core_modules_import_only_from_lower_layers() -> None:
             if layers[used] >= layers[module]:
                 wrong.append(f"{rel} uses {used}")
     assert wrong == [], wrong
+
+
+def test_the_core_package_imports_no_extra() -> None:
+    """`import physfield` and the everyday commands load none of the optional extras."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, physfield, physfield.evolve, physfield.compare, physfield.cli\n"
+        "extras = ['torch', 'matplotlib', 'distributed', 'dask', 'gymnasium', 'pettingzoo',"
+        " 'stable_baselines3']\n"
+        "print(','.join(m for m in extras if m in sys.modules))"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == ""
