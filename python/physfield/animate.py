@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -12,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+from matplotlib.image import AxesImage
 from matplotlib.markers import MarkerStyle
 from matplotlib.path import Path as Path_
 
@@ -60,6 +62,37 @@ def _covered_up_to(ep: Episode) -> np.ndarray:
     return first
 
 
+def _field_image(
+    ax: plt.Axes, cfg: Config, generators: np.ndarray, weights: np.ndarray
+) -> tuple[AxesImage, Callable[[np.ndarray], np.ndarray]]:
+    """The interior weights drawn as an image over the generator grid; ``set_data`` with
+    ``grid(weights)`` redraws it."""
+    xs, ys = np.unique(generators[:, 0]), np.unique(generators[:, 1])
+    s = cfg.field.generator_spacing
+
+    def grid(w: np.ndarray) -> np.ndarray:
+        return w.reshape(len(xs), len(ys)).T
+
+    image = ax.imshow(
+        grid(weights),
+        origin="lower",
+        extent=(xs[0] - s / 2, xs[-1] + s / 2, ys[0] - s / 2, ys[-1] + s / 2),
+        cmap=FIELD_CMAP,
+        vmin=-100,
+        vmax=100,
+        alpha=0.6,
+    )
+    return image, grid
+
+
+def _sensed_rgba(sensed: np.ndarray) -> np.ndarray:
+    """The sensed cells (cells_x, cells_y bools) as a translucent grey overlay."""
+    nx, ny = sensed.shape
+    rgba = np.zeros((ny, nx, 4))
+    rgba[sensed.T] = (0.1, 0.1, 0.1, 0.35)
+    return rgba
+
+
 def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) -> tuple[Path, int]:
     """Writes a GIF (or an MP4, when ``out`` ends in .mp4 and ffmpeg is present).
 
@@ -71,20 +104,10 @@ def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) ->
     field_rows = np.searchsorted(ep.field_times, ep.times[samples], side="right") - 1
     first_covered = _covered_up_to(ep)
     cfg = ep.config
-    xs, ys = np.unique(ep.generators[:, 0]), np.unique(ep.generators[:, 1])
-    s = cfg.field.generator_spacing
     c = cfg.coverage.cell
 
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
-    field = ax.imshow(
-        ep.field_weights[0].reshape(len(xs), len(ys)).T,
-        origin="lower",
-        extent=(xs[0] - s / 2, xs[-1] + s / 2, ys[0] - s / 2, ys[-1] + s / 2),
-        cmap=FIELD_CMAP,
-        vmin=-100,
-        vmax=100,
-        alpha=0.6,
-    )
+    field, grid = _field_image(ax, cfg, ep.generators, ep.field_weights[0])
     nx, ny = ep.visits.shape
     covered = ax.imshow(
         np.zeros((ny, nx, 4)), origin="lower", extent=(0, nx * c, 0, ny * c), zorder=2
@@ -96,10 +119,8 @@ def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) ->
 
     def draw(frame: int) -> list[object]:
         t = samples[frame]
-        field.set_data(ep.field_weights[field_rows[frame]].reshape(len(xs), len(ys)).T)
-        rgba = np.zeros((ny, nx, 4))
-        rgba[(first_covered <= t).T] = (0.1, 0.1, 0.1, 0.35)
-        covered.set_data(rgba)
+        field.set_data(grid(ep.field_weights[field_rows[frame]]))
+        covered.set_data(_sensed_rgba(first_covered <= t))
         agents.set_offsets(shown[t])
         # A failed agent stays where it fell, greyed and crossed.
         agents.set_facecolors(["0.6" if f else "k" for f in failed[t]])
@@ -139,22 +160,10 @@ def render_frame(
     fig, ax = plt.subplots(figsize=(5.5, 5.5), dpi=dpi)
     try:
         if weights is not None:
-            xs, ys = np.unique(generators[:, 0]), np.unique(generators[:, 1])
-            s = cfg.field.generator_spacing
-            ax.imshow(
-                weights.reshape(len(xs), len(ys)).T,
-                origin="lower",
-                extent=(xs[0] - s / 2, xs[-1] + s / 2, ys[0] - s / 2, ys[-1] + s / 2),
-                cmap=FIELD_CMAP,
-                vmin=-100,
-                vmax=100,
-                alpha=0.6,
-            )
+            _field_image(ax, cfg, generators, weights)
         c = cfg.coverage.cell
         nx, ny = visits.shape
-        rgba = np.zeros((ny, nx, 4))
-        rgba[(visits > 0).T] = (0.1, 0.1, 0.1, 0.35)
-        ax.imshow(rgba, origin="lower", extent=(0, nx * c, 0, ny * c), zorder=2)
+        ax.imshow(_sensed_rgba(visits > 0), origin="lower", extent=(0, nx * c, 0, ny * c), zorder=2)
         failed = ~np.asarray(working, dtype=bool)
         agents = ax.scatter(*positions.T, c=["0.6" if f else "k" for f in failed], s=40, zorder=4)
         agents.set_paths([MARKERS[bool(f)] for f in failed])

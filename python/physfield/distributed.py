@@ -198,10 +198,14 @@ class DaskBackend:
         except (OSError, TimeoutError):
             return 1
 
+    def _episodes_per_task(self, cfg: Config) -> int:
+        """Episodes of ``cfg`` in about ``task_seconds`` of work (at least one)."""
+        return max(1, int(self.task_seconds / max(episode_seconds(cfg), 1e-9)))
+
     def _per_task(self, cfg: Config, episodes: int) -> int:
         """Episodes per task: about ``task_seconds`` each, and at least one task per thread
         of the cluster so that every worker gets some."""
-        by_time = max(1, int(self.task_seconds / max(episode_seconds(cfg), 1e-9)))
+        by_time = self._episodes_per_task(cfg)
         by_threads = math.ceil(episodes / self._threads())
         return max(1, min(by_time, by_threads))
 
@@ -251,7 +255,7 @@ class DaskBackend:
         groups: list[tuple[Config, np.ndarray | None, list[int]]] = []
         for cfg, genome, seed in jobs:
             last = groups[-1] if groups else None
-            per_task = max(1, int(self.task_seconds / max(episode_seconds(cfg), 1e-9)))
+            per_task = self._episodes_per_task(cfg)
             if (
                 last is not None
                 and last[0] is cfg

@@ -23,11 +23,16 @@ __all__ = ["evaluate", "field_force", "genome_size", "policy_forward", "simulate
 ArrayLike = npt.ArrayLike
 
 
-def _floats(name: str, value: ArrayLike, ndim: int) -> np.ndarray:
+def float64_array(name: str, value: ArrayLike) -> np.ndarray:
+    """``value`` as a C-contiguous float64 array, or an ``InputError`` naming it."""
     try:
-        array = np.ascontiguousarray(value, dtype=np.float64)
+        return np.ascontiguousarray(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
         raise InputError(f"{name}: cannot be read as float64 numbers ({err})") from None
+
+
+def _floats(name: str, value: ArrayLike, ndim: int) -> np.ndarray:
+    array = float64_array(name, value)
     if array.ndim != ndim:
         raise InputError(f"{name}: must be {ndim}-dimensional, got shape {array.shape}")
     return array

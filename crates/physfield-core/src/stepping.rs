@@ -31,6 +31,14 @@ impl AgentView {
     }
 }
 
+/// Buffers one tile's observation reuses from episode to episode.
+#[derive(Default)]
+struct Scratch {
+    velocities: Vec<[f64; 2]>,
+    /// Teammates by squared distance.
+    order: Vec<(f64, usize)>,
+}
+
 /// Channels of a `Field` observation, each cells_x × cells_y: coverage, agents, weights,
 /// obstacles.
 pub const FIELD_CHANNELS: usize = 4;
@@ -298,34 +306,36 @@ impl Episodes {
     }
 
     /// Agent centres, N × agents × 2 (failed agents where they stopped).
-    pub fn positions(&self, out: &mut [f64]) {
-        for (o, p) in out.chunks_exact_mut(2).zip(self.runs().flat_map(|r| r.positions.iter())) {
-            o.copy_from_slice(p);
-        }
+    pub fn positions(&self) -> Vec<f64> {
+        self.runs().flat_map(|r| r.positions.iter().flatten().copied()).collect()
     }
 
     /// Which agents still work, N × agents.
-    pub fn working(&self, out: &mut [bool]) {
-        for (o, w) in out.iter_mut().zip(self.runs().flat_map(|r| r.working.iter())) {
-            *o = *w;
-        }
+    pub fn working(&self) -> Vec<bool> {
+        self.runs().flat_map(|r| r.working.iter().copied()).collect()
     }
 
-    /// Interior weights of every episode, N × G.
-    pub fn weights(&self, out: &mut [f64]) {
+    /// Interior weights of every episode, N × G (zeros for `Agents` episodes, which have
+    /// no field).
+    pub fn weights(&self) -> Vec<f64> {
         let g = self.generators();
+        let mut out = vec![0.0; self.len * g];
         for (o, run) in out.chunks_exact_mut(g).zip(self.runs()) {
-            o.copy_from_slice(run.controller.field_weights().unwrap_or(&vec![0.0; g]));
+            if let Some(w) = run.controller.field_weights() {
+                o.copy_from_slice(w);
+            }
         }
+        out
     }
 
     /// `Field` observations, N × 4 × cells_x × cells_y: coverage (1 sensed), agents (count
     /// of working agents whose centre lies in the cell), weights (the nearest interior
     /// generator's, / 100), obstacles (1 where a cell cannot be covered).
-    pub fn field_observation(&self, out: &mut [f32]) {
+    pub fn field_observation(&self) -> Vec<f32> {
         let scn = self.scenario();
         let (cx, cy) = scn.cells();
         let cells = cx * cy;
+        let mut out = vec![0.0f32; self.len * FIELD_CHANNELS * cells];
         let cell = scn.config.coverage.cell;
         let coverable = &self.coverable;
         for (o, run) in out.chunks_exact_mut(FIELD_CHANNELS * cells).zip(self.runs()) {
@@ -335,7 +345,6 @@ impl Episodes {
             for (c, &v) in coverage.iter_mut().zip(run.grid.visits()) {
                 *c = if v > 0 { 1.0 } else { 0.0 };
             }
-            agents.fill(0.0);
             for (p, _) in run.positions.iter().zip(&run.working).filter(|(_, &ok)| ok) {
                 let ix = ((p[0] / cell).max(0.0) as usize).min(cx - 1);
                 let iy = ((p[1] / cell).max(0.0) as usize).min(cy - 1);
@@ -349,6 +358,7 @@ impl Episodes {
                 *o = if ok { 0.0 } else { 1.0 };
             }
         }
+        out
     }
 
     /// `Agents` observations, N × agents × `AgentView::size`, every value in [−1, 1]: the
@@ -356,19 +366,22 @@ impl Episodes {
     /// around the agent's (dx-major; 1 sensed, 0 not yet, −1 outside the area or under an
     /// obstacle), then the nearest working teammates, nearest first: offset over the area
     /// diagonal and 1 (0, 0, 0 where there are fewer). A failed agent sees zeros.
-    pub fn agent_observation(&self, out: &mut [f32]) {
+    pub fn agent_observation(&self) -> Vec<f32> {
+        let mut out = vec![0.0f32; self.len * self.agents() * self.view.size()];
         let per_tile = self.tile * self.agents() * self.view.size();
         let tiles = self.cell().borrow_dependent();
         out.par_chunks_mut(per_tile).zip(tiles.par_iter()).for_each(|(out, tile)| {
             let per_run = self.agents() * self.view.size();
+            let mut scratch = Scratch::default();
             for (o, run) in out.chunks_mut(per_run).zip(&tile.runs) {
-                self.observe_agents(tile, run, o);
+                self.observe_agents(tile, run, o, &mut scratch);
             }
         });
+        out
     }
 
     /// One episode's agent observations into `out` (agents × size).
-    fn observe_agents(&self, tile: &Tile, run: &Run, out: &mut [f32]) {
+    fn observe_agents(&self, tile: &Tile, run: &Run, out: &mut [f32], scratch: &mut Scratch) {
         let scn = self.scenario();
         let cfg = &scn.config;
         let (cx, cy) = scn.cells();
@@ -378,9 +391,9 @@ impl Episodes {
         let coverable = &self.coverable;
         let size = self.view.size();
         let half = (self.view.patch / 2) as i64;
-        let mut velocities = vec![[0.0; 2]; run.positions.len()];
-        let mut order: Vec<(f64, usize)> = Vec::with_capacity(run.positions.len());
-        tile.world.velocities(run.arena, &mut velocities);
+        let Scratch { velocities, order } = scratch;
+        velocities.resize(run.positions.len(), [0.0; 2]);
+        tile.world.velocities(run.arena, velocities);
         let visits = run.grid.visits();
         for ((i, p), o) in run.positions.iter().enumerate().zip(out.chunks_exact_mut(size)) {
             o.fill(0.0);
@@ -483,8 +496,7 @@ mod tests {
         for (i, &seed) in seeds.iter().enumerate() {
             let alone = run_episode(&scn, Some(&policy), seed, true).unwrap();
             assert_eq!(eps.covered_m2()[i].to_bits(), alone.coverage_m2.to_bits());
-            let mut positions = vec![0.0; 3 * 5 * 2];
-            eps.positions(&mut positions);
+            let positions = eps.positions();
             let last = alone.recording.unwrap().trajectory;
             assert_eq!(&positions[i * 10..(i + 1) * 10], &last[last.len() - 10..]);
             // The rewards add up to what was covered after the start.
@@ -508,9 +520,7 @@ mod tests {
                 rewards.push(e.advance_agents(&actions(seeds.len(), step)).unwrap());
                 step += 1;
             }
-            let mut obs = vec![0.0f32; seeds.len() * 5 * VIEW.size()];
-            e.agent_observation(&mut obs);
-            (e.covered_m2(), obs, rewards)
+            (e.covered_m2(), e.agent_observation(), rewards)
         };
         let (alone, alone_obs, _) = run(&[21], 1);
         let (many, many_obs, rewards) = run(&[3, 21, 4, 5], 3);

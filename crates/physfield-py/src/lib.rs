@@ -424,9 +424,7 @@ impl Stepper {
         let (cx, cy) = self.cells;
         let (gains, obs) = self.run(py, "step_field", |e| {
             let gains = e.advance_field(v, scale, name)?;
-            let mut obs = vec![0.0f32; n * core::stepping::FIELD_CHANNELS * cx * cy];
-            e.field_observation(&mut obs);
-            Ok((gains, obs))
+            Ok((gains, e.field_observation()))
         })?;
         let shape = [n, core::stepping::FIELD_CHANNELS, cx, cy];
         Ok((gains.into_pyarray(py), obs.into_pyarray(py).reshape(shape)?.to_dyn().clone()))
@@ -453,11 +451,7 @@ impl Stepper {
         let size = self.view.size();
         let (gains, obs, working) = self.run(py, "step_agents", |e| {
             let gains = e.advance_agents(v)?;
-            let mut obs = vec![0.0f32; n * a * size];
-            e.agent_observation(&mut obs);
-            let mut working = vec![false; n * a];
-            e.working(&mut working);
-            Ok((gains, obs, working))
+            Ok((gains, e.agent_observation(), e.working()))
         })?;
         Ok((
             gains.into_pyarray(py),
@@ -485,9 +479,7 @@ impl Stepper {
     fn field_observation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
         let e = self.episodes();
         let (cx, cy) = self.cells;
-        let mut obs = vec![0.0f32; e.len() * core::stepping::FIELD_CHANNELS * cx * cy];
-        e.field_observation(&mut obs);
-        Ok(obs
+        Ok(e.field_observation()
             .into_pyarray(py)
             .reshape([e.len(), core::stepping::FIELD_CHANNELS, cx, cy])?
             .to_dyn()
@@ -497,41 +489,36 @@ impl Stepper {
     /// Agent observation now: (N, agents, size), float32.
     fn agent_observation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
         let e = self.episodes();
-        let mut obs = vec![0.0f32; e.len() * e.agents() * self.view.size()];
-        e.agent_observation(&mut obs);
-        Ok(obs.into_pyarray(py).reshape([e.len(), e.agents(), self.view.size()])?.to_dyn().clone())
+        Ok(e.agent_observation()
+            .into_pyarray(py)
+            .reshape([e.len(), e.agents(), self.view.size()])?
+            .to_dyn()
+            .clone())
     }
 
     /// Agent centres (N, agents, 2).
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let e = self.episodes();
-        let mut out = vec![0.0; e.len() * e.agents() * 2];
-        e.positions(&mut out);
-        Ok(out.into_pyarray(py).reshape([e.len(), e.agents(), 2])?.to_dyn().clone())
+        Ok(e.positions().into_pyarray(py).reshape([e.len(), e.agents(), 2])?.to_dyn().clone())
     }
 
     /// Which agents still work (N, agents).
     fn working<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<bool>>> {
         let e = self.episodes();
-        let mut out = vec![false; e.len() * e.agents()];
-        e.working(&mut out);
-        Ok(out.into_pyarray(py).reshape([e.len(), e.agents()])?.to_dyn().clone())
+        Ok(e.working().into_pyarray(py).reshape([e.len(), e.agents()])?.to_dyn().clone())
     }
 
     /// Interior generator weights (N, G).
     fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let e = self.episodes();
-        let mut out = vec![0.0; e.len() * e.generators()];
-        e.weights(&mut out);
-        out.into_pyarray(py).reshape([e.len(), e.generators()])
+        e.weights().into_pyarray(py).reshape([e.len(), e.generators()])
     }
 
     /// Coverage grid visit counts (N, cells_x, cells_y).
     fn visits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<u32>>> {
         let e = self.episodes();
         let (cx, cy) = self.cells;
-        let out = e.visits();
-        Ok(out.into_pyarray(py).reshape([e.len(), cx, cy])?.to_dyn().clone())
+        Ok(e.visits().into_pyarray(py).reshape([e.len(), cx, cy])?.to_dyn().clone())
     }
 
     /// Interior generator positions (G, 2).

@@ -9,6 +9,7 @@ import numpy as np
 from physfield import _core
 from physfield.config import Config
 from physfield.errors import InputError
+from physfield.simulation import float64_array
 
 __all__ = ["episode_seeds", "floats", "stepper"]
 
@@ -55,10 +56,7 @@ def episode_seeds(
 def floats(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a C-contiguous float64 array of ``shape``, or an error naming it. The
     core checks that every element is finite and in the box."""
-    try:
-        array = np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InputError(f"{name}: cannot be read as numbers ({err})") from None
+    array = float64_array(name, value)
     if array.shape != shape:
         raise InputError(f"{name}: must have shape {shape}, got {array.shape}")
     return array

@@ -87,16 +87,9 @@ class CoverageBatch:
         return self._stepper.positions()
 
 
-def batch(
-    n: int,
-    config: Config | None = None,
-    patch: int = 7,
-    neighbours: int = 4,
-    threads: int | None = None,
-    tile: int | None = None,
-) -> CoverageBatch:
-    """``n`` coverage environments stepped together in Rust (see ``CoverageBatch``)."""
-    return CoverageBatch(n, config, patch, neighbours, threads, tile)
+#: ``coverage_v0.batch(n, config=None, patch=7, neighbours=4, threads=None, tile=None)``:
+#: ``n`` coverage environments stepped together in Rust (``CoverageBatch``).
+batch = CoverageBatch
 
 
 class CoverageEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
