@@ -98,10 +98,18 @@ config_options = [
 ]
 
 
-def with_config_options(f):  # type: ignore[no-untyped-def]
-    for option in reversed(config_options):
-        f = option(f)
-    return f
+def stacked(options: list[Callable[[Any], Any]]) -> Callable[[Any], Any]:
+    """One decorator applying ``options`` in order (the first shows first in --help)."""
+
+    def apply(f: Any) -> Any:
+        for option in reversed(options):
+            f = option(f)
+        return f
+
+    return apply
+
+
+with_config_options = stacked(config_options)
 
 
 cluster_options = [
@@ -123,10 +131,7 @@ cluster_options = [
 ]
 
 
-def with_cluster_options(f):  # type: ignore[no-untyped-def]
-    for option in reversed(cluster_options):
-        f = option(f)
-    return f
+with_cluster_options = stacked(cluster_options)
 
 
 @contextmanager
