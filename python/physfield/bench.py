@@ -63,7 +63,6 @@ def cluster_figures(repeats: int = 11) -> None:
     seeds = [11, 12, 13, 14]
     episodes = population.shape[0] * len(seeds)
     times: dict[str, list[float]] = {}
-    local = None
     for workers in (1, 2):
         with (
             LocalCluster(
@@ -105,6 +104,8 @@ def env_figures(repeats: int = 5) -> None:
 
     cores = os.cpu_count() or 1
     rng = np.random.default_rng(0)
+    episode = pf.Config().episode
+    physics_per_step = round(episode.control_interval / episode.physics_dt)
     for threads in sorted({1, cores}):
         batch = coverage_v0.batch(1024, threads=threads)
         actions = rng.uniform(-1, 1, (1024, batch.agents, 2))
@@ -122,11 +123,11 @@ def env_figures(repeats: int = 5) -> None:
         print(
             f"coverage_v0.batch(1024), {threads} thread(s): "
             f"{statistics.median(rates):,.0f} environment steps/s "
-            f"({6 * statistics.median(rates):,.0f} arena-steps/s), Python overhead "
+            f"({physics_per_step * statistics.median(rates):,.0f} arena-steps/s), Python overhead "
             f"{100 * statistics.median(overheads):.1f}% of the step (median of {repeats})"
         )
     env = FieldVectorEnv(64)
-    actions = rng.uniform(-1, 1, (64, 400)).astype(np.float32)
+    actions = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
     rates = []
     for r in range(repeats):
         env.reset(seed=r)
@@ -136,7 +137,7 @@ def env_figures(repeats: int = 5) -> None:
         rates.append(64 * 10 / (time.perf_counter() - start))
     print(
         f"FieldVectorEnv(64), {cores} thread(s): {statistics.median(rates):,.0f} decisions/s "
-        f"(2 s of simulated flight each)"
+        f"({env.config.policy.field_update_interval:g} s of simulated flight each)"
     )
 
 
