@@ -52,8 +52,7 @@ class FieldEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space, self.action_space = _spaces(
             self.config, self._stepper.cells, self._stepper.generators
         )
-        self._needs_reset = True
-        self.episode_seed: int | None = None
+        self.episode_seed: int | None = None  # None until the first reset
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -61,7 +60,6 @@ class FieldEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         self.episode_seed = int(episode_seeds(seed, 1, self.np_random)[0])
         self._stepper.reset(np.array([self.episode_seed], dtype=np.uint64))
-        self._needs_reset = False
         return self._stepper.field_observation()[0], self._info()
 
     def _info(self) -> dict[str, Any]:
@@ -74,13 +72,11 @@ class FieldEnv(gym.Env[np.ndarray, np.ndarray]):
     def _advance(
         self, values: np.ndarray, scale: float, name: str
     ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._needs_reset:
+        if self.episode_seed is None or self._stepper.finished:
             raise gym.error.ResetNeeded("FieldEnv: call reset() before step(); the episode is over")
         array = floats(name, values, self.action_space.shape)
         rewards, observation = self._stepper.step_field(array[None], scale, name)
-        truncated = self._stepper.finished
-        self._needs_reset = truncated
-        return observation[0], float(rewards[0]), False, truncated, self._info()
+        return observation[0], float(rewards[0]), False, self._stepper.finished, self._info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Sets the weights to 100 × ``action`` and runs one field update interval."""
@@ -145,7 +141,6 @@ class FieldVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         )
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._autoreset = False
         self._started = False
 
     def reset(
@@ -159,7 +154,7 @@ class FieldVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                 int(seed) if isinstance(seed, int | np.integer) else int(np.asarray(seed)[0])
             )
         self._stepper.reset(episode_seeds(seed, self.num_envs, self.np_random))
-        self._autoreset, self._started = False, True
+        self._started = True
         return self._stepper.field_observation(), self._infos()
 
     def _infos(self) -> dict[str, Any]:
@@ -171,13 +166,11 @@ class FieldVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if not self._started:
             raise gym.error.ResetNeeded("FieldVectorEnv: call reset() before step()")
         n = self.num_envs
-        if self._autoreset:
+        if self._stepper.finished:  # the step after the end: Gymnasium's next-step autoreset
             self._stepper.reset(episode_seeds(None, n, self.np_random))
-            self._autoreset = False
             false = np.zeros(n, dtype=bool)
             return self._stepper.field_observation(), np.zeros(n), false, false, self._infos()
         array = floats("actions", actions, self.action_space.shape)
         rewards, observation = self._stepper.step_field(array, 100.0, "actions")
         truncated = np.full(n, self._stepper.finished)
-        self._autoreset = bool(self._stepper.finished)
         return observation, rewards, np.zeros(n, dtype=bool), truncated, self._infos()
