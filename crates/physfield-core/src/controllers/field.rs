@@ -28,7 +28,6 @@ pub struct FieldController<'a> {
     scn: &'a Scenario,
     rule: Rule<'a>,
     generators: Generators,
-    inputs: Vec<f64>,
     /// All generators' inputs, input-major, for one batched network pass.
     batch: Vec<f64>,
     work: Vec<f64>,
@@ -70,10 +69,9 @@ impl<'a> FieldController<'a> {
         for w in generators.interior_weights_mut() {
             *w = rng.random_range(-WEIGHT_LIMIT..=WEIGHT_LIMIT);
         }
-        let inputs = vec![0.0; scn.config.policy.inputs.len()];
-        let batch = vec![0.0; inputs.len() * generators.interior];
+        let batch = vec![0.0; scn.config.policy.inputs.len() * generators.interior];
         let diagonal = libm::hypot(scn.config.area.width, scn.config.area.height);
-        Self { scn, rule, generators, inputs, batch, work: Vec::new(), diagonal }
+        Self { scn, rule, generators, batch, work: Vec::new(), diagonal }
     }
 
     /// Covered fraction of generator `i`'s own square (1 when it holds no coverable cell).
@@ -86,47 +84,62 @@ impl<'a> FieldController<'a> {
         cells.iter().filter(|&&c| visits[c] > 0).count() as f64 / cells.len() as f64
     }
 
-    /// The configured inputs of interior generator `i`, in order, into `out`.
-    pub(crate) fn inputs_for(&self, i: usize, view: &View, out: &mut [f64]) {
+    /// One input of every interior generator, into `out` (one value per generator). Input
+    /// by input over all generators, so the distance sums are plain loops the compiler
+    /// vectorizes; each generator's sum still adds the agents in their order.
+    fn input_column(&self, input: PolicyInput, view: &View, out: &mut [f64]) {
         let cfg = &self.scn.config;
-        let (w, h, diagonal) = (cfg.area.width, cfg.area.height, self.diagonal);
+        let g = out.len();
+        let (xs, ys) = (&self.generators.xs[..g], &self.generators.ys[..g]);
         let working = || view.positions.iter().zip(view.working).filter(|(_, &ok)| ok);
         let n = working().count() as f64;
-        let at = [self.generators.xs[i], self.generators.ys[i]];
-        for (k, input) in cfg.policy.inputs.iter().enumerate() {
-            out[k] = match input {
-                // No agent left working: as far as can be.
-                PolicyInput::MeanDistance | PolicyInput::NearestDistance if n == 0.0 => 1.0,
-                PolicyInput::MeanDistance => {
-                    let total: f64 = working().map(|(p, _)| distance(*p, at)).sum();
-                    total / n / diagonal
+        // Each working agent's distance to every generator, combined into `out` in turn.
+        let per_agent = |out: &mut [f64], combine: fn(f64, f64) -> f64| {
+            for (p, _) in working() {
+                for ((o, &x), &y) in out.iter_mut().zip(xs).zip(ys) {
+                    *o = combine(*o, distance(*p, [x, y]));
                 }
-                PolicyInput::NearestDistance => {
-                    let nearest =
-                        working().map(|(p, _)| distance(*p, at)).fold(f64::INFINITY, f64::min);
-                    nearest / diagonal
+            }
+        };
+        match input {
+            // No agent left working: as far as can be.
+            PolicyInput::MeanDistance | PolicyInput::NearestDistance if n == 0.0 => out.fill(1.0),
+            PolicyInput::MeanDistance => {
+                out.fill(0.0);
+                per_agent(out, |total, d| total + d);
+                out.iter_mut().for_each(|o| *o = *o / n / self.diagonal);
+            }
+            PolicyInput::NearestDistance => {
+                out.fill(f64::INFINITY);
+                per_agent(out, f64::min);
+                out.iter_mut().for_each(|o| *o /= self.diagonal);
+            }
+            PolicyInput::PreviousWeight => {
+                for (o, &w) in out.iter_mut().zip(&self.generators.weights) {
+                    *o = w / WEIGHT_LIMIT;
                 }
-                PolicyInput::PreviousWeight => self.generators.weights[i] / WEIGHT_LIMIT,
-                PolicyInput::X => at[0] / w,
-                PolicyInput::Y => at[1] / h,
-                PolicyInput::Covered => self.covered(i, view),
-                PolicyInput::TimeSinceVisit => {
-                    let seen = view.coverage.last_seen();
+            }
+            PolicyInput::X => out.iter_mut().zip(xs).for_each(|(o, &x)| *o = x / cfg.area.width),
+            PolicyInput::Y => out.iter_mut().zip(ys).for_each(|(o, &y)| *o = y / cfg.area.height),
+            PolicyInput::Covered => {
+                out.iter_mut().enumerate().for_each(|(i, o)| *o = self.covered(i, view))
+            }
+            PolicyInput::TimeSinceVisit => {
+                let seen = view.coverage.last_seen();
+                for (i, o) in out.iter_mut().enumerate() {
                     let cells = self.scn.own_cells.of(i);
                     let last = cells.iter().map(|&c| seen[c]).fold(f64::NEG_INFINITY, f64::max);
-                    ((view.t - last) / cfg.episode.duration).min(1.0)
+                    *o = ((view.t - last) / cfg.episode.duration).min(1.0);
                 }
-                PolicyInput::UncoveredNearby => {
+            }
+            PolicyInput::UncoveredNearby => {
+                let visits = view.coverage.visits();
+                for (i, o) in out.iter_mut().enumerate() {
                     let cells = self.scn.nearby_cells.of(i);
-                    let visits = view.coverage.visits();
                     let open = cells.iter().filter(|&&c| visits[c] == 0).count();
-                    if cells.is_empty() {
-                        0.0
-                    } else {
-                        open as f64 / cells.len() as f64
-                    }
+                    *o = if cells.is_empty() { 0.0 } else { open as f64 / cells.len() as f64 };
                 }
-            };
+            }
         }
     }
 
@@ -143,14 +156,13 @@ impl<'a> FieldController<'a> {
     /// Every interior generator's inputs into `batch`, input-major.
     fn gather_inputs(&mut self, view: &View) {
         let g = self.generators.interior;
-        let mut inputs = std::mem::take(&mut self.inputs);
-        for i in 0..g {
-            self.inputs_for(i, view, &mut inputs);
-            for (j, &x) in inputs.iter().enumerate() {
-                self.batch[j * g + i] = x;
-            }
+        let mut batch = std::mem::take(&mut self.batch);
+        // (`max(1)`: a chunk size must be positive; with no generator the batch is empty.)
+        let columns = batch.chunks_exact_mut(g.max(1));
+        for (input, column) in self.scn.config.policy.inputs.iter().zip(columns) {
+            self.input_column(*input, view, column);
         }
-        self.inputs = inputs;
+        self.batch = batch;
     }
 }
 
@@ -236,7 +248,13 @@ mod tests {
     #[test]
     fn coverage_inputs_match_a_direct_computation() {
         let (scn, at) = setup();
-        let field = FieldController::new(&scn, None, 0);
+        let mut field = FieldController::new(&scn, None, 0);
+        // Generator `i`'s inputs, in order, out of the input-major batch.
+        let mut inputs_for = |i: usize, view: &View, out: &mut [f64]| {
+            field.gather_inputs(view);
+            let g = field.generators.interior;
+            out.iter_mut().enumerate().for_each(|(k, o)| *o = field.batch[k * g + i]);
+        };
         let mut grid = scn.grid.clone();
         grid.observe(at[0], None, 0.0); // the first step covers the cell under the agent
         let under = 3 * 20 + 4; // generator (and cell) x-major index of (3.5, 4.5)
@@ -244,19 +262,19 @@ mod tests {
         let mut out = [0.0; 4];
         for t in [0.0, 6.0, 30.0] {
             let view = View { step: 0, t, positions: &at, working: &[true], coverage: &grid };
-            field.inputs_for(under, &view, &mut out);
+            inputs_for(under, &view, &mut out);
             assert_eq!(out[0], 1.0, "covered");
             assert_eq!(out[1], t / 120.0, "time_since_visit grows with the elapsed time");
             assert_eq!(out[2], 0.0, "the agent sits on the generator");
             // Cells within 1 m: itself and its four neighbours, of which one is covered.
             assert_eq!(out[3], 4.0 / 5.0, "uncovered_nearby");
-            field.inputs_for(neighbour, &view, &mut out);
+            inputs_for(neighbour, &view, &mut out);
             assert_eq!((out[0], out[1]), (0.0, 1.0), "never sensed: uncovered, time 1");
             assert_eq!(out[2], 1.0 / 20f64.hypot(20.0), "one metre from the agent");
         }
         // A failed agent is nobody's nearest.
         let view = View { step: 0, t: 1.0, positions: &at, working: &[false], coverage: &grid };
-        field.inputs_for(under, &view, &mut out);
+        inputs_for(under, &view, &mut out);
         assert_eq!(out[2], 1.0);
     }
 
