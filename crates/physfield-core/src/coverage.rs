@@ -13,6 +13,9 @@ pub struct CoverageGrid {
     sensor_radius: f64,
     /// Area of each cell inside the search area, m²; zero for cells under obstacles.
     coverable_area: Vec<f64>,
+    /// No cell is under an obstacle: the per-sample check of `coverable_area` is skipped
+    /// (a load on every agent's every step, and it stalls there).
+    all_coverable: bool,
     visits: Vec<u32>,
     /// Time each cell was last inside an agent's footprint; −∞ for never.
     last_seen: Vec<f64>,
@@ -46,6 +49,7 @@ impl CoverageGrid {
             height,
             sensor_radius: cfg.coverage.sensor_radius,
             visits: vec![0; coverable_area.len()],
+            all_coverable: coverable_area.iter().all(|&a| a > 0.0),
             last_seen: vec![f64::NEG_INFINITY; coverable_area.len()],
             coverable_area,
             covered_m2: 0.0,
@@ -55,8 +59,11 @@ impl CoverageGrid {
     }
 
     fn cell_index(&self, v: f64, n: usize) -> usize {
-        // Truncation is floor for the non-negative values left by max(0), without a libm call.
-        ((v / self.cell).max(0.0) as usize).min(n - 1)
+        // v / 1 is v: the default 1 m cell skips a division on every agent's every step.
+        let scaled = if self.cell == 1.0 { v } else { v / self.cell };
+        // Truncation is floor for the non-negative values left by max(0), without a libm
+        // call; clamping before the cast is the same index as after it, and cheaper.
+        scaled.max(0.0).min((n - 1) as f64) as usize
     }
 
     fn cell_centre(&self, ix: usize, iy: usize) -> [f64; 2] {
@@ -81,24 +88,33 @@ impl CoverageGrid {
     /// Records one agent sample at time `t`. A visit is counted when a cell enters the
     /// agent's footprint: it is sensed from `p` but was not from the same agent's previous
     /// position `prev`. Every sensed cell's last-seen time becomes `t`.
+    #[inline]
     pub fn observe(&mut self, p: [f64; 2], prev: Option<[f64; 2]>, t: f64) {
-        let r = self.sensor_radius;
-        if r == 0.0 {
-            // The paper's sensor, the cell under the centre: one cell, no search (the same
-            // answers as the general loop below, which would look at that cell alone).
-            let (ix, iy) =
-                (self.cell_index(p[0], self.cells_x), self.cell_index(p[1], self.cells_y));
-            let i = ix * self.cells_y + iy;
-            if self.coverable_area[i] == 0.0 {
-                return;
-            }
-            self.last_seen[i] = t;
-            if prev.is_some_and(|q| self.senses(q, ix, iy)) {
-                return;
-            }
-            self.visit(i);
+        if self.sensor_radius == 0.0 {
+            self.observe_centre(p, prev, t);
+        } else {
+            self.observe_disc(p, prev, t);
+        }
+    }
+
+    /// `observe` for the paper's sensor, the cell under the centre: one cell, no search
+    /// (the same answers as `observe_disc` would give looking at that cell alone). Small
+    /// enough to inline into the episode's step, which it runs for every agent.
+    #[inline]
+    fn observe_centre(&mut self, p: [f64; 2], prev: Option<[f64; 2]>, t: f64) {
+        let (ix, iy) = (self.cell_index(p[0], self.cells_x), self.cell_index(p[1], self.cells_y));
+        let i = ix * self.cells_y + iy;
+        if !self.all_coverable && self.coverable_area[i] == 0.0 {
             return;
         }
+        self.last_seen[i] = t;
+        if !prev.is_some_and(|q| self.senses(q, ix, iy)) {
+            self.visit(i);
+        }
+    }
+
+    fn observe_disc(&mut self, p: [f64; 2], prev: Option<[f64; 2]>, t: f64) {
+        let r = self.sensor_radius;
         let (ix0, ix1) =
             (self.cell_index(p[0] - r, self.cells_x), self.cell_index(p[0] + r, self.cells_x));
         let (iy0, iy1) =
@@ -193,6 +209,21 @@ mod tests {
         assert_eq!(g.covered_m2(), 2.0);
         assert_eq!(g.visits()[0], 2);
         assert_eq!(g.visits()[20], 1);
+    }
+
+    #[test]
+    fn samples_outside_the_area_fall_in_its_edge_cells() {
+        for cell in [1.0, 0.7] {
+            let mut cfg = Config::default();
+            cfg.coverage.cell = cell;
+            let mut g = CoverageGrid::new(&cfg);
+            let (nx, ny) = (g.cells_x, g.cells_y);
+            g.observe([-3.0, 25.0], None, 0.0);
+            g.observe([f64::NAN, 1e300], None, 0.0);
+            assert_eq!(g.visits()[ny - 1], 2, "cell (0, last), {cell} m");
+            g.observe([20.0, 0.0], None, 0.0);
+            assert_eq!(g.visits()[(nx - 1) * ny], 1, "cell (last, 0), {cell} m");
+        }
     }
 
     #[test]
