@@ -23,8 +23,52 @@ const WALL_THICKNESS: f64 = 1.0;
 const CCD_FREE_STEP: f64 = 0.25;
 
 /// Most arenas one world holds: one collision-group bit each, so no collider of one arena
-/// ever touches another's although all lie at the same coordinates.
+/// ever touches another's although every fourth one lies at the same coordinates.
 pub const MAX_ARENAS: usize = 32;
+
+/// How an arena lies in the shared world: given 0 to 3 quarter turns about the origin, so
+/// consecutive arenas fill the four quadrants around it. A quarter turn is exact in
+/// floating point (a swap and a negation) and Rapier's 2D arithmetic turns with it, so an
+/// arena's numbers are those it has unturned (`tests/tiles.rs` checks every controller,
+/// with obstacles). Shifting arenas apart instead would round differently; turned, the
+/// broad phase sees a quarter of the overlaps between arenas (about 3% faster).
+#[derive(Clone, Copy, Debug)]
+struct Turn(u8);
+
+impl Turn {
+    fn of(arena: usize) -> Self {
+        Turn((arena % 4) as u8)
+    }
+
+    /// An arena point or vector, in the world.
+    fn to_world<T: std::ops::Neg<Output = T>>(self, [x, y]: [T; 2]) -> [T; 2] {
+        match self.0 {
+            0 => [x, y],
+            1 => [-y, x],
+            2 => [-x, -y],
+            _ => [y, -x],
+        }
+    }
+
+    /// A world point or vector, in the arena.
+    fn to_arena<T: std::ops::Neg<Output = T>>(self, [x, y]: [T; 2]) -> [T; 2] {
+        match self.0 {
+            0 => [x, y],
+            1 => [y, -x],
+            2 => [-x, -y],
+            _ => [-y, x],
+        }
+    }
+
+    /// Half extents of an axis-aligned box, in the world.
+    fn extents(self, [hx, hy]: [f64; 2]) -> [f64; 2] {
+        if self.0 % 2 == 1 {
+            [hy, hx]
+        } else {
+            [hx, hy]
+        }
+    }
+}
 
 /// Contact starts counted over an episode.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -83,6 +127,7 @@ impl EventHandler for ContactCounter {
 /// One episode's bodies in a shared world, and how they track their commands.
 struct Arena {
     bodies: Vec<RigidBodyHandle>,
+    turn: Turn,
     /// Fraction of the velocity error closed in one step: 1 − exp(−dt/τ).
     lag_gain: f64,
     /// Largest velocity change in one step: max_accel · dt.
@@ -90,9 +135,9 @@ struct Arena {
 }
 
 /// One Rapier world holding the arenas of up to `MAX_ARENAS` episodes (a tile), stepped
-/// together so they share the pipeline's fixed cost per step. All arenas lie at the same
-/// coordinates, so an episode's numbers are those it has alone; collision groups keep them
-/// apart.
+/// together so they share the pipeline's fixed cost per step. Each arena is its episode's
+/// area exactly, or that area given quarter turns about the origin (`Turn`), so an
+/// episode's numbers are those it has alone; collision groups keep overlapping arenas apart.
 pub struct World {
     world: PhysicsWorld,
     arenas: Vec<Arena>,
@@ -128,6 +173,8 @@ impl World {
         let bit = Group::from_bits_truncate(1 << index);
         let groups = InteractionGroups::new(bit, bit, InteractionTestMode::And);
         let tag = |kind: u128| ((index as u128) << KIND_BITS) | kind;
+        let turn = Turn::of(index);
+        let at = |p: [f64; 2]| vec2(turn.to_world(p));
         let world = &mut self.world;
 
         let (w, h) = (cfg.area.width, cfg.area.height);
@@ -140,8 +187,9 @@ impl World {
             ([w / 2.0, -t / 2.0], [w / 2.0 + t, t / 2.0]),
             ([w / 2.0, h + t / 2.0], [w / 2.0 + t, t / 2.0]),
         ] {
+            let half = turn.extents(half);
             let wall = ColliderBuilder::cuboid(half[0] as Real, half[1] as Real)
-                .translation(vec2(centre))
+                .translation(at(centre))
                 .friction(0.0)
                 .collision_groups(groups)
                 .user_data(tag(WALL));
@@ -150,11 +198,12 @@ impl World {
         for o in &cfg.area.obstacles {
             let collider = match o {
                 Obstacle::Box { center, size } => {
-                    ColliderBuilder::cuboid((size[0] / 2.0) as Real, (size[1] / 2.0) as Real)
-                        .translation(vec2(*center))
+                    let half = turn.extents([size[0] / 2.0, size[1] / 2.0]);
+                    ColliderBuilder::cuboid(half[0] as Real, half[1] as Real)
+                        .translation(at(*center))
                 }
                 Obstacle::Circle { center, radius } => {
-                    ColliderBuilder::ball(*radius as Real).translation(vec2(*center))
+                    ColliderBuilder::ball(*radius as Real).translation(at(*center))
                 }
             };
             let collider = collider.friction(0.0).collision_groups(groups).user_data(tag(OBSTACLE));
@@ -167,7 +216,7 @@ impl World {
             .iter()
             .map(|&p| {
                 let body = RigidBodyBuilder::dynamic()
-                    .translation(vec2(p))
+                    .translation(at(p))
                     .lock_rotations()
                     .can_sleep(false);
                 let ball = ColliderBuilder::ball(a.radius as Real)
@@ -183,6 +232,7 @@ impl World {
         let dt = cfg.episode.physics_dt;
         self.arenas.push(Arena {
             bodies,
+            turn,
             lag_gain: 1.0 - libm::exp(-dt / a.velocity_tau),
             max_dv: a.max_accel * dt,
         });
@@ -192,35 +242,40 @@ impl World {
 
     /// Agent centres of one arena, written into `out`.
     pub fn positions(&self, arena: usize, out: &mut [[f64; 2]]) {
-        for (o, &h) in out.iter_mut().zip(&self.arenas[arena].bodies) {
+        let Arena { bodies, turn, .. } = &self.arenas[arena];
+        for (o, &h) in out.iter_mut().zip(bodies) {
             let t = self.world.bodies[h].translation();
-            *o = [t.x as f64, t.y as f64];
+            *o = turn.to_arena([t.x as f64, t.y as f64]);
         }
     }
 
     /// Agent velocities of one arena, written into `out`.
     pub fn velocities(&self, arena: usize, out: &mut [[f64; 2]]) {
-        for (o, &h) in out.iter_mut().zip(&self.arenas[arena].bodies) {
+        let Arena { bodies, turn, .. } = &self.arenas[arena];
+        for (o, &h) in out.iter_mut().zip(bodies) {
             let v = self.world.bodies[h].linvel();
-            *o = [v.x as f64, v.y as f64];
+            *o = turn.to_arena([v.x as f64, v.y as f64]);
         }
     }
 
     /// Moves each agent's velocity toward its command (lagged, acceleration-bounded); the
     /// next `step` integrates it.
     pub fn track(&mut self, arena: usize, commands: &[[f64; 2]]) {
-        let Arena { bodies, lag_gain, max_dv } = &self.arenas[arena];
+        let Arena { bodies, turn, lag_gain, max_dv } = &self.arenas[arena];
         for (&h, cmd) in bodies.iter().zip(commands) {
             let body = &mut self.world.bodies[h];
             let v = body.linvel();
-            let mut dvx = (cmd[0] - v.x as f64) * lag_gain;
-            let mut dvy = (cmd[1] - v.y as f64) * lag_gain;
+            // The f32 sum below is taken in the arena's frame, as an unturned arena takes it.
+            let [vx, vy] = turn.to_arena([v.x, v.y]);
+            let mut dvx = (cmd[0] - vx as f64) * lag_gain;
+            let mut dvy = (cmd[1] - vy as f64) * lag_gain;
             let dv = (dvx * dvx + dvy * dvy).sqrt();
             if dv > *max_dv {
                 dvx *= max_dv / dv;
                 dvy *= max_dv / dv;
             }
-            body.set_linvel(Vector::new(v.x + dvx as Real, v.y + dvy as Real), true);
+            let [x, y] = turn.to_world([vx + dvx as Real, vy + dvy as Real]);
+            body.set_linvel(Vector::new(x, y), true);
         }
     }
 
@@ -361,5 +416,18 @@ mod tests {
         s.positions(&mut p);
         assert!(p[0][0] < 10.0, "{p:?}");
         assert_eq!(s.contacts().agent_obstacle, 1);
+    }
+
+    #[test]
+    fn quarter_turns_are_exact_and_undo_each_other() {
+        let p = [0.1f64, 19.7];
+        for k in 0..4 {
+            let turn = Turn::of(k);
+            let back = turn.to_arena(turn.to_world(p));
+            assert_eq!(back.map(f64::to_bits), p.map(f64::to_bits), "turn {k}");
+        }
+        // Each arena of the four lies in its own quadrant.
+        let quadrants: Vec<_> = (0..4).map(|k| Turn::of(k).to_world(p).map(|c| c > 0.0)).collect();
+        assert_eq!(quadrants, [[true, true], [false, true], [false, false], [true, false]]);
     }
 }

@@ -2,7 +2,7 @@
 //! bits it gives alone, for every controller, tile size, position and thread count.
 
 use physfield_core::episode::run_tile;
-use physfield_core::{evaluate, policies, run_episode, Config, ControllerKind, Scenario};
+use physfield_core::{evaluate, policies, run_episode, Config, ControllerKind, Obstacle, Scenario};
 
 fn scenario(kind: ControllerKind) -> Scenario {
     let mut cfg = Config::default();
@@ -10,6 +10,12 @@ fn scenario(kind: ControllerKind) -> Scenario {
     cfg.episode.duration = 12.0;
     cfg.agents.failures = 1; // failures too: a disabled body must not disturb its neighbours
     cfg.agents.failure_window = [2.0, 10.0];
+    // Arenas lie turned in the shared world: a box longer than wide and a disc show that
+    // their contacts turn with them.
+    cfg.area.obstacles = vec![
+        Obstacle::Box { center: [6.0, 13.0], size: [5.0, 1.0] },
+        Obstacle::Circle { center: [14.0, 7.0], radius: 1.5 },
+    ];
     if kind == ControllerKind::Physfield {
         use physfield_core::config::PolicyInput::*;
         cfg.policy.inputs = vec![Covered, TimeSinceVisit, NearestDistance, UncoveredNearby, X];
