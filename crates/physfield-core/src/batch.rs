@@ -10,18 +10,18 @@ use crate::episode::{run_tile, Scenario};
 use crate::error::Result;
 use crate::policy::Policy;
 
-/// Most episodes per tile chosen automatically: all a world holds. Per episode, 16 and 32
-/// arenas cost the same within noise, and both far less than 1 (README, "Performance").
+/// Most episodes per tile chosen automatically: all a world holds. Per episode, larger
+/// tiles cost less (criterion `tiles`, one thread: 15.5, 9.4, 8.2, 7.4 and 7.3 ms at 1, 4,
+/// 8, 16 and 32).
 pub const AUTO_TILE_MAX: usize = MAX_ARENAS;
 
-/// Episodes per tile for `jobs` episodes: two tiles per thread at least (so one slow tile
-/// does not leave a thread idle at the end), otherwise as many episodes per tile as pays.
-/// With one thread there is nothing to balance: tiles as large as a world holds.
+/// Episodes per tile for `jobs` episodes: one tile per thread, as large as a world holds,
+/// and all of equal size (100 episodes on 2 threads are 4 tiles of 25, not 32 + 32 + 32 +
+/// 4). Tiles of one config take the same time, so one per thread balances; two per thread
+/// would halve them, and small tiles cost a fifth more per episode.
 pub fn auto_tile(jobs: usize) -> usize {
     let threads = rayon::current_num_threads().max(1);
-    let wanted = if threads == 1 { 1 } else { 2 * threads };
-    // Tiles of equal size: 100 episodes are 4 tiles of 25, not 32 + 32 + 32 + 4.
-    let tiles = wanted.max(jobs.div_ceil(AUTO_TILE_MAX));
+    let tiles = threads.max(jobs.div_ceil(AUTO_TILE_MAX));
     jobs.div_ceil(tiles).clamp(1, AUTO_TILE_MAX)
 }
 
