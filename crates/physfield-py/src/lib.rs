@@ -47,6 +47,25 @@ fn detached<T: Send>(
     }
 }
 
+/// A rayon pool of `threads` threads, built once per size and kept: a fresh pool per call
+/// would pay for new threads, with cold caches and heaps, on every `evaluate`.
+fn thread_pool(threads: usize) -> PyResult<std::sync::Arc<rayon::ThreadPool>> {
+    static POOLS: std::sync::Mutex<Vec<(usize, std::sync::Arc<rayon::ThreadPool>)>> =
+        std::sync::Mutex::new(Vec::new());
+    let threads = threads.max(1);
+    let mut pools = POOLS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some((_, pool)) = pools.iter().find(|(n, _)| *n == threads) {
+        return Ok(pool.clone());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| InputError::new_err(format!("threads: {e}")))?;
+    let pool = std::sync::Arc::new(pool);
+    pools.push((threads, pool.clone()));
+    Ok(pool)
+}
+
 fn panic_error(call: &str, panic: Box<dyn std::any::Any + Send>) -> PyErr {
     let what = panic
         .downcast_ref::<&str>()
@@ -264,15 +283,7 @@ fn evaluate<'py>(
             tile.unwrap_or(0)
         )));
     }
-    let pool = match threads {
-        None => None,
-        Some(n) => Some(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n.max(1))
-                .build()
-                .map_err(|e| InputError::new_err(format!("threads: {e}")))?,
-        ),
-    };
+    let pool = threads.map(thread_pool).transpose()?;
     let watch = core::Progress::default();
     let run = || {
         let work = || core::evaluate_watched(&scn, &policies, s, tile, &watch);
@@ -294,7 +305,7 @@ fn evaluate<'py>(
 #[pyclass(module = "physfield._core")]
 struct Stepper {
     inner: std::sync::Mutex<core::stepping::Episodes>,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     cells: (usize, usize),
     view: core::stepping::AgentView,
     /// Seconds spent in the core's stepping (GIL released), for the overhead benchmark.
@@ -372,15 +383,7 @@ impl Stepper {
                 tile.unwrap_or(0)
             )));
         }
-        let pool = match threads {
-            None => None,
-            Some(n) => Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(n.max(1))
-                    .build()
-                    .map_err(|e| InputError::new_err(format!("threads: {e}")))?,
-            ),
-        };
+        let pool = threads.map(thread_pool).transpose()?;
         let scn = scenario(config_json)?;
         let cells = scn.cells();
         let view = core::stepping::AgentView { patch, neighbours };
