@@ -254,7 +254,9 @@ impl World {
         let Arena { bodies, turn, .. } = &self.arenas[arena];
         for (o, &h) in out.iter_mut().zip(bodies) {
             let v = self.world.bodies[h].linvel();
-            *o = turn.to_arena([v.x as f64, v.y as f64]);
+            // `+ 0.0` reads −0 as 0: turning a zero component negates it, and an observation
+            // must have the same bits in every arena.
+            *o = turn.to_arena([v.x as f64, v.y as f64]).map(|c| c + 0.0);
         }
     }
 

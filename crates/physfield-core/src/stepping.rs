@@ -522,11 +522,18 @@ mod tests {
             }
             (e.covered_m2(), e.agent_observation(), rewards)
         };
+        let bits = |obs: &[f32]| obs.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         let (alone, alone_obs, _) = run(&[21], 1);
         let (many, many_obs, rewards) = run(&[3, 21, 4, 5], 3);
         assert_eq!(alone[0].to_bits(), many[1].to_bits());
         let size = 5 * VIEW.size();
-        assert_eq!(&alone_obs[..], &many_obs[size..2 * size]);
+        // Bits, not ==: a zero velocity must not read −0 in a turned arena.
+        assert_eq!(bits(&alone_obs), bits(&many_obs[size..2 * size]));
+        // At the start every agent is at rest: its velocity reads +0 in every arena.
+        let e = Episodes::new(scn.clone(), Steered::Agents, VIEW, &[3, 21, 4, 5], Some(4)).unwrap();
+        let start = e.agent_observation();
+        let alone = Episodes::new(scn.clone(), Steered::Agents, VIEW, &[4], None).unwrap();
+        assert_eq!(bits(&alone.agent_observation()), bits(&start[2 * size..3 * size]));
         assert_eq!(rewards.len(), 30);
         assert!(many_obs.iter().all(|v| (-1.0..=1.0).contains(v)));
     }
