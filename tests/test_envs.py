@@ -144,7 +144,7 @@ def test_coverage_batches_are_identical_whatever_the_batch_threads_and_position(
 
     def run(seeds: list[int], threads: int) -> tuple[np.ndarray, np.ndarray]:
         b = coverage_v0.batch(len(seeds), config=cfg, threads=threads)
-        b.reset(seed=seeds)
+        starts.append(b.reset(seed=seeds))
         rewards = []
         for a in actions:
             obs, r, _, done = b.step(np.repeat(a[None], len(seeds), axis=0))
@@ -152,10 +152,14 @@ def test_coverage_batches_are_identical_whatever_the_batch_threads_and_position(
         assert done
         return obs, np.array(rewards).T
 
+    starts: list[np.ndarray] = []
     alone_obs, alone_rewards = run([40], 1)
     obs, rewards = run([1, 40, 7], 2)
-    np.testing.assert_array_equal(obs[1], alone_obs[0])
-    np.testing.assert_array_equal(rewards[1], alone_rewards[0])
+    # Bit for bit (a resting agent's velocity is +0 wherever its arena lies in the world).
+    bits = np.testing.assert_array_equal
+    bits(starts[1][1].view(np.uint32), starts[0][0].view(np.uint32))
+    bits(obs[1].view(np.uint32), alone_obs[0].view(np.uint32))
+    bits(rewards[1].view(np.uint64), alone_rewards[0].view(np.uint64))
     assert obs.shape == (3, 5, 4 + 49 + 12) and obs.dtype == np.float32
     assert (np.abs(obs) <= 1).all()
 
