@@ -50,14 +50,9 @@ impl Turn {
         }
     }
 
-    /// A world point or vector, in the arena.
-    fn to_arena<T: std::ops::Neg<Output = T>>(self, [x, y]: [T; 2]) -> [T; 2] {
-        match self.0 {
-            0 => [x, y],
-            1 => [y, -x],
-            2 => [-x, -y],
-            _ => [-y, x],
-        }
+    /// A world point or vector, in the arena: the turns that complete a full one.
+    fn to_arena<T: std::ops::Neg<Output = T>>(self, p: [T; 2]) -> [T; 2] {
+        Turn((4 - self.0) % 4).to_world(p)
     }
 
     /// Half extents of an axis-aligned box, in the world.
