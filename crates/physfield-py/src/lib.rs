@@ -66,6 +66,16 @@ fn thread_pool(threads: usize) -> PyResult<std::sync::Arc<rayon::ThreadPool>> {
     Ok(pool)
 }
 
+/// Episodes per Rapier world, when given: 1 to `MAX_ARENAS`.
+fn check_tile(tile: Option<usize>) -> PyResult<()> {
+    match tile {
+        Some(k) if !(1..=core::agents::MAX_ARENAS).contains(&k) => Err(InputError::new_err(
+            format!("tile: must be in [1, {}], got {k}", core::agents::MAX_ARENAS),
+        )),
+        _ => Ok(()),
+    }
+}
+
 fn panic_error(call: &str, panic: Box<dyn std::any::Any + Send>) -> PyErr {
     let what = panic
         .downcast_ref::<&str>()
@@ -276,13 +286,7 @@ fn evaluate<'py>(
         None => vec![None],
     };
     let s = contiguous("seeds", &seeds)?;
-    if tile.is_some_and(|k| !(1..=core::agents::MAX_ARENAS).contains(&k)) {
-        return Err(InputError::new_err(format!(
-            "tile: must be in [1, {}], got {}",
-            core::agents::MAX_ARENAS,
-            tile.unwrap_or(0)
-        )));
-    }
+    check_tile(tile)?;
     let pool = threads.map(thread_pool).transpose()?;
     let watch = core::Progress::default();
     let run = || {
@@ -376,13 +380,7 @@ impl Stepper {
                 )))
             }
         };
-        if tile.is_some_and(|k| !(1..=core::agents::MAX_ARENAS).contains(&k)) {
-            return Err(InputError::new_err(format!(
-                "tile: must be in [1, {}], got {}",
-                core::agents::MAX_ARENAS,
-                tile.unwrap_or(0)
-            )));
-        }
+        check_tile(tile)?;
         let pool = threads.map(thread_pool).transpose()?;
         let scn = scenario(config_json)?;
         let cells = scn.cells();
