@@ -275,15 +275,9 @@ mod tests {
     use super::*;
     use crate::config::Config;
 
-    fn short(duration: f64) -> Scenario {
-        let mut cfg = Config::default();
-        cfg.episode.duration = duration;
-        Scenario::new(cfg).unwrap()
-    }
-
     #[test]
     fn same_seed_same_episode_other_seed_differs() {
-        let scn = short(10.0);
+        let scn = Scenario::lasting(10.0);
         let a = run_episode(&scn, None, 7, true).unwrap();
         let b = run_episode(&scn, None, 7, true).unwrap();
         let c = run_episode(&scn, None, 8, true).unwrap();
@@ -293,7 +287,7 @@ mod tests {
 
     #[test]
     fn recording_has_a_sample_per_control_interval() {
-        let scn = short(10.0);
+        let scn = Scenario::lasting(10.0);
         let genome = vec![0.1; 19];
         let policy = scn.policy(&genome).unwrap();
         let ep = run_episode(&scn, Some(&policy), 1, true).unwrap();
@@ -309,7 +303,7 @@ mod tests {
 
     #[test]
     fn policy_sets_every_weight_within_bounds() {
-        let scn = short(2.5);
+        let scn = Scenario::lasting(2.5);
         let genome: Vec<f64> = (0..19).map(|i| (i as f64 * 0.77).sin() * 3.0).collect();
         let policy = scn.policy(&genome).unwrap();
         let rec = run_episode(&scn, Some(&policy), 3, true).unwrap().recording.unwrap();
@@ -332,7 +326,7 @@ mod tests {
 
     #[test]
     fn random_starts_are_clear_of_walls_and_each_other() {
-        let scn = short(1.0);
+        let scn = Scenario::lasting(1.0);
         for seed in 0..50 {
             let s = scn.start_positions(seed).unwrap();
             for (i, p) in s.iter().enumerate() {

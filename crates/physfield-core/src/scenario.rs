@@ -199,3 +199,13 @@ impl Scenario {
         Ok(starts)
     }
 }
+
+#[cfg(test)]
+impl Scenario {
+    /// The default config's scenario with episodes of `duration` seconds (unit tests).
+    pub(crate) fn lasting(duration: f64) -> Self {
+        let mut cfg = Config::default();
+        cfg.episode.duration = duration;
+        Self::new(cfg).unwrap()
+    }
+}

@@ -467,20 +467,13 @@ fn nearest_generators(scn: &Scenario) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
     use crate::episode::run_episode;
 
     const VIEW: AgentView = AgentView { patch: 7, neighbours: 4 };
 
-    fn scenario(duration: f64) -> Scenario {
-        let mut cfg = Config::default();
-        cfg.episode.duration = duration;
-        Scenario::new(cfg).unwrap()
-    }
-
     #[test]
     fn a_field_fed_a_genomes_decisions_is_that_genomes_episode() {
-        let scn = scenario(9.0);
+        let scn = Scenario::lasting(9.0);
         let genome: Vec<f64> = (0..19).map(|i| (i as f64 * 0.41).sin() * 2.0).collect();
         let policy = scn.policy(&genome).unwrap();
         let seeds = [5, 8, 13];
@@ -507,7 +500,7 @@ mod tests {
 
     #[test]
     fn agents_are_the_same_whatever_the_tile_and_position_in_the_batch() {
-        let scn = scenario(3.0);
+        let scn = Scenario::lasting(3.0);
         let actions = |n: usize, step: usize| -> Vec<f64> {
             (0..n * 10).map(|k| (((k % 10) + step) as f64 * 0.7).sin()).collect()
         };
@@ -540,7 +533,7 @@ mod tests {
 
     #[test]
     fn bad_decisions_are_named() {
-        let scn = scenario(1.0);
+        let scn = Scenario::lasting(1.0);
         let mut e = Episodes::new(scn, Steered::Agents, VIEW, &[1, 2], None).unwrap();
         let err = e.advance_agents(&[0.0; 3]).unwrap_err().to_string();
         assert!(err.starts_with("actions: has 3 values, expected 20"), "{err}");
