@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -17,7 +17,7 @@ from matplotlib.image import AxesImage
 from matplotlib.markers import MarkerStyle
 from matplotlib.path import Path as Path_
 
-from physfield.config import Config
+from physfield.config import Config, Obstacle
 from physfield.episode import Episode
 from physfield.plot import FIELD_CMAP, draw_area, last_known
 
@@ -115,7 +115,7 @@ def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) ->
     shown, failed = last_known(ep.trajectory)
     agents = ax.scatter(*shown[0].T, c="k", s=40, zorder=4)
     label = ax.text(0.02, 1.02, "", transform=ax.transAxes)
-    draw_area(ax, cfg)
+    draw_area(ax, cfg, ep.obstacles)
 
     def draw(frame: int) -> list[object]:
         t = samples[frame]
@@ -153,10 +153,11 @@ def render_frame(
     working: np.ndarray,
     t: float,
     dpi: int = 80,
+    obstacles: Sequence[Obstacle] | None = None,
 ) -> np.ndarray:
     """One frame in the animation's style, as an RGB array (height, width, 3) uint8: the
     field (when ``weights`` is given), the sensed cells, the agents (a failed one crossed)
-    and the area. The RL environments' ``render()``."""
+    and the area with ``obstacles`` (the episode's map). The RL environments' ``render()``."""
     fig, ax = plt.subplots(figsize=(5.5, 5.5), dpi=dpi)
     try:
         if weights is not None:
@@ -171,7 +172,7 @@ def render_frame(
         ax.text(
             0.02, 1.02, f"t = {t:6.1f} s   sensed cells {covered:5.0f} m²", transform=ax.transAxes
         )
-        draw_area(ax, cfg)
+        draw_area(ax, cfg, obstacles)
         fig.canvas.draw()
         return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()  # type: ignore[attr-defined]
     finally:

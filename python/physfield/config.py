@@ -35,6 +35,7 @@ __all__ = [
     "EvolutionConfig",
     "FieldConfig",
     "PolicyConfig",
+    "RandomObstaclesConfig",
     "presets",
     "reference_markdown",
 ]
@@ -63,12 +64,25 @@ class CircleObstacle(_Section):
 Obstacle = Annotated[BoxObstacle | CircleObstacle, Field(discriminator="kind")]
 
 
+class RandomObstaclesConfig(_Section):
+    """Obstacles drawn anew for every episode from its seed: how many, which shapes, how
+    big (a box's sides, a circle's diameter) and the least free gap between any two and
+    between each and the walls, metres."""
+
+    count: tuple[int, int] = (1, 4)
+    kinds: list[Literal["box", "circle"]] = Field(default_factory=lambda: ["box", "circle"])
+    size: tuple[float, float] = (1.0, 6.0)
+    clearance: float = 1.0
+
+
 class AreaConfig(_Section):
-    """The rectangular search area, origin at its lower-left corner."""
+    """The rectangular search area, origin at its lower-left corner; fixed obstacles, and
+    random ones (``random_obstacles``) that give each episode its own map."""
 
     width: float = 20.0
     height: float = 20.0
     obstacles: list[Obstacle] = Field(default_factory=list)
+    random_obstacles: RandomObstaclesConfig | None = None
 
 
 class FieldConfig(_Section):
@@ -106,6 +120,8 @@ PolicyInput = Literal[
     "time_since_visit",
     "nearest_distance",
     "uncovered_nearby",
+    "obstacle_distance",
+    "coverable",
 ]
 POLICY_INPUTS: tuple[str, ...] = PolicyInput.__args__  # type: ignore[attr-defined]
 PAPER_INPUTS = ["mean_distance", "previous_weight", "x", "y"]

@@ -12,9 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from physfield.config import Config
+from pydantic import TypeAdapter
 
-__all__ = ["Episode", "atomic_write"]
+from physfield.config import Config, Obstacle
+
+__all__ = ["Episode", "atomic_write", "parse_obstacles"]
 
 _ARRAYS = (
     "times",
@@ -42,6 +44,14 @@ def atomic_write(path: Path, write: Any) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+_OBSTACLES: TypeAdapter[list[Obstacle]] = TypeAdapter(list[Obstacle])
+
+
+def parse_obstacles(text: str) -> list[Obstacle]:
+    """An episode's map as the core writes it (JSON), as config obstacles."""
+    return _OBSTACLES.validate_json(text)
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +84,9 @@ class Episode:
     # When each agent failed, seconds (NaN: it worked to the end); the trajectory is NaN
     # for a failed agent from then on.
     failure_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # The episode's map: every obstacle, the config's fixed ones first, then those drawn
+    # for this seed (``area.random_obstacles``). ``coverable`` is its grid.
+    obstacles: list[Obstacle] = field(default_factory=list)
 
     def working(self, t: float) -> int:
         """How many agents still work at time ``t``."""
@@ -140,6 +153,7 @@ class Episode:
             distance_flown=float(raw["distance_flown"]),
             wall_seconds=wall_seconds,
             failure_times=np.asarray(raw["failure_times"], dtype=np.float64),
+            obstacles=parse_obstacles(raw["obstacles"]),
             **{name: raw[name] for name in _ARRAYS},
         )
 
@@ -154,6 +168,7 @@ class Episode:
             "controller_stats": self.controller_stats,
             "distance_flown": self.distance_flown,
             "wall_seconds": self.wall_seconds,
+            "obstacles": _OBSTACLES.dump_python(self.obstacles, mode="json"),
         }
         arrays = {name: getattr(self, name) for name in _ARRAYS}
         if self.genome is not None:
@@ -185,6 +200,10 @@ class Episode:
             if not isinstance(meta, dict) or not keys <= set(meta):
                 raise ValueError("its meta_json lacks the episode's scalars")
             failures = data.get("failure_times", np.full(config.agents.count, np.nan))
+            # Files from before maps were drawn per episode hold the config's obstacles.
+            meta["obstacles"] = _OBSTACLES.validate_python(
+                meta.get("obstacles", _OBSTACLES.dump_python(config.area.obstacles))
+            )
             episode = cls(
                 config=config,
                 genome=data.get("genome"),

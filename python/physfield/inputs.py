@@ -35,6 +35,10 @@ INPUTS: dict[str, InputInfo] = {
     "uncovered_nearby": InputInfo(
         "uncovered fraction of the cells within policy.neighbourhood", 0, 1, 0.5
     ),
+    "obstacle_distance": InputInfo(
+        "distance to the nearest obstacle or wall / area diagonal (0 inside one)", 0, 0.5, 0.1
+    ),
+    "coverable": InputInfo("coverable fraction of the generator's own square", 0, 1, 1.0),
 }
 
 

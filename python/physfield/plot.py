@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
-from physfield.config import Config
+from physfield.config import Config, Obstacle
 from physfield.episode import Episode, atomic_write
 from physfield.simulation import policy_forward
 from physfield.stats import t_critical_95
@@ -48,10 +48,11 @@ def save(fig: Figure, path: Path) -> Path:
     return png
 
 
-def draw_area(ax: plt.Axes, cfg: Config) -> None:
-    """Area outline and obstacles, in metres."""
+def draw_area(ax: plt.Axes, cfg: Config, obstacles: Sequence[Obstacle] | None = None) -> None:
+    """Area outline and obstacles (an episode's map; the config's fixed ones if not given),
+    in metres."""
     ax.add_patch(Rectangle((0, 0), cfg.area.width, cfg.area.height, fill=False, lw=1.5))
-    for o in cfg.area.obstacles:
+    for o in cfg.area.obstacles if obstacles is None else obstacles:
         if o.kind == "box":
             corner = (o.center[0] - o.size[0] / 2, o.center[1] - o.size[1] / 2)
             patch = Rectangle(corner, o.size[0], o.size[1], color="0.3", zorder=3)
@@ -85,7 +86,7 @@ def coverage_heatmap(ep: Episode, path: Path) -> Path:
     extent = (0, ep.visits.shape[0] * c, 0, ep.visits.shape[1] * c)
     image = ax.imshow(visits, origin="lower", extent=extent, cmap="viridis", vmin=1)
     fig.colorbar(image, ax=ax, label="visits")
-    draw_area(ax, cfg)
+    draw_area(ax, cfg, ep.obstacles)
     ax.set_title(
         f"coverage {ep.coverage_m2:.0f} m² ({100 * ep.coverage_fraction:.1f}%) "
         f"in {cfg.episode.duration:g} s, seed {ep.seed}"
@@ -123,7 +124,7 @@ def trajectories(ep: Episode, path: Path) -> Path:
             ax.plot(*end, "X", color="0.4", ms=11, mec="k", label=f"failed at {when:.0f} s")
     if not np.isnan(ep.failure_times).all():
         ax.legend(loc="upper right", fontsize=7)
-    draw_area(ax, ep.config)
+    draw_area(ax, ep.config, ep.obstacles)
     ax.set_title(f"trajectories over the final field (t = {ep.field_times[-1]:g} s)")
     return save(fig, path)
 
@@ -139,7 +140,7 @@ def field_snapshots(ep: Episode, path: Path, count: int = 4) -> Path:
         t = ep.field_times[row]
         sample = int(np.searchsorted(ep.times, t))
         ax.scatter(*ep.trajectory[min(sample, len(ep.times) - 1)].T, c="k", s=25, zorder=4)
-        draw_area(ax, ep.config)
+        draw_area(ax, ep.config, ep.obstacles)
         label = "initial random field" if row == 0 else f"after the update at t = {t:g} s"
         ax.set_title(label, fontsize=10)
         if ax is not axes[0, 0]:

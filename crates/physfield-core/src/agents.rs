@@ -161,8 +161,14 @@ impl World {
         Self { world, arenas: Vec::new(), counter: ContactCounter::default() }
     }
 
-    /// Adds an episode's walls, obstacles and one agent at each of `starts`; its index.
-    pub fn add_arena(&mut self, cfg: &Config, starts: &[[f64; 2]]) -> usize {
+    /// Adds an episode's walls, its map's `obstacles` and one agent at each of `starts`;
+    /// its index.
+    pub fn add_arena(
+        &mut self,
+        cfg: &Config,
+        obstacles: &[Obstacle],
+        starts: &[[f64; 2]],
+    ) -> usize {
         let index = self.arenas.len();
         assert!(index < MAX_ARENAS, "a world holds at most {MAX_ARENAS} arenas");
         let bit = Group::from_bits_truncate(1 << index);
@@ -190,7 +196,7 @@ impl World {
                 .user_data(tag(WALL));
             world.insert_collider(wall, Some(walls));
         }
-        for o in &cfg.area.obstacles {
+        for o in obstacles {
             let collider = match o {
                 Obstacle::Box { center, size } => {
                     let half = turn.extents([size[0] / 2.0, size[1] / 2.0]);
@@ -308,7 +314,7 @@ impl Swarm {
     /// Builds the world with one agent at each of `starts`.
     pub fn new(cfg: &Config, starts: &[[f64; 2]]) -> Self {
         let mut world = World::new(cfg);
-        world.add_arena(cfg, starts);
+        world.add_arena(cfg, &cfg.area.obstacles, starts);
         Self { world, agents: starts.len() }
     }
 

@@ -78,6 +78,11 @@ pub enum PolicyInput {
     NearestDistance,
     /// Uncovered fraction of the coverable cells within `policy.neighbourhood` metres.
     UncoveredNearby,
+    /// Distance from the generator to the nearest obstacle or wall / area diagonal (0
+    /// inside an obstacle).
+    ObstacleDistance,
+    /// Coverable fraction of the cells in the generator's own square.
+    Coverable,
 }
 
 /// The paper's four inputs, in its order.
@@ -242,9 +247,48 @@ pub struct AreaConfig {
     pub width: f64,
     /// Extent along y, metres.
     pub height: f64,
-    /// Static obstacles inside the area.
+    /// Static obstacles inside the area, the same in every episode.
     pub obstacles: Vec<Obstacle>,
+    /// Obstacles drawn anew for every episode from its seed, added to the fixed ones.
+    pub random_obstacles: Option<RandomObstacles>,
 }
+
+/// The shape of a random obstacle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObstacleKind {
+    Box,
+    Circle,
+}
+
+/// How each episode draws its own map (`[area.random_obstacles]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomObstacles {
+    /// How many obstacles, uniform in [min, max].
+    pub count: [usize; 2],
+    /// The shapes drawn from, uniformly.
+    pub kinds: Vec<ObstacleKind>,
+    /// A box's sides and a circle's diameter, uniform in [min, max], metres.
+    pub size: [f64; 2],
+    /// The least free gap between two obstacles and between an obstacle and a wall,
+    /// metres.
+    pub clearance: f64,
+}
+
+impl Default for RandomObstacles {
+    fn default() -> Self {
+        Self {
+            count: [1, 4],
+            kinds: vec![ObstacleKind::Box, ObstacleKind::Circle],
+            size: [1.0, 6.0],
+            clearance: 1.0,
+        }
+    }
+}
+
+/// Most random obstacles one map may have.
+pub const MAX_RANDOM_OBSTACLES: usize = 100;
 
 /// An axis-aligned box or a circle, in area coordinates (origin at the lower-left corner).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -331,7 +375,7 @@ pub struct EpisodeConfig {
 
 impl Default for AreaConfig {
     fn default() -> Self {
-        Self { width: 20.0, height: 20.0, obstacles: Vec::new() }
+        Self { width: 20.0, height: 20.0, obstacles: Vec::new(), random_obstacles: None }
     }
 }
 
@@ -431,6 +475,9 @@ impl Config {
         positive_up_to("area.height", a.height, 1.0e4)?;
         for (i, o) in a.obstacles.iter().enumerate() {
             self.validate_obstacle(i, o)?;
+        }
+        if let Some(r) = &a.random_obstacles {
+            self.validate_random_obstacles(r)?;
         }
 
         let f = &self.field;
@@ -584,6 +631,51 @@ impl Config {
         in_range(&format!("{field}.center[1]"), center[1], 0.0, h)
     }
 
+    fn validate_random_obstacles(&self, r: &RandomObstacles) -> Result<()> {
+        let field = "area.random_obstacles";
+        let [lo, hi] = r.count;
+        if lo > hi || hi > MAX_RANDOM_OBSTACLES {
+            return Err(Error::config(
+                format!("{field}.count"),
+                format!("must be [min, max] with min <= max <= {MAX_RANDOM_OBSTACLES}, got [{lo}, {hi}]"),
+            ));
+        }
+        if r.kinds.is_empty() {
+            return Err(Error::config(
+                format!("{field}.kinds"),
+                "must name at least one of \"box\", \"circle\"",
+            ));
+        }
+        let side = self.area.width.min(self.area.height);
+        let [s0, s1] = r.size;
+        positive_up_to(&format!("{field}.size[0]"), s0, side)?;
+        in_range(&format!("{field}.size[1]"), s1, s0, side)?;
+        in_range(&format!("{field}.clearance"), r.clearance, 0.0, side)?;
+        // The smallest obstacle must fit between the walls, and the fewest of them in the
+        // area, each with its clearance; a map that passes may still fail to be drawn, and
+        // that error names this key too.
+        if s0 + 2.0 * r.clearance > side {
+            return Err(Error::config(
+                format!("{field}.size[0]"),
+                format!(
+                    "an obstacle of {s0} m with {} m clearance does not fit in the area",
+                    r.clearance
+                ),
+            ));
+        }
+        let footprint = lo as f64 * (s0 + r.clearance).powi(2);
+        if footprint > self.area.width * self.area.height {
+            return Err(Error::config(
+                format!("{field}.count"),
+                format!(
+                    "{lo} obstacles of at least {s0} m with {} m clearance do not fit in the area",
+                    r.clearance
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     fn validate_starts(&self, starts: &[[f64; 2]]) -> Result<()> {
         let field = "agents.start_positions";
         if starts.len() != self.agents.count {
@@ -628,6 +720,11 @@ pub fn genome_size(inputs: usize, hidden: &[usize]) -> usize {
     sizes.extend_from_slice(hidden);
     sizes.push(1);
     sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+}
+
+/// Obstacles as the config writes them, in JSON (an episode's map, for Python).
+pub fn obstacles_json(obstacles: &[Obstacle]) -> String {
+    serde_json::to_string(obstacles).expect("obstacles always serialize")
 }
 
 impl Obstacle {
@@ -718,6 +815,29 @@ mod tests {
         assert!((b.distance([5.0, 5.0]) + 1.0).abs() < 1e-12);
         let c = Obstacle::Circle { center: [0.0, 0.0], radius: 1.0 };
         assert!((c.distance([3.0, 4.0]) - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn random_obstacles_are_checked_by_name() {
+        let refused = |edit: fn(&mut RandomObstacles)| {
+            let mut c = Config::default();
+            let mut r = RandomObstacles::default();
+            edit(&mut r);
+            c.area.random_obstacles = Some(r);
+            c.validate().unwrap_err().to_string()
+        };
+        assert!(refused(|r| r.kinds.clear()).starts_with("config area.random_obstacles.kinds:"));
+        let err = refused(|r| r.count = [3, 2]);
+        assert!(err.starts_with("config area.random_obstacles.count: must be [min, max]"), "{err}");
+        let err = refused(|r| r.size = [4.0, 2.0]);
+        assert!(
+            err.starts_with("config area.random_obstacles.size[1]: must be in [4, 20]"),
+            "{err}"
+        );
+        let err = refused(|r| r.size = [19.0, 19.0]);
+        assert!(err.contains("size[0]: an obstacle of 19 m with 1 m clearance does not fit"));
+        let err = refused(|r| (r.count, r.size) = ([30, 30], [3.0, 3.0]));
+        assert!(err.starts_with("config area.random_obstacles.count: 30 obstacles"), "{err}");
     }
 
     #[test]

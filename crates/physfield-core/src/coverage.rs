@@ -1,6 +1,6 @@
 //! The coverage grid (SPEC section 1): which cells the team has sensed, and how often.
 
-use crate::config::Config;
+use crate::config::{Config, Obstacle};
 
 /// Square cells over the area, x-major (`index = ix * cells_y + iy`), as Python sees them.
 #[derive(Clone, Debug)]
@@ -25,7 +25,13 @@ pub struct CoverageGrid {
 }
 
 impl CoverageGrid {
+    /// The grid of the config's fixed obstacles.
     pub fn new(cfg: &Config) -> Self {
+        Self::with_obstacles(cfg, &cfg.area.obstacles)
+    }
+
+    /// The grid of an area holding `obstacles` (an episode's map).
+    pub fn with_obstacles(cfg: &Config, obstacles: &[Obstacle]) -> Self {
         let cell = cfg.coverage.cell;
         let (width, height) = (cfg.area.width, cfg.area.height);
         let cells_x = (width / cell).ceil() as usize;
@@ -36,7 +42,7 @@ impl CoverageGrid {
                 let (x0, y0) = (ix as f64 * cell, iy as f64 * cell);
                 let (x1, y1) = ((x0 + cell).min(width), (y0 + cell).min(height));
                 let centre = [(x0 + x1) / 2.0, (y0 + y1) / 2.0];
-                let blocked = cfg.area.obstacles.iter().any(|o| o.distance(centre) < 0.0);
+                let blocked = obstacles.iter().any(|o| o.distance(centre) < 0.0);
                 coverable_area.push(if blocked { 0.0 } else { (x1 - x0) * (y1 - y0) });
             }
         }
@@ -174,16 +180,100 @@ impl CoverageGrid {
 
     /// Indices of the coverable cells whose centre satisfies `keep`.
     pub fn coverable_cells_where(&self, mut keep: impl FnMut([f64; 2]) -> bool) -> Vec<usize> {
+        let whole = [0..self.cells_x, 0..self.cells_y];
+        self.cells_in(whole, |i, c| self.coverable_area[i] > 0.0 && keep(c))
+    }
+
+    /// `coverable_cells_where` for a `keep` that holds only within `reach` (each axis) of
+    /// `p`: the same cells in the same order, looking at the cells near `p` alone.
+    pub fn coverable_cells_near(
+        &self,
+        p: [f64; 2],
+        reach: f64,
+        mut keep: impl FnMut([f64; 2]) -> bool,
+    ) -> Vec<usize> {
+        self.cells_in(self.window(p, reach), |i, c| self.coverable_area[i] > 0.0 && keep(c))
+    }
+
+    /// The cells, coverable or not, within `reach` of `p` (each axis) whose centre
+    /// satisfies `keep`.
+    pub fn cells_near(
+        &self,
+        p: [f64; 2],
+        reach: f64,
+        mut keep: impl FnMut([f64; 2]) -> bool,
+    ) -> Vec<usize> {
+        self.cells_in(self.window(p, reach), |_, c| keep(c))
+    }
+
+    /// Cell index ranges holding every centre within `reach` of `p` (a cell's centre lies
+    /// in the cell).
+    fn window(&self, p: [f64; 2], reach: f64) -> [std::ops::Range<usize>; 2] {
+        let range =
+            |v: f64, n: usize| self.cell_index(v - reach, n)..self.cell_index(v + reach, n) + 1;
+        [range(p[0], self.cells_x), range(p[1], self.cells_y)]
+    }
+
+    fn cells_in(
+        &self,
+        [xs, ys]: [std::ops::Range<usize>; 2],
+        mut keep: impl FnMut(usize, [f64; 2]) -> bool,
+    ) -> Vec<usize> {
         let mut cells = Vec::new();
-        for ix in 0..self.cells_x {
-            for iy in 0..self.cells_y {
+        for ix in xs {
+            for iy in ys.clone() {
                 let i = ix * self.cells_y + iy;
-                if self.coverable_area[i] > 0.0 && keep(self.cell_centre(ix, iy)) {
+                if keep(i, self.cell_centre(ix, iy)) {
                     cells.push(i);
                 }
             }
         }
         cells
+    }
+
+    /// Centre of cell `i` (x-major index).
+    pub fn centre_of(&self, i: usize) -> [f64; 2] {
+        self.cell_centre(i / self.cells_y, i % self.cells_y)
+    }
+
+    /// Whether cell `i` can be covered.
+    pub fn is_coverable(&self, i: usize) -> bool {
+        self.coverable_area[i] > 0.0
+    }
+
+    /// Side of a cell, metres.
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    /// Whether every coverable cell can be reached from every other one through
+    /// coverable cells sharing a side (a flood fill; true for a grid with none).
+    pub fn coverable_connected(&self) -> bool {
+        let (nx, ny) = (self.cells_x, self.cells_y);
+        let Some(first) = (0..nx * ny).find(|&i| self.is_coverable(i)) else {
+            return true;
+        };
+        let mut seen = vec![false; nx * ny];
+        let mut stack = vec![first];
+        seen[first] = true;
+        let mut reached = 1;
+        while let Some(i) = stack.pop() {
+            let (ix, iy) = (i / ny, i % ny);
+            let sides = [
+                (ix > 0).then(|| i - ny),
+                (ix + 1 < nx).then(|| i + ny),
+                (iy > 0).then(|| i - 1),
+                (iy + 1 < ny).then(|| i + 1),
+            ];
+            for j in sides.into_iter().flatten() {
+                if !seen[j] && self.is_coverable(j) {
+                    seen[j] = true;
+                    reached += 1;
+                    stack.push(j);
+                }
+            }
+        }
+        reached == self.coverable_area.iter().filter(|&&a| a > 0.0).count()
     }
 
     /// Cells under obstacles cannot be covered.

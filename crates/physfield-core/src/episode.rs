@@ -2,15 +2,20 @@
 //! field every `field_update_interval`, agents following it through Rapier, coverage
 //! updated after every physics step.
 
+use std::sync::Arc;
+
 use rand_chacha::ChaCha8Rng;
 
 use crate::agents::{Contacts, World};
+use crate::config::Obstacle;
 use crate::controllers::{self, Controller, ControllerStats, Steered, View};
 use crate::coverage::CoverageGrid;
 use crate::error::Result;
+use crate::map::Map;
 use crate::policy::Policy;
+use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
-use crate::scenario::{stream, FailureTimes, STREAM_NOISE};
+use crate::streams::{stream, STREAM_NOISE};
 
 /// What `record = true` keeps: samples every control interval, and every field update.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -38,6 +43,10 @@ pub struct EpisodeResult {
     pub distance_flown: f64,
     /// Cells x-major (`ix * cells_y + iy`).
     pub visits: Vec<u32>,
+    /// The episode's map: its obstacles, fixed ones first, and which cells it lets be
+    /// covered (x-major, as `visits`).
+    pub obstacles: Vec<Obstacle>,
+    pub coverable: Vec<bool>,
     /// When each agent failed, seconds (`None`: it worked to the end).
     pub failure_times: Vec<Option<f64>>,
     pub recording: Option<Recording>,
@@ -48,6 +57,7 @@ pub struct EpisodeResult {
 /// (`stepping` drives runs one decision at a time through the same two calls.)
 pub(crate) struct Run<'a> {
     scn: &'a Scenario,
+    pub(crate) map: Arc<Map>,
     pub(crate) arena: usize,
     pub(crate) controller: Box<dyn Controller + 'a>,
     pub(crate) grid: CoverageGrid,
@@ -91,9 +101,10 @@ impl<'a> Run<'a> {
         record: bool,
         world: &mut World,
     ) -> Result<Self> {
-        let starts = scn.start_positions(seed)?;
-        let controller = controllers::build(scn, policy, seed, &starts);
-        Ok(Self::start_with(scn, controller, seed, &starts, record, world))
+        let map = scn.map(seed)?;
+        let starts = scn.start_positions(seed, &map.obstacles)?;
+        let controller = controllers::build(scn, policy, seed, &starts, &map);
+        Ok(Self::start_with(scn, map, controller, seed, &starts, record, world))
     }
 
     /// `start` for an episode an outside caller steers.
@@ -103,13 +114,15 @@ impl<'a> Run<'a> {
         seed: u64,
         world: &mut World,
     ) -> Result<Self> {
-        let starts = scn.start_positions(seed)?;
+        let map = scn.map(seed)?;
+        let starts = scn.start_positions(seed, &map.obstacles)?;
         let controller = controllers::build_steered(scn, steered, seed, starts.len());
-        Ok(Self::start_with(scn, controller, seed, &starts, false, world))
+        Ok(Self::start_with(scn, map, controller, seed, &starts, false, world))
     }
 
     fn start_with(
         scn: &'a Scenario,
+        map: Arc<Map>,
         controller: Box<dyn Controller + 'a>,
         seed: u64,
         starts: &[[f64; 2]],
@@ -120,9 +133,10 @@ impl<'a> Run<'a> {
         let n = starts.len();
         let mut run = Run {
             scn,
-            arena: world.add_arena(&scn.config, &starts),
+            arena: world.add_arena(&scn.config, &map.obstacles, &starts),
             controller,
-            grid: scn.grid.clone(),
+            grid: map.grid.clone(),
+            map,
             noise: stream(seed, STREAM_NOISE),
             positions: starts.clone(),
             previous: starts.clone(),
@@ -146,9 +160,9 @@ impl<'a> Run<'a> {
 
     /// `decide` of the controller at the moment before physics step `step`.
     pub(crate) fn decide(&mut self, policy: &Policy, step: usize, out: &mut [f64]) -> bool {
-        let Run { controller, positions, working, grid, scn, .. } = self;
+        let Run { controller, positions, working, grid, scn, map, .. } = self;
         let t = step as f64 * scn.config.episode.physics_dt;
-        let view = View { step, t, positions, working, coverage: grid };
+        let view = View { step, t, positions, working, coverage: grid, map };
         controller.decide(policy, &view, out)
     }
 
@@ -160,8 +174,8 @@ impl<'a> Run<'a> {
                 self.working[agent] = false;
                 world.fail(self.arena, agent);
                 self.failed_at[agent] = Some(t);
-                let Run { controller, positions, working, grid, .. } = self;
-                let view = View { step, t, positions, working, coverage: grid };
+                let Run { controller, positions, working, grid, map, .. } = self;
+                let view = View { step, t, positions, working, coverage: grid, map };
                 controller.on_failure(agent, &view);
             }
         }
@@ -171,8 +185,9 @@ impl<'a> Run<'a> {
     /// interval, and the bodies' velocity tracking.
     pub(crate) fn before_physics(&mut self, step: usize, world: &mut World) {
         let t = step as f64 * self.scn.config.episode.physics_dt;
-        let Run { controller, positions, working, grid, commands, noise, recording, .. } = self;
-        let view = View { step, t, positions, working, coverage: grid };
+        let Run { controller, positions, working, grid, commands, noise, recording, map, .. } =
+            self;
+        let view = View { step, t, positions, working, coverage: grid, map };
         if controller.before_step(&view) {
             if let Some(rec) = recording.as_mut() {
                 rec.field(t, controller.as_ref());
@@ -215,6 +230,8 @@ impl<'a> Run<'a> {
             controller: self.controller.stats(),
             distance_flown: self.distance_flown,
             visits: self.grid.visits().to_vec(),
+            coverable: self.grid.coverable_mask(),
+            obstacles: self.map.obstacles.clone(),
             failure_times: self.failed_at,
             recording: self.recording,
         }
@@ -328,7 +345,7 @@ mod tests {
     fn random_starts_are_clear_of_walls_and_each_other() {
         let scn = Scenario::lasting(1.0);
         for seed in 0..50 {
-            let s = scn.start_positions(seed).unwrap();
+            let s = scn.start_positions(seed, &[]).unwrap();
             for (i, p) in s.iter().enumerate() {
                 assert!(p[0] >= 1.0 && p[0] <= 19.0 && p[1] >= 1.0 && p[1] <= 19.0);
                 for q in &s[i + 1..] {
@@ -343,7 +360,7 @@ mod tests {
         let mut cfg = Config::default();
         cfg.agents.count = 10_000;
         let scn = Scenario::new(cfg).unwrap();
-        let err = scn.start_positions(0).unwrap_err();
+        let err = scn.start_positions(0, &[]).unwrap_err();
         assert!(err.to_string().contains("agents.count"), "{err}");
     }
 }

@@ -22,10 +22,12 @@ pub mod coverage;
 pub mod episode;
 pub mod error;
 pub mod field;
+pub mod map;
 pub mod policy;
 pub mod scenario;
 pub mod sigmoid;
 pub mod stepping;
+mod streams;
 
 pub use agents::Contacts;
 pub use batch::{evaluate, evaluate_watched, policies, Progress};

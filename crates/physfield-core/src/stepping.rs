@@ -69,8 +69,6 @@ pub struct Episodes {
     step: usize,
     /// Per coverage cell, the interior generator nearest its centre (`Field` weights channel).
     nearest_generator: Vec<usize>,
-    /// Per coverage cell, whether it can be covered.
-    coverable: Vec<bool>,
 }
 
 fn tiles_of<'a>(
@@ -124,17 +122,8 @@ impl Episodes {
         let tile =
             tile.unwrap_or_else(|| crate::batch::auto_tile(seeds.len())).clamp(1, MAX_ARENAS);
         let nearest_generator = nearest_generators(&scn);
-        let coverable = scn.coverable_mask();
-        let mut episodes = Self {
-            cell: None,
-            steered,
-            view,
-            tile,
-            len: seeds.len(),
-            step: 0,
-            nearest_generator,
-            coverable,
-        };
+        let mut episodes =
+            Self { cell: None, steered, view, tile, len: seeds.len(), step: 0, nearest_generator };
         episodes.cell = Some(Cell::try_new(scn, |scn| tiles_of(scn, steered, seeds, tile))?);
         Ok(episodes)
     }
@@ -310,6 +299,11 @@ impl Episodes {
         self.runs().flat_map(|r| r.positions.iter().flatten().copied()).collect()
     }
 
+    /// Every episode's map: its obstacles, fixed ones first (N lists).
+    pub fn obstacles(&self) -> Vec<Vec<crate::config::Obstacle>> {
+        self.runs().map(|r| r.map.obstacles.clone()).collect()
+    }
+
     /// Which agents still work, N × agents.
     pub fn working(&self) -> Vec<bool> {
         self.runs().flat_map(|r| r.working.iter().copied()).collect()
@@ -337,7 +331,6 @@ impl Episodes {
         let cells = cx * cy;
         let mut out = vec![0.0f32; self.len * FIELD_CHANNELS * cells];
         let cell = scn.config.coverage.cell;
-        let coverable = &self.coverable;
         for (o, run) in out.chunks_exact_mut(FIELD_CHANNELS * cells).zip(self.runs()) {
             let (coverage, rest) = o.split_at_mut(cells);
             let (agents, rest) = rest.split_at_mut(cells);
@@ -354,8 +347,8 @@ impl Episodes {
             for (o, &g) in weights.iter_mut().zip(&self.nearest_generator) {
                 *o = w.get(g).map_or(0.0, |w| (w / WEIGHT_LIMIT) as f32);
             }
-            for (o, &ok) in obstacles.iter_mut().zip(coverable) {
-                *o = if ok { 0.0 } else { 1.0 };
+            for (i, o) in obstacles.iter_mut().enumerate() {
+                *o = if run.grid.is_coverable(i) { 0.0 } else { 1.0 };
             }
         }
         out
@@ -388,7 +381,6 @@ impl Episodes {
         let cell = cfg.coverage.cell;
         let (w, h, v) = (cfg.area.width, cfg.area.height, cfg.agents.max_speed);
         let diagonal = libm::hypot(w, h);
-        let coverable = &self.coverable;
         let size = self.view.size();
         let half = (self.view.patch / 2) as i64;
         let Scratch { velocities, order } = scratch;
@@ -413,7 +405,7 @@ impl Episodes {
                     let (x, y) = (ix + dx, iy + dy);
                     let inside = x >= 0 && y >= 0 && x < cx as i64 && y < cy as i64;
                     let c = if inside { x as usize * cy + y as usize } else { 0 };
-                    o[k] = if !inside || !coverable[c] {
+                    o[k] = if !inside || !run.grid.is_coverable(c) {
                         -1.0
                     } else if visits[c] > 0 {
                         1.0

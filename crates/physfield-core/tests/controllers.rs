@@ -2,16 +2,19 @@
 
 use physfield_core::controllers::{Controller, Pherphys, View};
 use physfield_core::coverage::CoverageGrid;
-use physfield_core::{run_episode, Config, ControllerKind, Scenario};
+use physfield_core::map::Map;
+use physfield_core::{run_episode, Config, ControllerKind, Generators, Scenario};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// A view of agents at `positions`, all working, at physics step `step` (60 per second).
 fn with_view<R>(positions: &[[f64; 2]], step: usize, f: impl FnOnce(&View) -> R) -> R {
-    let grid = CoverageGrid::new(&Config::default());
+    let cfg = Config::default();
+    let grid = CoverageGrid::new(&cfg);
+    let map = Map::new(&cfg, &Generators::layout(&cfg), Vec::new());
     let working = vec![true; positions.len()];
     let t = step as f64 / 60.0;
-    f(&View { step, t, positions, working: &working, coverage: &grid })
+    f(&View { step, t, positions, working: &working, coverage: &grid, map: &map })
 }
 
 fn scenario(kind: ControllerKind, edit: impl FnOnce(&mut Config)) -> Scenario {

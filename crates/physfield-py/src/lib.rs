@@ -259,7 +259,9 @@ fn simulate<'py>(
     d.set_item("field_weights", rec.field_weights.into_pyarray(py).reshape([rows, g])?)?;
     d.set_item("generators", generators.into_pyarray(py).reshape([g, 2])?)?;
     d.set_item("visits", ep.visits.into_pyarray(py).reshape([cx, cy])?)?;
-    d.set_item("coverable", scn.coverable_mask().into_pyarray(py).reshape([cx, cy])?)?;
+    d.set_item("coverable", ep.coverable.into_pyarray(py).reshape([cx, cy])?)?;
+    // The episode's map, as the config writes obstacles (JSON; Python parses it).
+    d.set_item("obstacles", core::config::obstacles_json(&ep.obstacles))?;
     Ok(d)
 }
 
@@ -520,6 +522,11 @@ impl Stepper {
         let e = self.episodes();
         let (cx, cy) = self.cells;
         Ok(e.visits().into_pyarray(py).reshape([e.len(), cx, cy])?.to_dyn().clone())
+    }
+
+    /// Every episode's obstacles, as the config writes them (N JSON lists).
+    fn obstacles(&self) -> Vec<String> {
+        self.episodes().obstacles().iter().map(|m| core::config::obstacles_json(m)).collect()
     }
 
     /// Interior generator positions (G, 2).

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from physfield import _core
-from physfield.config import Config
+from physfield.config import Config, Obstacle
 from physfield.errors import InputError
 from physfield.simulation import float64_array
 
@@ -60,3 +60,10 @@ def floats(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     if array.shape != shape:
         raise InputError(f"{name}: must have shape {shape}, got {array.shape}")
     return array
+
+
+def episode_obstacles(stepper: _core.Stepper, i: int) -> list[Obstacle]:
+    """Episode ``i``'s map: its obstacles, fixed ones first."""
+    from physfield.episode import parse_obstacles
+
+    return parse_obstacles(stepper.obstacles()[i])

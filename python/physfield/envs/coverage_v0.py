@@ -25,7 +25,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from physfield.config import Config
-from physfield.envs._stepping import episode_seeds, floats, stepper
+from physfield.envs._stepping import episode_obstacles, episode_seeds, floats, stepper
 from physfield.errors import InputError
 
 __all__ = ["CoverageBatch", "CoverageEnv", "batch", "env", "parallel_env"]
@@ -189,6 +189,7 @@ class CoverageEnv(ParallelEnv[str, np.ndarray, np.ndarray]):
             positions=s.positions()[0],
             working=s.working()[0],
             t=s.step * self.config.episode.physics_dt,
+            obstacles=episode_obstacles(s, 0),
         )
 
     def state(self) -> np.ndarray:

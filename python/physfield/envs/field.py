@@ -20,7 +20,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from physfield.config import Config
-from physfield.envs._stepping import episode_seeds, floats, stepper
+from physfield.envs._stepping import episode_obstacles, episode_seeds, floats, stepper
 
 __all__ = ["FieldEnv", "FieldVectorEnv"]
 
@@ -110,6 +110,7 @@ class FieldEnv(gym.Env[np.ndarray, np.ndarray]):
             positions=self._stepper.positions()[0],
             working=self._stepper.working()[0],
             t=self._stepper.step * self.config.episode.physics_dt,
+            obstacles=episode_obstacles(self._stepper, 0),
         )
 
 

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{reflect_off_walls, turn_margin, Controller, View};
 use crate::config::{Config, CorrelatedWalkConfig};
-use crate::scenario::{stream, STREAM_CONTROLLER};
+use crate::streams::{stream, STREAM_CONTROLLER};
 
 pub struct CorrelatedWalk<'a> {
     cfg: &'a Config,
@@ -87,7 +87,8 @@ impl Controller for CorrelatedWalk<'_> {
             } else {
                 self.turn(i);
             }
-            self.headings[i] = reflect_off_walls(self.cfg, p, self.headings[i], self.margin);
+            self.headings[i] =
+                reflect_off_walls(self.cfg, &view.map.obstacles, p, self.headings[i], self.margin);
             let [hx, hy] = self.headings[i];
             commands[i] = [speed * hx, speed * hy];
         }

@@ -10,7 +10,8 @@ use super::{add, clip, coulomb, scale, uniform_noise, Controller, Steering, View
 use crate::config::{PolicyInput, WEIGHT_LIMIT};
 use crate::field::Generators;
 use crate::policy::Policy;
-use crate::scenario::{stream, Scenario, STREAM_WEIGHTS};
+use crate::scenario::Scenario;
+use crate::streams::{stream, STREAM_WEIGHTS};
 
 /// How the field is reshaped at each update.
 enum Rule<'a> {
@@ -76,7 +77,7 @@ impl<'a> FieldController<'a> {
 
     /// Covered fraction of generator `i`'s own square (1 when it holds no coverable cell).
     fn covered(&self, i: usize, view: &View) -> f64 {
-        let cells = self.scn.own_cells.of(i);
+        let cells = view.map.own_cells.of(i);
         if cells.is_empty() {
             return 1.0;
         }
@@ -127,7 +128,7 @@ impl<'a> FieldController<'a> {
             PolicyInput::TimeSinceVisit => {
                 let seen = view.coverage.last_seen();
                 for (i, o) in out.iter_mut().enumerate() {
-                    let cells = self.scn.own_cells.of(i);
+                    let cells = view.map.own_cells.of(i);
                     let last = cells.iter().map(|&c| seen[c]).fold(f64::NEG_INFINITY, f64::max);
                     *o = ((view.t - last) / cfg.episode.duration).min(1.0);
                 }
@@ -135,11 +136,13 @@ impl<'a> FieldController<'a> {
             PolicyInput::UncoveredNearby => {
                 let visits = view.coverage.visits();
                 for (i, o) in out.iter_mut().enumerate() {
-                    let cells = self.scn.nearby_cells.of(i);
+                    let cells = view.map.nearby_cells.of(i);
                     let open = cells.iter().filter(|&&c| visits[c] == 0).count();
                     *o = if cells.is_empty() { 0.0 } else { open as f64 / cells.len() as f64 };
                 }
             }
+            PolicyInput::ObstacleDistance => out.copy_from_slice(&view.map.obstacle_distance),
+            PolicyInput::Coverable => out.copy_from_slice(&view.map.coverable),
         }
     }
 
@@ -255,13 +258,20 @@ mod tests {
             let g = field.generators.interior;
             out.iter_mut().enumerate().for_each(|(k, o)| *o = field.batch[k * g + i]);
         };
-        let mut grid = scn.grid.clone();
+        let mut grid = scn.fixed_map.grid.clone();
         grid.observe(at[0], None, 0.0); // the first step covers the cell under the agent
         let under = 3 * 20 + 4; // generator (and cell) x-major index of (3.5, 4.5)
         let neighbour = 3 * 20 + 5; // the generator just above, never sensed
         let mut out = [0.0; 4];
         for t in [0.0, 6.0, 30.0] {
-            let view = View { step: 0, t, positions: &at, working: &[true], coverage: &grid };
+            let view = View {
+                step: 0,
+                t,
+                positions: &at,
+                working: &[true],
+                coverage: &grid,
+                map: &scn.fixed_map,
+            };
             inputs_for(under, &view, &mut out);
             assert_eq!(out[0], 1.0, "covered");
             assert_eq!(out[1], t / 120.0, "time_since_visit grows with the elapsed time");
@@ -273,7 +283,14 @@ mod tests {
             assert_eq!(out[2], 1.0 / 20f64.hypot(20.0), "one metre from the agent");
         }
         // A failed agent is nobody's nearest.
-        let view = View { step: 0, t: 1.0, positions: &at, working: &[false], coverage: &grid };
+        let view = View {
+            step: 0,
+            t: 1.0,
+            positions: &at,
+            working: &[false],
+            coverage: &grid,
+            map: &scn.fixed_map,
+        };
         inputs_for(under, &view, &mut out);
         assert_eq!(out[2], 1.0);
     }
@@ -284,10 +301,17 @@ mod tests {
         cfg.controller.kind = crate::config::ControllerKind::CoverageField;
         let scn = Scenario::new(cfg).unwrap();
         let mut field = FieldController::coverage_field(&scn, 0);
-        let mut grid = scn.grid.clone();
+        let mut grid = scn.fixed_map.grid.clone();
         grid.observe([3.5, 4.5], None, 0.0);
         let at = [[3.5, 4.5]; 5];
-        let view = View { step: 0, t: 0.0, positions: &at, working: &[true; 5], coverage: &grid };
+        let view = View {
+            step: 0,
+            t: 0.0,
+            positions: &at,
+            working: &[true; 5],
+            coverage: &grid,
+            map: &scn.fixed_map,
+        };
         assert!(field.before_step(&view));
         let w = field.field_weights().unwrap();
         for (i, &weight) in w.iter().enumerate() {

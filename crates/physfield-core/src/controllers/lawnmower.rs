@@ -1,24 +1,56 @@
-//! Boustrophedon coverage, the planned and centralised upper reference: the area is split
-//! into one vertical strip per agent and each agent sweeps its strip back and forth in
-//! lanes one sensor width apart, at full speed, slowing only to reach each turn. With
-//! `replan = true`, when an agent fails its unswept lanes (the one in progress whole) go to
-//! the working agents, each lane to the one whose strip is nearest, appended to its route
-//! nearest lane first. Without it, the plan stays as it was.
+//! Boustrophedon coverage, the planned and centralised upper reference. In an empty area
+//! it is split into one vertical strip per agent and each agent sweeps its strip back and
+//! forth in lanes one sensor width apart, at full speed, slowing only to reach each turn.
+//! Once the map has obstacles it plans around them instead: the free area is split by the
+//! boustrophedon cellular decomposition (`boustrophedon`), each cell swept by lanes, the
+//! cells visited in a short order and divided among the agents by area, and every flight
+//! between lanes follows a collision-free path on the coverage grid.
+//!
+//! With `replan = true`, when an agent fails its unswept lanes (the one in progress whole)
+//! go to the working agents, each lane to the one whose own lanes lie nearest in x,
+//! appended to its route nearest lane first. Without it, the plan stays as it was.
 
 use rand_chacha::ChaCha8Rng;
 
+use super::boustrophedon::{decompose, lanes_of, Cell, Lane, PathFinder};
 use super::{Controller, View};
-use crate::config::Config;
+use crate::config::{Config, Obstacle};
+use crate::map::Map;
+
+/// One agent's plan: the waypoints it flies in order, and for each the lane it sweeps or
+/// flies to (an index into `lanes`, its lanes in the order it takes them).
+#[derive(Clone, Debug, Default)]
+struct Route {
+    points: Vec<[f64; 2]>,
+    lane_of: Vec<usize>,
+    lanes: Vec<Lane>,
+}
+
+/// Planning around obstacles: the map, and how to fly across it.
+struct Planner {
+    obstacles: Vec<Obstacle>,
+    paths: PathFinder,
+}
+
+/// How long an agent may gain nothing on its waypoint before it gives it up, seconds (an
+/// end slid against an obstacle it cannot reach; only when planning around obstacles).
+const STALL_SECONDS: f64 = 3.0;
+/// The least gain that counts as progress, metres.
+const STALL_GAIN: f64 = 0.05;
+/// Extra room the plan keeps from obstacles beyond the agent's radius, metres.
+const PLAN_SLACK: f64 = 0.1;
 
 pub struct Lawnmower {
-    /// The lane ends each agent visits in order.
-    waypoints: Vec<Vec<[f64; 2]>>,
+    routes: Vec<Route>,
     next: Vec<usize>,
-    /// Centre x of each agent's own strip.
-    strip_x: Vec<f64>,
+    /// Mean x of each agent's own lanes: where replanning finds its nearest lanes.
+    home_x: Vec<f64>,
     max_speed: f64,
     arrival_radius: f64,
     replan: bool,
+    planner: Option<Planner>,
+    /// Per agent: the waypoint watched, the nearest it came, and when.
+    stall: Vec<(usize, f64, f64)>,
 }
 
 /// The narrowest lane spacing used, metres.
@@ -42,51 +74,131 @@ pub fn strip_waypoints(x0: f64, x1: f64, height: f64, spacing: f64) -> Vec<[f64;
     points
 }
 
+/// The sensor width the lanes are spaced by.
+fn lane_spacing(cfg: &Config) -> f64 {
+    let lm = &cfg.controller.lawnmower;
+    let spacing = if lm.lane_spacing > 0.0 {
+        lm.lane_spacing
+    } else if cfg.coverage.sensor_radius > 0.0 {
+        2.0 * cfg.coverage.sensor_radius
+    } else {
+        cfg.coverage.cell
+    };
+    spacing.max(MIN_LANE_SPACING)
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    libm::hypot(a[0] - b[0], a[1] - b[1])
+}
+
+/// Agents in the order of their start x (ties by index), so strips or shares handed out
+/// left to right are never crossed to be reached.
+fn by_start_x(starts: &[[f64; 2]]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..starts.len()).collect();
+    order.sort_by(|&a, &b| starts[a][0].total_cmp(&starts[b][0]));
+    order
+}
+
 impl Lawnmower {
-    /// Strips are assigned left to right in the order of the agents' start x, so nobody
-    /// crosses the whole area to reach theirs.
-    pub fn new(cfg: &Config, starts: &[[f64; 2]]) -> Self {
+    pub fn new(cfg: &Config, starts: &[[f64; 2]], map: &Map) -> Self {
         let n = starts.len();
-        let lm = &cfg.controller.lawnmower;
-        let spacing = if lm.lane_spacing > 0.0 {
-            lm.lane_spacing
-        } else if cfg.coverage.sensor_radius > 0.0 {
-            2.0 * cfg.coverage.sensor_radius
-        } else {
-            cfg.coverage.cell
-        };
-        let strip = cfg.area.width / n as f64;
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &b| starts[a][0].total_cmp(&starts[b][0]));
-        let mut waypoints = vec![Vec::new(); n];
-        let mut strip_x = vec![0.0; n];
-        for (k, &agent) in order.iter().enumerate() {
-            let (x0, x1) = (k as f64 * strip, (k + 1) as f64 * strip);
-            waypoints[agent] = strip_waypoints(x0, x1, cfg.area.height, spacing);
-            strip_x[agent] = (x0 + x1) / 2.0;
-        }
-        Self {
-            waypoints,
+        let mut mower = Self {
+            routes: vec![Route::default(); n],
             next: vec![0; n],
-            strip_x,
+            home_x: vec![0.0; n],
             max_speed: cfg.agents.max_speed,
-            arrival_radius: lm.arrival_radius,
-            replan: lm.replan,
+            arrival_radius: cfg.controller.lawnmower.arrival_radius,
+            replan: cfg.controller.lawnmower.replan,
+            planner: None,
+            stall: vec![(0, f64::INFINITY, 0.0); n],
+        };
+        if map.obstacles.is_empty() {
+            mower.plan_strips(cfg, starts);
+        } else {
+            mower.plan_cells(cfg, starts, map);
         }
+        mower
+    }
+
+    /// One vertical strip per agent, assigned left to right by start x.
+    fn plan_strips(&mut self, cfg: &Config, starts: &[[f64; 2]]) {
+        let strip = cfg.area.width / starts.len() as f64;
+        let spacing = lane_spacing(cfg);
+        for (k, &agent) in by_start_x(starts).iter().enumerate() {
+            let (x0, x1) = (k as f64 * strip, (k + 1) as f64 * strip);
+            let points = strip_waypoints(x0, x1, cfg.area.height, spacing);
+            let route = &mut self.routes[agent];
+            route.lane_of = (0..points.len()).map(|i| i / 2).collect();
+            route.lanes = points.chunks_exact(2).map(|l| [l[0], l[1]]).collect();
+            route.points = points;
+            self.home_x[agent] = (x0 + x1) / 2.0;
+        }
+    }
+
+    /// The decomposition's cells in a short order (nearest next, from the lowest-left),
+    /// their lanes cut into one share of about equal area per agent, each share flown
+    /// along collision-free paths.
+    fn plan_cells(&mut self, cfg: &Config, starts: &[[f64; 2]], map: &Map) {
+        let grid = map.grid();
+        let margin = cfg.agents.radius + PLAN_SLACK;
+        let spacing = lane_spacing(cfg);
+        let cells = visiting_order(decompose(grid), grid.cell());
+        // Every lane in visiting order, with the free area it sweeps (its run's cells).
+        let mut lanes: Vec<(Lane, f64)> = Vec::new();
+        for cell in &cells {
+            let cell_lanes = lanes_of(cfg, grid, &map.obstacles, cell, spacing, margin);
+            let area = cell.size() as f64 / cell_lanes.len() as f64;
+            lanes.extend(cell_lanes.into_iter().map(|l| (l, area)));
+        }
+        let total: f64 = lanes.iter().map(|l| l.1).sum();
+        let n = starts.len();
+        let mut shares: Vec<Vec<Lane>> = vec![Vec::new(); n];
+        let mut swept = 0.0;
+        for (lane, area) in lanes {
+            // The share whose slice of the total area this lane's middle falls in.
+            let k = (((swept + area / 2.0) / total * n as f64) as usize).min(n - 1);
+            shares[k].push(lane);
+            swept += area;
+        }
+        let mean_x = |share: &[Lane]| {
+            if share.is_empty() {
+                f64::INFINITY
+            } else {
+                share.iter().map(|l| l[0][0]).sum::<f64>() / share.len() as f64
+            }
+        };
+        shares.sort_by(|a, b| mean_x(a).total_cmp(&mean_x(b)));
+        let planner = Planner {
+            paths: PathFinder::new(cfg, grid, &map.obstacles, margin),
+            obstacles: map.obstacles.clone(),
+        };
+        for (share, &agent) in shares.into_iter().zip(&by_start_x(starts)) {
+            self.home_x[agent] = mean_x(&share);
+            let mut at = starts[agent];
+            for lane in share {
+                at = append_lane(&mut self.routes[agent], Some(&planner), at, lane);
+            }
+        }
+        self.planner = Some(planner);
     }
 
     /// Hands the failed agent's unswept lanes to the working agents.
     fn reassign(&mut self, failed: usize, working: &[bool]) {
-        let first = self.next[failed] / 2 * 2; // the lane in progress is swept again, whole
-        let lanes: Vec<[[f64; 2]; 2]> =
-            self.waypoints[failed][first..].chunks_exact(2).map(|l| [l[0], l[1]]).collect();
-        self.waypoints[failed].truncate(first);
+        let route = &mut self.routes[failed];
+        // The lane in progress is swept again, whole, from the first point leading to it.
+        let (lane, first) = match route.lane_of.get(self.next[failed]) {
+            Some(&lane) => (lane, route.lane_of.iter().position(|&l| l == lane).unwrap_or(0)),
+            None => (route.lanes.len(), route.points.len()),
+        };
+        let lanes = route.lanes.split_off(lane);
+        route.points.truncate(first);
+        route.lane_of.truncate(first);
         self.next[failed] = first;
-        let mut taken: Vec<Vec<[[f64; 2]; 2]>> = vec![Vec::new(); self.waypoints.len()];
+        let mut taken: Vec<Vec<Lane>> = vec![Vec::new(); self.routes.len()];
         for lane in lanes {
             let nearest = (0..working.len()).filter(|&i| working[i]).min_by(|&a, &b| {
                 let (da, db) =
-                    ((self.strip_x[a] - lane[0][0]).abs(), (self.strip_x[b] - lane[0][0]).abs());
+                    ((self.home_x[a] - lane[0][0]).abs(), (self.home_x[b] - lane[0][0]).abs());
                 da.total_cmp(&db)
             });
             if let Some(agent) = nearest {
@@ -94,24 +206,74 @@ impl Lawnmower {
             }
         }
         for (agent, mut lanes) in taken.into_iter().enumerate() {
-            let home = self.strip_x[agent];
+            let home = self.home_x[agent];
             lanes.sort_by(|a, b| (a[0][0] - home).abs().total_cmp(&(b[0][0] - home).abs()));
-            for [a, b] in lanes {
-                let route = &mut self.waypoints[agent];
-                // Enter each lane from the end nearer to where the route leaves off.
-                let (a, b) = match route.last() {
-                    Some(last) if dist(*last, b) < dist(*last, a) => (b, a),
-                    _ => (a, b),
-                };
-                route.push(a);
-                route.push(b);
+            for lane in lanes {
+                let route = &mut self.routes[agent];
+                match route.points.last().copied() {
+                    Some(last) => {
+                        append_lane(route, self.planner.as_ref(), last, lane);
+                    }
+                    None => push_lane(route, lane),
+                }
             }
         }
     }
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    libm::hypot(a[0] - b[0], a[1] - b[1])
+/// Adds `lane` to `route`, entered from the end nearer `at`, after the path there; the
+/// point the route then ends at.
+fn append_lane(route: &mut Route, planner: Option<&Planner>, at: [f64; 2], lane: Lane) -> [f64; 2] {
+    let [a, b] = lane;
+    let lane = if dist(at, b) < dist(at, a) { [b, a] } else { [a, b] };
+    if let Some(p) = planner {
+        let path = p.paths.path(&p.obstacles, at, lane[0]);
+        let index = route.lanes.len();
+        for &q in &path[..path.len() - 1] {
+            route.points.push(q);
+            route.lane_of.push(index);
+        }
+    }
+    push_lane(route, lane);
+    lane[1]
+}
+
+/// Both ends of `lane` onto `route`, as they are.
+fn push_lane(route: &mut Route, lane: Lane) {
+    let index = route.lanes.len();
+    route.points.extend(lane);
+    route.lane_of.extend([index, index]);
+    route.lanes.push(lane);
+}
+
+/// Cells ordered nearest next (by the distance between their centroids), starting from
+/// the cell of the lowest-left run.
+fn visiting_order(mut cells: Vec<Cell>, cell: f64) -> Vec<Cell> {
+    let centre = |c: &Cell| {
+        let (mut x, mut y, mut n) = (0.0, 0.0, 0.0);
+        for r in &c.runs {
+            let len = r.iy1 - r.iy0 + 1;
+            x += (r.ix as f64 + 0.5) * len as f64;
+            y += (r.iy0 + r.iy1 + 1) as f64 / 2.0 * len as f64;
+            n += len as f64;
+        }
+        [x / n * cell, y / n * cell]
+    };
+    let start = (0..cells.len()).min_by_key(|&i| (cells[i].runs[0].ix, cells[i].runs[0].iy0));
+    let mut order = Vec::with_capacity(cells.len());
+    let Some(first) = start else {
+        return order;
+    };
+    let mut at = centre(&cells[first]);
+    order.push(cells.swap_remove(first));
+    while !cells.is_empty() {
+        let nearest = (0..cells.len())
+            .min_by(|&a, &b| dist(at, centre(&cells[a])).total_cmp(&dist(at, centre(&cells[b]))))
+            .expect("cells left");
+        at = centre(&cells[nearest]);
+        order.push(cells.swap_remove(nearest));
+    }
+    order
 }
 
 impl Controller for Lawnmower {
@@ -124,7 +286,7 @@ impl Controller for Lawnmower {
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
         let positions = view.positions;
         for (i, &p) in positions.iter().enumerate() {
-            let route = &self.waypoints[i];
+            let route = &self.routes[i].points;
             let mut d = [0.0, 0.0];
             let mut dist = 0.0;
             while self.next[i] < route.len() {
@@ -135,6 +297,16 @@ impl Controller for Lawnmower {
                     break;
                 }
                 self.next[i] += 1;
+            }
+            if self.planner.is_some() && self.next[i] < route.len() {
+                let (watched, best, since) = &mut self.stall[i];
+                if *watched != self.next[i] || dist < *best - STALL_GAIN {
+                    (*watched, *best, *since) = (self.next[i], dist, view.t);
+                } else if view.t - *since > STALL_SECONDS {
+                    // Stuck against something: on to the next waypoint.
+                    self.next[i] += 1;
+                    *best = f64::INFINITY;
+                }
             }
             commands[i] = if self.next[i] >= route.len() || dist == 0.0 {
                 [0.0, 0.0]

@@ -2,6 +2,7 @@
 //! Every controller sees the same world, agents, speed limit, seeds and coverage metric;
 //! only the commanded velocities differ.
 
+mod boustrophedon;
 mod commanded;
 mod correlated_walk;
 mod field;
@@ -13,8 +14,10 @@ mod stico;
 
 use rand_chacha::ChaCha8Rng;
 
+use crate::config::Obstacle;
 use crate::config::{Config, ControllerKind};
 use crate::coverage::CoverageGrid;
+use crate::map::Map;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 
@@ -47,6 +50,8 @@ pub struct View<'a> {
     pub working: &'a [bool],
     /// What the team has sensed so far.
     pub coverage: &'a CoverageGrid,
+    /// The episode's map: its obstacles and what the generators' inputs read of it.
+    pub map: &'a Map,
 }
 
 /// What an outside caller (an RL environment) decides for a steered episode.
@@ -101,12 +106,14 @@ pub trait Controller: Send + Sync {
     }
 }
 
-/// The controller the config asks for. `policy` only matters for `physfield`.
+/// The controller the config asks for, on the episode's `map`. `policy` only matters for
+/// `physfield`.
 pub fn build<'a>(
     scn: &'a Scenario,
     policy: Option<&'a Policy>,
     seed: u64,
     starts: &[[f64; 2]],
+    map: &Map,
 ) -> Box<dyn Controller + 'a> {
     match scn.config.controller.kind {
         ControllerKind::Physfield => Box::new(FieldController::new(scn, policy, seed)),
@@ -115,7 +122,7 @@ pub fn build<'a>(
         ControllerKind::Repulsive => Box::new(Repulsive::new(&scn.config)),
         ControllerKind::Pherphys => Box::new(Pherphys::new(scn)),
         ControllerKind::Stico => Box::new(Stico::new(scn, seed)),
-        ControllerKind::Lawnmower => Box::new(Lawnmower::new(&scn.config, starts)),
+        ControllerKind::Lawnmower => Box::new(Lawnmower::new(&scn.config, starts, map)),
         ControllerKind::CorrelatedWalk => Box::new(CorrelatedWalk::new(&scn.config, seed)),
         ControllerKind::CoverageField => Box::new(FieldController::coverage_field(scn, seed)),
     }
@@ -179,9 +186,15 @@ pub(crate) fn turn_margin(cfg: &Config) -> f64 {
 }
 
 /// The unit heading `h` of an agent at `p`, turned back when it is within `margin` of a wall
-/// or obstacle and heading toward it: the component along the surface normal is reversed,
-/// as a billiard ball's is. Unchanged elsewhere.
-pub(crate) fn reflect_off_walls(cfg: &Config, p: [f64; 2], h: [f64; 2], margin: f64) -> [f64; 2] {
+/// or one of the map's `obstacles` and heading toward it: the component along the surface
+/// normal is reversed, as a billiard ball's is. Unchanged elsewhere.
+pub(crate) fn reflect_off_walls(
+    cfg: &Config,
+    obstacles: &[Obstacle],
+    p: [f64; 2],
+    h: [f64; 2],
+    margin: f64,
+) -> [f64; 2] {
     let (w, ht) = (cfg.area.width, cfg.area.height);
     let mut h = h;
     if (p[0] < margin && h[0] < 0.0) || (p[0] > w - margin && h[0] > 0.0) {
@@ -190,7 +203,7 @@ pub(crate) fn reflect_off_walls(cfg: &Config, p: [f64; 2], h: [f64; 2], margin: 
     if (p[1] < margin && h[1] < 0.0) || (p[1] > ht - margin && h[1] > 0.0) {
         h[1] = -h[1];
     }
-    for o in &cfg.area.obstacles {
+    for o in obstacles {
         if o.distance(p) >= margin {
             continue;
         }

@@ -6,13 +6,12 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::{clip, coulomb, Controller, View};
-use crate::config::{Config, Obstacle, RepulsiveConfig};
+use crate::config::{Config, RepulsiveConfig};
 
 pub struct Repulsive {
     params: RepulsiveConfig,
     width: f64,
     height: f64,
-    obstacles: Vec<Obstacle>,
     max_speed: f64,
 }
 
@@ -22,7 +21,6 @@ impl Repulsive {
             params: cfg.controller.repulsive.clone(),
             width: cfg.area.width,
             height: cfg.area.height,
-            obstacles: cfg.area.obstacles.clone(),
             max_speed: cfg.agents.max_speed,
         }
     }
@@ -47,7 +45,7 @@ impl Controller for Repulsive {
             for wall in [[0.0, p[1]], [self.width, p[1]], [p[0], 0.0], [p[0], self.height]] {
                 self.push_from(p, wall, &mut f);
             }
-            for o in &self.obstacles {
+            for o in &view.map.obstacles {
                 self.push_from(p, o.nearest_point(p), &mut f);
             }
             let v = [self.params.velocity_scale * f[0], self.params.velocity_scale * f[1]];

@@ -17,7 +17,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{reflect_off_walls, renew_marks, turn_margin, Controller, ControllerStats, View};
 use crate::config::{Config, SticoConfig};
-use crate::scenario::{stream, whole_steps, Scenario, STREAM_CONTROLLER};
+use crate::scenario::{whole_steps, Scenario};
+use crate::streams::{stream, STREAM_CONTROLLER};
 
 pub struct Stico<'a> {
     cfg: &'a Config,
@@ -111,7 +112,7 @@ impl Controller for Stico<'_> {
         for (i, &p) in positions.iter().enumerate() {
             self.headings[i] += self.turns[i] * speed / self.radius * dt;
             let h = [libm::cos(self.headings[i]), libm::sin(self.headings[i])];
-            let back = reflect_off_walls(self.cfg, p, h, self.margin);
+            let back = reflect_off_walls(self.cfg, &view.map.obstacles, p, h, self.margin);
             if back != h {
                 self.headings[i] = libm::atan2(back[1], back[0]);
                 self.turns[i] = -self.turns[i];
@@ -156,10 +157,17 @@ mod tests {
             let dt = scn.config.episode.physics_dt;
             let steps_per_control = whole_steps(scn.config.episode.control_interval, dt);
             let mut farthest = 0.0f64;
-            let grid = scn.grid.clone();
+            let grid = scn.fixed_map.grid.clone();
             for step in 0..whole_steps(5.0, dt) {
                 let t = step as f64 * dt;
-                let view = View { step, t, positions: &p, working: &[true], coverage: &grid };
+                let view = View {
+                    step,
+                    t,
+                    positions: &p,
+                    working: &[true],
+                    coverage: &grid,
+                    map: &scn.fixed_map,
+                };
                 stico.before_step(&view);
                 if step % steps_per_control == 0 {
                     stico.command(&view, &mut cmd, &mut noise);
