@@ -421,6 +421,71 @@ def failures_cmd(
     click.echo(f"wrote {out}/ (failures.csv, failures.md, failures_coverage.png)")
 
 
+@experiment.command("maps")
+@with_config_options
+@click.option(
+    "--genome",
+    type=click.Path(exists=True, path_type=Path),
+    required=True,
+    help="The field evolved on maps: a run directory (its config is used unless --preset, "
+    "--config or --set is given; its training maps give the generalization gap), best.npz, "
+    ".npy or policy.json.",
+)
+@click.option(
+    "--without-maps",
+    type=click.Path(exists=True, path_type=Path),
+    help="A genome evolved without maps (say on coverage-30s), run beside it.",
+)
+@click.option(
+    "--seeds",
+    type=click.IntRange(2, 10_000),
+    default=30,
+    show_default=True,
+    help="Held-out maps per controller and condition, the same maps for all.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("runs/maps"),
+    show_default=True,
+    help="Folder for maps.csv, maps.md and the gallery.",
+)
+@with_cluster_options
+def maps_cmd(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path,
+    without_maps: Path | None,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Every controller (the genome's field, coverage-field, the correlated walk, PherPhys,
+    StiCo, the lawnmower with and without replanning) on the same held-out random maps,
+    sparse and dense, without and with agents failing. Writes maps.csv, maps.md (with the
+    field's generalization gap) and a gallery of six test maps."""
+    from physfield.evolve import CONFIG
+    from physfield.maps import run_maps, training_seeds
+
+    run_config = Config.from_toml(genome / CONFIG) if genome.is_dir() else None
+    if run_config is not None and not (preset or config_file or sets):
+        cfg = run_config
+    else:
+        cfg = load_config(preset, config_file, sets)
+    if cfg.area.random_obstacles is None:
+        raise click.ClickException(
+            "the maps experiment needs random maps: use --preset maps, or set area.random_obstacles"
+        )
+    train = training_seeds(run_config, seeds) if run_config is not None else None
+    others = {"evolved without maps": load_genome(without_maps)} if without_maps else None
+    with backend_for(scheduler, worker_wait) as backend:
+        run_maps(cfg, load_genome(genome), seeds, out, backend=backend, train=train, others=others)
+    click.echo((out / "maps.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (maps.csv, maps.md, maps_gallery.png)")
+
+
 @cli.command("bench")
 @click.option("--evolve", is_flag=True, help="Time whole 50 × 20 evolve runs instead (minutes).")
 @click.option(

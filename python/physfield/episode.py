@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from pydantic import TypeAdapter
 
 from physfield.config import Config, Obstacle

@@ -30,6 +30,7 @@ __all__ = [
     "draw_area",
     "field_snapshots",
     "learning_curve",
+    "map_gallery",
     "save",
     "trajectories",
     "weight_response",
@@ -91,6 +92,36 @@ def coverage_heatmap(ep: Episode, path: Path) -> Path:
         f"coverage {ep.coverage_m2:.0f} m² ({100 * ep.coverage_fraction:.1f}%) "
         f"in {cfg.episode.duration:g} s, seed {ep.seed}"
     )
+    return save(fig, path)
+
+
+def map_gallery(episodes: Sequence[Episode], path: Path) -> Path:
+    """One panel per episode: its map, the cells its team covered, and every agent's path."""
+    cols = min(3, len(episodes))
+    rows = -(-len(episodes) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), squeeze=False)
+    for ax, ep in zip(axes.flat, episodes, strict=False):
+        c = ep.config.coverage.cell
+        nx, ny = ep.visits.shape
+        covered = np.ma.masked_where(~ep.coverable | (ep.visits == 0), ep.visits > 0).T
+        ax.imshow(
+            covered,
+            origin="lower",
+            extent=(0, nx * c, 0, ny * c),
+            cmap="Greens",
+            vmin=0,
+            vmax=1.6,
+            alpha=0.6,
+        )
+        for a in range(ep.trajectory.shape[1]):
+            ax.plot(*ep.trajectory[:, a].T, lw=0.8)
+        draw_area(ax, ep.config, ep.obstacles)
+        ax.set_title(f"seed {ep.seed}: {100 * ep.coverage_fraction:.1f}% covered", fontsize=9)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+    for ax in list(axes.flat)[len(episodes) :]:
+        ax.set_axis_off()
+    fig.tight_layout()
     return save(fig, path)
 
 

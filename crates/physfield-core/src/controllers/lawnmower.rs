@@ -32,9 +32,10 @@ struct Planner {
     paths: PathFinder,
 }
 
-/// How long an agent may gain nothing on its waypoint before it gives it up, seconds (an
-/// end slid against an obstacle it cannot reach; only when planning around obstacles).
-const STALL_SECONDS: f64 = 3.0;
+/// How long an agent may gain nothing on its waypoint before it flies a path around what
+/// blocks it (say a teammate pushed it behind an obstacle), or, where the straight line is
+/// clear, gives the waypoint up; seconds, and only when planning around obstacles.
+const STALL_SECONDS: f64 = 1.5;
 /// The least gain that counts as progress, metres.
 const STALL_GAIN: f64 = 0.05;
 /// Extra room the plan keeps from obstacles beyond the agent's radius, metres.
@@ -303,11 +304,26 @@ impl Controller for Lawnmower {
                 if *watched != self.next[i] || dist < *best - STALL_GAIN {
                     (*watched, *best, *since) = (self.next[i], dist, view.t);
                 } else if view.t - *since > STALL_SECONDS {
-                    // Stuck against something: on to the next waypoint.
-                    self.next[i] += 1;
                     *best = f64::INFINITY;
+                    let planner = self.planner.as_ref().expect("planning around obstacles");
+                    let target = route[self.next[i]];
+                    let path = planner.paths.path(&planner.obstacles, p, target);
+                    let route = &mut self.routes[i];
+                    if path.len() > 1 {
+                        let (at, lane) = (self.next[i], route.lane_of[self.next[i]]);
+                        let detour = path.len() - 1;
+                        route.points.splice(at..at, path[..detour].iter().copied());
+                        route.lane_of.splice(at..at, std::iter::repeat_n(lane, detour));
+                    } else {
+                        self.next[i] += 1;
+                    }
+                    if let Some(&target) = route.points.get(self.next[i]) {
+                        d = [target[0] - p[0], target[1] - p[1]];
+                        dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                    }
                 }
             }
+            let route = &self.routes[i].points;
             commands[i] = if self.next[i] >= route.len() || dist == 0.0 {
                 [0.0, 0.0]
             } else {
