@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from geometry import obstacle_gap
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -20,11 +21,18 @@ OBSTACLES = [
 ]
 
 
+RANDOM_MAPS = [
+    None,
+    {"count": [1, 4], "kinds": ["box", "circle"], "size": [1.0, 6.0], "clearance": 1.0},
+    {"count": [2, 3], "kinds": ["circle"], "size": [0.5, 2.0], "clearance": 0.6},
+]
+
 INPUT_SETS = [
     ["mean_distance", "previous_weight", "x", "y"],
     ["covered", "time_since_visit", "nearest_distance", "uncovered_nearby", "previous_weight"],
     ["mean_distance", "previous_weight", "x", "covered"],
     ["uncovered_nearby"],
+    ["obstacle_distance", "coverable", "covered", "previous_weight"],
 ]
 
 
@@ -43,6 +51,7 @@ def configs(draw: st.DrawFn) -> pf.Config:
             "agents.velocity_scale": draw(st.sampled_from([0.02, 0.2])),
             "agents.max_speed": draw(st.sampled_from([1.0, 3.0])),
             "area.obstacles": draw(st.sampled_from(OBSTACLES)),
+            "area.random_obstacles": draw(st.sampled_from(RANDOM_MAPS)),
             "coverage.sensor_radius": draw(st.sampled_from([0.0, 1.5])),
             "controller.kind": draw(st.sampled_from(CONTROLLERS)),
         }
@@ -54,7 +63,22 @@ def configs(draw: st.DrawFn) -> pf.Config:
 def test_episode_invariants(cfg: pf.Config, seed: int, with_genome: bool) -> None:
     d = pf.genome_size(cfg)
     genome = np.random.default_rng(seed % 1000).standard_normal(d) if with_genome else None
-    ep = pf.simulate(cfg, genome, seed)
+    assert_invariants(cfg, pf.simulate(cfg, genome, seed))
+
+
+@pytest.mark.parametrize("kind", CONTROLLERS)
+def test_every_controller_keeps_the_invariants_on_random_maps(kind: str) -> None:
+    cfg = pf.Config.preset("maps-30s").with_overrides(
+        {"controller.kind": kind, "episode.duration": 20.0, "agents.max_speed": 2.0}
+    )
+    genome = np.random.default_rng(0).standard_normal(pf.genome_size(cfg))
+    for seed in range(6):
+        ep = pf.simulate(cfg, genome, seed)
+        assert len(ep.obstacles) >= 1
+        assert_invariants(cfg, ep)
+
+
+def assert_invariants(cfg: pf.Config, ep: pf.Episode) -> None:
     r = cfg.agents.radius
     # Rapier's contacts are soft: an agent hitting a wall at 3 m/s (5 cm per step) may
     # overlap it by ~2 cm for a few steps before the solver pushes it out. The centre
@@ -70,7 +94,8 @@ def test_episode_invariants(cfg: pf.Config, seed: int, with_genome: bool) -> Non
     assert xy[..., 0].min() >= r - tol and xy[..., 0].max() <= cfg.area.width - r + tol
     assert xy[..., 1].min() >= r - tol and xy[..., 1].max() <= cfg.area.height - r + tol
     # ... and out of the obstacles.
-    for o in cfg.area.obstacles:
+    assert ep.obstacles[: len(cfg.area.obstacles)] == cfg.area.obstacles
+    for o in ep.obstacles:
         gap = obstacle_gap(xy, o)
         assert gap.min() >= r - tol
 

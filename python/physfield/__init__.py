@@ -12,7 +12,14 @@ work runs in Rust (``physfield._core``) with the GIL released, spread over all c
 from physfield.config import Config, presets
 from physfield.episode import Episode
 from physfield.errors import ConfigError, InputError, PhysFieldError
-from physfield.simulation import evaluate, field_force, genome_size, policy_forward, simulate
+from physfield.simulation import (
+    draw_maps,
+    evaluate,
+    field_force,
+    genome_size,
+    policy_forward,
+    simulate,
+)
 
 __version__ = "0.1.0"
 
@@ -22,6 +29,7 @@ __all__ = [
     "Episode",
     "InputError",
     "PhysFieldError",
+    "draw_maps",
     "evaluate",
     "field_force",
     "genome_size",

@@ -39,6 +39,7 @@ def policy_forward(
 def simulate(
     config_json: str, genome: npt.NDArray[np.float64] | None, seed: int
 ) -> dict[str, Any]: ...
+def draw_maps(config_json: str, seeds: npt.NDArray[np.uint64]) -> list[str]: ...
 def evaluate(
     config_json: str,
     genomes: npt.NDArray[np.float64] | None,

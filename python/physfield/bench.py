@@ -1,7 +1,8 @@
 """``python -m physfield.bench``: the core's speed figures, measured from Python.
 
 Prints medians of repeated runs: the field kernel per agent–generator pair (one thread),
-one ``paper`` episode on one core and its real-time factor, ``evaluate`` throughput on one
+one ``paper`` episode on one core and its real-time factor, drawing a random map against
+a ``maps-30s`` episode, ``evaluate`` throughput on one
 core versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, and with
 ``--cluster`` a Dask cluster on this machine against local ``evaluate``.
 """
@@ -179,6 +180,20 @@ def main(
     print(
         f"episode (paper, 120 s): {t_episode * 1e3:.1f} ms on one core, "
         f"{cfg.episode.duration / t_episode:,.0f}x real time"
+    )
+
+    maps = pf.Config.preset("maps-30s")
+    map_seeds = np.arange(1000, dtype=np.uint64)
+    t_map = median_seconds(lambda: pf.draw_maps(maps, map_seeds), 5) / len(map_seeds)
+    map_genome = rng.standard_normal((1, pf.genome_size(maps)))
+    map_episodes = list(range(16))
+    t_map_episode = median_seconds(
+        lambda: pf.evaluate(maps, map_genome, map_episodes, threads=1), 5
+    ) / len(map_episodes)
+    print(
+        f"maps (maps-30s): a map drawn with its reachability check in {t_map * 1e6:.0f} µs, "
+        f"{100 * t_map / t_map_episode:.1f}% of a 30 s episode ({t_map_episode * 1e3:.2f} ms "
+        "on one core)"
     )
 
     short = pf.Config.preset("paper-30s")

@@ -14,11 +14,11 @@ import numpy as np
 import numpy.typing as npt
 
 from physfield import _core
-from physfield.config import Config
-from physfield.episode import Episode
+from physfield.config import Config, Obstacle
+from physfield.episode import Episode, parse_obstacles
 from physfield.errors import InputError
 
-__all__ = ["evaluate", "field_force", "genome_size", "policy_forward", "simulate"]
+__all__ = ["draw_maps", "evaluate", "field_force", "genome_size", "policy_forward", "simulate"]
 
 ArrayLike = npt.ArrayLike
 
@@ -88,6 +88,14 @@ def simulate(cfg: Config, genome: ArrayLike | None = None, seed: int = 0) -> Epi
     raw: dict[str, Any] = _core.simulate(config_json, genes, seed_value)
     wall = time.perf_counter() - started
     return Episode.from_core(raw, cfg, genes, seed_value, wall)
+
+
+def draw_maps(cfg: Config, seeds: Sequence[int] | np.ndarray) -> list[list[Obstacle]]:
+    """The map of each episode seed: its obstacles, the config's fixed ones first, then
+    those ``area.random_obstacles`` draws for it; the same maps ``simulate`` and
+    ``evaluate`` use, without running the episodes."""
+    maps = _core.draw_maps(_config(cfg), _seeds("seeds", seeds, 1))
+    return [parse_obstacles(m) for m in maps]
 
 
 def evaluate(

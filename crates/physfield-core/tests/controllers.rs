@@ -190,3 +190,18 @@ fn lawnmower_with_a_vanishing_sensor_radius_still_runs() {
     });
     assert!(run_episode(&scn, None, 0, false).is_ok());
 }
+
+#[test]
+fn the_lawnmower_plans_around_obstacles_and_covers_random_maps() {
+    // 5 agents, 1–4 boxes and circles of 1–6 m: with time enough for every lane (300 s),
+    // the planned cells and paths leave under 3% of the coverable area unswept.
+    let scn = scenario(ControllerKind::Lawnmower, |c| {
+        c.area.random_obstacles = Some(Default::default());
+        c.episode.duration = 300.0;
+    });
+    for seed in 0..20 {
+        let ep = run_episode(&scn, None, seed, false).unwrap();
+        assert!(!ep.obstacles.is_empty());
+        assert!(ep.coverage_fraction >= 0.97, "seed {seed}: {}", ep.coverage_fraction);
+    }
+}

@@ -219,6 +219,21 @@ fn policy_forward<'py>(
     Ok(detached(py, "policy_forward", || policy.new_weights(x))?.into_pyarray(py))
 }
 
+/// The obstacles of each seed's map, as the config writes them (JSON lists), without
+/// running the episodes.
+#[pyfunction]
+fn draw_maps<'py>(
+    py: Python<'py>,
+    config_json: &str,
+    seeds: PyReadonlyArray1<'py, u64>,
+) -> PyResult<Vec<String>> {
+    let scn = scenario(config_json)?;
+    let s = contiguous("seeds", &seeds)?;
+    let draw = || s.iter().map(|&seed| core::map::draw_obstacles(&scn.config, seed)).collect();
+    let maps: Vec<Vec<core::Obstacle>> = detached(py, "draw_maps", draw)?;
+    Ok(maps.iter().map(|m| core::config::obstacles_json(m)).collect())
+}
+
 /// One recorded episode, as a dict of NumPy arrays and numbers.
 #[pyfunction]
 #[pyo3(signature = (config_json, genome, seed))]
@@ -609,6 +624,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(field_force, m)?)?;
     m.add_function(wrap_pyfunction!(policy_forward, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(draw_maps, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate, m)?)?;
     m.add_class::<Stepper>()?;
     Ok(())
