@@ -434,7 +434,8 @@ def failures_cmd(
 @click.option(
     "--without-maps",
     type=click.Path(exists=True, path_type=Path),
-    help="A genome evolved without maps (say on coverage-30s), run beside it.",
+    help="A genome evolved without maps, run beside it: a run directory (say of "
+    "coverage-30s; its network's inputs are used) or a genome file for this config's network.",
 )
 @click.option(
     "--seeds",
@@ -466,6 +467,7 @@ def maps_cmd(
     StiCo, the lawnmower with and without replanning) on the same held-out random maps,
     sparse and dense, without and with agents failing. Writes maps.csv, maps.md (with the
     field's generalization gap) and a gallery of six test maps."""
+    from physfield.compare import ControllerSpec
     from physfield.evolve import CONFIG
     from physfield.maps import run_maps, training_seeds
 
@@ -479,7 +481,14 @@ def maps_cmd(
             "the maps experiment needs random maps: use --preset maps, or set area.random_obstacles"
         )
     train = training_seeds(run_config, seeds) if run_config is not None else None
-    others = {"evolved without maps": load_genome(without_maps)} if without_maps else None
+    others = None
+    if without_maps:
+        # A run directory brings its own network (inputs, hidden layers); a file runs on
+        # this config's.
+        own = Config.from_toml(without_maps / CONFIG) if without_maps.is_dir() else cfg
+        policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
+        genes = load_genome(without_maps)
+        others = [ControllerSpec("evolved without maps", "physfield", genes, policy)]
     with backend_for(scheduler, worker_wait) as backend:
         run_maps(cfg, load_genome(genome), seeds, out, backend=backend, train=train, others=others)
     click.echo((out / "maps.md").read_text(), nl=False)

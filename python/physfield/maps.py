@@ -93,13 +93,14 @@ def run_maps(
     seed: int = 0,
     backend: Backend | None = None,
     train: list[int] | None = None,
-    others: dict[str, np.ndarray] | None = None,
+    others: list[ControllerSpec] | None = None,
 ) -> MapsReport:
-    """Every controller (the genome's field first, then ``others``, say a genome evolved
-    without maps) on ``seeds`` held-out maps of ``cfg`` (which must draw random obstacles),
-    without and with failures (the config's, or 2 agents in [20, 60] s). With ``train``
-    (the seeds evolution used) the field also runs on those maps, for the generalization
-    gap. Writes ``maps.csv`` (one row per episode), ``maps.md`` and ``maps_gallery.png``."""
+    """Every controller (the genome's field first, then ``others``, say the field of a
+    genome evolved without maps, with its own policy section as overrides) on ``seeds``
+    held-out maps of ``cfg`` (which must draw random obstacles), without and with failures
+    (the config's, or 2 agents in [20, 60] s). With ``train`` (the seeds evolution used)
+    the field also runs on those maps, for the generalization gap. Writes ``maps.csv``
+    (one row per episode), ``maps.md`` and ``maps_gallery.png``."""
     if cfg.area.random_obstacles is None:
         raise ValueError("the maps experiment needs a config with area.random_obstacles")
     with_failures = cfg
@@ -112,7 +113,7 @@ def run_maps(
         f"{with_failures.agents.failures} of {cfg.agents.count} agents fail": with_failures,
     }
     specs = [ControllerSpec("evolved field", "physfield", genome)]
-    specs += [ControllerSpec(label, "physfield", g) for label, g in (others or {}).items()]
+    specs += others or []
     specs += [ControllerSpec(label, kind, None, extra) for label, kind, extra in MAP_CONTROLLERS]
     test = [int(s) for s in np.random.SeedSequence([seed, 7]).generate_state(seeds, np.uint64)]
     results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}

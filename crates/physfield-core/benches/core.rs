@@ -1,5 +1,6 @@
 //! Criterion benchmarks for the budgets of the simulation-core issue: the field kernel per
-//! agent–generator pair, one physics step, one `paper` episode, and batch throughput.
+//! agent–generator pair, one physics step, one `paper` episode, batch throughput, and a
+//! random map against a 30 s episode.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use physfield_core::{agents::Swarm, evaluate, field, run_episode, Config, Generators, Scenario};
@@ -18,7 +19,7 @@ fn kernel(c: &mut Criterion) {
 fn physics_step(c: &mut Criterion) {
     let cfg = Config::default();
     let scn = Scenario::new(cfg.clone()).unwrap();
-    let starts = scn.start_positions(0).unwrap();
+    let starts = scn.start_positions(0, &[]).unwrap();
     let mut swarm = Swarm::new(&cfg, &starts);
     let commands = vec![[0.3, -0.2]; starts.len()];
     c.bench_function("physics_step_5_agents", |b| b.iter(|| swarm.step(black_box(&commands))));
@@ -76,5 +77,27 @@ fn tiles(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernel, physics_step, episode, batch, tiles);
+/// A random map (1–4 boxes and circles, 1–6 m) drawn with its reachability check, beside
+/// a 30 s episode on such maps: the map's share of an episode.
+fn maps(c: &mut Criterion) {
+    let mut cfg = Config::default();
+    cfg.area.random_obstacles = Some(Default::default());
+    cfg.episode.duration = 30.0;
+    let scn = Scenario::new(cfg).unwrap();
+    let mut group = c.benchmark_group("maps");
+    let mut seed = 0;
+    group.bench_function("draw_with_flood_fill", |b| {
+        b.iter(|| {
+            seed += 1;
+            physfield_core::map::draw_obstacles(&scn.config, black_box(seed)).unwrap()
+        })
+    });
+    group.sample_size(20);
+    group.bench_function("episode_30s_static_field", |b| {
+        b.iter(|| run_episode(&scn, None, black_box(1), false).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, kernel, physics_step, episode, batch, tiles, maps);
 criterion_main!(benches);

@@ -152,7 +152,7 @@ pub fn lanes_of(
 /// (checked every tenth of the margin, at least every 5 cm).
 pub fn line_of_sight(obstacles: &[Obstacle], a: [f64; 2], b: [f64; 2], margin: f64) -> bool {
     let length = libm::hypot(b[0] - a[0], b[1] - a[1]);
-    let step = (margin / 10.0).min(0.05).max(1e-3);
+    let step = (margin / 10.0).clamp(1e-3, 0.05);
     let n = (length / step).ceil() as usize;
     (0..=n).all(|k| {
         let t = if n == 0 { 0.0 } else { k as f64 / n as f64 };

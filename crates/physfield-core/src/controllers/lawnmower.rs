@@ -299,13 +299,12 @@ impl Controller for Lawnmower {
                 }
                 self.next[i] += 1;
             }
-            if self.planner.is_some() && self.next[i] < route.len() {
+            if let (Some(planner), true) = (&self.planner, self.next[i] < route.len()) {
                 let (watched, best, since) = &mut self.stall[i];
                 if *watched != self.next[i] || dist < *best - STALL_GAIN {
                     (*watched, *best, *since) = (self.next[i], dist, view.t);
                 } else if view.t - *since > STALL_SECONDS {
                     *best = f64::INFINITY;
-                    let planner = self.planner.as_ref().expect("planning around obstacles");
                     let target = route[self.next[i]];
                     let path = planner.paths.path(&planner.obstacles, p, target);
                     let route = &mut self.routes[i];
