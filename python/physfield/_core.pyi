@@ -12,6 +12,7 @@ __all__ = [
     "PhysFieldError",
     "Stepper",
     "default_config",
+    "draw_maps",
     "evaluate",
     "field_force",
     "genome_size",
