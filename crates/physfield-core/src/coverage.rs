@@ -178,14 +178,9 @@ impl CoverageGrid {
         &self.last_seen
     }
 
-    /// Indices of the coverable cells whose centre satisfies `keep`.
-    pub fn coverable_cells_where(&self, mut keep: impl FnMut([f64; 2]) -> bool) -> Vec<usize> {
-        let whole = [0..self.cells_x, 0..self.cells_y];
-        self.cells_in(whole, |i, c| self.coverable_area[i] > 0.0 && keep(c))
-    }
-
-    /// `coverable_cells_where` for a `keep` that holds only within `reach` (each axis) of
-    /// `p`: the same cells in the same order, looking at the cells near `p` alone.
+    /// Indices of the coverable cells whose centre satisfies `keep`, for a `keep` that
+    /// holds only within `reach` (each axis) of `p`: x-major, as a scan of the whole grid
+    /// would list them, looking at the cells near `p` alone.
     pub fn coverable_cells_near(
         &self,
         p: [f64; 2],
