@@ -19,7 +19,7 @@ from physfield.episode import atomic_write
 from physfield.simulation import policy_forward
 from physfield.stats import describe
 
-__all__ = ["SHAPES", "run_shapes"]
+__all__ = ["SHAPES", "failure_conditions", "run_failures", "run_shapes"]
 
 # Target new weight as a function of d = mean agent distance / area diagonal, in [0, 0.8].
 SHAPES: dict[str, Callable[[np.ndarray], np.ndarray]] = {
@@ -114,6 +114,20 @@ FAILURE_CONTROLLERS = (
 )
 
 
+def failure_conditions(cfg: Config) -> dict[str, Config]:
+    """``cfg`` without failures, and with them: its own, or 2 agents in [20, 60] s when it
+    has none; keyed by how they read in a report."""
+    with_failures = cfg
+    if cfg.agents.failures == 0:
+        with_failures = cfg.with_overrides(
+            {"agents.failures": 2, "agents.failure_window": [20, 60]}
+        )
+    return {
+        "no failures": with_failures.with_overrides({"agents.failures": 0}),
+        f"{with_failures.agents.failures} of {cfg.agents.count} agents fail": with_failures,
+    }
+
+
 def run_failures(
     cfg: Config,
     genome: np.ndarray,
@@ -128,15 +142,8 @@ def run_failures(
     t50, t90) and ``failures_coverage.png``/``.svg`` (with failures, failure times ticked)."""
     from physfield.compare import ControllerSpec, compare
 
-    with_failures = cfg
-    if cfg.agents.failures == 0:
-        with_failures = cfg.with_overrides(
-            {"agents.failures": 2, "agents.failure_window": [20, 60]}
-        )
-    conditions = {
-        "no failures": with_failures.with_overrides({"agents.failures": 0}),
-        f"{with_failures.agents.failures} of {cfg.agents.count} agents fail": with_failures,
-    }
+    conditions = failure_conditions(cfg)
+    with_failures = list(conditions.values())[1]
     specs = [ControllerSpec("evolved field", "physfield", genome)]
     specs += [
         ControllerSpec(label, kind, None, extra) for label, kind, extra in FAILURE_CONTROLLERS

@@ -19,6 +19,7 @@ from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
+from physfield.experiment import failure_conditions
 from physfield.stats import describe
 
 __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]
@@ -103,15 +104,7 @@ def run_maps(
     (one row per episode), ``maps.md`` and ``maps_gallery.png``."""
     if cfg.area.random_obstacles is None:
         raise ValueError("the maps experiment needs a config with area.random_obstacles")
-    with_failures = cfg
-    if cfg.agents.failures == 0:
-        with_failures = cfg.with_overrides(
-            {"agents.failures": 2, "agents.failure_window": [20, 60]}
-        )
-    conditions = {
-        "no failures": with_failures.with_overrides({"agents.failures": 0}),
-        f"{with_failures.agents.failures} of {cfg.agents.count} agents fail": with_failures,
-    }
+    conditions = failure_conditions(cfg)
     specs = [ControllerSpec("evolved field", "physfield", genome)]
     specs += others or []
     specs += [ControllerSpec(label, kind, None, extra) for label, kind, extra in MAP_CONTROLLERS]
