@@ -80,7 +80,7 @@ def test_the_episode_file_keeps_its_map(tmp_path: Path) -> None:
 def test_the_rl_obstacle_channel_is_each_episodes_map() -> None:
     cfg = maps_config()
     seeds = np.array([11, 12], dtype=np.uint64)
-    stepper = _core.Stepper(cfg.core_json(), "field", seeds)
+    stepper = _core.Stepper(cfg.core(), "field", seeds)
     obs = np.asarray(stepper.field_observation()).reshape(2, 4, 20, 20)
     for i, seed in enumerate(seeds):
         ep = pf.simulate(cfg, None, int(seed))

@@ -1,13 +1,15 @@
 """Type stubs of the Rust extension module (kept by hand; see crates/physfield-py)."""
 
 from collections.abc import Callable
-from typing import Any, final
+from typing import final
 
 import numpy as np
 import numpy.typing as npt
 
 __all__ = [
     "ConfigError",
+    "CoreConfig",
+    "EpisodeRecord",
     "InputError",
     "PhysFieldError",
     "Stepper",
@@ -15,19 +17,68 @@ __all__ = [
     "draw_maps",
     "evaluate",
     "field_force",
-    "genome_size",
     "policy_forward",
     "simulate",
-    "validate_config",
 ]
 
 class PhysFieldError(ValueError): ...
 class ConfigError(PhysFieldError): ...
 class InputError(PhysFieldError): ...
 
-def validate_config(config_json: str) -> None: ...
+@final
+class CoreConfig:
+    """A config parsed and validated once; its scenario is built on first use, then shared."""
+
+    def __new__(cls, config_json: str) -> CoreConfig: ...
+    @property
+    def genome_size(self) -> int: ...
+    @property
+    def generators(self) -> int: ...
+    @property
+    def cells(self) -> tuple[int, int]: ...
+
+@final
+class EpisodeRecord:
+    """One recorded episode, as ``simulate`` returns it."""
+
+    @property
+    def coverage_m2(self) -> float: ...
+    @property
+    def coverage_fraction(self) -> float: ...
+    @property
+    def distance_flown(self) -> float: ...
+    @property
+    def agent_wall(self) -> int: ...
+    @property
+    def agent_obstacle(self) -> int: ...
+    @property
+    def agent_agent(self) -> int: ...
+    @property
+    def reversals(self) -> int: ...
+    @property
+    def pheromones(self) -> int: ...
+    @property
+    def failure_times(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def times(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def coverage_curve(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def trajectory(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def field_times(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def field_weights(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def generators(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def visits(self) -> npt.NDArray[np.uint32]: ...
+    @property
+    def coverable(self) -> npt.NDArray[np.bool_]: ...
+    @property
+    def obstacles(self) -> str: ...
+
 def default_config() -> str: ...
-def genome_size(config_json: str) -> int: ...
 def field_force(
     agents: npt.NDArray[np.float64],
     generators: npt.NDArray[np.float64],
@@ -35,14 +86,14 @@ def field_force(
     k: float = 1.0,
 ) -> npt.NDArray[np.float64]: ...
 def policy_forward(
-    config_json: str, genome: npt.NDArray[np.float64], inputs: npt.NDArray[np.float64]
+    config: CoreConfig, genome: npt.NDArray[np.float64], inputs: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]: ...
 def simulate(
-    config_json: str, genome: npt.NDArray[np.float64] | None, seed: int
-) -> dict[str, Any]: ...
-def draw_maps(config_json: str, seeds: npt.NDArray[np.uint64]) -> list[str]: ...
+    config: CoreConfig, genome: npt.NDArray[np.float64] | None, seed: int
+) -> EpisodeRecord: ...
+def draw_maps(config: CoreConfig, seeds: npt.NDArray[np.uint64]) -> list[str]: ...
 def evaluate(
-    config_json: str,
+    config: CoreConfig,
     genomes: npt.NDArray[np.float64] | None,
     seeds: npt.NDArray[np.uint64],
     threads: int | None = None,
@@ -56,7 +107,7 @@ class Stepper:
 
     def __new__(
         cls,
-        config_json: str,
+        config: CoreConfig,
         steer: str,
         seeds: npt.NDArray[np.uint64],
         patch: int = 7,

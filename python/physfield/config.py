@@ -6,15 +6,17 @@ Rust core, which every ``Config`` is checked against on construction.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import tomllib
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
 
 from physfield import _core
 from physfield.errors import ConfigError
@@ -42,7 +44,9 @@ __all__ = [
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+    # Frozen: a Config is validated once and compiled into the core's ``CoreConfig``, which
+    # every call reuses; a change is a new Config (``with_overrides``).
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class BoxObstacle(_Section):
@@ -70,7 +74,7 @@ class RandomObstaclesConfig(_Section):
     between each and the walls, metres."""
 
     count: tuple[int, int] = (1, 4)
-    kinds: list[Literal["box", "circle"]] = Field(default_factory=lambda: ["box", "circle"])
+    kinds: tuple[Literal["box", "circle"], ...] = ("box", "circle")
     size: tuple[float, float] = (1.0, 6.0)
     clearance: float = 1.0
 
@@ -81,7 +85,7 @@ class AreaConfig(_Section):
 
     width: float = 20.0
     height: float = 20.0
-    obstacles: list[Obstacle] = Field(default_factory=list)
+    obstacles: tuple[Obstacle, ...] = ()
     random_obstacles: RandomObstaclesConfig | None = None
 
 
@@ -106,7 +110,7 @@ class AgentsConfig(_Section):
     max_speed: float = 1.0
     velocity_tau: float = 0.3
     max_accel: float = 3.0
-    start_positions: list[tuple[float, float]] | None = None
+    start_positions: tuple[tuple[float, float], ...] | None = None
     failures: int = 0
     failure_window: tuple[float, float] = (20.0, 60.0)
 
@@ -124,15 +128,15 @@ PolicyInput = Literal[
     "coverable",
 ]
 POLICY_INPUTS: tuple[str, ...] = PolicyInput.__args__  # type: ignore[attr-defined]
-PAPER_INPUTS = ["mean_distance", "previous_weight", "x", "y"]
+PAPER_INPUTS = ("mean_distance", "previous_weight", "x", "y")
 
 
 class PolicyConfig(_Section):
     """The network inputs → hidden… → 1 and how often it reshapes the field."""
 
-    inputs: list[PolicyInput] = Field(default_factory=lambda: list(PAPER_INPUTS))
+    inputs: tuple[PolicyInput, ...] = PAPER_INPUTS  # type: ignore[assignment]
     neighbourhood: float = 3.0
-    hidden: list[int] = Field(default_factory=lambda: [3])
+    hidden: tuple[int, ...] = (3,)
     field_update_interval: float = 2.0
 
 
@@ -306,13 +310,38 @@ class Config(_Section):
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
-    def model_post_init(self, context: Any, /) -> None:
-        self.validate_ranges()
+    # The core's reading of this config, made once on construction (which is when every
+    # range is checked) and passed to every call into the core.
+    _core_config: _core.CoreConfig | None = PrivateAttr(default=None)
 
-    def validate_ranges(self) -> None:
-        """Checks every value against its allowed range (raises ``ConfigError``)."""
+    def model_post_init(self, context: Any, /) -> None:
         _reject_non_finite(self.model_dump(mode="python"), "")
-        _core.validate_config(self.core_json())
+        self._core_config = _core.CoreConfig(self.core_json())
+
+    def core(self) -> _core.CoreConfig:
+        """The config as the Rust core holds it: parsed and validated once, shared by every
+        ``simulate``, ``evaluate``, stepper and Dask task of this config."""
+        if self._core_config is None:  # after unpickling: the handle does not travel
+            self._core_config = _core.CoreConfig(self.core_json())
+        return self._core_config
+
+    def __eq__(self, other: object) -> bool:
+        # The values alone: two readings of one config hold different core handles.
+        return isinstance(other, Config) and self.__dict__ == other.__dict__
+
+    def __hash__(self) -> int:
+        return hash(self.fingerprint())
+
+    def __getstate__(self) -> dict[Any, Any]:
+        state = super().__getstate__()
+        return {**state, "__pydantic_private__": {"_core_config": None}}
+
+    def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False) -> Config:
+        """A copy with top-level sections replaced by ``update``, validated again (a copy
+        that skipped validation could carry a stale core config)."""
+        if not update:
+            return self
+        return Config.model_validate({**dict(self), **update})
 
     def core_json(self) -> str:
         """The config as the Rust core reads it."""
@@ -354,6 +383,11 @@ class Config(_Section):
             return cls.from_dict(data)
         except ConfigError as err:
             raise ConfigError(f"config file {path}: {str(err).removeprefix('config ')}") from None
+
+    def fingerprint(self) -> str:
+        """A short, stable fingerprint of the full config (its TOML, every default filled
+        in): what a checkpoint and a Dask worker check a config by."""
+        return hashlib.sha256(self.to_toml().encode()).hexdigest()[:16]
 
     def to_toml(self) -> str:
         """The full config as TOML text (``from_toml`` reads it back unchanged)."""

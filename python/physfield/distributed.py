@@ -12,7 +12,6 @@ seconds and then reported in one line (``ClusterError``).
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import math
 import queue
@@ -28,7 +27,7 @@ from physfield.backend import Progress, SimulateJob
 from physfield.config import Config
 from physfield.episode import Episode
 from physfield.errors import ClusterError
-from physfield.simulation import _floats, _seeds, genome_size, simulate
+from physfield.simulation import checked_floats, checked_seeds, genome_size, simulate
 
 __all__ = ["DaskBackend", "identity"]
 
@@ -51,25 +50,18 @@ def _client_type() -> Any:
 
 def identity() -> dict[str, str]:
     """What must match between client and workers: the physfield and core versions."""
-    defaults = json.dumps(_core.default_config(), sort_keys=True).encode()
-    return {
-        "physfield": physfield.__version__,
-        "core defaults": hashlib.sha256(defaults).hexdigest()[:16],
-    }
+    return {"physfield": physfield.__version__, "core defaults": Config().fingerprint()}
 
 
 @functools.lru_cache(maxsize=16)
-def _worker_config(config_text: str) -> tuple[str, str, Config]:
-    """The worker's own reading of a config: its core JSON and its fingerprint."""
+def _worker_config(config_text: str) -> tuple[str, Config]:
+    """The worker's own reading of a config, made once per config (and so compiled into
+    the core once): its fingerprint and the config."""
     cfg = Config.from_dict(json.loads(config_text))
-    return cfg.core_json(), _fingerprint(cfg), cfg
+    return cfg.fingerprint(), cfg
 
 
-def _fingerprint(cfg: Config) -> str:
-    return hashlib.sha256((cfg.to_toml() + cfg.core_json()).encode()).hexdigest()[:16]
-
-
-def _checked(expected: dict[str, str], config_text: str, fingerprint: str) -> tuple[str, Config]:
+def _checked(expected: dict[str, str], config_text: str, fingerprint: str) -> Config:
     """Runs on a worker: refuses a physfield or a config reading that differs from the
     client's, in one line that names both."""
     mine = identity()
@@ -78,13 +70,13 @@ def _checked(expected: dict[str, str], config_text: str, fingerprint: str) -> tu
             f"worker has physfield {mine} but the client {expected}: install the same "
             f"physfield on every worker"
         )
-    core_json, own, cfg = _worker_config(config_text)
+    own, cfg = _worker_config(config_text)
     if own != fingerprint:
         raise ClusterError(
             f"worker reads the config as {own} but the client as {fingerprint}: install the "
             f"same physfield on every worker"
         )
-    return core_json, cfg
+    return cfg
 
 
 def _worker_threads() -> int:
@@ -102,10 +94,11 @@ def _evaluate_block(
     seeds: np.ndarray,
 ) -> np.ndarray:
     """One task: a block of rows × seeds of the grid, on all of the worker's threads."""
-    core_json, _ = _checked(expected, config_text, fingerprint)
+    cfg = _checked(expected, config_text, fingerprint)
     # Arrays Dask deserializes may sit at unaligned offsets of a frame: copy where needed.
     block = None if genomes is None else np.require(genomes[rows[0] : rows[1]], None, "CA")
-    return _core.evaluate(core_json, block, np.require(seeds, None, "CA"), _worker_threads(), None)
+    seeds = np.require(seeds, None, "CA")
+    return _core.evaluate(cfg.core(), block, seeds, _worker_threads(), None)
 
 
 def _simulate_jobs(
@@ -116,7 +109,7 @@ def _simulate_jobs(
     seeds: list[int],
 ) -> list[Episode]:
     """One task: recorded episodes of one config and genome on several seeds."""
-    _, cfg = _checked(expected, config_text, fingerprint)
+    cfg = _checked(expected, config_text, fingerprint)
     return [simulate(cfg, genome, seed) for seed in seeds]
 
 
@@ -210,7 +203,7 @@ class DaskBackend:
         return max(1, min(by_time, by_threads))
 
     def _config(self, cfg: Config) -> tuple[str, str]:
-        return json.dumps(cfg.model_dump(mode="json")), _fingerprint(cfg)
+        return json.dumps(cfg.model_dump(mode="json")), cfg.fingerprint()
 
     def evaluate(
         self,
@@ -219,8 +212,8 @@ class DaskBackend:
         seeds: Sequence[int] | np.ndarray,
         progress: Progress | None = None,
     ) -> np.ndarray:
-        seed_array = _seeds("seeds", seeds, 1)
-        genes = None if genomes is None else _floats("genomes", genomes, 2)
+        seed_array = checked_seeds("seeds", seeds, 1)
+        genes = None if genomes is None else checked_floats("genomes", genomes, 2)
         if genes is not None and genes.shape[1] != genome_size(cfg):
             raise physfield.InputError(
                 f"genomes: must have {genome_size(cfg)} columns, got {genes.shape[1]}"

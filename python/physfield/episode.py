@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from pydantic import TypeAdapter
 
+from physfield import _core
 from physfield.config import Config, Obstacle
 
 __all__ = ["Episode", "atomic_write", "parse_obstacles"]
@@ -45,10 +46,10 @@ def atomic_write(path: Path, write: Any) -> None:
         raise
 
 
-_OBSTACLES: TypeAdapter[list[Obstacle]] = TypeAdapter(list[Obstacle])
+_OBSTACLES: TypeAdapter[tuple[Obstacle, ...]] = TypeAdapter(tuple[Obstacle, ...])
 
 
-def parse_obstacles(text: str) -> list[Obstacle]:
+def parse_obstacles(text: str) -> tuple[Obstacle, ...]:
     """An episode's map as the core writes it (JSON), as config obstacles."""
     return _OBSTACLES.validate_json(text)
 
@@ -85,7 +86,7 @@ class Episode:
     failure_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # The episode's map: every obstacle, the config's fixed ones first, then those drawn
     # for this seed (``area.random_obstacles``). ``coverable`` is its grid.
-    obstacles: list[Obstacle] = field(default_factory=list)
+    obstacles: tuple[Obstacle, ...] = ()
 
     def working(self, t: float) -> int:
         """How many agents still work at time ``t``."""
@@ -133,27 +134,38 @@ class Episode:
     @classmethod
     def from_core(
         cls,
-        raw: dict[str, Any],
+        record: _core.EpisodeRecord,
         config: Config,
         genome: np.ndarray | None,
         seed: int,
         wall_seconds: float,
     ) -> Episode:
-        contacts = {k: int(raw[k]) for k in ("agent_wall", "agent_obstacle", "agent_agent")}
-        stats = {k: int(raw[k]) for k in ("reversals", "pheromones")}
+        """The ``Episode`` of the core's record of one ``simulate``."""
+        r = record
         return cls(
             config=config,
             seed=seed,
             genome=genome,
-            coverage_m2=float(raw["coverage_m2"]),
-            coverage_fraction=float(raw["coverage_fraction"]),
-            contacts=contacts,
-            controller_stats=stats,
-            distance_flown=float(raw["distance_flown"]),
+            coverage_m2=r.coverage_m2,
+            coverage_fraction=r.coverage_fraction,
+            contacts={
+                "agent_wall": r.agent_wall,
+                "agent_obstacle": r.agent_obstacle,
+                "agent_agent": r.agent_agent,
+            },
+            controller_stats={"reversals": r.reversals, "pheromones": r.pheromones},
+            distance_flown=r.distance_flown,
             wall_seconds=wall_seconds,
-            failure_times=np.asarray(raw["failure_times"], dtype=np.float64),
-            obstacles=parse_obstacles(raw["obstacles"]),
-            **{name: raw[name] for name in _ARRAYS},
+            failure_times=r.failure_times,
+            obstacles=parse_obstacles(r.obstacles),
+            times=r.times,
+            coverage_curve=r.coverage_curve,
+            trajectory=r.trajectory,
+            field_times=r.field_times,
+            field_weights=r.field_weights,
+            generators=r.generators,
+            visits=r.visits,
+            coverable=r.coverable,
         )
 
     def save(self, path: str | Path) -> Path:

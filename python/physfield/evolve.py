@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import csv
 import fcntl
-import hashlib
 import io
 import json
 import os
@@ -50,7 +49,6 @@ __all__ = [
     "GenerationRecord",
     "Interrupted",
     "RunError",
-    "config_hash",
     "evolve",
     "generation_best",
     "generation_seeds",
@@ -135,11 +133,6 @@ class GenerationRecord:
     std: float
     best_so_far: float
     wall_seconds: float
-
-
-def config_hash(cfg: Config) -> str:
-    """A short, stable fingerprint of the full config."""
-    return hashlib.sha256(cfg.to_toml().encode()).hexdigest()[:16]
 
 
 def generation_seeds(run_seed: int, generation: int, count: int) -> np.ndarray:
@@ -253,7 +246,7 @@ def _write_files(out: Path, cfg: Config, state: dict[str, Any]) -> None:
             genome=best["genome"],
             fitness=best["fitness"],
             generation=best["generation"],
-            config_hash=np.array(config_hash(cfg)),
+            config_hash=np.array(cfg.fingerprint()),
         ),
     )
     scalars, arrays = _checkpoint(state, genomes)
@@ -299,7 +292,7 @@ def _restore(path: Path, cfg: Config) -> dict[str, Any]:
                 f"has format version {scalars.get('version')!r}; "
                 f"this PhysField reads version {CHECKPOINT_VERSION}"
             )
-        if scalars["config_hash"] != config_hash(cfg):
+        if scalars["config_hash"] != cfg.fingerprint():
             raise ValueError("belongs to another config than the run's config.toml")
         d = genome_size(cfg)
         best_genome = np.asarray(data["best_genome"], dtype=np.float64)
@@ -423,7 +416,7 @@ def _evolve_locked(
         _write_files(out, cfg, state)  # heal files a kill left a generation ahead
     else:
         state = {
-            "config_hash": config_hash(cfg),
+            "config_hash": cfg.fingerprint(),
             "generation": 0,
             "optimizer": make_optimizer(cfg),
             "history": [],

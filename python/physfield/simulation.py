@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -18,7 +17,15 @@ from physfield.config import Config, Obstacle
 from physfield.episode import Episode, parse_obstacles
 from physfield.errors import InputError
 
-__all__ = ["draw_maps", "evaluate", "field_force", "genome_size", "policy_forward", "simulate"]
+__all__ = [
+    "core_config",
+    "draw_maps",
+    "evaluate",
+    "field_force",
+    "genome_size",
+    "policy_forward",
+    "simulate",
+]
 
 ArrayLike = npt.ArrayLike
 
@@ -31,14 +38,17 @@ def float64_array(name: str, value: ArrayLike) -> np.ndarray:
         raise InputError(f"{name}: cannot be read as float64 numbers ({err})") from None
 
 
-def _floats(name: str, value: ArrayLike, ndim: int) -> np.ndarray:
+def checked_floats(name: str, value: ArrayLike, ndim: int) -> np.ndarray:
+    """``value`` as a C-contiguous float64 array of ``ndim`` dimensions, or an ``InputError``
+    naming it."""
     array = float64_array(name, value)
     if array.ndim != ndim:
         raise InputError(f"{name}: must be {ndim}-dimensional, got shape {array.shape}")
     return array
 
 
-def _seeds(name: str, value: int | Sequence[int] | np.ndarray, ndim: int) -> np.ndarray:
+def checked_seeds(name: str, value: int | Sequence[int] | np.ndarray, ndim: int) -> np.ndarray:
+    """``value`` as uint64 episode seeds of ``ndim`` dimensions, or an ``InputError`` naming it."""
     array = np.asarray(value)
     if array.dtype == object or not (array.size == 0 or np.issubdtype(array.dtype, np.integer)):
         raise InputError(f"{name}: must be integers, got dtype {array.dtype}")
@@ -49,15 +59,16 @@ def _seeds(name: str, value: int | Sequence[int] | np.ndarray, ndim: int) -> np.
     return np.ascontiguousarray(array, dtype=np.uint64).reshape(array.shape)
 
 
-def _config(cfg: Config) -> str:
+def core_config(cfg: Config) -> _core.CoreConfig:
+    """The core's handle of ``cfg`` (made once per config), or an ``InputError``."""
     if not isinstance(cfg, Config):
         raise InputError(f"cfg: must be a physfield.Config, got {type(cfg).__name__}")
-    return cfg.core_json()
+    return cfg.core()
 
 
 def genome_size(cfg: Config) -> int:
     """Number of genes of the config's network (19 for the default 4 → 3 → 1)."""
-    return _core.genome_size(_config(cfg))
+    return core_config(cfg).genome_size
 
 
 def field_force(
@@ -65,9 +76,9 @@ def field_force(
 ) -> np.ndarray:
     """F(p) = Σ 2·k·w·(p − g)/(|p − g|² + 1)² at each agent: (N, 2), (G, 2), (G,) → (N, 2)."""
     return _core.field_force(
-        _floats("agents", agents, 2),
-        _floats("generators", generators, 2),
-        _floats("weights", weights, 1),
+        checked_floats("agents", agents, 2),
+        checked_floats("generators", generators, 2),
+        checked_floats("weights", weights, 1),
         float(k),
     )
 
@@ -75,26 +86,26 @@ def field_force(
 def policy_forward(cfg: Config, genome: ArrayLike, inputs: ArrayLike) -> np.ndarray:
     """New generator weights in [-100, 100] for input rows (M, 4), for one genome (D,)."""
     return _core.policy_forward(
-        _config(cfg), _floats("genome", genome, 1), _floats("inputs", inputs, 2)
+        core_config(cfg), checked_floats("genome", genome, 1), checked_floats("inputs", inputs, 2)
     )
 
 
 def simulate(cfg: Config, genome: ArrayLike | None = None, seed: int = 0) -> Episode:
     """Runs and records one episode. ``genome=None`` is the static field."""
-    config_json = _config(cfg)
-    genes = None if genome is None else _floats("genome", genome, 1)
-    seed_value = int(_seeds("seed", seed, 0))
+    core = core_config(cfg)
+    genes = None if genome is None else checked_floats("genome", genome, 1)
+    seed_value = int(checked_seeds("seed", seed, 0))
     started = time.perf_counter()
-    raw: dict[str, Any] = _core.simulate(config_json, genes, seed_value)
+    record = _core.simulate(core, genes, seed_value)
     wall = time.perf_counter() - started
-    return Episode.from_core(raw, cfg, genes, seed_value, wall)
+    return Episode.from_core(record, cfg, genes, seed_value, wall)
 
 
-def draw_maps(cfg: Config, seeds: Sequence[int] | np.ndarray) -> list[list[Obstacle]]:
+def draw_maps(cfg: Config, seeds: Sequence[int] | np.ndarray) -> list[tuple[Obstacle, ...]]:
     """The map of each episode seed: its obstacles, the config's fixed ones first, then
     those ``area.random_obstacles`` draws for it; the same maps ``simulate`` and
     ``evaluate`` use, without running the episodes."""
-    maps = _core.draw_maps(_config(cfg), _seeds("seeds", seeds, 1))
+    maps = _core.draw_maps(core_config(cfg), checked_seeds("seeds", seeds, 1))
     return [parse_obstacles(m) for m in maps]
 
 
@@ -115,12 +126,12 @@ def evaluate(
     with the number of episodes finished so far; if it raises, the call stops early and
     raises that.
     """
-    config_json = _config(cfg)
-    genes = None if genomes is None else _floats("genomes", genomes, 2)
+    core = core_config(cfg)
+    genes = None if genomes is None else checked_floats("genomes", genomes, 2)
     if threads is not None and (not isinstance(threads, int) or threads < 1):
         raise InputError(f"threads: must be a positive integer, got {threads!r}")
     if tile is not None and (not isinstance(tile, int) or isinstance(tile, bool)):
         raise InputError(f"tile: must be an integer, got {tile!r}")
     if progress is not None and not callable(progress):
         raise InputError(f"progress: must be callable, got {type(progress).__name__}")
-    return _core.evaluate(config_json, genes, _seeds("seeds", seeds, 1), threads, tile, progress)
+    return _core.evaluate(core, genes, checked_seeds("seeds", seeds, 1), threads, tile, progress)

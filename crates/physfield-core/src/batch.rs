@@ -2,6 +2,7 @@
 //! episodes that share one Rapier world, one rayon task per tile, results in input order.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use rayon::prelude::*;
 
@@ -30,7 +31,7 @@ pub fn auto_tile(jobs: usize) -> usize {
 /// arena never touches another's, so the output is the same whatever the number of threads
 /// or the tile size (`tile`: episodes per world, 1 to 32; `None` chooses).
 pub fn evaluate(
-    scn: &Scenario,
+    scn: &Arc<Scenario>,
     policies: &[Option<Policy>],
     seeds: &[u64],
     tile: Option<usize>,
@@ -50,7 +51,7 @@ pub struct Progress {
 /// Once `progress.cancel` is set, tiles not yet started are skipped and their entries are
 /// NaN: the caller is about to discard the result.
 pub fn evaluate_watched(
-    scn: &Scenario,
+    scn: &Arc<Scenario>,
     policies: &[Option<Policy>],
     seeds: &[u64],
     tile: Option<usize>,

@@ -455,13 +455,10 @@ fn positive_up_to(field: &str, value: f64, hi: f64) -> Result<()> {
 }
 
 impl Config {
-    /// Parses JSON (as the Python layer sends it), naming the key path of any error.
+    /// Parses JSON (as the Python layer sends it) and validates it, naming the key path of
+    /// any error.
     pub fn from_json(text: &str) -> Result<Self> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let cfg: Config = serde_path_to_error::deserialize(de)
-            .map_err(|e| Error::config(e.path().to_string(), e.inner().to_string()))?;
-        cfg.validate()?;
-        Ok(cfg)
+        ValidConfig::from_json(text).map(ValidConfig::into_inner)
     }
 
     pub fn to_json(&self) -> String {
@@ -710,6 +707,37 @@ impl Config {
     /// Length of the genome of this config's network (19 for the default 4 → 3 → 1).
     pub fn genome_size(&self) -> usize {
         genome_size(self.policy.inputs.len(), &self.policy.hidden)
+    }
+}
+
+/// A config that has passed [`Config::validate`]: what a `Scenario` is built from, so
+/// nothing built from it checks the ranges again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidConfig(Config);
+
+impl ValidConfig {
+    pub fn new(config: Config) -> Result<Self> {
+        config.validate()?;
+        Ok(Self(config))
+    }
+
+    /// Parses JSON and validates it, naming the key path of any error.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let cfg: Config = serde_path_to_error::deserialize(de)
+            .map_err(|e| Error::config(e.path().to_string(), e.inner().to_string()))?;
+        Self::new(cfg)
+    }
+
+    pub fn into_inner(self) -> Config {
+        self.0
+    }
+}
+
+impl std::ops::Deref for ValidConfig {
+    type Target = Config;
+    fn deref(&self) -> &Config {
+        &self.0
     }
 }
 

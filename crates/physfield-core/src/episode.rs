@@ -53,10 +53,10 @@ pub struct EpisodeResult {
 }
 
 /// One episode in progress in a shared world: everything but the bodies, which live in the
-/// tile's `World` under `arena`. Kept together so the step reads like the model.
-/// (`stepping` drives runs one decision at a time through the same two calls.)
+/// tile's `World` under `arena`. Kept together so the step reads like the model. The
+/// lifetime is the policy's borrow; runs an outside caller steers have none (`'static`).
 pub(crate) struct Run<'a> {
-    scn: &'a Scenario,
+    scn: Arc<Scenario>,
     pub(crate) map: Arc<Map>,
     pub(crate) arena: usize,
     pub(crate) controller: Box<dyn Controller + 'a>,
@@ -95,7 +95,7 @@ impl<'a> Run<'a> {
     /// Sets the episode up in its own arena of `world`, at t = 0, with the config's
     /// controller.
     fn start(
-        scn: &'a Scenario,
+        scn: &Arc<Scenario>,
         policy: Option<&'a Policy>,
         seed: u64,
         record: bool,
@@ -109,7 +109,7 @@ impl<'a> Run<'a> {
 
     /// `start` for an episode an outside caller steers.
     pub(crate) fn start_steered(
-        scn: &'a Scenario,
+        scn: &Arc<Scenario>,
         steered: Steered,
         seed: u64,
         world: &mut World,
@@ -121,7 +121,7 @@ impl<'a> Run<'a> {
     }
 
     fn start_with(
-        scn: &'a Scenario,
+        scn: &Arc<Scenario>,
         map: Arc<Map>,
         controller: Box<dyn Controller + 'a>,
         seed: u64,
@@ -132,7 +132,7 @@ impl<'a> Run<'a> {
         let starts = starts.to_vec();
         let n = starts.len();
         let mut run = Run {
-            scn,
+            scn: Arc::clone(scn),
             arena: world.add_arena(&scn.config, &map.obstacles, &starts),
             controller,
             grid: map.grid.clone(),
@@ -183,7 +183,7 @@ impl<'a> Run<'a> {
 
     /// Before physics step `step`: the controller's housekeeping, commands every control
     /// interval, and the bodies' velocity tracking.
-    pub(crate) fn before_physics(&mut self, step: usize, world: &mut World) {
+    fn before_physics(&mut self, step: usize, world: &mut World) {
         let t = step as f64 * self.scn.config.episode.physics_dt;
         let Run { controller, positions, working, grid, commands, noise, recording, map, .. } =
             self;
@@ -201,7 +201,7 @@ impl<'a> Run<'a> {
 
     /// After physics step `step`: the working agents sense and fly, failures fall due, and
     /// every control interval (and at the end) a sample is recorded.
-    pub(crate) fn after_physics(&mut self, step: usize, world: &mut World) {
+    fn after_physics(&mut self, step: usize, world: &mut World) {
         let done = step + 1;
         let t = done as f64 * self.scn.config.episode.physics_dt;
         world.positions(self.arena, &mut self.positions);
@@ -242,7 +242,7 @@ impl<'a> Run<'a> {
 /// static field: the random initial weights stay. With `record = false` nothing is
 /// allocated after setup.
 pub fn run_episode(
-    scn: &Scenario,
+    scn: &Arc<Scenario>,
     policy: Option<&Policy>,
     seed: u64,
     record: bool,
@@ -255,36 +255,45 @@ pub fn run_episode(
 /// same policy and seed, since the arenas share coordinates but never touch. An episode
 /// that cannot start (say its team does not fit) gives its error; the others run.
 pub fn run_tile(
-    scn: &Scenario,
+    scn: &Arc<Scenario>,
     jobs: &[(Option<&Policy>, u64)],
     record: bool,
 ) -> Vec<Result<EpisodeResult>> {
     let mut world = World::new(&scn.config);
-    let mut runs = Vec::with_capacity(jobs.len());
+    let (mut runs, mut started) = (Vec::with_capacity(jobs.len()), Vec::new());
     let mut failed = Vec::new();
     for (i, &(policy, seed)) in jobs.iter().enumerate() {
         match Run::start(scn, policy, seed, record, &mut world) {
-            Ok(run) => runs.push((i, run)),
+            Ok(run) => {
+                runs.push(run);
+                started.push(i);
+            }
             Err(e) => failed.push((i, e)),
         }
     }
-    for step in 0..scn.steps {
-        for (_, run) in runs.iter_mut() {
-            run.before_physics(step, &mut world);
-        }
-        world.step();
-        for (_, run) in runs.iter_mut() {
-            run.after_physics(step, &mut world);
-        }
-    }
+    step_tile(&mut runs, &mut world, 0..scn.steps);
     let mut results: Vec<Option<Result<EpisodeResult>>> = (0..jobs.len()).map(|_| None).collect();
-    for (i, run) in runs {
+    for (run, i) in runs.into_iter().zip(started) {
         results[i] = Some(Ok(run.finish(&world)));
     }
     for (i, e) in failed {
         results[i] = Some(Err(e));
     }
     results.into_iter().map(|r| r.expect("every job has a result")).collect()
+}
+
+/// Physics steps `steps` of every run of one tile: the one step loop, for whole episodes
+/// (`run_tile`) and for episodes stepped a decision at a time (`stepping`).
+pub(crate) fn step_tile(runs: &mut [Run<'_>], world: &mut World, steps: std::ops::Range<usize>) {
+    for step in steps {
+        for run in runs.iter_mut() {
+            run.before_physics(step, world);
+        }
+        world.step();
+        for run in runs.iter_mut() {
+            run.after_physics(step, world);
+        }
+    }
 }
 
 #[cfg(test)]

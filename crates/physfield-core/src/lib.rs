@@ -31,7 +31,7 @@ mod streams;
 
 pub use agents::Contacts;
 pub use batch::{evaluate, evaluate_watched, policies, Progress};
-pub use config::{Config, ControllerKind, Obstacle};
+pub use config::{Config, ControllerKind, Obstacle, ValidConfig};
 pub use episode::{run_episode, EpisodeResult, Recording, Scenario};
 pub use error::{Error, Result};
 pub use field::Generators;

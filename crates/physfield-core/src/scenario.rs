@@ -7,7 +7,7 @@ use rand::Rng;
 
 use std::sync::Arc;
 
-use crate::config::{Config, Obstacle};
+use crate::config::{Config, Obstacle, ValidConfig};
 use crate::error::{Error, Result};
 use crate::field::Generators;
 use crate::map::{draw_obstacles, Map};
@@ -24,7 +24,7 @@ pub(crate) fn whole_steps(seconds: f64, dt: f64) -> usize {
 }
 
 /// A validated config with everything that does not change between episodes precomputed.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Scenario {
     pub config: Config,
     pub(crate) generators: Generators,
@@ -40,12 +40,18 @@ pub struct Scenario {
 pub type FailureTimes = Vec<Option<f64>>;
 
 impl Scenario {
-    pub fn new(config: Config) -> Result<Self> {
-        config.validate()?;
+    /// Validates `config` and builds what its episodes share, once: runs hold it by `Arc`.
+    pub fn new(config: Config) -> Result<Arc<Self>> {
+        Ok(Self::from_valid(ValidConfig::new(config)?))
+    }
+
+    /// [`Scenario::new`] of a config already validated.
+    pub fn from_valid(config: ValidConfig) -> Arc<Self> {
+        let config = config.into_inner();
         let dt = config.episode.physics_dt;
         let generators = Generators::layout(&config);
         let fixed_map = Arc::new(Map::new(&config, &generators, config.area.obstacles.clone()));
-        Ok(Self {
+        Arc::new(Self {
             generators,
             steps: whole_steps(config.episode.duration, dt),
             steps_per_control: whole_steps(config.episode.control_interval, dt),
@@ -74,6 +80,11 @@ impl Scenario {
     pub fn generator_positions(&self) -> Vec<[f64; 2]> {
         let g = &self.generators;
         (0..g.interior).map(|i| [g.xs[i], g.ys[i]]).collect()
+    }
+
+    /// Interior generators: the weights one field decision sets.
+    pub fn interior_generators(&self) -> usize {
+        self.generators.interior
     }
 
     /// Physics steps in one episode.
@@ -144,7 +155,7 @@ impl Scenario {
 #[cfg(test)]
 impl Scenario {
     /// The default config's scenario with episodes of `duration` seconds (unit tests).
-    pub(crate) fn lasting(duration: f64) -> Self {
+    pub(crate) fn lasting(duration: f64) -> Arc<Self> {
         let mut cfg = Config::default();
         cfg.episode.duration = duration;
         Self::new(cfg).unwrap()

@@ -5,12 +5,14 @@
 //! (`Agents`). Fed the decisions a genome makes, a `Field` episode gives the same bits as
 //! `run_episode` with that genome: both run the same `Run` through the same calls.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use crate::agents::{World, MAX_ARENAS};
 use crate::config::WEIGHT_LIMIT;
 use crate::controllers::{Steered, Steering};
-use crate::episode::{Run, Scenario};
+use crate::episode::{step_tile, Run, Scenario};
 use crate::error::{Error, Result};
 use crate::policy::Policy;
 
@@ -43,25 +45,16 @@ struct Scratch {
 /// obstacles.
 pub const FIELD_CHANNELS: usize = 4;
 
-struct Tile<'a> {
+/// Steered runs in one Rapier world. They borrow nothing: each holds the scenario by `Arc`.
+struct Tile {
     world: World,
-    runs: Vec<Run<'a>>,
+    runs: Vec<Run<'static>>,
 }
-
-type Tiles<'a> = Vec<Tile<'a>>;
-
-self_cell::self_cell!(
-    /// The scenario and the tiles whose runs borrow it, kept together.
-    struct Cell {
-        owner: Scenario,
-        #[covariant]
-        dependent: Tiles,
-    }
-);
 
 /// N steered episodes of one scenario, all at the same step.
 pub struct Episodes {
-    cell: Option<Cell>,
+    scn: Arc<Scenario>,
+    tiles: Vec<Tile>,
     steered: Steered,
     view: AgentView,
     tile: usize,
@@ -71,12 +64,12 @@ pub struct Episodes {
     nearest_generator: Vec<usize>,
 }
 
-fn tiles_of<'a>(
-    scn: &'a Scenario,
+fn tiles_of(
+    scn: &Arc<Scenario>,
     steered: Steered,
     seeds: &[u64],
     tile: usize,
-) -> Result<Tiles<'a>> {
+) -> Result<Vec<Tile>> {
     seeds
         .chunks(tile)
         .map(|chunk| {
@@ -110,7 +103,7 @@ impl Episodes {
     /// `seeds.len()` episodes at t = 0, `tile` per Rapier world (`None`: as `batch` chooses,
     /// for the current rayon pool).
     pub fn new(
-        scn: Scenario,
+        scn: Arc<Scenario>,
         steered: Steered,
         view: AgentView,
         seeds: &[u64],
@@ -122,31 +115,23 @@ impl Episodes {
         let tile =
             tile.unwrap_or_else(|| crate::batch::auto_tile(seeds.len())).clamp(1, MAX_ARENAS);
         let nearest_generator = nearest_generators(&scn);
-        let mut episodes =
-            Self { cell: None, steered, view, tile, len: seeds.len(), step: 0, nearest_generator };
-        episodes.cell = Some(Cell::try_new(scn, |scn| tiles_of(scn, steered, seeds, tile))?);
-        Ok(episodes)
-    }
-
-    fn cell(&self) -> &Cell {
-        self.cell.as_ref().expect("episodes always hold their tiles between calls")
+        let tiles = tiles_of(&scn, steered, seeds, tile)?;
+        Ok(Self { scn, tiles, steered, view, tile, len: seeds.len(), step: 0, nearest_generator })
     }
 
     /// Starts every episode again at t = 0 with new seeds (as many as before or not).
     pub fn reset(&mut self, seeds: &[u64]) -> Result<()> {
-        let scn = self.cell.take().expect("tiles between calls").into_owner();
-        let (steered, tile) = (self.steered, self.tile);
         // Random start placement can fail for a new seed where it worked for the old ones:
         // then no episode is left (len 0) and the error is returned.
-        match Cell::try_new(scn.clone(), |scn| tiles_of(scn, steered, seeds, tile)) {
-            Ok(cell) => {
-                self.cell = Some(cell);
+        match tiles_of(&self.scn, self.steered, seeds, self.tile) {
+            Ok(tiles) => {
+                self.tiles = tiles;
                 self.len = seeds.len();
                 self.step = 0;
                 Ok(())
             }
             Err(e) => {
-                self.cell = Some(Cell::new(scn, |_| Vec::new()));
+                self.tiles.clear();
                 self.len = 0;
                 Err(e)
             }
@@ -154,7 +139,7 @@ impl Episodes {
     }
 
     pub fn scenario(&self) -> &Scenario {
-        self.cell().borrow_owner()
+        &self.scn
     }
 
     pub fn len(&self) -> usize {
@@ -194,8 +179,8 @@ impl Episodes {
         }
     }
 
-    fn runs(&self) -> impl Iterator<Item = &Run<'_>> {
-        self.cell().borrow_dependent().iter().flat_map(|t| t.runs.iter())
+    fn runs(&self) -> impl Iterator<Item = &Run<'static>> {
+        self.tiles.iter().flat_map(|t| t.runs.iter())
     }
 
     /// Runs every episode to its next decision point (or its end), in parallel over tiles,
@@ -208,30 +193,19 @@ impl Episodes {
         let end = (start + self.steps_per_decision()).min(self.scenario().steps);
         let tile = self.tile;
         let mut gains = vec![0.0; self.len];
-        let cell = self.cell.as_mut().expect("tiles between calls");
-        cell.with_dependent_mut(|_, tiles| {
-            tiles.par_iter_mut().zip(gains.par_chunks_mut(tile)).enumerate().for_each(
-                |(t, (tile_runs, gains))| {
-                    let Tile { world, runs } = tile_runs;
-                    let before: Vec<f64> = runs.iter().map(|r| r.grid.covered_m2()).collect();
-                    for (i, run) in runs.iter_mut().enumerate() {
-                        steer(t * tile + i, run);
-                    }
-                    for step in start..end {
-                        for run in runs.iter_mut() {
-                            run.before_physics(step, world);
-                        }
-                        world.step();
-                        for run in runs.iter_mut() {
-                            run.after_physics(step, world);
-                        }
-                    }
-                    for ((g, run), b) in gains.iter_mut().zip(runs.iter()).zip(before) {
-                        *g = run.grid.covered_m2() - b;
-                    }
-                },
-            );
-        });
+        self.tiles.par_iter_mut().zip(gains.par_chunks_mut(tile)).enumerate().for_each(
+            |(t, (tile_runs, gains))| {
+                let Tile { world, runs } = tile_runs;
+                let before: Vec<f64> = runs.iter().map(|r| r.grid.covered_m2()).collect();
+                for (i, run) in runs.iter_mut().enumerate() {
+                    steer(t * tile + i, run);
+                }
+                step_tile(runs, world, start..end);
+                for ((g, run), b) in gains.iter_mut().zip(runs.iter()).zip(before) {
+                    *g = run.grid.covered_m2() - b;
+                }
+            },
+        );
         self.step = end;
         Ok(gains)
     }
@@ -275,12 +249,9 @@ impl Episodes {
         let (g, step) = (self.generators(), self.step);
         let mut out = vec![0.0; self.len * g];
         let mut chunks = out.chunks_mut(g);
-        let cell = self.cell.as_mut().expect("tiles between calls");
-        cell.with_dependent_mut(|_, tiles| {
-            for run in tiles.iter_mut().flat_map(|t| t.runs.iter_mut()) {
-                run.decide(policy, step, chunks.next().expect("one row per episode"));
-            }
-        });
+        for run in self.tiles.iter_mut().flat_map(|t| t.runs.iter_mut()) {
+            run.decide(policy, step, chunks.next().expect("one row per episode"));
+        }
         Ok(out)
     }
 
@@ -362,8 +333,7 @@ impl Episodes {
     pub fn agent_observation(&self) -> Vec<f32> {
         let mut out = vec![0.0f32; self.len * self.agents() * self.view.size()];
         let per_tile = self.tile * self.agents() * self.view.size();
-        let tiles = self.cell().borrow_dependent();
-        out.par_chunks_mut(per_tile).zip(tiles.par_iter()).for_each(|(out, tile)| {
+        out.par_chunks_mut(per_tile).zip(self.tiles.par_iter()).for_each(|(out, tile)| {
             let per_run = self.agents() * self.view.size();
             let mut scratch = Scratch::default();
             for (o, run) in out.chunks_mut(per_run).zip(&tile.runs) {

@@ -6,6 +6,7 @@ use physfield_core::map::Map;
 use physfield_core::{run_episode, Config, ControllerKind, Generators, Scenario};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
 
 /// A view of agents at `positions`, all working, at physics step `step` (60 per second).
 fn with_view<R>(positions: &[[f64; 2]], step: usize, f: impl FnOnce(&View) -> R) -> R {
@@ -17,14 +18,14 @@ fn with_view<R>(positions: &[[f64; 2]], step: usize, f: impl FnOnce(&View) -> R)
     f(&View { step, t, positions, working: &working, coverage: &grid, map: &map })
 }
 
-fn scenario(kind: ControllerKind, edit: impl FnOnce(&mut Config)) -> Scenario {
+fn scenario(kind: ControllerKind, edit: impl FnOnce(&mut Config)) -> Arc<Scenario> {
     let mut cfg = Config::default();
     cfg.controller.kind = kind;
     edit(&mut cfg);
     Scenario::new(cfg).unwrap()
 }
 
-fn final_positions(scn: &Scenario, seed: u64) -> Vec<[f64; 2]> {
+fn final_positions(scn: &Arc<Scenario>, seed: u64) -> Vec<[f64; 2]> {
     let rec = run_episode(scn, None, seed, true).unwrap().recording.unwrap();
     let n = scn.config.agents.count;
     rec.trajectory[rec.trajectory.len() - 2 * n..].chunks(2).map(|c| [c[0], c[1]]).collect()
@@ -112,7 +113,7 @@ fn repulsive_agents_end_more_spread_out_than_random_walkers() {
     let repulsive = scenario(ControllerKind::Repulsive, edit);
     let random = scenario(ControllerKind::RandomWalk, edit);
     let seeds = 0..6;
-    let spread = |scn: &Scenario| -> f64 {
+    let spread = |scn: &Arc<Scenario>| -> f64 {
         seeds.clone().map(|s| mean_nearest_neighbour(&final_positions(scn, s))).sum::<f64>() / 6.0
     };
     let (r, w) = (spread(&repulsive), spread(&random));
@@ -139,7 +140,7 @@ fn pherphys_ignores_a_pheromone_just_beyond_its_sense_range() {
         })
     };
     let agent = [[10.0, 10.0]];
-    let command = |scn: &Scenario, pheromone: Option<[f64; 2]>| {
+    let command = |scn: &Arc<Scenario>, pheromone: Option<[f64; 2]>| {
         let mut ph = Pherphys::new(scn);
         if let Some(at) = pheromone {
             with_view(&[at], 0, |v| ph.before_step(v)); // dropped by an agent standing there

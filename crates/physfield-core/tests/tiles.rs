@@ -3,8 +3,9 @@
 
 use physfield_core::episode::run_tile;
 use physfield_core::{evaluate, policies, run_episode, Config, ControllerKind, Obstacle, Scenario};
+use std::sync::Arc;
 
-fn scenario(kind: ControllerKind) -> Scenario {
+fn scenario(kind: ControllerKind) -> Arc<Scenario> {
     let mut cfg = Config::default();
     cfg.controller.kind = kind;
     cfg.episode.duration = 12.0;

@@ -33,7 +33,7 @@ def stepper(
         if not isinstance(value, int) or value < 0:
             raise InputError(f"{name}: must be a non-negative integer, got {value!r}")
     seeds = np.arange(count, dtype=np.uint64)
-    return cfg, _core.Stepper(cfg.core_json(), steer, seeds, patch, neighbours, tile, threads)
+    return cfg, _core.Stepper(cfg.core(), steer, seeds, patch, neighbours, tile, threads)
 
 
 def episode_seeds(
@@ -62,7 +62,7 @@ def floats(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     return array
 
 
-def episode_obstacles(stepper: _core.Stepper, i: int) -> list[Obstacle]:
+def episode_obstacles(stepper: _core.Stepper, i: int) -> tuple[Obstacle, ...]:
     """Episode ``i``'s map: its obstacles, fixed ones first."""
     from physfield.episode import parse_obstacles
 

@@ -4,16 +4,19 @@
 //! instead: straight flights whose lengths follow p(l) ∝ l^−μ, each in a fresh uniformly
 //! random direction. No sensing of coverage or of other agents.
 
+use std::sync::Arc;
+
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use super::{reflect_off_walls, turn_margin, Controller, View};
-use crate::config::{Config, CorrelatedWalkConfig};
+use crate::config::CorrelatedWalkConfig;
+use crate::scenario::Scenario;
 use crate::streams::{stream, STREAM_CONTROLLER};
 
-pub struct CorrelatedWalk<'a> {
-    cfg: &'a Config,
-    params: &'a CorrelatedWalkConfig,
+pub struct CorrelatedWalk {
+    scn: Arc<Scenario>,
+    params: CorrelatedWalkConfig,
     /// Unit heading of each agent.
     headings: Vec<[f64; 2]>,
     /// Lévy walk: metres left in each agent's current flight.
@@ -34,23 +37,24 @@ fn uniform_heading(rng: &mut ChaCha8Rng) -> [f64; 2] {
     [libm::cos(a), libm::sin(a)]
 }
 
-impl<'a> CorrelatedWalk<'a> {
+impl CorrelatedWalk {
     /// Uniformly random initial headings (and first Lévy flights) from the seed's
     /// controller stream.
-    pub fn new(cfg: &'a Config, seed: u64) -> Self {
-        let params = &cfg.controller.correlated_walk;
+    pub fn new(scn: &Arc<Scenario>, seed: u64) -> Self {
+        let cfg = &scn.config;
+        let params = cfg.controller.correlated_walk.clone();
         let mut rng = stream(seed, STREAM_CONTROLLER);
         let n = cfg.agents.count;
         let headings: Vec<[f64; 2]> = (0..n).map(|_| uniform_heading(&mut rng)).collect();
         let mut walk = Self {
-            cfg,
+            scn: Arc::clone(scn),
             params,
             headings,
             flight_left: vec![0.0; n],
             rng,
             margin: turn_margin(cfg),
         };
-        if params.levy {
+        if walk.params.levy {
             for i in 0..n {
                 walk.flight_left[i] = walk.flight_length();
             }
@@ -72,11 +76,11 @@ impl<'a> CorrelatedWalk<'a> {
     }
 }
 
-impl Controller for CorrelatedWalk<'_> {
+impl Controller for CorrelatedWalk {
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
         let positions = view.positions;
-        let speed = self.cfg.agents.max_speed;
-        let step = speed * self.cfg.episode.control_interval;
+        let speed = self.scn.config.agents.max_speed;
+        let step = speed * self.scn.config.episode.control_interval;
         for (i, &p) in positions.iter().enumerate() {
             if self.params.levy {
                 self.flight_left[i] -= step;
@@ -87,8 +91,13 @@ impl Controller for CorrelatedWalk<'_> {
             } else {
                 self.turn(i);
             }
-            self.headings[i] =
-                reflect_off_walls(self.cfg, &view.map.obstacles, p, self.headings[i], self.margin);
+            self.headings[i] = reflect_off_walls(
+                &self.scn.config,
+                &view.map.obstacles,
+                p,
+                self.headings[i],
+                self.margin,
+            );
             let [hx, hy] = self.headings[i];
             commands[i] = [speed * hx, speed * hy];
         }

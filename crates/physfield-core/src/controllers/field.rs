@@ -3,6 +3,8 @@
 //! The hand-set `coverage-field` is the same controller with a fixed rule in place of the
 //! network: covered generators get `covered_weight`, uncovered ones `uncovered_weight`.
 
+use std::sync::Arc;
+
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -26,7 +28,7 @@ enum Rule<'a> {
 }
 
 pub struct FieldController<'a> {
-    scn: &'a Scenario,
+    scn: Arc<Scenario>,
     rule: Rule<'a>,
     generators: Generators,
     /// All generators' inputs, input-major, for one batched network pass.
@@ -45,13 +47,13 @@ fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 impl<'a> FieldController<'a> {
     /// Interior weights drawn uniformly in [−100, 100] from the seed's weight stream.
-    pub fn new(scn: &'a Scenario, policy: Option<&'a Policy>, seed: u64) -> Self {
+    pub fn new(scn: &Arc<Scenario>, policy: Option<&'a Policy>, seed: u64) -> Self {
         let rule = policy.map_or(Rule::Static, Rule::Network);
         Self::with_rule(scn, rule, seed)
     }
 
     /// The hand-set coverage field (controller kind `coverage-field`).
-    pub fn coverage_field(scn: &'a Scenario, seed: u64) -> Self {
+    pub fn coverage_field(scn: &Arc<Scenario>, seed: u64) -> Self {
         let c = &scn.config.controller.coverage_field;
         let rule = Rule::Coverage { covered: c.covered_weight, uncovered: c.uncovered_weight };
         Self::with_rule(scn, rule, seed)
@@ -59,12 +61,12 @@ impl<'a> FieldController<'a> {
 
     /// The field with its weights set from outside at every update (`Steering::Weights`);
     /// an update with no decision leaves the weights as they are.
-    pub fn steered(scn: &'a Scenario, seed: u64) -> Self {
+    pub fn steered(scn: &Arc<Scenario>, seed: u64) -> Self {
         let next = vec![0.0; scn.generators.interior];
         Self::with_rule(scn, Rule::Steered { next, pending: false }, seed)
     }
 
-    fn with_rule(scn: &'a Scenario, rule: Rule<'a>, seed: u64) -> Self {
+    fn with_rule(scn: &Arc<Scenario>, rule: Rule<'a>, seed: u64) -> Self {
         let mut generators = scn.generators.clone();
         let mut rng = stream(seed, STREAM_WEIGHTS);
         for w in generators.interior_weights_mut() {
@@ -72,7 +74,7 @@ impl<'a> FieldController<'a> {
         }
         let batch = vec![0.0; scn.config.policy.inputs.len() * generators.interior];
         let diagonal = libm::hypot(scn.config.area.width, scn.config.area.height);
-        Self { scn, rule, generators, batch, work: Vec::new(), diagonal }
+        Self { scn: Arc::clone(scn), rule, generators, batch, work: Vec::new(), diagonal }
     }
 
     /// Covered fraction of generator `i`'s own square (1 when it holds no coverable cell).
@@ -240,7 +242,7 @@ mod tests {
     use crate::config::{Config, PolicyInput::*};
 
     /// One agent at (3.5, 4.5) on the default area, every new input asked for.
-    fn setup() -> (Scenario, [[f64; 2]; 1]) {
+    fn setup() -> (Arc<Scenario>, [[f64; 2]; 1]) {
         let mut cfg = Config::default();
         cfg.agents.count = 1;
         cfg.policy.inputs = vec![Covered, TimeSinceVisit, NearestDistance, UncoveredNearby];

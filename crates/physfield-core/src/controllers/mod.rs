@@ -12,6 +12,8 @@ mod random_walk;
 mod repulsive;
 mod stico;
 
+use std::sync::Arc;
+
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::Obstacle;
@@ -109,7 +111,7 @@ pub trait Controller: Send + Sync {
 /// The controller the config asks for, on the episode's `map`. `policy` only matters for
 /// `physfield`.
 pub fn build<'a>(
-    scn: &'a Scenario,
+    scn: &Arc<Scenario>,
     policy: Option<&'a Policy>,
     seed: u64,
     starts: &[[f64; 2]],
@@ -123,19 +125,19 @@ pub fn build<'a>(
         ControllerKind::Pherphys => Box::new(Pherphys::new(scn)),
         ControllerKind::Stico => Box::new(Stico::new(scn, seed)),
         ControllerKind::Lawnmower => Box::new(Lawnmower::new(&scn.config, starts, map)),
-        ControllerKind::CorrelatedWalk => Box::new(CorrelatedWalk::new(&scn.config, seed)),
+        ControllerKind::CorrelatedWalk => Box::new(CorrelatedWalk::new(scn, seed)),
         ControllerKind::CoverageField => Box::new(FieldController::coverage_field(scn, seed)),
     }
 }
 
 /// The controller of an episode an outside caller steps: the field controller with its
 /// weights set from outside, or agents commanded directly.
-pub fn build_steered<'a>(
-    scn: &'a Scenario,
+pub fn build_steered(
+    scn: &Arc<Scenario>,
     steered: Steered,
     seed: u64,
     agents: usize,
-) -> Box<dyn Controller + 'a> {
+) -> Box<dyn Controller> {
     match steered {
         Steered::Field => Box::new(FieldController::steered(scn, seed)),
         Steered::Agents => Box::new(Commanded::new(&scn.config, agents)),

@@ -5,18 +5,20 @@
 //! also repel each other (Coulomb) and carry the same zero-mean noise. With a finite
 //! `sense_range` an agent feels only the pheromones within that distance of it.
 
+use std::sync::Arc;
+
 use rand_chacha::ChaCha8Rng;
 
 use super::{
     add, clip, coulomb, renew_marks, scale, uniform_noise, Controller, ControllerStats, View,
 };
-use crate::config::{Config, PherphysConfig};
+use crate::config::PherphysConfig;
 use crate::field;
 use crate::scenario::{whole_steps, Scenario};
 
-pub struct Pherphys<'a> {
-    cfg: &'a Config,
-    params: &'a PherphysConfig,
+pub struct Pherphys {
+    scn: Arc<Scenario>,
+    params: PherphysConfig,
     steps_per_drop: usize,
     /// (x, y, time dropped) of every live pheromone, oldest first.
     marks: Vec<(f64, f64, f64)>,
@@ -34,14 +36,14 @@ fn decayed(params: &PherphysConfig, dropped: f64, t: f64) -> f64 {
     params.initial_weight * libm::pow(0.5, (t - dropped) / params.half_life)
 }
 
-impl<'a> Pherphys<'a> {
-    pub fn new(scn: &'a Scenario) -> Self {
+impl Pherphys {
+    pub fn new(scn: &Arc<Scenario>) -> Self {
         let cfg = &scn.config;
         let g = &scn.generators;
         let border = g.len() - g.interior;
         Self {
-            cfg,
-            params: &cfg.controller.pherphys,
+            scn: Arc::clone(scn),
+            params: cfg.controller.pherphys.clone(),
             steps_per_drop: whole_steps(
                 cfg.controller.pherphys.drop_interval,
                 cfg.episode.physics_dt,
@@ -57,7 +59,7 @@ impl<'a> Pherphys<'a> {
 
     /// Weight at time `t` of a pheromone dropped at `dropped`.
     pub fn weight(&self, dropped: f64, t: f64) -> f64 {
-        decayed(self.params, dropped, t)
+        decayed(&self.params, dropped, t)
     }
 
     /// Fills `sensed`: the border ring as it is, each pheromone's weight if it lies within
@@ -78,13 +80,13 @@ impl<'a> Pherphys<'a> {
     }
 }
 
-impl Controller for Pherphys<'_> {
+impl Controller for Pherphys {
     fn before_step(&mut self, view: &View) -> bool {
         let t = view.t;
         if view.step % self.steps_per_drop == 0 {
             // Only working agents drop pheromones.
             let fresh = view.positions.iter().zip(view.working).filter(|(_, &w)| w);
-            let (params, fresh) = (self.params, fresh.map(|(p, _)| (p[0], p[1], t)));
+            let (params, fresh) = (&self.params, fresh.map(|(p, _)| (p[0], p[1], t)));
             renew_marks(&mut self.marks, |m| decayed(params, m.2, t) >= params.min_weight, fresh);
         }
         false
@@ -100,14 +102,16 @@ impl Controller for Pherphys<'_> {
             self.ys.push(y);
             self.ws.push(self.weight(dropped, t));
         }
-        let a = &self.cfg.agents;
+        // A handle of its own: the loop below borrows `self` mutably.
+        let scn = Arc::clone(&self.scn);
+        let a = &scn.config.agents;
         let range = self.params.sense_range;
         for (i, &p) in positions.iter().enumerate() {
             let f = if range > 0.0 {
                 self.sensed_weights(p, range);
-                field::force(p, &self.xs, &self.ys, &self.sensed, self.cfg.field.k)
+                field::force(p, &self.xs, &self.ys, &self.sensed, self.scn.config.field.k)
             } else {
-                field::force(p, &self.xs, &self.ys, &self.ws, self.cfg.field.k)
+                field::force(p, &self.xs, &self.ys, &self.ws, self.scn.config.field.k)
             };
             let v = add(
                 scale(f, a.velocity_scale),

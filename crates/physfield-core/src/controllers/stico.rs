@@ -12,6 +12,8 @@
 //! component is reversed and so is the circling direction, the mirror image of the circle
 //! it was on, so it moves away from the wall instead of running along it.
 
+use std::sync::Arc;
+
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -20,9 +22,9 @@ use crate::config::{Config, SticoConfig};
 use crate::scenario::{whole_steps, Scenario};
 use crate::streams::{stream, STREAM_CONTROLLER};
 
-pub struct Stico<'a> {
-    cfg: &'a Config,
-    params: &'a SticoConfig,
+pub struct Stico {
+    scn: Arc<Scenario>,
+    params: SticoConfig,
     radius: f64,
     margin: f64,
     steps_per_drop: usize,
@@ -47,17 +49,17 @@ pub fn circle_radius(cfg: &Config) -> f64 {
     }
 }
 
-impl<'a> Stico<'a> {
+impl Stico {
     /// Random initial headings and circling directions, from the seed's controller stream.
-    pub fn new(scn: &'a Scenario, seed: u64) -> Self {
+    pub fn new(scn: &Arc<Scenario>, seed: u64) -> Self {
         let cfg = &scn.config;
         let n = cfg.agents.count;
         let mut rng = stream(seed, STREAM_CONTROLLER);
         let headings = (0..n).map(|_| rng.random_range(0.0..std::f64::consts::TAU)).collect();
         let turns = (0..n).map(|_| if rng.random::<bool>() { 1.0 } else { -1.0 }).collect();
         Self {
-            cfg,
-            params: &cfg.controller.stico,
+            scn: Arc::clone(scn),
+            params: cfg.controller.stico.clone(),
             radius: circle_radius(cfg),
             margin: turn_margin(cfg),
             steps_per_drop: whole_steps(cfg.controller.stico.drop_interval, cfg.episode.physics_dt),
@@ -92,7 +94,7 @@ impl<'a> Stico<'a> {
     }
 }
 
-impl Controller for Stico<'_> {
+impl Controller for Stico {
     fn before_step(&mut self, view: &View) -> bool {
         let t = view.t;
         if view.step % self.steps_per_drop == 0 {
@@ -107,12 +109,12 @@ impl Controller for Stico<'_> {
 
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
         let (t, positions) = (view.t, view.positions);
-        let speed = self.cfg.agents.max_speed;
-        let dt = self.cfg.episode.control_interval;
+        let speed = self.scn.config.agents.max_speed;
+        let dt = self.scn.config.episode.control_interval;
         for (i, &p) in positions.iter().enumerate() {
             self.headings[i] += self.turns[i] * speed / self.radius * dt;
             let h = [libm::cos(self.headings[i]), libm::sin(self.headings[i])];
-            let back = reflect_off_walls(self.cfg, &view.map.obstacles, p, h, self.margin);
+            let back = reflect_off_walls(&self.scn.config, &view.map.obstacles, p, h, self.margin);
             if back != h {
                 self.headings[i] = libm::atan2(back[1], back[0]);
                 self.turns[i] = -self.turns[i];

@@ -1,0 +1,128 @@
+//! The module's functions: each takes a `CoreConfig`, checks its arguments, runs the core
+//! with the GIL released and hands NumPy arrays (or an `EpisodeRecord`) back.
+
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
+use physfield_core as core;
+use pyo3::prelude::*;
+
+use crate::config::CoreConfig;
+use crate::convert::{check_columns, check_tile, contiguous};
+use crate::errors::py_err;
+use crate::pools::{detached, on_pool, thread_pool, watched};
+use crate::record::EpisodeRecord;
+
+/// The core's default config as JSON: the one source of defaults Python is checked against.
+#[pyfunction]
+pub fn default_config() -> String {
+    core::Config::default().to_json()
+}
+
+/// F(p) at each agent: (N, 2), (G, 2), (G,) -> (N, 2).
+#[pyfunction]
+#[pyo3(signature = (agents, generators, weights, k=1.0))]
+pub fn field_force<'py>(
+    py: Python<'py>,
+    agents: PyReadonlyArray2<'py, f64>,
+    generators: PyReadonlyArray2<'py, f64>,
+    weights: PyReadonlyArray1<'py, f64>,
+    k: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    check_columns("agents", agents.shape(), 2)?;
+    check_columns("generators", generators.shape(), 2)?;
+    let n = agents.shape()[0];
+    let (a, g, w) = (
+        contiguous("agents", &agents)?,
+        contiguous("generators", &generators)?,
+        contiguous("weights", &weights)?,
+    );
+    let out = detached(py, "field_force", || core::field::force_at(a, g, w, k))?;
+    out.into_pyarray(py).reshape([n, 2])
+}
+
+/// New generator weights of a genome's network: (D,), (M, len(inputs)) -> (M,).
+#[pyfunction]
+pub fn policy_forward<'py>(
+    py: Python<'py>,
+    config: &CoreConfig,
+    genome: PyReadonlyArray1<'py, f64>,
+    inputs: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let cfg = config.config();
+    check_columns("inputs", inputs.shape(), cfg.policy.inputs.len())?;
+    let p = &cfg.policy;
+    let genes = contiguous("genome", &genome)?;
+    let policy = core::Policy::from_genome(p.inputs.len(), &p.hidden, genes).map_err(py_err)?;
+    let x = contiguous("inputs", &inputs)?;
+    Ok(detached(py, "policy_forward", || policy.new_weights(x))?.into_pyarray(py))
+}
+
+/// The obstacles of each seed's map, as the config writes them (JSON lists), without
+/// running the episodes.
+#[pyfunction]
+pub fn draw_maps<'py>(
+    py: Python<'py>,
+    config: &CoreConfig,
+    seeds: PyReadonlyArray1<'py, u64>,
+) -> PyResult<Vec<String>> {
+    let cfg = config.config();
+    let s = contiguous("seeds", &seeds)?;
+    let draw = || s.iter().map(|&seed| core::map::draw_obstacles(cfg, seed)).collect();
+    let maps: Vec<Vec<core::Obstacle>> = detached(py, "draw_maps", draw)?;
+    Ok(maps.iter().map(|m| core::config::obstacles_json(m)).collect())
+}
+
+/// One recorded episode.
+#[pyfunction]
+#[pyo3(signature = (config, genome, seed))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    config: &CoreConfig,
+    genome: Option<PyReadonlyArray1<'py, f64>>,
+    seed: u64,
+) -> PyResult<EpisodeRecord> {
+    let scn = config.scenario();
+    let policy = match &genome {
+        Some(g) => Some(scn.policy(contiguous("genome", g)?).map_err(py_err)?),
+        None => None,
+    };
+    let ep = detached(py, "simulate", || core::run_episode(scn, policy.as_ref(), seed, true))?;
+    EpisodeRecord::new(py, scn, ep)
+}
+
+/// Coverage m² of every genome on every seed: (P, D) or None (static field), (E,) -> (P, E).
+/// `threads` runs on a pool of that size instead of the global one (all cores); `tile`
+/// fixes the episodes per Rapier world (1 to 32) instead of choosing.
+#[pyfunction]
+#[pyo3(signature = (config, genomes, seeds, threads=None, tile=None, progress=None))]
+pub fn evaluate<'py>(
+    py: Python<'py>,
+    config: &CoreConfig,
+    genomes: Option<PyReadonlyArray2<'py, f64>>,
+    seeds: PyReadonlyArray1<'py, u64>,
+    threads: Option<usize>,
+    tile: Option<usize>,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let scn = config.scenario();
+    let policies = match &genomes {
+        Some(g) => {
+            check_columns("genomes", g.shape(), scn.config.genome_size())?;
+            core::policies(scn, contiguous("genomes", g)?, g.shape()[0]).map_err(py_err)?
+        }
+        None => vec![None],
+    };
+    let s = contiguous("seeds", &seeds)?;
+    check_tile(tile)?;
+    let pool = threads.map(thread_pool).transpose()?;
+    let watch = core::Progress::default();
+    let run =
+        || on_pool(pool.as_deref(), || core::evaluate_watched(scn, &policies, s, tile, &watch));
+    let out = match progress {
+        None => detached(py, "evaluate", run)?,
+        Some(callback) => watched(py, "evaluate", run, &watch, &callback)?,
+    };
+    out.into_pyarray(py).reshape([policies.len(), s.len()])
+}

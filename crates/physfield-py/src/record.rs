@@ -1,0 +1,71 @@
+//! `EpisodeRecord`: one recorded episode as typed attributes (NumPy arrays and numbers),
+//! the result `simulate` returns.
+
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use physfield_core as core;
+use pyo3::prelude::*;
+
+/// One recorded episode. Arrays are NumPy; `obstacles` is the episode's map as the config
+/// writes obstacles (JSON), since a map mixes boxes and circles.
+#[pyclass(module = "physfield._core", frozen, get_all)]
+pub struct EpisodeRecord {
+    coverage_m2: f64,
+    coverage_fraction: f64,
+    distance_flown: f64,
+    agent_wall: u32,
+    agent_obstacle: u32,
+    agent_agent: u32,
+    reversals: u32,
+    pheromones: u32,
+    /// When each agent failed, s (NaN: it worked to the end), (agents,).
+    failure_times: Py<PyArray1<f64>>,
+    /// Sample times, s (T,).
+    times: Py<PyArray1<f64>>,
+    /// Covered m² at each sample (T,).
+    coverage_curve: Py<PyArray1<f64>>,
+    /// Agent positions (T, agents, 2); NaN once an agent failed.
+    trajectory: Py<PyArray3<f64>>,
+    field_times: Py<PyArray1<f64>>,
+    /// Interior generator weights (rows, G): the initial field, then every update.
+    field_weights: Py<PyArray2<f64>>,
+    /// Interior generator positions (G, 2).
+    generators: Py<PyArray2<f64>>,
+    /// Visit counts per coverage cell (cells_x, cells_y).
+    visits: Py<PyArray2<u32>>,
+    /// Which cells the map lets be covered (cells_x, cells_y).
+    coverable: Py<PyArray2<bool>>,
+    obstacles: String,
+}
+
+impl EpisodeRecord {
+    /// The record of `ep`, an episode of `scn` run with `record = true`.
+    pub fn new(py: Python<'_>, scn: &core::Scenario, ep: core::EpisodeResult) -> PyResult<Self> {
+        let rec = ep.recording.expect("a recorded episode has a recording");
+        let agents = scn.config.agents.count;
+        let (cx, cy) = scn.cells();
+        let generators: Vec<f64> = scn.generator_positions().into_iter().flatten().collect();
+        let g = generators.len() / 2;
+        let (t, rows) = (rec.times.len(), rec.field_times.len());
+        let failed: Vec<f64> = ep.failure_times.iter().map(|t| t.unwrap_or(f64::NAN)).collect();
+        Ok(Self {
+            coverage_m2: ep.coverage_m2,
+            coverage_fraction: ep.coverage_fraction,
+            distance_flown: ep.distance_flown,
+            agent_wall: ep.contacts.agent_wall,
+            agent_obstacle: ep.contacts.agent_obstacle,
+            agent_agent: ep.contacts.agent_agent,
+            reversals: ep.controller.reversals,
+            pheromones: ep.controller.pheromones,
+            failure_times: failed.into_pyarray(py).unbind(),
+            times: rec.times.into_pyarray(py).unbind(),
+            coverage_curve: rec.coverage_curve.into_pyarray(py).unbind(),
+            trajectory: rec.trajectory.into_pyarray(py).reshape([t, agents, 2])?.unbind(),
+            field_times: rec.field_times.into_pyarray(py).unbind(),
+            field_weights: rec.field_weights.into_pyarray(py).reshape([rows, g])?.unbind(),
+            generators: generators.into_pyarray(py).reshape([g, 2])?.unbind(),
+            visits: ep.visits.into_pyarray(py).reshape([cx, cy])?.unbind(),
+            coverable: ep.coverable.into_pyarray(py).reshape([cx, cy])?.unbind(),
+            obstacles: core::config::obstacles_json(&ep.obstacles),
+        })
+    }
+}
