@@ -65,7 +65,7 @@ def test_compare_small_case_has_every_controller(tmp_path: Path) -> None:
         + str(tmp_path / "g.npy")
         + ",static-field,random-walk,correlated-walk,repulsive,pherphys,stico,lawnmower"
     )
-    specs = parse_controllers(names, lambda p: np.load(p))
+    specs = parse_controllers(names)
     results = compare(cfg, specs, [1, 2, 3])
     assert len(results) == 8 and all(len(eps) == 3 for eps in results.values())
     table = markdown_table(results)
@@ -113,10 +113,10 @@ def test_compare_cli_writes_csv_table_and_figure(tmp_path: Path) -> None:
 
 
 def test_unknown_controller_is_refused() -> None:
-    with pytest.raises(pf.ConfigError, match="'sweeper': unknown"):
-        parse_controllers("sweeper", np.load)
-    with pytest.raises(pf.ConfigError, match="needs a genome"):
-        parse_controllers("physfield", np.load)
+    with pytest.raises(pf.ArgumentError, match="'sweeper': unknown"):
+        parse_controllers("sweeper")
+    with pytest.raises(pf.ArgumentError, match="needs a genome"):
+        parse_controllers("physfield")
 
 
 def test_stico_default_covers_more_than_the_old_default() -> None:

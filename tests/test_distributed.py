@@ -12,6 +12,7 @@ import pytest
 from test_evolve import SMALL, reproducible, small_cfg
 
 import physfield as pf
+from physfield.cli import worded
 from physfield.compare import ControllerSpec, compare
 from physfield.distributed import DaskBackend
 from physfield.errors import ClusterError
@@ -151,7 +152,8 @@ def test_no_worker_left_stops_the_run_and_resume_finishes_it_locally(
     message = str(err.value)
     assert "\n" not in message
     assert message.startswith(f"no Dask worker is connected to {cluster.address} (waited 1 s)")
-    assert message.endswith(f"continue with physfield evolve --resume {run}")
+    assert err.value.run == run and "the last checkpoint is intact" in message
+    assert worded(err.value).endswith(f"continue with physfield evolve --resume {run}")
     evolve(cfg, run, resume=True)
     assert reproducible(run) == reproducible(tmp_path / "local")
 
@@ -178,5 +180,25 @@ def test_no_scheduler_at_the_address_is_one_line(tmp_path: Path) -> None:
     )
     assert result.returncode == 2
     assert result.stderr.startswith("error: --scheduler tcp://127.0.0.1:9: cannot connect")
+    assert result.stderr.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("address", ["garbage", "foo://127.0.0.1:1", "tcp://127.0.0.1:port"])
+def test_a_malformed_scheduler_address_is_one_line_at_once(tmp_path: Path, address: str) -> None:
+    # Dask would raise deep inside Client and then wait out its timeout while closing;
+    # the address is refused before any connection (the 30 s guard is far above that).
+    result = subprocess.run(
+        [
+            *(sys.executable, "-m", "physfield.cli", "compare", "--preset", "paper"),
+            *("--seeds", "2", "--scheduler", address, "--worker-wait", "60"),
+            *("--out", str(tmp_path)),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith(f"error: --scheduler {address}: is not a scheduler address")
     assert result.stderr.count("\n") == 1
     assert list(tmp_path.iterdir()) == []

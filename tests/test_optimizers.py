@@ -108,3 +108,16 @@ def test_elite_count_is_exact(selectivity: float, population: int, elites: int) 
     assert elite_count(selectivity, population) == elites
     ga = GeneticAlgorithm(3, population=population, selectivity=selectivity)
     assert ga.elites == elites
+
+
+def test_cmaes_tell_takes_only_the_population_it_proposed() -> None:
+    es = CMAES(genome_size=3, population=4, seed=1)
+    with pytest.raises(ValueError, match="before ask"):
+        es.tell(np.zeros((4, 3)), np.zeros(4))
+    population = es.ask()
+    with pytest.raises(ValueError, match="not the population ask"):
+        es.tell(population + 1.0, np.zeros(4))
+    with pytest.raises(ValueError, match="fitness: must have shape"):
+        es.tell(population, np.zeros(3))
+    es.tell(population, -np.square(population).sum(axis=1))
+    assert not np.array_equal(es.ask(), population)

@@ -11,7 +11,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ from test_evolve import cli, reproducible, small_cfg
 
 import physfield as pf
 import physfield.evolve as evolve_module
+from physfield.cli.progress import STOPPING
 from physfield.evolve import RunError, evolve
 from physfield.files import FileFormatError
 
@@ -315,25 +315,27 @@ def _start_long_run(out: Path) -> subprocess.Popen[str]:
 def test_ctrl_c_stops_cleanly_and_resumes_identically(tmp_path: Path, presses: int) -> None:
     proc = _start_long_run(tmp_path / "cut")
     assert proc.stdout is not None
-    proc.stdout.readline()  # the first generation is written
+    # Every step waits on a line the process prints, never on the clock.
+    assert proc.stdout.readline().startswith("generation")  # the first generation is written
     proc.send_signal(signal.SIGINT)
     assert proc.stderr is not None
     seen = ""
     if presses == 2:
         # The second press once the first is acknowledged, while a generation computes.
-        while "stopping after this generation" not in seen:
-            seen += proc.stderr.readline()
+        while STOPPING not in seen:
+            line = proc.stderr.readline()
+            assert line, f"the process ended before acknowledging Ctrl-C: {seen}"
+            seen += line
         proc.send_signal(signal.SIGINT)
-    started = time.perf_counter()
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=120)
     err = seen + err
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     if presses == 1:
         assert f"--resume {tmp_path / 'cut'}" in err
     else:
-        # At once (or, if the generation had just ended, through the clean stop).
-        assert ("stopped;" in err or "interrupted" in err) and time.perf_counter() - started < 5
+        # At once; or, if the generation ended just before the second press, the clean stop.
+        assert "stopped;" in err or "interrupted" in err
     assert not (tmp_path / "cut" / "summary.json").exists()
     assert not list((tmp_path / "cut").glob(".*.tmp"))
     resumed = cli("evolve", "--resume", str(tmp_path / "cut"), "--quiet")

@@ -11,7 +11,17 @@ work runs in Rust (``physfield._core``) with the GIL released, spread over all c
 
 from physfield.config import Config, presets
 from physfield.episode import Episode
-from physfield.errors import ConfigError, InputError, PhysFieldError
+from physfield.errors import (
+    ArgumentError,
+    ClusterError,
+    ConfigError,
+    InputError,
+    Interrupted,
+    MissingExtra,
+    PhysFieldError,
+    RunError,
+)
+from physfield.rundir import RunDir
 from physfield.simulation import (
     draw_maps,
     evaluate,
@@ -24,11 +34,17 @@ from physfield.simulation import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "ArgumentError",
+    "ClusterError",
     "Config",
     "ConfigError",
     "Episode",
     "InputError",
+    "Interrupted",
+    "MissingExtra",
     "PhysFieldError",
+    "RunDir",
+    "RunError",
     "draw_maps",
     "evaluate",
     "field_force",

@@ -1,4 +1,4 @@
-"""Where episodes run: this machine's cores, or a Dask cluster (``physfield.distributed``).
+"""Where episodes run: this machine's cores here; a Dask cluster in ``physfield.distributed``.
 
 Every batch path (evolution, comparison, experiments) asks a backend for its episodes, so
 the same code runs locally and on a cluster and gives the same bits on either.
@@ -17,7 +17,7 @@ from physfield.config import Config
 from physfield.episode import Episode
 from physfield.simulation import evaluate, simulate
 
-__all__ = ["Backend", "LocalBackend", "SimulateJob", "open_backend"]
+__all__ = ["Backend", "LocalBackend", "SimulateJob"]
 
 #: One recorded episode to run: its config, genome (None: the static field) and seed.
 SimulateJob = tuple[Config, np.ndarray | None, int]
@@ -71,13 +71,3 @@ class LocalBackend:
 
     def close(self) -> None:
         pass
-
-
-def open_backend(scheduler: str | None, worker_wait: float = 60.0) -> Backend:
-    """The local backend, or a connection to the Dask scheduler at ``scheduler``
-    (``tcp://HOST:PORT``; needs the ``distributed`` extra)."""
-    if scheduler is None:
-        return LocalBackend()
-    from physfield.distributed import DaskBackend
-
-    return DaskBackend(scheduler, worker_wait=worker_wait)

@@ -16,7 +16,6 @@ import os
 os.environ.setdefault("RAYON_NUM_THREADS", "1")
 
 import statistics
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -143,9 +142,9 @@ def env_figures(repeats: int = 5) -> None:
 
 
 def main(
-    evolve: bool = "--evolve" in sys.argv,
-    cluster: bool = "--cluster" in sys.argv,
-    envs: bool = "--envs" in sys.argv,
+    evolve: bool = False,
+    cluster: bool = False,
+    envs: bool = False,
 ) -> None:
     if envs:
         # The environments build their own thread pools; the global one stays at 1.

@@ -17,7 +17,8 @@ import numpy as np
 from physfield.backend import Backend, LocalBackend
 from physfield.config import CONTROLLERS, Config
 from physfield.episode import Episode, atomic_write
-from physfield.errors import ConfigError
+from physfield.errors import ArgumentError
+from physfield.files import read_genome
 from physfield.stats import describe
 
 __all__ = [
@@ -61,19 +62,21 @@ class ControllerSpec:
     overrides: tuple[tuple[str, object], ...] = ()
 
 
-def parse_controllers(text: str, load_genome) -> list[ControllerSpec]:  # type: ignore[no-untyped-def]
+def parse_controllers(text: str) -> list[ControllerSpec]:
     """``physfield:FILE,static-field,...``: a genome file (or run directory) after a colon."""
     specs = []
     for item in filter(None, (part.strip() for part in text.split(","))):
         kind, _, source = item.partition(":")
         if kind not in CONTROLLERS:
-            raise ConfigError(f"--controllers {kind!r}: unknown, choose from {list(CONTROLLERS)}")
+            raise ArgumentError(
+                "controllers", repr(kind), f"unknown, choose from {list(CONTROLLERS)}"
+            )
         if kind == "physfield" and not source:
-            raise ConfigError("--controllers physfield needs a genome: physfield:FILE_OR_RUN")
-        genome = load_genome(Path(source)) if source else None
+            raise ArgumentError("controllers", kind, "needs a genome: physfield:FILE_OR_RUN")
+        genome = read_genome(Path(source)) if source else None
         specs.append(ControllerSpec(label=item if source else kind, kind=kind, genome=genome))
     if not specs:
-        raise ConfigError("--controllers: name at least one controller")
+        raise ArgumentError("controllers", repr(text), "name at least one controller")
     return specs
 
 

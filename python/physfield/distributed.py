@@ -26,7 +26,7 @@ from physfield import _core
 from physfield.backend import Progress, SimulateJob
 from physfield.config import Config
 from physfield.episode import Episode
-from physfield.errors import ClusterError
+from physfield.errors import ClusterError, MissingExtra
 from physfield.simulation import checked_floats, checked_seeds, genome_size, simulate
 
 __all__ = ["DaskBackend", "identity"]
@@ -44,8 +44,24 @@ def _client_type() -> Any:
     try:
         from distributed import Client
     except ImportError:
-        raise ClusterError("--scheduler needs Dask: pip install 'physfield[distributed]'") from None
+        raise MissingExtra("distributed", "a Dask scheduler") from None
     return Client
+
+
+def _check_address(scheduler: str) -> None:
+    """Refuses at once an address Dask cannot parse (Dask itself would raise deep inside
+    ``Client`` and then wait out its timeout while it closes)."""
+    from distributed.comm import registry
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(scheduler, strict=True)
+        registry.get_backend(scheme)
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            parse_host_port(location)
+    except (ValueError, TypeError) as err:
+        problem = f"is not a scheduler address like tcp://HOST:PORT ({err})"
+        raise ClusterError(problem, scheduler=scheduler) from None
 
 
 def identity() -> dict[str, str]:
@@ -148,14 +164,14 @@ class DaskBackend:
         self.task_seconds = float(task_seconds)
         self._own_client = not isinstance(scheduler, client_type)
         if self._own_client:
+            _check_address(scheduler)
             try:
                 self.client = client_type(
                     scheduler, timeout=min(self.worker_wait, 30.0), set_as_default=False
                 )
             except (OSError, TimeoutError) as err:
-                raise ClusterError(
-                    f"--scheduler {scheduler}: cannot connect ({err or type(err).__name__})"
-                ) from None
+                problem = f"cannot connect ({err or type(err).__name__})"
+                raise ClusterError(problem, scheduler=scheduler) from None
         else:
             self.client = scheduler
         self.address = str(self.client.scheduler.address)

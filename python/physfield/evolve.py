@@ -1,47 +1,33 @@
-"""The evolution loop (SPEC section 3) and its run directory.
-
-A run directory holds:
-
-- ``config.toml``: the full resolved config, ``[evolution]`` included;
-- ``history.csv``: one row per generation: evaluations so far, fitness min / mean / max /
-  std, best so far, wall seconds since the run began;
-- ``history.npz``: every generation's best genome (``genomes``, generations × genes), its
-  ``fitness`` and ``generation`` (no pickled objects);
-- ``best.npz``: the best genome so far, its fitness, generation and the config hash;
-- ``checkpoint.npz``: optimizer and random state after the last whole generation, in a
-  versioned format without pickles (``CHECKPOINT_FORMAT``: one ``state_json`` text member
-  for the scalars, float arrays for the rest);
-- ``summary.json`` (at the end): the best genome against random genomes and the static
-  field on fresh test seeds.
+"""The evolution loop (the paper's GA, or CMA-ES) writing a run directory (``RunDir``).
 
 Every file is written atomically, the checkpoint last, and ``history.csv`` and
 ``best.npz`` are rebuilt from the checkpoint on resume, so a run killed at any moment
 (even ``kill -9``) resumes to exactly the files of an uninterrupted run, wall-clock columns
-aside.
+aside. The checkpoint is versioned and pickle-free (``CHECKPOINT_FORMAT``: one
+``state_json`` text member for the scalars, float arrays for the rest).
 """
 
 from __future__ import annotations
 
 import csv
-import fcntl
 import io
 import json
-import os
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from physfield import streams
 from physfield.backend import Backend, LocalBackend
 from physfield.config import Config
 from physfield.episode import atomic_write
-from physfield.errors import ClusterError, PhysFieldError
+from physfield.errors import ClusterError, Interrupted, RunError
 from physfield.files import FileFormatError, read_npz
 from physfield.optimizers import CMAES, GeneticAlgorithm, Optimizer
+from physfield.rundir import RunDir
 from physfield.simulation import genome_size
 from physfield.stats import describe
 
@@ -57,68 +43,14 @@ __all__ = [
 ]
 
 CONFIG, HISTORY, HISTORY_GENOMES, BEST, CHECKPOINT, SUMMARY = (
-    "config.toml",
-    "history.csv",
-    "history.npz",
-    "best.npz",
-    "checkpoint.npz",
-    "summary.json",
+    RunDir.CONFIG,
+    RunDir.HISTORY,
+    RunDir.HISTORY_GENOMES,
+    RunDir.BEST,
+    RunDir.CHECKPOINT,
+    RunDir.SUMMARY,
 )
-# A checkpoint of the pickle era: never read, since a crafted pickle runs any code.
-LEGACY_CHECKPOINT = "checkpoint.pkl"
 CHECKPOINT_FORMAT, CHECKPOINT_VERSION = "physfield-checkpoint", 1
-# Held (flock) by the one evolve process writing the run; its pid is written inside.
-LOCK = ".lock"
-
-
-class RunError(PhysFieldError):
-    """A run directory cannot be used as asked (it holds another run, or none to resume)."""
-
-
-class Interrupted(RunError):
-    """The run was asked to stop; its files are those of the last whole generation."""
-
-
-def _held_by_another(out: Path, lock: Path) -> RunError:
-    """The refusal while another process holds the run's lock, naming its pid."""
-    try:
-        pid = lock.read_text().strip()
-    except OSError:
-        pid = ""
-    holder = f"pid {pid}" if pid.isdigit() else "another process"
-    return RunError(f"--out {out}: another evolve ({holder}) is writing this run")
-
-
-@contextmanager
-def _run_lock(out: Path) -> Iterator[None]:
-    """An exclusive ``flock`` on ``out/.lock`` for as long as the run writes; the OS drops
-    it when the holder dies, so a killed run never leaves the directory locked."""
-    lock = out / LOCK
-    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise _held_by_another(out, lock) from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
-        yield
-    finally:
-        os.close(fd)
-
-
-def _refuse_if_locked(out: Path) -> None:
-    """Refuses, writing nothing, while another process holds the run's lock."""
-    lock = out / LOCK
-    if not lock.exists():
-        return
-    fd = os.open(lock, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        raise _held_by_another(out, lock) from None
-    finally:
-        os.close(fd)
 
 
 @dataclass(frozen=True)
@@ -137,12 +69,12 @@ class GenerationRecord:
 
 def generation_seeds(run_seed: int, generation: int, count: int) -> np.ndarray:
     """The episode seeds every individual of one generation is evaluated on."""
-    return np.random.SeedSequence([run_seed, 1, generation]).generate_state(count, np.uint64)
+    return streams.seeds(run_seed, streams.GENERATION, count, generation)
 
 
 def test_seeds(run_seed: int, count: int) -> np.ndarray:
     """Fresh seeds for the final comparison, disjoint in stream from every training seed."""
-    return np.random.SeedSequence([run_seed, 2]).generate_state(count, np.uint64)
+    return streams.seeds(run_seed, streams.TEST, count)
 
 
 def make_optimizer(cfg: Config) -> Optimizer:
@@ -165,7 +97,10 @@ def generation_best(run: str | Path, generation: int) -> tuple[np.ndarray, float
         raise FileFormatError(f"history {path}: genomes and fitness disagree in shape")
     if not 0 <= generation < len(genomes):
         raise RunError(
-            f"--generation {generation}: {path} holds generations 0 to {len(genomes) - 1}"
+            "generation",
+            generation,
+            f"{path} holds generations 0 to {len(genomes) - 1}",
+            path=Path(run),
         )
     return np.asarray(genomes[generation], dtype=np.float64), float(fitness[generation])
 
@@ -183,35 +118,36 @@ def _first_difference(a: Config, b: Config) -> str:
 
 def _prepare(cfg: Config, out: Path, resume: bool) -> bool:
     """Checks ``out`` may be used; True when it already holds this run, complete."""
+    run = RunDir(out)
+    role = "resume" if resume else "out"
     if out.exists() and not out.is_dir():
-        raise RunError(f"--out {out}: is a file, not a directory")
-    stored_path = out / CONFIG
-    if not stored_path.exists():
+        raise RunError(role, out, "is a file, not a directory")
+    if not run.has_config:
         if resume:
-            raise RunError(f"--resume {out}: holds no run to resume (no {CONFIG})")
+            raise RunError(role, out, f"holds no run to resume (no {CONFIG})")
         # The lock and a temporary file of an interrupted write are not a user's files.
-        ours = {LOCK}
         if out.exists() and any(
-            f.name not in ours and not f.name.endswith(".tmp") for f in out.iterdir()
+            f.name != RunDir.LOCK and not f.name.endswith(".tmp") for f in out.iterdir()
         ):
-            raise RunError(f"--out {out}: holds files that are not a PhysField run")
+            raise RunError(role, out, "holds files that are not a PhysField run")
         return False
-    if resume and (out / LEGACY_CHECKPOINT).exists() and not (out / CHECKPOINT).exists():
+    if resume and (run / RunDir.LEGACY_CHECKPOINT).exists() and not (run / CHECKPOINT).exists():
         raise RunError(
-            f"--resume {out}: its {LEGACY_CHECKPOINT} is a pickle from an older PhysField, "
-            "which is never read (a pickle can run code); start the run again"
+            role,
+            out,
+            f"its {RunDir.LEGACY_CHECKPOINT} is a pickle from an older PhysField, which is "
+            "never read (a pickle can run code); start the run again",
         )
-    stored = Config.from_toml(stored_path)
+    stored = run.config()
     if stored != cfg:
         if resume:
             raise RunError(
-                f"--resume {out}: config differs from the run's: {_first_difference(cfg, stored)}"
+                role, out, f"config differs from the run's: {_first_difference(cfg, stored)}"
             )
-        raise RunError(f"--out {out}: holds a different run; choose another --out")
-    complete = (out / SUMMARY).exists()
-    if not resume and not complete:
-        raise RunError(f"--out {out}: holds an unfinished run; continue it with --resume {out}")
-    return complete
+        raise RunError(role, out, "holds a different run; choose another directory")
+    if not resume and not run.complete:
+        raise RunError(role, out, "holds an unfinished run", resumable=True)
+    return run.complete
 
 
 def _history_csv(rows: list[GenerationRecord]) -> bytes:
@@ -335,7 +271,7 @@ def _restore(path: Path, cfg: Config) -> dict[str, Any]:
 def _summary(cfg: Config, best_genome: np.ndarray, backend: Backend) -> dict[str, Any]:
     e = cfg.evolution
     seeds = test_seeds(e.seed, e.test_seeds)
-    rng = np.random.default_rng(np.random.SeedSequence([e.seed, 3]))
+    rng = streams.rng(e.seed, streams.RANDOM_GENOMES)
     randoms = rng.standard_normal((e.test_seeds, genome_size(cfg)))
     best = backend.evaluate(cfg, best_genome[None, :], seeds)[0]
     random_scores = backend.evaluate(cfg, randoms, seeds)
@@ -375,25 +311,23 @@ def evolve(
     ``ClusterError``, the last checkpoint intact. ``on_episodes`` is called as episodes
     finish with the number of the run's generation episodes done so far."""
     out = Path(out)
-    _refuse_if_locked(out)
+    run = RunDir(out)
+    run.refuse_if_locked()
     if _prepare(cfg, out, resume):
         return json.loads((out / SUMMARY).read_text())
     out.mkdir(parents=True, exist_ok=True)
-    with _run_lock(out):
+    with run.lock():
         try:
             return _evolve_locked(
                 cfg, out, resume, on_generation, should_stop, backend or LocalBackend(), on_episodes
             )
         except ClusterError as err:
             raise ClusterError(
-                f"{err}; the last checkpoint is intact: continue with physfield evolve "
-                f"--resume {out}"
+                f"{err.message}; the last checkpoint is intact", scheduler=err.scheduler, run=out
             ) from None
         except OSError as err:
-            raise RunError(
-                f"--out {out}: cannot write ({err.strerror or err}); the last checkpoint is "
-                f"intact: fix that and continue with --resume {out}"
-            ) from None
+            problem = f"cannot write ({err.strerror or err}); the last checkpoint is intact"
+            raise RunError("out", out, problem, resumable=True) from None
 
 
 def _evolve_locked(
@@ -462,9 +396,7 @@ def _evolve_locked(
         if on_generation:
             on_generation(record)
         if should_stop and should_stop() and state["generation"] < e.generations:
-            raise Interrupted(
-                f"interrupted after generation {g}; continue with physfield evolve --resume {out}"
-            )
+            raise Interrupted(out, g)
 
     summary = _summary(cfg, state["best"]["genome"], backend)
     summary["wall_seconds"] = time.perf_counter() - started

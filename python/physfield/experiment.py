@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from physfield import streams
 from physfield.backend import Backend, LocalBackend
 from physfield.config import Config
 from physfield.episode import atomic_write
@@ -43,7 +44,7 @@ def run_shapes(
     from physfield import plot
     from physfield.torch import fit_genome
 
-    test = np.random.SeedSequence([seed, 4]).generate_state(seeds, np.uint64)
+    test = streams.seeds(seed, streams.SHAPES, seeds)
     genomes, fits = [], {}
     for name, shape in SHAPES.items():
         genome, rmse = fit_genome(cfg, lambda x, shape=shape: np.clip(shape(x[:, 0]), -100, 100))
@@ -148,7 +149,7 @@ def run_failures(
     specs += [
         ControllerSpec(label, kind, None, extra) for label, kind, extra in FAILURE_CONTROLLERS
     ]
-    test = [int(s) for s in np.random.SeedSequence([seed, 6]).generate_state(seeds, np.uint64)]
+    test = [int(s) for s in streams.seeds(seed, streams.FAILURES, seeds)]
     results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}
 
     out.mkdir(parents=True, exist_ok=True)

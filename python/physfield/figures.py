@@ -10,7 +10,7 @@ import numpy as np
 from physfield import plot
 from physfield.config import Config
 from physfield.episode import Episode
-from physfield.files import read_npz
+from physfield.rundir import RunDir
 from physfield.simulation import genome_size, simulate
 
 __all__ = ["episode_figures", "is_run", "run_figures"]
@@ -19,7 +19,7 @@ COMPARISON_SEEDS = 10
 
 
 def is_run(path: Path) -> bool:
-    return path.is_dir() and (path / "history.csv").exists() and (path / "config.toml").exists()
+    return path.is_dir() and RunDir.holds_run(path)
 
 
 def episode_figures(
@@ -61,18 +61,18 @@ def run_figures(
     """The learning curve of all runs, and for the first: its best genome's response, one
     of its episodes, coverage over time against random genomes and the static field, and
     the response of the best genome of each of ``generations``."""
-    from physfield.evolve import BEST, CONFIG, generation_best, test_seeds
+    from physfield.evolve import generation_best, test_seeds
 
     files = [plot.learning_curve(runs, out / "learning_curve")]
     run = runs[0]
-    cfg = Config.from_toml(run / CONFIG)
+    cfg = RunDir(run).config()
     for g in generations:
         genome, _ = generation_best(run, g)
         path = out / f"generation{g}_response"
         files.append(plot.weight_response(cfg, genome, path, against=against))
-    if not (run / BEST).exists():
+    if not (run / RunDir.BEST).exists():
         return files
-    genome = np.asarray(read_npz(run / BEST, "best genome", ["genome"], {"genome": "f"})["genome"])
+    genome = RunDir(run).best_genome()
     seeds = test_seeds(cfg.evolution.seed, COMPARISON_SEEDS)
     files += episode_figures(simulate(cfg, genome, int(seeds[0])), out, "best", against)
     files.append(coverage_comparison(cfg, genome, seeds, out / "coverage_over_time"))

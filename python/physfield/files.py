@@ -15,7 +15,14 @@ import numpy as np
 
 from physfield.errors import PhysFieldError
 
-__all__ = ["FileFormatError", "read_npy_or_npz", "read_npz", "read_policy_json", "read_text"]
+__all__ = [
+    "FileFormatError",
+    "read_genome",
+    "read_npy_or_npz",
+    "read_npz",
+    "read_policy_json",
+    "read_text",
+]
 
 POLICY_FORMAT = "physfield-policy/1"
 
@@ -101,3 +108,26 @@ def read_policy_json(path: Path) -> np.ndarray:
     ):
         raise FileFormatError(f"{what} {path}: 'genome' must be a list of finite numbers")
     return np.array(genome, dtype=np.float64)
+
+
+def read_genome(path: Path) -> np.ndarray:
+    """A genome from a ``.npy`` array, an ``.npz`` holding a ``genome`` array (a run's
+    ``best.npz``), a run directory (its ``best.npz``) or an exported ``policy.json``."""
+    if path.is_dir():
+        path = path / "best.npz"
+    if path.suffix == ".json":
+        return read_policy_json(path)
+    data = read_npy_or_npz(path, "genome file")
+    if isinstance(data, dict):
+        if "genome" not in data:
+            raise FileFormatError(f"genome file {path}: has no 'genome' array")
+        data = data["genome"]
+    if data.dtype.kind not in "fiu" or data.ndim != 1:
+        raise FileFormatError(
+            f"genome file {path}: must hold a 1-D array of numbers, got {data.dtype} "
+            f"of shape {data.shape}"
+        )
+    genome = np.asarray(data, dtype=np.float64)
+    if not np.isfinite(genome).all():
+        raise FileFormatError(f"genome file {path}: holds NaN or infinite genes")
+    return genome

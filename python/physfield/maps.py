@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from physfield import streams
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare
 from physfield.config import Config
@@ -108,7 +109,7 @@ def run_maps(
     specs = [ControllerSpec("evolved field", "physfield", genome)]
     specs += others or []
     specs += [ControllerSpec(label, kind, None, extra) for label, kind, extra in MAP_CONTROLLERS]
-    test = [int(s) for s in np.random.SeedSequence([seed, 7]).generate_state(seeds, np.uint64)]
+    test = [int(s) for s in streams.seeds(seed, streams.MAPS, seeds)]
     results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}
     fractions = {
         name: {label: _summaries(cfg, eps) for label, eps in by_label.items()}

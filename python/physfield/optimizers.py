@@ -17,6 +17,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from physfield import streams
+
 __all__ = ["CMAES", "GeneticAlgorithm", "Optimizer", "elite_count", "roulette_probabilities"]
 
 
@@ -85,7 +87,7 @@ class GeneticAlgorithm:
         self.elites = elite_count(selectivity, population)
         self.mutation_rate = mutation_rate
         self.mutation_sigma = mutation_sigma
-        self.rng = np.random.default_rng(np.random.SeedSequence([seed, 0x6A]))
+        self.rng = streams.rng(seed, streams.GA)
         self._next = self.rng.standard_normal((population, genome_size))
 
     def ask(self) -> np.ndarray:
@@ -145,8 +147,16 @@ class CMAES:
         return np.array(self._asked)
 
     def tell(self, population: np.ndarray, fitness: np.ndarray) -> None:
-        # pycma minimises: hand it the negated fitness of exactly what it proposed.
+        """Scores ``population``, which must be what ``ask`` proposed: CMA-ES updates its
+        distribution from its own samples (another population would bias it)."""
+        if self._asked is None:
+            raise ValueError("population: tell() came before ask()")
+        if not np.array_equal(np.asarray(population, dtype=np.float64), np.array(self._asked)):
+            raise ValueError("population: is not the population ask() proposed")
         fitness = np.asarray(fitness, dtype=np.float64)
+        if fitness.shape != (self.population,):
+            raise ValueError(f"fitness: must have shape ({self.population},), got {fitness.shape}")
+        # pycma minimises: hand it the negated fitness of exactly what it proposed.
         self.es.tell(self._asked, list(-fitness))
         self._told.append((np.array(self._asked), fitness.copy()))
         self._asked = None

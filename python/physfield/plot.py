@@ -235,8 +235,9 @@ def weight_response(
 
 def _read_history(run: Path) -> dict[str, np.ndarray]:
     from physfield.files import FileFormatError, read_text
+    from physfield.rundir import RunDir
 
-    path = run / "history.csv"
+    path = run / RunDir.HISTORY
     rows = list(csv.DictReader(read_text(path, "history").splitlines()))
     columns = ("generation", "mean", "std", "max", "best_so_far")
     if not rows or any(c not in rows[0] for c in columns):

@@ -1,0 +1,5 @@
+"""``python -m physfield.cli``."""
+
+from physfield.cli import main
+
+main()

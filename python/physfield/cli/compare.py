@@ -1,0 +1,87 @@
+"""``physfield compare``: several controllers on the same seeds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from physfield import streams
+from physfield.cli.options import (
+    backend_for,
+    load_config,
+    with_cluster_options,
+    with_config_options,
+)
+
+ALL_CONTROLLERS = "static-field,random-walk,correlated-walk,repulsive,pherphys,stico,lawnmower"
+
+
+@click.command("compare")
+@with_config_options
+@click.option(
+    "--controllers",
+    default=ALL_CONTROLLERS,
+    show_default=True,
+    help="Comma-separated; physfield:FILE_OR_RUN runs a genome (e.g. runs/demo/best.npz).",
+)
+@click.option(
+    "--seeds",
+    type=click.IntRange(1, 100_000),
+    default=30,
+    show_default=True,
+    help="Episodes per controller, the same seeds for all.",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(0, 2**63 - 1),
+    default=0,
+    show_default=True,
+    help="Where the episode seeds are drawn from.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("runs/compare"),
+    show_default=True,
+    help="Folder for compare.csv, compare.md and the figure.",
+)
+@click.option(
+    "--sensor-radius",
+    "sensor_radius",
+    type=click.FloatRange(min=0.0, max=1.0e3),
+    default=1.0,
+    show_default=True,
+    help="Also score every controller with this coverage sensor radius, metres, beside the "
+    "config's own (a second table; equal to it: one table).",
+)
+@with_cluster_options
+def command(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    controllers: str,
+    seeds: int,
+    seed: int,
+    out: Path,
+    sensor_radius: float,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Run several controllers on the same seeds and compare coverage, time to 50% and
+    90%, redundancy, contacts and distance flown (mean ± 95% CI).
+
+    Each controller is scored twice: with the config's coverage sensor (the paper's: the
+    cell under the agent) and with --sensor-radius, so that deployment methods, which
+    stop once spread out, are seen fairly too."""
+    from physfield.compare import compare_sensors, markdown_report, parse_controllers, write_results
+
+    cfg = load_config(preset, config_file, sets)
+    specs = parse_controllers(controllers)
+    episode_seeds = [int(s) for s in streams.seeds(seed, streams.COMPARE, seeds)]
+    radii = list(dict.fromkeys([cfg.coverage.sensor_radius, sensor_radius]))
+    with backend_for(scheduler, worker_wait) as backend:
+        results = compare_sensors(cfg, specs, episode_seeds, radii, backend)
+    files = write_results(results, out)
+    click.echo(markdown_report(results), nl=False)
+    click.echo(f"wrote {', '.join(str(f) for f in files)}")

@@ -1,0 +1,163 @@
+"""``physfield experiment``: the shapes, failures and maps experiments."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from physfield.cli.options import (
+    backend_for,
+    load_config,
+    load_genome,
+    require_extra,
+    with_cluster_options,
+    with_config_options,
+)
+from physfield.rundir import RunDir
+
+
+@click.group("experiment")
+def group() -> None:
+    """Experiments of the paper, reproduced, and of what lies beyond it."""
+
+
+def seeds_option(what: str) -> click.Option:  # type: ignore[type-arg]
+    return click.option(  # type: ignore[return-value]
+        "--seeds", type=click.IntRange(2, 10_000), default=30, show_default=True, help=what
+    )
+
+
+def out_option(default: str, what: str) -> click.Option:  # type: ignore[type-arg]
+    return click.option(  # type: ignore[return-value]
+        "--out",
+        type=click.Path(file_okay=False, path_type=Path),
+        default=Path(default),
+        show_default=True,
+        help=what,
+    )
+
+
+GENOME_HELP = (
+    "a run directory (whose config is used unless --preset or --config is given), best.npz, "
+    ".npy or policy.json."
+)
+
+
+@group.command("shapes")
+@with_config_options
+@seeds_option("Episodes per shape, the same seeds for every shape.")
+@out_option("runs/shapes", "Folder for the results.")
+@with_cluster_options
+def shapes(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Weight-vs-distance response shapes (Section VI): fit each into a genome, run each on
+    the same seeds, and write shapes.csv, shapes.md and a figure. Needs torch and matplotlib."""
+    require_extra("plot", "the shapes experiment")
+    require_extra("torch", "the shapes experiment")
+    from physfield.experiment import run_shapes
+
+    cfg = load_config(preset, config_file, sets)
+    with backend_for(scheduler, worker_wait) as backend:
+        run_shapes(cfg, seeds, out, backend=backend)
+    click.echo((out / "shapes.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (shapes.csv, shapes.md, shapes.png, shapes.svg)")
+
+
+@group.command("failures")
+@with_config_options
+@click.option(
+    "--genome",
+    type=click.Path(exists=True, path_type=Path),
+    required=True,
+    help=f"The evolved field: {GENOME_HELP}",
+)
+@seeds_option("Episodes per controller and condition, the same seeds for all.")
+@out_option("runs/failures", "Folder for failures.csv, failures.md and the figure.")
+@with_cluster_options
+def failures(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Every controller (the genome's field, coverage-field, the walks, PherPhys, StiCo,
+    repulsive, static field, lawnmower with and without replanning) on the same seeds,
+    without and with agents failing mid-run (the config's failures, or 2 agents in
+    [20, 60] s). Writes failures.csv, failures.md and coverage over time."""
+    from physfield.experiment import run_failures
+
+    cfg = load_config(preset, config_file, sets, run=genome)
+    genes = load_genome(genome)
+    with backend_for(scheduler, worker_wait) as backend:
+        run_failures(cfg, genes, seeds, out, backend=backend)
+    click.echo((out / "failures.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (failures.csv, failures.md, failures_coverage.png)")
+
+
+@group.command("maps")
+@with_config_options
+@click.option(
+    "--genome",
+    type=click.Path(exists=True, path_type=Path),
+    required=True,
+    help=f"The field evolved on maps (a run's training maps give the generalization gap): "
+    f"{GENOME_HELP}",
+)
+@click.option(
+    "--without-maps",
+    type=click.Path(exists=True, path_type=Path),
+    help="A genome evolved without maps, run beside it: a run directory (say of "
+    "coverage-30s; its network's inputs are used) or a genome file for this config's network.",
+)
+@seeds_option("Held-out maps per controller and condition, the same maps for all.")
+@out_option("runs/maps", "Folder for maps.csv, maps.md and the gallery.")
+@with_cluster_options
+def maps(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path,
+    without_maps: Path | None,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Every controller (the genome's field, coverage-field, the correlated walk, PherPhys,
+    StiCo, the lawnmower with and without replanning) on the same held-out random maps,
+    sparse and dense, without and with agents failing. Writes maps.csv, maps.md (with the
+    field's generalization gap) and a gallery of six test maps."""
+    from physfield.compare import ControllerSpec
+    from physfield.maps import run_maps, training_seeds
+
+    cfg = load_config(preset, config_file, sets, run=genome)
+    if cfg.area.random_obstacles is None:
+        raise click.ClickException(
+            "the maps experiment needs random maps: use --preset maps, or set area.random_obstacles"
+        )
+    run = RunDir(genome)
+    train = training_seeds(run.config(), seeds) if run.has_config else None
+    others = None
+    if without_maps:
+        # A run directory brings its own network (inputs, hidden layers); a file runs on
+        # this config's.
+        own = RunDir(without_maps).config() if RunDir(without_maps).has_config else cfg
+        policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
+        genes = load_genome(without_maps)
+        others = [ControllerSpec("evolved without maps", "physfield", genes, policy)]
+    with backend_for(scheduler, worker_wait) as backend:
+        run_maps(cfg, load_genome(genome), seeds, out, backend=backend, train=train, others=others)
+    click.echo((out / "maps.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (maps.csv, maps.md, maps_gallery.png)")

@@ -1,0 +1,36 @@
+"""``physfield export``: a genome as a torch program and a JSON policy, for robots."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from physfield.cli.options import load_config, load_genome, require_extra, with_config_options
+
+
+@click.command("export")
+@click.argument("source", type=click.Path(exists=True, path_type=Path))
+@with_config_options
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="The torch.export file to write (e.g. policy.pt2); the JSON goes beside it.",
+)
+def command(
+    source: Path, preset: str | None, config_file: Path | None, sets: tuple[str, ...], out: Path
+) -> None:
+    """Export a genome for a robot: SOURCE is a run directory (whose config is used unless
+    --preset or --config is given) or a genome file.
+
+    Writes OUT, a torch.export program that maps (M, inputs) float64 inputs to (M,) new
+    generator weights and loads with plain torch (torch.export.load(OUT).module()), and
+    OUT.json, the weights with their layout for robots without torch. Needs the torch extra.
+    """
+    require_extra("torch", "export")
+    from physfield.torch import export_policy
+
+    cfg = load_config(preset, config_file, sets, run=source)
+    program, weights = export_policy(cfg, load_genome(source), out)
+    click.echo(f"wrote {program} and {weights}")

@@ -1,0 +1,163 @@
+"""What the verbs share: the config options and the one rule for reading a config, the
+cluster options and the backend they open, genomes, and the one check for an extra."""
+
+from __future__ import annotations
+
+import importlib.util
+import tomllib
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from physfield.backend import Backend, LocalBackend
+from physfield.config import Config, presets
+from physfield.errors import MissingExtra
+from physfield.files import read_genome
+from physfield.rundir import RunDir
+
+__all__ = [
+    "DEFAULTS",
+    "backend_for",
+    "load_config",
+    "load_genome",
+    "require_extra",
+    "with_cluster_options",
+    "with_config_options",
+]
+
+#: The built-in defaults, for help texts (the config owns them, not the CLI).
+DEFAULTS = Config()
+
+#: The module each extra provides, to check it is installed.
+EXTRA_MODULES = {
+    "plot": "matplotlib",
+    "torch": "torch",
+    "distributed": "distributed",
+    "rl": "gymnasium",
+}
+
+
+def require_extra(extra: str, feature: str) -> None:
+    """Raises ``MissingExtra`` (one line naming the pip command) unless ``extra`` is
+    installed."""
+    if importlib.util.find_spec(EXTRA_MODULES[extra]) is None:
+        raise MissingExtra(extra, feature)
+
+
+def has_extra(extra: str) -> bool:
+    return importlib.util.find_spec(EXTRA_MODULES[extra]) is not None
+
+
+def parse_sets(values: tuple[str, ...]) -> dict[str, object]:
+    """``--set section.key=value`` items as overrides; values read as TOML, else text."""
+    overrides: dict[str, object] = {}
+    for item in values:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise click.BadParameter(f"{item!r}: expected section.key=value", param_hint="--set")
+        try:
+            overrides[key.strip()] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            overrides[key.strip()] = raw
+    return overrides
+
+
+def load_config(
+    preset: str | None,
+    config: Path | None,
+    sets: tuple[str, ...],
+    run: Path | None = None,
+) -> Config:
+    """The one rule for a verb's config: ``--preset`` or ``--config`` when given; else the
+    config of the run directory ``run`` (a run brings its own config), when there is one;
+    else the ``paper`` preset. Each ``--set`` is then applied to it."""
+    if preset and config:
+        raise click.UsageError("give --preset or --config, not both")
+    if config:
+        cfg = Config.from_toml(config)
+    elif preset or run is None or not RunDir(run).has_config:
+        cfg = Config.preset(preset or "paper")
+    else:
+        cfg = RunDir(run).config()
+    return cfg.with_overrides(parse_sets(sets)) if sets else cfg
+
+
+def load_genome(path: Path) -> np.ndarray:
+    """A genome file or a run directory's best genome (``files.read_genome``)."""
+    return read_genome(path)
+
+
+def stacked(options: list[Callable[[Any], Any]]) -> Callable[[Any], Any]:
+    """One decorator applying ``options`` in order (the first shows first in --help)."""
+
+    def apply(f: Any) -> Any:
+        for option in reversed(options):
+            f = option(f)
+        return f
+
+    return apply
+
+
+with_config_options = stacked(
+    [
+        click.option(
+            "--preset",
+            type=click.Choice(presets()),
+            default=None,
+            help="Built-in config (default: a run directory's own, else paper).",
+        ),
+        click.option(
+            "--config",
+            "config_file",
+            type=click.Path(exists=True, dir_okay=False, path_type=Path),
+            help="TOML config file instead of a preset.",
+        ),
+        click.option(
+            "--set",
+            "sets",
+            multiple=True,
+            metavar="SECTION.KEY=VALUE",
+            help="Override one config value, e.g. --set agents.count=8 (repeatable).",
+        ),
+    ]
+)
+
+with_cluster_options = stacked(
+    [
+        click.option(
+            "--scheduler",
+            default=None,
+            metavar="tcp://HOST:PORT",
+            help="Run the episodes on this Dask scheduler's workers (pip install "
+            "'physfield[distributed]'); the results are the same as here.",
+        ),
+        click.option(
+            "--worker-wait",
+            "worker_wait",
+            type=click.FloatRange(min=0.1, max=86_400.0),
+            default=60.0,
+            show_default=True,
+            help="Seconds to wait for a Dask worker (or a lost scheduler) before stopping.",
+        ),
+    ]
+)
+
+
+@contextmanager
+def backend_for(scheduler: str | None, worker_wait: float) -> Iterator[Backend]:
+    """This machine's cores, or the Dask cluster at ``scheduler``, closed afterwards."""
+    if scheduler is None:
+        backend: Backend = LocalBackend()
+    else:
+        require_extra("distributed", "--scheduler")
+        from physfield.distributed import DaskBackend
+
+        backend = DaskBackend(scheduler, worker_wait=worker_wait)
+    try:
+        yield backend
+    finally:
+        backend.close()

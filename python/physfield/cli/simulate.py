@@ -1,0 +1,80 @@
+"""``physfield simulate``: one recorded episode."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from physfield.cli.figures import try_figures
+from physfield.cli.options import load_config, load_genome, with_config_options
+from physfield.simulation import genome_size, simulate
+
+
+@click.command("simulate")
+@with_config_options
+@click.option(
+    "--genome",
+    type=click.Path(exists=True, path_type=Path),
+    help="Genome: a .npy, an .npz with a 'genome' array (a run's best.npz), a run "
+    "directory (whose config is used), or an exported policy.json.",
+)
+@click.option(
+    "--random",
+    "random_genome",
+    is_flag=True,
+    help="Use a random genome, genes ~ N(0, 1) drawn from the seed.",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(0, 2**64 - 1),
+    default=0,
+    show_default=True,
+    help="Episode seed: initial weights, start positions, noise.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("runs/episode"),
+    show_default=True,
+    help="Directory for episode.npz.",
+)
+def command(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path | None,
+    random_genome: bool,
+    seed: int,
+    out: Path,
+) -> None:
+    """Run one episode and save it as OUT/episode.npz.
+
+    Without --genome or --random the field is static: the random initial weights are
+    never updated.
+    """
+    if genome and random_genome:
+        raise click.UsageError("give --genome or --random, not both")
+    cfg = load_config(preset, config_file, sets, run=genome)
+    genes = None
+    if genome:
+        genes = load_genome(genome)
+    elif random_genome:
+        genes = np.random.default_rng(seed).standard_normal(genome_size(cfg))
+    ep = simulate(cfg, genes, seed)
+    path = ep.save(out / "episode.npz")
+
+    def figures() -> list[Path]:
+        from physfield.figures import episode_figures
+
+        return episode_figures(ep, out / "figures")
+
+    made = try_figures(figures)
+    kind = "static field" if genes is None else ("random genome" if random_genome else "genome")
+    click.echo(
+        f"coverage {ep.coverage_m2:.1f} m² ({100 * ep.coverage_fraction:.1f}%) in "
+        f"{cfg.episode.duration:g} s, {kind}, seed {seed}"
+    )
+    click.echo(f"simulated {ep.realtime_factor:,.0f}× faster than real time")
+    click.echo(f"wrote {path}" + (f" and {len(made)} figures in {out / 'figures'}" if made else ""))

@@ -1,0 +1,47 @@
+"""Every seed stream the Python side draws, named in one place (as the Rust core names an
+episode's streams in ``streams.rs``). A stream is ``SeedSequence([seed, TAG, ...])``: each
+job draws from its own, so adding one never moves another's numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "COMPARE",
+    "FAILURES",
+    "GA",
+    "GENERATION",
+    "MAPS",
+    "RANDOM_GENOMES",
+    "SHAPES",
+    "TEST",
+    "rng",
+    "seeds",
+]
+
+#: The GA's own draws (initial population, pairing, mutation).
+GA = 0x6A
+#: One generation's episode seeds: ``[run seed, GENERATION, generation]``.
+GENERATION = 1
+#: A run's held-out test seeds (``summary.json``).
+TEST = 2
+#: The random genomes a run's best is compared with.
+RANDOM_GENOMES = 3
+#: The shapes experiment's episode seeds.
+SHAPES = 4
+#: ``physfield compare``'s episode seeds.
+COMPARE = 5
+#: The failures experiment's episode seeds.
+FAILURES = 6
+#: The maps experiment's held-out maps.
+MAPS = 7
+
+
+def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:
+    """``count`` uint64 episode seeds of stream ``tag`` of ``seed``."""
+    return np.random.SeedSequence([seed, tag, *more]).generate_state(count, np.uint64)
+
+
+def rng(seed: int, tag: int) -> np.random.Generator:
+    """A NumPy generator on stream ``tag`` of ``seed``."""
+    return np.random.default_rng(np.random.SeedSequence([seed, tag]))
