@@ -31,7 +31,7 @@ $(VENV)/.torch: $(VENV)/.deps
 build: $(VENV)/.deps
 	maturin develop --release --quiet
 
-# The main job: the paper's GA on 30 s episodes (SPEC section 3). A finished run is kept;
+# The main job: the paper's GA on 30 s episodes (docs/model.md). A finished run is kept;
 # run it again elsewhere with `physfield evolve --out DIR`.
 evolve: build
 	physfield evolve --preset paper-30s --out runs/demo

@@ -1,13 +1,16 @@
-"""ARCHITECTURE.md names every source file, and the core's modules import down the layers."""
+"""ARCHITECTURE.md names every source file; the core's modules import down the layers; the
+Python package has no import cycle and no module imports another's private names."""
 
 from __future__ import annotations
 
+import ast
 import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 MAP = (ROOT / "ARCHITECTURE.md").read_text()
 CORE = ROOT / "crates" / "physfield-core" / "src"
+PACKAGE = ROOT / "python" / "physfield"
 
 
 def test_every_source_file_is_on_the_map() -> None:
@@ -19,8 +22,11 @@ def test_every_source_file_is_on_the_map() -> None:
         rel = path.relative_to(path.parents[len(path.relative_to(crates).parts) - 2])
         if f"`{rel.as_posix()}`" not in MAP:
             missing.append(str(path.relative_to(ROOT)))
-    for path in sorted((ROOT / "python" / "physfield").iterdir()):
-        if path.suffix in (".py", ".pyi", ".typed") and f"`{path.name}`" not in MAP:
+    for path in sorted(PACKAGE.rglob("*")):
+        rel = path.relative_to(PACKAGE).as_posix()
+        if path.suffix in (".py", ".pyi", ".typed") and f"`{rel}`" not in MAP:
+            missing.append(str(path.relative_to(ROOT)))
+        if path.suffix == ".toml" and "`presets/`" not in MAP:
             missing.append(str(path.relative_to(ROOT)))
     for path in sorted((ROOT / "scripts").glob("*.py")):
         if f"`scripts/{path.name}`" not in MAP:
@@ -69,3 +75,72 @@ def test_the_core_package_imports_no_extra() -> None:
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == ""
+
+
+def _module_name(path: Path) -> str:
+    parts = ["physfield", *path.relative_to(PACKAGE).with_suffix("").parts]
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _is_module(name: str) -> bool:
+    rel = Path(*name.split(".")[1:])
+    # The extension `_core` is known by its stub.
+    return (
+        any((PACKAGE / rel).with_suffix(s).exists() for s in (".py", ".pyi"))
+        or (PACKAGE / rel / "__init__.py").exists()
+    )
+
+
+def _imports() -> dict[str, set[tuple[str, str | None]]]:
+    """Per module of the package, the (module, name) pairs it imports from the package,
+    lazy imports inside functions included; name is None for a whole-module import."""
+    found: dict[str, set[tuple[str, str | None]]] = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        edges: set[tuple[str, str | None]] = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                edges |= {(a.name, None) for a in node.names if a.name.startswith("physfield")}
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("physfield"):
+                assert node.module is not None and node.level == 0, f"{path}: relative import"
+                for alias in node.names:
+                    sub = f"{node.module}.{alias.name}"
+                    edges.add((sub, None) if _is_module(sub) else (node.module, alias.name))
+        found[_module_name(path)] = edges
+    return found
+
+
+def test_the_python_package_has_no_import_cycle() -> None:
+    graph = {m: {target for target, _ in edges} for m, edges in _imports().items()}
+    for module in graph:
+        graph[module].discard(module)
+    cycles, done = [], set()
+
+    def visit(module: str, path: list[str]) -> None:
+        if module in path:
+            cycles.append(" -> ".join([*path[path.index(module) :], module]))
+            return
+        if module in done or module not in graph:
+            return
+        for target in sorted(graph[module]):
+            visit(target, [*path, module])
+        done.add(module)
+
+    for module in sorted(graph):
+        visit(module, [])
+    assert cycles == [], cycles
+
+
+def test_no_module_imports_another_modules_private_names() -> None:
+    wrong = []
+    for module, edges in _imports().items():
+        for target, name in edges:
+            private = [p for p in target.split(".")[1:] if p.startswith("_") and p != "_core"]
+            # A private module is its own package's: only its siblings import it.
+            sibling = target.rsplit(".", 1)[0] == module.rsplit(".", 1)[0] or (
+                target.rsplit(".", 1)[0] == module
+            )
+            if private and not sibling:
+                wrong.append(f"{module} imports {target}")
+            if name is not None and name.startswith("_") and target != module:
+                wrong.append(f"{module} imports {target}.{name}")
+    assert wrong == [], wrong

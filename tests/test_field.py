@@ -1,4 +1,4 @@
-"""The field kernel F(p) of SPEC eq. 2, against closed forms and the potential's gradient."""
+"""The field kernel F(p) (docs/model.md, eq. 2), against closed forms and the gradient."""
 
 from __future__ import annotations
 

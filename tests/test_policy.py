@@ -1,4 +1,4 @@
-"""The policy network (SPEC "Policy"): layout, forward pass, weight bounds."""
+"""The policy network (docs/model.md, "Policy"): layout, forward pass, weight bounds."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Typed, validated configuration (SPEC sections 1-3), presets shipped as TOML files.
+"""Typed, validated configuration (docs/configuration.md), presets shipped as TOML files.
 
 Pydantic checks types and rejects unknown keys; the value ranges live in one place, the
 Rust core, which every ``Config`` is checked against on construction.
@@ -237,7 +237,7 @@ class ControllerConfig(_Section):
 
 
 class EvolutionConfig(_Section):
-    """The search (SPEC section 3): the paper's GA by default, or CMA-ES."""
+    """The search (docs/model.md): the paper's GA by default, or CMA-ES."""
 
     optimizer: Literal["ga", "cma"] = "ga"
     population: int = Field(50, ge=2, le=100_000)

@@ -56,7 +56,7 @@ def parse_obstacles(text: str) -> tuple[Obstacle, ...]:
 
 @dataclass(frozen=True, eq=False)
 class Episode:
-    """The outcome and recording of one episode (SPEC section 5).
+    """The outcome and recording of one episode (the Python API (docs/api.md)).
 
     ``times``, ``coverage_curve`` and ``trajectory`` are sampled every control interval.
     ``field_weights`` row 0 is the initial random field; each further row is one policy

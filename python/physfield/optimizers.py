@@ -64,7 +64,7 @@ def elite_count(selectivity: float, population: int) -> int:
 
 
 class GeneticAlgorithm:
-    """The paper's GA (SPEC section 3).
+    """The paper's GA (docs/model.md).
 
     First population ~ N(0, 1). Each generation: the best ``ceil(selectivity · P)`` pass
     unchanged; every other child takes two roulette-wheel parents, uniform crossover, and

@@ -1,4 +1,4 @@
-"""The simulation calls of SPEC section 5: thin, checked wrappers over the Rust core.
+"""The simulation calls of the Python API (docs/api.md): thin, checked wrappers over the Rust core.
 
 Arguments are converted to contiguous float64 arrays here, so lists and other dtypes work;
 the core checks shapes against the config and rejects NaN, naming the argument.

@@ -42,7 +42,7 @@ class PolicyNet(torch.nn.Module):
 
     @classmethod
     def from_genome(cls, cfg: Config, genome: np.ndarray | Sequence[float]) -> PolicyNet:
-        """The network of a genome in the SPEC layout: per layer W (inputs × outputs,
+        """The network of a genome in the layout of docs/model.md: per layer W (inputs × outputs,
         row-major), then b."""
         genes = np.asarray(genome, dtype=np.float64)
         net = cls(cfg.policy.hidden, len(cfg.policy.inputs))

@@ -1,4 +1,4 @@
-//! The coverage grid (SPEC section 1): which cells the team has sensed, and how often.
+//! The coverage grid (docs/model.md): which cells the team has sensed, and how often.
 
 use crate::config::{Config, Obstacle};
 

@@ -1,4 +1,4 @@
-//! The global potential field: generator layout and the force kernel (SPEC eq. 2).
+//! The global potential field: generator layout and the force kernel (docs/model.md, eq. 2).
 //!
 //! Generators are kept as structure-of-arrays so the kernel streams three contiguous
 //! slices. Interior generators come first, then the fixed border ring.
@@ -21,7 +21,7 @@ pub struct Generators {
 }
 
 impl Generators {
-    /// The regular grid of SPEC section 1: interior generators at cell centres, the border
+    /// The regular grid of docs/model.md: interior generators at cell centres, the border
     /// ring half a spacing outside the area (corners included), weights zero for the interior.
     ///
     /// An area that is not a whole number of spacings is clipped as the coverage grid clips
@@ -118,7 +118,7 @@ pub fn force_at(agents: &[f64], generators: &[f64], weights: &[f64], k: f64) -> 
     Ok(agents.par_chunks(2).flat_map_iter(|p| force([p[0], p[1]], &xs, &ys, weights, k)).collect())
 }
 
-/// Potential of one generator of weight `w` at squared distance `d2` (SPEC eq. 1).
+/// Potential of one generator of weight `w` at squared distance `d2` (docs/model.md, eq. 1).
 pub fn potential(d2: f64, w: f64, k: f64) -> f64 {
     k * w / (d2 + 1.0)
 }

@@ -1,7 +1,7 @@
 //! The field policy: a small MLP, inputs → hidden… → 1, logistic sigmoid on every layer
 //! (the paper's network has 4 inputs; `[policy] inputs` may name others).
 //!
-//! Genome layout (SPEC section 1), layer after layer: W (inputs × outputs, row-major), then b.
+//! Genome layout (docs/model.md), layer after layer: W (inputs × outputs, row-major), then b.
 
 pub use crate::config::genome_size;
 use crate::config::WEIGHT_LIMIT;

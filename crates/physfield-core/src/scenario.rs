@@ -14,7 +14,7 @@ use crate::map::{draw_obstacles, Map};
 use crate::policy::Policy;
 use crate::streams::{stream, STREAM_FAILURES, STREAM_STARTS};
 
-/// Start positions keep at least this far from walls and obstacles (SPEC section 1), metres.
+/// Start positions keep at least this far from walls and obstacles (docs/model.md), metres.
 const START_CLEARANCE: f64 = 1.0;
 const START_ATTEMPTS: usize = 100_000;
 

@@ -148,7 +148,7 @@ impl<'a> FieldController<'a> {
         }
     }
 
-    /// Every interior generator gets its new weight from the network (SPEC "Policy"), all
+    /// Every interior generator gets its new weight from the network (docs/model.md), all
     /// generators in one batch. (A generator's inputs read only its own previous weight, so
     /// updating them all at once is updating them one by one.)
     fn update_field(&mut self, policy: &Policy, view: &View) {

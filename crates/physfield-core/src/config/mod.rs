@@ -1,5 +1,8 @@
-//! The episode configuration (SPEC section 1): plain serde structs with the SPEC defaults,
-//! and one `validate` that names the offending key and its allowed range.
+//! The episode configuration: plain serde structs with the documented defaults (see the
+//! docs' model page), JSON in and out, and `ValidConfig`, a config that passed `validate`
+//! (in `validate.rs`).
+
+mod validate;
 
 use serde::{Deserialize, Serialize};
 
@@ -436,24 +439,6 @@ pub const MAX_GRID_CELLS: f64 = 1.0e6;
 /// Most physics steps in one episode.
 pub const MAX_PHYSICS_STEPS: f64 = 1.0e8;
 
-/// `lo <= value <= hi` and finite, else an error naming `field` and the range.
-fn in_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<()> {
-    if value.is_finite() && (lo..=hi).contains(&value) {
-        Ok(())
-    } else {
-        Err(Error::config(field, format!("must be in [{lo}, {hi}], got {value}")))
-    }
-}
-
-/// `lo < value <= hi` and finite.
-fn positive_up_to(field: &str, value: f64, hi: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 && value <= hi {
-        Ok(())
-    } else {
-        Err(Error::config(field, format!("must be in (0, {hi}], got {value}")))
-    }
-}
-
 impl Config {
     /// Parses JSON (as the Python layer sends it) and validates it, naming the key path of
     /// any error.
@@ -463,245 +448,6 @@ impl Config {
 
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).expect("a Config always serializes")
-    }
-
-    /// Checks every value against its allowed range.
-    pub fn validate(&self) -> Result<()> {
-        let a = &self.area;
-        positive_up_to("area.width", a.width, 1.0e4)?;
-        positive_up_to("area.height", a.height, 1.0e4)?;
-        for (i, o) in a.obstacles.iter().enumerate() {
-            self.validate_obstacle(i, o)?;
-        }
-        if let Some(r) = &a.random_obstacles {
-            self.validate_random_obstacles(r)?;
-        }
-
-        let f = &self.field;
-        positive_up_to("field.generator_spacing", f.generator_spacing, 1.0e3)?;
-        let generators =
-            (a.width / f.generator_spacing).ceil() * (a.height / f.generator_spacing).ceil();
-        if generators > MAX_GRID_CELLS {
-            return Err(Error::config(
-                "field.generator_spacing",
-                format!("gives {generators} generators, at most {MAX_GRID_CELLS} allowed"),
-            ));
-        }
-        in_range("field.border_weight", f.border_weight, -1.0e6, 1.0e6)?;
-        in_range("field.k", f.k, 0.0, 1.0e6)?;
-
-        let g = &self.agents;
-        if !(1..=10_000).contains(&g.count) {
-            return Err(Error::config(
-                "agents.count",
-                format!("must be in [1, 10000], got {}", g.count),
-            ));
-        }
-        positive_up_to("agents.radius", g.radius, 100.0)?;
-        positive_up_to("agents.mass", g.mass, 1.0e6)?;
-        in_range("agents.velocity_scale", g.velocity_scale, 0.0, 1.0e6)?;
-        in_range("agents.repulsion_radius", g.repulsion_radius, 0.0, 1.0e4)?;
-        in_range("agents.repulsion_gain", g.repulsion_gain, 0.0, 1.0e6)?;
-        in_range("agents.noise", g.noise, 0.0, 1.0e3)?;
-        positive_up_to("agents.max_speed", g.max_speed, 1.0e3)?;
-        positive_up_to("agents.velocity_tau", g.velocity_tau, 1.0e3)?;
-        positive_up_to("agents.max_accel", g.max_accel, 1.0e5)?;
-        if 2.0 * g.radius >= a.width.min(a.height) {
-            return Err(Error::config(
-                "agents.radius",
-                format!("an agent of diameter {} does not fit in the area", 2.0 * g.radius),
-            ));
-        }
-        if let Some(starts) = &g.start_positions {
-            self.validate_starts(starts)?;
-        }
-
-        let p = &self.policy;
-        if p.hidden.len() > 8 {
-            return Err(Error::config(
-                "policy.hidden",
-                format!("at most 8 layers, got {}", p.hidden.len()),
-            ));
-        }
-        for (i, &h) in p.hidden.iter().enumerate() {
-            if !(1..=1024).contains(&h) {
-                return Err(Error::config(
-                    format!("policy.hidden[{i}]"),
-                    format!("must be in [1, 1024], got {h}"),
-                ));
-            }
-        }
-        positive_up_to("policy.field_update_interval", p.field_update_interval, 1.0e6)?;
-        if p.inputs.is_empty() || p.inputs.len() > 16 {
-            return Err(Error::config(
-                "policy.inputs",
-                format!("must name 1 to 16 inputs, got {}", p.inputs.len()),
-            ));
-        }
-        positive_up_to("policy.neighbourhood", p.neighbourhood, 1.0e4)?;
-        if g.failures > g.count {
-            return Err(Error::config(
-                "agents.failures",
-                format!("must be in [0, agents.count = {}], got {}", g.count, g.failures),
-            ));
-        }
-        let [t0, t1] = g.failure_window;
-        in_range("agents.failure_window[0]", t0, 0.0, 1.0e6)?;
-        in_range("agents.failure_window[1]", t1, t0, 1.0e6)?;
-        let cf = &self.controller.coverage_field;
-        in_range("controller.coverage_field.covered_weight", cf.covered_weight, -100.0, 100.0)?;
-        in_range("controller.coverage_field.uncovered_weight", cf.uncovered_weight, -100.0, 100.0)?;
-
-        let c = &self.coverage;
-        positive_up_to("coverage.cell", c.cell, 1.0e3)?;
-        let cells = (a.width / c.cell).ceil() * (a.height / c.cell).ceil();
-        if cells > MAX_GRID_CELLS {
-            return Err(Error::config(
-                "coverage.cell",
-                format!("gives {cells} cells, at most {MAX_GRID_CELLS} allowed"),
-            ));
-        }
-        in_range("coverage.sensor_radius", c.sensor_radius, 0.0, 1.0e3)?;
-
-        let r = &self.controller.repulsive;
-        in_range("controller.repulsive.agent_gain", r.agent_gain, 0.0, 1.0e6)?;
-        in_range("controller.repulsive.wall_gain", r.wall_gain, 0.0, 1.0e6)?;
-        positive_up_to("controller.repulsive.range", r.range, 1.0e4)?;
-        in_range("controller.repulsive.velocity_scale", r.velocity_scale, 0.0, 1.0e6)?;
-        let ph = &self.controller.pherphys;
-        positive_up_to("controller.pherphys.drop_interval", ph.drop_interval, 1.0e4)?;
-        in_range("controller.pherphys.initial_weight", ph.initial_weight, 0.0, 1.0e6)?;
-        positive_up_to("controller.pherphys.half_life", ph.half_life, 1.0e6)?;
-        positive_up_to("controller.pherphys.min_weight", ph.min_weight, 1.0e6)?;
-        in_range("controller.pherphys.sense_range", ph.sense_range, 0.0, 1.0e4)?;
-        let st = &self.controller.stico;
-        in_range("controller.stico.circle_radius", st.circle_radius, 0.0, 1.0e3)?;
-        positive_up_to("controller.stico.drop_interval", st.drop_interval, 1.0e4)?;
-        positive_up_to("controller.stico.trail_lifetime", st.trail_lifetime, 1.0e6)?;
-        in_range("controller.stico.sense_distance", st.sense_distance, 0.0, 1.0e3)?;
-        in_range("controller.stico.antenna_angle", st.antenna_angle, 0.0, 90.0)?;
-        positive_up_to("controller.stico.sense_radius", st.sense_radius, 1.0e3)?;
-        in_range("controller.stico.cooldown", st.cooldown, 0.0, 1.0e4)?;
-        let lm = &self.controller.lawnmower;
-        in_range("controller.lawnmower.lane_spacing", lm.lane_spacing, 0.0, 1.0e3)?;
-        positive_up_to("controller.lawnmower.arrival_radius", lm.arrival_radius, 1.0e3)?;
-        let cw = &self.controller.correlated_walk;
-        in_range("controller.correlated_walk.turn_sigma", cw.turn_sigma, 0.0, 360.0)?;
-        if !(cw.levy_mu.is_finite() && cw.levy_mu > 1.0 && cw.levy_mu <= 3.0) {
-            return Err(Error::config(
-                "controller.correlated_walk.levy_mu",
-                format!("must be in (1, 3], got {}", cw.levy_mu),
-            ));
-        }
-        positive_up_to("controller.correlated_walk.levy_min_flight", cw.levy_min_flight, 1.0e4)?;
-
-        let e = &self.episode;
-        positive_up_to("episode.duration", e.duration, 1.0e6)?;
-        in_range("episode.physics_dt", e.physics_dt, 1.0e-4, 0.1)?;
-        in_range("episode.control_interval", e.control_interval, e.physics_dt, 1.0e3)?;
-        if e.duration / e.physics_dt > MAX_PHYSICS_STEPS {
-            return Err(Error::config(
-                "episode.duration",
-                format!(
-                    "needs more than {MAX_PHYSICS_STEPS} physics steps; raise episode.physics_dt"
-                ),
-            ));
-        }
-        Ok(())
-    }
-
-    fn validate_obstacle(&self, i: usize, o: &Obstacle) -> Result<()> {
-        let field = format!("area.obstacles[{i}]");
-        let (w, h) = (self.area.width, self.area.height);
-        let center = match o {
-            Obstacle::Box { center, size } => {
-                positive_up_to(&format!("{field}.size[0]"), size[0], w)?;
-                positive_up_to(&format!("{field}.size[1]"), size[1], h)?;
-                center
-            }
-            Obstacle::Circle { center, radius } => {
-                positive_up_to(&format!("{field}.radius"), *radius, w.max(h))?;
-                center
-            }
-        };
-        in_range(&format!("{field}.center[0]"), center[0], 0.0, w)?;
-        in_range(&format!("{field}.center[1]"), center[1], 0.0, h)
-    }
-
-    fn validate_random_obstacles(&self, r: &RandomObstacles) -> Result<()> {
-        let field = "area.random_obstacles";
-        let [lo, hi] = r.count;
-        if lo > hi || hi > MAX_RANDOM_OBSTACLES {
-            return Err(Error::config(
-                format!("{field}.count"),
-                format!("must be [min, max] with min <= max <= {MAX_RANDOM_OBSTACLES}, got [{lo}, {hi}]"),
-            ));
-        }
-        if r.kinds.is_empty() {
-            return Err(Error::config(
-                format!("{field}.kinds"),
-                "must name at least one of \"box\", \"circle\"",
-            ));
-        }
-        let side = self.area.width.min(self.area.height);
-        let [s0, s1] = r.size;
-        positive_up_to(&format!("{field}.size[0]"), s0, side)?;
-        in_range(&format!("{field}.size[1]"), s1, s0, side)?;
-        in_range(&format!("{field}.clearance"), r.clearance, 0.0, side)?;
-        // The smallest obstacle must fit between the walls, and the fewest of them in the
-        // area, each with its clearance; a map that passes may still fail to be drawn, and
-        // that error names this key too.
-        if s0 + 2.0 * r.clearance > side {
-            return Err(Error::config(
-                format!("{field}.size[0]"),
-                format!(
-                    "an obstacle of {s0} m with {} m clearance does not fit in the area",
-                    r.clearance
-                ),
-            ));
-        }
-        let footprint = lo as f64 * (s0 + r.clearance).powi(2);
-        if footprint > self.area.width * self.area.height {
-            return Err(Error::config(
-                format!("{field}.count"),
-                format!(
-                    "{lo} obstacles of at least {s0} m with {} m clearance do not fit in the area",
-                    r.clearance
-                ),
-            ));
-        }
-        Ok(())
-    }
-
-    fn validate_starts(&self, starts: &[[f64; 2]]) -> Result<()> {
-        let field = "agents.start_positions";
-        if starts.len() != self.agents.count {
-            return Err(Error::config(
-                field,
-                format!("has {} positions but agents.count is {}", starts.len(), self.agents.count),
-            ));
-        }
-        let r = self.agents.radius;
-        for (i, p) in starts.iter().enumerate() {
-            in_range(&format!("{field}[{i}][0]"), p[0], r, self.area.width - r)?;
-            in_range(&format!("{field}[{i}][1]"), p[1], r, self.area.height - r)?;
-            if let Some(j) = self.area.obstacles.iter().position(|o| o.distance(*p) < r) {
-                return Err(Error::config(
-                    format!("{field}[{i}]"),
-                    format!("overlaps area.obstacles[{j}]"),
-                ));
-            }
-            // Overlapping bodies would be pushed apart by Rapier: not the start asked for.
-            if let Some(j) =
-                starts[..i].iter().position(|q| libm::hypot(p[0] - q[0], p[1] - q[1]) < 2.0 * r)
-            {
-                return Err(Error::config(
-                    format!("{field}[{i}]"),
-                    format!("is closer than two radii ({} m) to {field}[{j}]", 2.0 * r),
-                ));
-            }
-        }
-        Ok(())
     }
 
     /// Length of the genome of this config's network (19 for the default 4 → 3 → 1).
@@ -742,7 +488,7 @@ impl std::ops::Deref for ValidConfig {
 }
 
 /// Number of genes of an `inputs` → `hidden` → 1 network: per layer W (inputs × outputs)
-/// and b (SPEC section 1).
+/// and b (docs/model.md).
 pub fn genome_size(inputs: usize, hidden: &[usize]) -> usize {
     let mut sizes = vec![inputs];
     sizes.extend_from_slice(hidden);
@@ -831,41 +577,12 @@ mod tests {
     }
 
     #[test]
-    fn out_of_range_names_field_and_range() {
-        let err = Config::from_json(r#"{"agents": {"max_speed": -1.0}}"#).unwrap_err();
-        assert_eq!(err.to_string(), "config agents.max_speed: must be in (0, 1000], got -1");
-    }
-
-    #[test]
     fn obstacle_distance_is_signed() {
         let b = Obstacle::Box { center: [5.0, 5.0], size: [2.0, 2.0] };
         assert!((b.distance([8.0, 5.0]) - 2.0).abs() < 1e-12);
         assert!((b.distance([5.0, 5.0]) + 1.0).abs() < 1e-12);
         let c = Obstacle::Circle { center: [0.0, 0.0], radius: 1.0 };
         assert!((c.distance([3.0, 4.0]) - 4.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn random_obstacles_are_checked_by_name() {
-        let refused = |edit: fn(&mut RandomObstacles)| {
-            let mut c = Config::default();
-            let mut r = RandomObstacles::default();
-            edit(&mut r);
-            c.area.random_obstacles = Some(r);
-            c.validate().unwrap_err().to_string()
-        };
-        assert!(refused(|r| r.kinds.clear()).starts_with("config area.random_obstacles.kinds:"));
-        let err = refused(|r| r.count = [3, 2]);
-        assert!(err.starts_with("config area.random_obstacles.count: must be [min, max]"), "{err}");
-        let err = refused(|r| r.size = [4.0, 2.0]);
-        assert!(
-            err.starts_with("config area.random_obstacles.size[1]: must be in [4, 20]"),
-            "{err}"
-        );
-        let err = refused(|r| r.size = [19.0, 19.0]);
-        assert!(err.contains("size[0]: an obstacle of 19 m with 1 m clearance does not fit"));
-        let err = refused(|r| (r.count, r.size) = ([30, 30], [3.0, 3.0]));
-        assert!(err.starts_with("config area.random_obstacles.count: 30 obstacles"), "{err}");
     }
 
     #[test]
