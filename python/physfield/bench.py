@@ -1,7 +1,8 @@
 """``python -m physfield.bench``: the core's speed figures, measured from Python.
 
 Prints medians of repeated runs: the field kernel per agent–generator pair (one thread),
-one ``paper`` episode on one core and its real-time factor, drawing a random map against
+one ``paper`` episode on one core and its real-time factor, the cost of a call with a
+tiny batch, drawing a random map against
 a ``maps-30s`` episode, ``evaluate`` throughput on one
 core versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, and with
 ``--cluster`` a Dask cluster on this machine against local ``evaluate``.
@@ -193,6 +194,15 @@ def main(
         f"maps (maps-30s): a map drawn with its reachability check in {t_map * 1e6:.0f} µs, "
         f"{100 * t_map / t_map_episode:.1f}% of a 30 s episode ({t_map_episode * 1e3:.2f} ms "
         "on one core)"
+    )
+
+    # Calls whose work is tiny (6 physics steps): what is left is the cost of the call.
+    tiny = cfg.with_overrides({"episode.duration": 0.1})
+    t_tiny = median_seconds(lambda: pf.evaluate(tiny, genome, [1], threads=1), 300)
+    t_size = median_seconds(lambda: pf.genome_size(tiny), 2000)
+    print(
+        f"tiny calls (a 0.1 s episode): evaluate {t_tiny * 1e6:.0f} µs, "
+        f"genome_size {t_size * 1e6:.1f} µs (the config is compiled once, not per call)"
     )
 
     short = pf.Config.preset("paper-30s")
