@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 
-.PHONY: build evolve demo test lint fmt bench fuzz crash-trials clean
+.PHONY: build evolve demo test lint docs wheel fmt bench fuzz crash-trials clean
 
 # pyproject.toml is the one list of dependencies: this prints the runtime ones and those of
 # the extras named in $(1).
@@ -17,7 +17,7 @@ requirements = $(PY) -c "import sys, tomllib; p = tomllib.load(open('pyproject.t
 $(VENV)/.deps: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip "maturin>=1.9,<2"
-	$(call requirements,dev plot distributed rl) > $(VENV)/requirements.txt
+	$(call requirements,dev docs plot distributed rl) > $(VENV)/requirements.txt
 	$(PY) -m pip install --quiet -r $(VENV)/requirements.txt
 	touch $@
 
@@ -31,7 +31,7 @@ $(VENV)/.torch: $(VENV)/.deps
 build: $(VENV)/.deps
 	maturin develop --release --quiet
 
-# The main job: the paper's GA on 30 s episodes (docs/model.md). A finished run is kept;
+# The main job: the paper's GA on 30 s episodes (docs/experiments.md). A finished run is kept;
 # run it again elsewhere with `physfield evolve --out DIR`.
 evolve: build
 	physfield evolve --preset paper-30s --out runs/demo
@@ -46,7 +46,16 @@ lint: $(VENV)/.deps
 	ruff check .
 	ruff format --check .
 
-test: build lint $(VENV)/.torch
+# The documentation site (mkdocs-material, API reference from the docstrings) into site/.
+docs: $(VENV)/.deps
+	NO_MKDOCS_2_WARNING=1 mkdocs build --strict --quiet
+
+# One abi3 wheel (every CPython >= 3.11), manylinux-tagged, into dist/: installs without Rust.
+wheel: $(VENV)/.deps
+	rm -rf dist
+	maturin build --release --quiet --out dist
+
+test: build lint docs wheel $(VENV)/.torch
 	cargo test -p physfield-core
 	python -m mypy.stubtest physfield._core
 	pytest -q

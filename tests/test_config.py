@@ -80,10 +80,10 @@ def test_python_defaults_are_the_cores() -> None:
     assert json.loads(pf.Config().core_json()) == json.loads(_core.default_config())
 
 
-def test_readme_config_reference_is_generated_from_the_core() -> None:
+def test_the_config_reference_page_is_generated_from_the_core() -> None:
     from pathlib import Path
 
     from physfield.config import reference_markdown
 
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    assert reference_markdown() in readme
+    page = Path(__file__).resolve().parent.parent / "docs" / "configuration.md"
+    assert reference_markdown() in page.read_text()

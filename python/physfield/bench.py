@@ -17,6 +17,7 @@ import os
 os.environ.setdefault("RAYON_NUM_THREADS", "1")
 
 import statistics
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -219,4 +220,4 @@ def main(
 
 
 if __name__ == "__main__":
-    main()
+    main(evolve="--evolve" in sys.argv, cluster="--cluster" in sys.argv, envs="--envs" in sys.argv)

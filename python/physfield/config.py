@@ -272,9 +272,9 @@ def _reject_non_finite(node: Any, path: str) -> None:
 
 
 def reference_markdown() -> str:
-    """The README's config reference: every key of every section with its default, from
-    the core's defaults (the one source; a test checks Python's agree and the README
-    holds exactly this)."""
+    """The config reference (docs/configuration.md): every key of every section with its
+    default, from the core's defaults (the one source; a test checks Python's agree and the
+    page holds exactly this)."""
     defaults = json.loads(_core.default_config())
     defaults["evolution"] = EvolutionConfig().model_dump(mode="json")
     lines = ["| key | default |", "|---|---|"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import threading
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,7 +17,7 @@ from pydantic import TypeAdapter
 from physfield import _core
 from physfield.config import Config, Obstacle
 
-__all__ = ["Episode", "atomic_write", "parse_obstacles"]
+__all__ = ["WRITING", "Episode", "atomic_write", "parse_obstacles"]
 
 _ARRAYS = (
     "times",
@@ -30,10 +31,20 @@ _ARRAYS = (
 )
 
 
+#: Held while ``atomic_write`` writes: an immediate exit (a second Ctrl-C) takes it first,
+#: so it waits for the file in hand and leaves no temporary file behind.
+WRITING = threading.Lock()
+
+
 def atomic_write(path: Path, write: Any) -> None:
     """Calls ``write(file)`` on a temporary file beside ``path``, then renames it into
     place, so a failed run never leaves a half-written file or clobbers a good one."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    with WRITING:
+        _write_then_rename(path, write)
+
+
+def _write_then_rename(path: Path, write: Any) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:

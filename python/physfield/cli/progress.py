@@ -11,6 +11,7 @@ from typing import Any, TypeVar
 import click
 
 from physfield.config import Config
+from physfield.episode import WRITING
 from physfield.evolve import GenerationRecord
 
 __all__ = ["EvolveProgress", "run_interruptibly"]
@@ -79,6 +80,8 @@ def run_interruptibly(work: Callable[[Callable[[], bool]], T]) -> T:
 
     def on_sigint(signum: int, frame: object) -> None:
         if stop.is_set():
+            # At once, but never in the middle of a file: the write in hand finishes first.
+            WRITING.acquire()
             click.echo("\nstopped; the last whole generation's checkpoint is kept", err=True)
             os._exit(130)
         stop.set()
