@@ -20,7 +20,7 @@ from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
-from physfield.experiment import failure_conditions
+from physfield.experiment import FAILURE_CONTROLLERS, failure_conditions
 from physfield.stats import describe
 
 __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]
@@ -29,13 +29,10 @@ __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]
 DENSE = 3
 GALLERY = 6
 
-MAP_CONTROLLERS = (
-    ("coverage-field", "coverage-field", ()),
-    ("correlated-walk", "correlated-walk", ()),
-    ("pherphys", "pherphys", ()),
-    ("stico", "stico", ()),
-    ("lawnmower", "lawnmower", ()),
-    ("lawnmower (replan)", "lawnmower", (("controller.lawnmower.replan", True),)),
+# The failures experiment's controllers less those that do not sweep (deployment, noise,
+# the static field): they cover little in an empty square and less behind obstacles.
+MAP_CONTROLLERS = tuple(
+    c for c in FAILURE_CONTROLLERS if c[0] not in ("repulsive", "random-walk", "static-field")
 )
 
 

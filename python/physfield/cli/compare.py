@@ -10,6 +10,8 @@ from physfield import streams
 from physfield.cli.options import (
     backend_for,
     load_config,
+    out_option,
+    seed_option,
     with_cluster_options,
     with_config_options,
 )
@@ -32,20 +34,8 @@ ALL_CONTROLLERS = "static-field,random-walk,correlated-walk,repulsive,pherphys,s
     show_default=True,
     help="Episodes per controller, the same seeds for all.",
 )
-@click.option(
-    "--seed",
-    type=click.IntRange(0, 2**63 - 1),
-    default=0,
-    show_default=True,
-    help="Where the episode seeds are drawn from.",
-)
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=Path("runs/compare"),
-    show_default=True,
-    help="Folder for compare.csv, compare.md and the figure.",
-)
+@seed_option("Where the episode seeds are drawn from.", default=0)
+@out_option("runs/compare", "Folder for compare.csv, compare.md and the figure.")
 @click.option(
     "--sensor-radius",
     "sensor_radius",

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import click
 
 from physfield.cli.options import (
     backend_for,
+    genome_option,
     load_config,
     load_genome,
+    out_option,
     require_extra,
     with_cluster_options,
     with_config_options,
@@ -22,19 +26,9 @@ def group() -> None:
     """Experiments of the paper, reproduced, and of what lies beyond it."""
 
 
-def seeds_option(what: str) -> click.Option:  # type: ignore[type-arg]
-    return click.option(  # type: ignore[return-value]
+def seeds_option(what: str) -> Callable[[Any], Any]:
+    return click.option(
         "--seeds", type=click.IntRange(2, 10_000), default=30, show_default=True, help=what
-    )
-
-
-def out_option(default: str, what: str) -> click.Option:  # type: ignore[type-arg]
-    return click.option(  # type: ignore[return-value]
-        "--out",
-        type=click.Path(file_okay=False, path_type=Path),
-        default=Path(default),
-        show_default=True,
-        help=what,
     )
 
 
@@ -73,12 +67,7 @@ def shapes(
 
 @group.command("failures")
 @with_config_options
-@click.option(
-    "--genome",
-    type=click.Path(exists=True, path_type=Path),
-    required=True,
-    help=f"The evolved field: {GENOME_HELP}",
-)
+@genome_option(f"The evolved field: {GENOME_HELP}")
 @seeds_option("Episodes per controller and condition, the same seeds for all.")
 @out_option("runs/failures", "Folder for failures.csv, failures.md and the figure.")
 @with_cluster_options
@@ -108,12 +97,8 @@ def failures(
 
 @group.command("maps")
 @with_config_options
-@click.option(
-    "--genome",
-    type=click.Path(exists=True, path_type=Path),
-    required=True,
-    help=f"The field evolved on maps (a run's training maps give the generalization gap): "
-    f"{GENOME_HELP}",
+@genome_option(
+    f"The field evolved on maps (a run's training maps give the generalization gap): {GENOME_HELP}"
 )
 @click.option(
     "--without-maps",

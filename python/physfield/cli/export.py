@@ -6,17 +6,20 @@ from pathlib import Path
 
 import click
 
-from physfield.cli.options import load_config, load_genome, require_extra, with_config_options
+from physfield.cli.options import (
+    load_config,
+    load_genome,
+    out_option,
+    require_extra,
+    with_config_options,
+)
 
 
 @click.command("export")
 @click.argument("source", type=click.Path(exists=True, path_type=Path))
 @with_config_options
-@click.option(
-    "--out",
-    type=click.Path(dir_okay=False, path_type=Path),
-    required=True,
-    help="The torch.export file to write (e.g. policy.pt2); the JSON goes beside it.",
+@out_option(
+    None, "The torch.export file to write (e.g. policy.pt2); the JSON goes beside it.", file=True
 )
 def command(
     source: Path, preset: str | None, config_file: Path | None, sets: tuple[str, ...], out: Path

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from physfield.cli.options import has_extra, require_extra
+from physfield.cli.options import has_extra, out_option, require_extra
 from physfield.episode import Episode
 
 
@@ -21,12 +21,7 @@ def try_figures(make: Callable[[], list[Path]]) -> list[Path]:
 
 @click.command("plot")
 @click.argument("sources", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=None,
-    help="Folder for the figures (default: figures/ beside the first source).",
-)
+@out_option(None, "Folder for the figures (default: figures/ beside the first source).")
 @click.option(
     "--response-input",
     "response_input",
@@ -77,12 +72,7 @@ def plot_command(
 
 @click.command("animate")
 @click.argument("episode", type=click.Path(exists=True, path_type=Path))
-@click.option(
-    "--out",
-    type=click.Path(dir_okay=False, path_type=Path),
-    required=True,
-    help="file.gif (Pillow), or file.mp4 when ffmpeg is installed.",
-)
+@out_option(None, "file.gif (Pillow), or file.mp4 when ffmpeg is installed.", file=True)
 @click.option(
     "--fps", type=click.IntRange(1, 60), default=10, show_default=True, help="Frames per second."
 )

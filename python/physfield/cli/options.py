@@ -22,9 +22,12 @@ from physfield.rundir import RunDir
 __all__ = [
     "DEFAULTS",
     "backend_for",
+    "genome_option",
     "load_config",
     "load_genome",
+    "out_option",
     "require_extra",
+    "seed_option",
     "with_cluster_options",
     "with_config_options",
 ]
@@ -145,6 +148,37 @@ with_cluster_options = stacked(
         ),
     ]
 )
+
+
+def out_option(default: str | None, what: str, *, file: bool = False) -> Callable[[Any], Any]:
+    """``--out``: a folder (or, with ``file``, a file) the verb writes; required when there is
+    no ``default``."""
+    return click.option(
+        "--out",
+        type=click.Path(file_okay=file, dir_okay=not file, path_type=Path),
+        default=None if default is None else Path(default),
+        required=default is None and file,
+        show_default=default is not None,
+        help=what,
+    )
+
+
+def genome_option(what: str, *, required: bool = True) -> Callable[[Any], Any]:
+    """``--genome``: a genome file or a run directory (which brings its own config)."""
+    return click.option(
+        "--genome", type=click.Path(exists=True, path_type=Path), required=required, help=what
+    )
+
+
+def seed_option(what: str, default: int | None, maximum: int = 2**63 - 1) -> Callable[[Any], Any]:
+    """``--seed``: an episode or run seed."""
+    return click.option(
+        "--seed",
+        type=click.IntRange(0, maximum),
+        default=default,
+        show_default=default is not None,
+        help=what,
+    )
 
 
 @contextmanager

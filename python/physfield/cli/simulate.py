@@ -8,17 +8,23 @@ import click
 import numpy as np
 
 from physfield.cli.figures import try_figures
-from physfield.cli.options import load_config, load_genome, with_config_options
+from physfield.cli.options import (
+    genome_option,
+    load_config,
+    load_genome,
+    out_option,
+    seed_option,
+    with_config_options,
+)
 from physfield.simulation import genome_size, simulate
 
 
 @click.command("simulate")
 @with_config_options
-@click.option(
-    "--genome",
-    type=click.Path(exists=True, path_type=Path),
-    help="Genome: a .npy, an .npz with a 'genome' array (a run's best.npz), a run "
-    "directory (whose config is used), or an exported policy.json.",
+@genome_option(
+    "Genome: a .npy, an .npz with a 'genome' array (a run's best.npz), a run directory "
+    "(whose config is used), or an exported policy.json.",
+    required=False,
 )
 @click.option(
     "--random",
@@ -26,20 +32,8 @@ from physfield.simulation import genome_size, simulate
     is_flag=True,
     help="Use a random genome, genes ~ N(0, 1) drawn from the seed.",
 )
-@click.option(
-    "--seed",
-    type=click.IntRange(0, 2**64 - 1),
-    default=0,
-    show_default=True,
-    help="Episode seed: initial weights, start positions, noise.",
-)
-@click.option(
-    "--out",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=Path("runs/episode"),
-    show_default=True,
-    help="Directory for episode.npz.",
-)
+@seed_option("Episode seed: initial weights, start positions, noise.", 0, maximum=2**64 - 1)
+@out_option("runs/episode", "Directory for episode.npz.")
 def command(
     preset: str | None,
     config_file: Path | None,
