@@ -35,8 +35,8 @@ __all__ = ["DaskBackend", "identity"]
 #: noise, short enough that progress moves and a lost worker costs little.
 TASK_SECONDS = 1.0
 
-#: Rough core time of one agent-step of the tiled batch on a current x86-64 core (README,
-#: "Performance"); only used to size tasks.
+#: Rough core time of one agent-step of the tiled batch on a current x86-64 core
+#: (docs/performance.md); only used to size tasks.
 AGENT_STEP_SECONDS = 0.25e-6
 
 

@@ -1,5 +1,6 @@
 //! 64 `paper` episodes on one thread, median of 5, at the automatic tile size and at 1:
-//! the throughput figure of the README (compare with an older build's same example).
+//! the 64-episode throughput figure (docs/performance.md); run it against an older build's
+//! same example to compare the two.
 use physfield_core::{evaluate, policies, Config, Scenario};
 fn main() {
     let scn = Scenario::new(Config::default()).unwrap();

@@ -234,7 +234,7 @@ impl Default for CorrelatedWalkConfig {
 }
 
 /// The correlated walk's default heading jitter, degrees per control interval: the best of
-/// a sweep on the `paper` world (README, "Baselines").
+/// a sweep on the `paper` world (docs/baselines.md).
 pub const TURN_SIGMA_DEFAULT: f64 = 4.0;
 
 impl Default for LawnmowerConfig {
