@@ -6,6 +6,7 @@ Rust core, which every ``Config`` is checked against on construction.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -16,10 +17,10 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from physfield import _core
-from physfield.errors import ConfigError
+from physfield.errors import ConfigError, PhysFieldError
 
 __all__ = [
     "CONTROLLERS",
@@ -37,6 +38,7 @@ __all__ = [
     "EvolutionConfig",
     "FieldConfig",
     "PolicyConfig",
+    "PolygonObstacle",
     "RandomObstaclesConfig",
     "presets",
     "reference_markdown",
@@ -65,7 +67,16 @@ class CircleObstacle(_Section):
     radius: float
 
 
-Obstacle = Annotated[BoxObstacle | CircleObstacle, Field(discriminator="kind")]
+class PolygonObstacle(_Section):
+    """A simple polygon: its ring of vertices (not closed: the last joins the first),
+    metres. Real areas (``area.shape``) become these: the parts of the bounding box outside
+    the outline, and its holes."""
+
+    kind: Literal["polygon"] = "polygon"
+    points: tuple[tuple[float, float], ...]
+
+
+Obstacle = Annotated[BoxObstacle | CircleObstacle | PolygonObstacle, Field(discriminator="kind")]
 
 
 class RandomObstaclesConfig(_Section):
@@ -80,13 +91,42 @@ class RandomObstaclesConfig(_Section):
 
 
 class AreaConfig(_Section):
-    """The rectangular search area, origin at its lower-left corner; fixed obstacles, and
-    random ones (``random_obstacles``) that give each episode its own map."""
+    """The search area, origin at its lower-left corner: a rectangle, or a real area read
+    from a file (``shape``: a GeoJSON outline; ``occupancy``: a ROS map), whose bounding
+    box then sets ``width`` and ``height``; fixed obstacles, and random ones
+    (``random_obstacles``) that give each episode its own map."""
 
     width: float = 20.0
     height: float = 20.0
     obstacles: tuple[Obstacle, ...] = ()
     random_obstacles: RandomObstaclesConfig | None = None
+    shape: str | None = None
+    crs: Literal["metres", "lonlat"] = "metres"
+    occupancy: str | None = None
+    # Metres per area unit for a shape or occupancy file: the paper's world magnified.
+    scale: float = Field(1.0, gt=0, le=1e4)
+    # What ``shape`` or ``occupancy`` gave (not written to TOML: the file is).
+    file_obstacles: tuple[Obstacle, ...] = Field(default=(), exclude=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _read_area_file(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or not (data.get("shape") or data.get("occupancy")):
+            return data
+        if data.get("shape") and data.get("occupancy"):
+            raise ConfigError("config area: give shape or occupancy, not both")
+        area = _area_file(
+            str(data.get("shape") or data["occupancy"]),
+            "shape" if data.get("shape") else "occupancy",
+            str(data.get("crs", "metres")),
+            float(data.get("scale", 1.0)),
+        )
+        return {
+            **data,
+            "width": area.width,
+            "height": area.height,
+            "file_obstacles": area.obstacles,
+        }
 
 
 class FieldConfig(_Section):
@@ -251,6 +291,39 @@ class EvolutionConfig(_Section):
     seed: int = Field(0, ge=0, lt=2**63)
 
 
+@functools.lru_cache(maxsize=32)
+def _area_file_cached(path: str, kind: str, crs: str, scale: float, stamp: tuple[int, int]) -> Any:
+    from physfield import areas
+
+    if kind == "shape":
+        return areas.load_shape(path, crs, scale)
+    return areas.load_occupancy(path, scale)
+
+
+def _area_file(path: str, kind: str, crs: str, scale: float) -> Any:
+    """The area a shape or occupancy file gives, read once per file version (configs are
+    copied often: ``with_overrides`` reads the file again otherwise)."""
+    try:
+        st = Path(path).stat()
+        stamp = (st.st_mtime_ns, st.st_size)
+    except OSError:
+        stamp = (0, 0)  # the reader names the missing file
+    return _area_file_cached(path, kind, crs, scale, stamp)
+
+
+def _anchored(data: dict[str, Any], base: Path) -> dict[str, Any]:
+    """``data`` with a relative ``area.shape`` or ``area.occupancy`` taken from ``base``
+    (the TOML file's folder), not from wherever the program runs."""
+    area = data.get("area")
+    if not isinstance(area, dict):
+        return data
+    area = dict(area)
+    for key in ("shape", "occupancy"):
+        if isinstance(area.get(key), str) and not Path(area[key]).is_absolute():
+            area[key] = str(base / area[key])
+    return {**data, "area": area}
+
+
 def _describe(err: ValidationError) -> str:
     first = err.errors()[0]
     path = ".".join(str(p) for p in first["loc"])
@@ -344,8 +417,15 @@ class Config(_Section):
         return Config.model_validate({**dict(self), **update})
 
     def core_json(self) -> str:
-        """The config as the Rust core reads it."""
-        return json.dumps(self.model_dump(mode="json", exclude={"evolution"}))
+        """The config as the Rust core reads it: an area file's obstacles first, then the
+        config's own."""
+        data = self.model_dump(mode="json", exclude={"evolution"})
+        area = data["area"]
+        for key in ("shape", "crs", "occupancy", "scale"):
+            area.pop(key)
+        file_obstacles = [o.model_dump(mode="json") for o in self.area.file_obstacles]
+        area["obstacles"] = file_obstacles + area["obstacles"]
+        return json.dumps(data)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Config:
@@ -355,7 +435,7 @@ class Config(_Section):
         except ValidationError as err:
             # A range error from the core comes wrapped; hand it on as it was raised.
             original = err.errors()[0].get("ctx", {}).get("error")
-            if isinstance(original, ConfigError):
+            if isinstance(original, PhysFieldError):  # a range error, a bad area file
                 raise original from None
             raise ConfigError(_describe(err)) from None
 
@@ -364,8 +444,9 @@ class Config(_Section):
         """One of the shipped presets: ``paper`` or ``paper-30s``."""
         if name not in presets():
             raise ConfigError(f"preset {name!r}: unknown, choose one of {presets()}")
-        text = resources.files("physfield").joinpath("presets", f"{name}.toml").read_text()
-        return cls.from_dict(tomllib.loads(text))
+        preset = resources.files("physfield").joinpath("presets", f"{name}.toml")
+        data = tomllib.loads(preset.read_text())
+        return cls.from_dict(_anchored(data, Path(str(preset)).parent))
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Config:
@@ -380,7 +461,7 @@ class Config(_Section):
         except tomllib.TOMLDecodeError as err:
             raise ConfigError(f"config file {path}: {err}") from None
         try:
-            return cls.from_dict(data)
+            return cls.from_dict(_anchored(data, Path(path).resolve().parent))
         except ConfigError as err:
             raise ConfigError(f"config file {path}: {str(err).removeprefix('config ')}") from None
 

@@ -16,7 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Rectangle
+from matplotlib.patches import Circle, Patch, Rectangle
+from matplotlib.patches import Polygon as MplPolygon
 
 from physfield.config import Config, Obstacle
 from physfield.episode import Episode, atomic_write
@@ -53,12 +54,15 @@ def draw_area(ax: plt.Axes, cfg: Config, obstacles: Sequence[Obstacle] | None = 
     """Area outline and obstacles (an episode's map; the config's fixed ones if not given),
     in metres."""
     ax.add_patch(Rectangle((0, 0), cfg.area.width, cfg.area.height, fill=False, lw=1.5))
-    for o in cfg.area.obstacles if obstacles is None else obstacles:
+    fixed = (*cfg.area.file_obstacles, *cfg.area.obstacles)
+    for o in fixed if obstacles is None else obstacles:
         if o.kind == "box":
             corner = (o.center[0] - o.size[0] / 2, o.center[1] - o.size[1] / 2)
-            patch = Rectangle(corner, o.size[0], o.size[1], color="0.3", zorder=3)
-        else:
+            patch: Patch = Rectangle(corner, o.size[0], o.size[1], color="0.3", zorder=3)
+        elif o.kind == "circle":
             patch = Circle(o.center, o.radius, color="0.3", zorder=3)
+        else:
+            patch = MplPolygon(o.points, closed=True, color="0.3", zorder=3)
         ax.add_patch(patch)
     ax.set_xlim(-0.6, cfg.area.width + 0.6)
     ax.set_ylim(-0.6, cfg.area.height + 0.6)

@@ -206,6 +206,15 @@ impl World {
                 Obstacle::Circle { center, radius } => {
                     ColliderBuilder::ball(*radius as Real).translation(at(*center))
                 }
+                // A closed polyline along the ring: the outline of a real area, or a hole.
+                Obstacle::Polygon { points } => {
+                    let n = points.len() as u32;
+                    let indices = (0..n).map(|i| [i, (i + 1) % n]).collect();
+                    ColliderBuilder::polyline(
+                        points.iter().map(|p| at(*p)).collect(),
+                        Some(indices),
+                    )
+                }
             };
             let collider = collider.friction(0.0).collision_groups(groups).user_data(tag(OBSTACLE));
             world.insert_collider(collider, Some(walls));

@@ -36,14 +36,29 @@ impl CoverageGrid {
         let (width, height) = (cfg.area.width, cfg.area.height);
         let cells_x = (width / cell).ceil() as usize;
         let cells_y = (height / cell).ceil() as usize;
+        let bounds = |ix: usize, iy: usize| {
+            let (x0, y0) = (ix as f64 * cell, iy as f64 * cell);
+            (x0, y0, (x0 + cell).min(width), (y0 + cell).min(height))
+        };
         let mut coverable_area = Vec::with_capacity(cells_x * cells_y);
         for ix in 0..cells_x {
             for iy in 0..cells_y {
-                let (x0, y0) = (ix as f64 * cell, iy as f64 * cell);
-                let (x1, y1) = ((x0 + cell).min(width), (y0 + cell).min(height));
-                let centre = [(x0 + x1) / 2.0, (y0 + y1) / 2.0];
-                let blocked = obstacles.iter().any(|o| o.distance(centre) < 0.0);
-                coverable_area.push(if blocked { 0.0 } else { (x1 - x0) * (y1 - y0) });
+                let (x0, y0, x1, y1) = bounds(ix, iy);
+                coverable_area.push((x1 - x0) * (y1 - y0));
+            }
+        }
+        // A cell is blocked when its centre lies inside an obstacle. Only the cells that
+        // meet an obstacle's bounding box are tested: an occupancy map has thousands.
+        let index = |v: f64, n: usize| ((v / cell).floor().max(0.0) as usize).min(n - 1);
+        for o in obstacles {
+            let [bx0, by0, bx1, by1] = o.bounds();
+            for ix in index(bx0, cells_x)..=index(bx1, cells_x) {
+                for iy in index(by0, cells_y)..=index(by1, cells_y) {
+                    let (x0, y0, x1, y1) = bounds(ix, iy);
+                    if o.distance([(x0 + x1) / 2.0, (y0 + y1) / 2.0]) < 0.0 {
+                        coverable_area[ix * cells_y + iy] = 0.0;
+                    }
+                }
             }
         }
         let total_coverable_m2 = coverable_area.iter().sum();

@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::config::Config;
+use crate::config::{ring_area, ring_segments, Config, Obstacle};
 use crate::error::{check_finite, Error, Result};
 
 pub use crate::config::WEIGHT_LIMIT;
@@ -47,6 +47,11 @@ impl Generators {
                     xs.push(x);
                     ys.push(y);
                 }
+            }
+        }
+        for o in &cfg.area.obstacles {
+            if let Obstacle::Polygon { points } = o {
+                ring_generators(cfg, points, &mut xs, &mut ys);
             }
         }
         let mut weights = vec![0.0; xs.len()];
@@ -116,6 +121,36 @@ pub fn force_at(agents: &[f64], generators: &[f64], weights: &[f64], k: f64) -> 
     let ys: Vec<f64> = generators.iter().skip(1).step_by(2).copied().collect();
     // Each agent's sum is independent, so splitting agents over threads changes nothing.
     Ok(agents.par_chunks(2).flat_map_iter(|p| force([p[0], p[1]], &xs, &ys, weights, k)).collect())
+}
+
+/// Border generators along a polygon's ring, as the border ring runs along the walls: one
+/// per `generator_spacing` of each edge, half a spacing inside the polygon (the side the
+/// agents may not enter). Edges on the area's own walls are skipped: the border ring is
+/// there already.
+fn ring_generators(cfg: &Config, points: &[[f64; 2]], xs: &mut Vec<f64>, ys: &mut Vec<f64>) {
+    let s = cfg.field.generator_spacing;
+    let (w, h) = (cfg.area.width, cfg.area.height);
+    let on_wall = |a: [f64; 2], b: [f64; 2]| {
+        let same = |u: f64, v: f64, edge: f64| (u - edge).abs() < 1e-9 && (v - edge).abs() < 1e-9;
+        same(a[0], b[0], 0.0) || same(a[0], b[0], w) || same(a[1], b[1], 0.0) || same(a[1], b[1], h)
+    };
+    // Counter-clockwise rings have their inside on the left of each edge.
+    let left = if ring_area(points) > 0.0 { 1.0 } else { -1.0 };
+    for (a, b) in ring_segments(points) {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len = libm::hypot(dx, dy);
+        if len == 0.0 || on_wall(a, b) {
+            continue;
+        }
+        let (ux, uy) = (dx / len, dy / len);
+        let (nx, ny) = (-uy * left, ux * left);
+        let count = (len / s).round().max(1.0) as usize;
+        for k in 0..count {
+            let t = (k as f64 + 0.5) * len / count as f64;
+            xs.push(a[0] + ux * t + nx * s / 2.0);
+            ys.push(a[1] + uy * t + ny * s / 2.0);
+        }
+    }
 }
 
 /// Potential of one generator of weight `w` at squared distance `d2` (docs/model.md, eq. 1).

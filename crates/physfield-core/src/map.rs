@@ -7,7 +7,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::{
-    Config, Obstacle, ObstacleKind,
+    ring_segments, Config, Obstacle, ObstacleKind,
     PolicyInput::{self, Coverable, Covered, ObstacleDistance, TimeSinceVisit, UncoveredNearby},
     RandomObstacles,
 };
@@ -213,7 +213,30 @@ pub fn gap(a: &Obstacle, b: &Obstacle) -> f64 {
                 libm::hypot(gx.max(0.0), gy.max(0.0))
             }
         }
+        // A polygon and a box or polygon: apart, the nearest points of two rings are a
+        // vertex of one and a point of the other; crossing rings overlap.
+        (a, b) => {
+            let (ra, rb) = (a.ring(), b.ring());
+            if rings_cross(&ra, &rb) {
+                return -f64::MIN_POSITIVE;
+            }
+            let from_a = ra.iter().map(|&v| b.distance(v)).fold(f64::INFINITY, f64::min);
+            let from_b = rb.iter().map(|&v| a.distance(v)).fold(f64::INFINITY, f64::min);
+            from_a.min(from_b)
+        }
     }
+}
+
+/// Whether a segment of one ring crosses a segment of the other.
+fn rings_cross(a: &[[f64; 2]], b: &[[f64; 2]]) -> bool {
+    let side = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    ring_segments(a).any(|(p, q)| {
+        ring_segments(b).any(|(r, s)| {
+            side(p, q, r) * side(p, q, s) < 0.0 && side(r, s, p) * side(r, s, q) < 0.0
+        })
+    })
 }
 
 #[cfg(test)]
@@ -257,6 +280,9 @@ mod tests {
                 let sides = match o {
                     Obstacle::Box { size, .. } => *size,
                     Obstacle::Circle { radius, .. } => [2.0 * radius; 2],
+                    Obstacle::Polygon { .. } => {
+                        unreachable!("random obstacles are boxes and circles")
+                    }
                 };
                 assert!(sides.iter().all(|s| (1.0..=6.0).contains(s)), "seed {seed}: {o:?}");
             }

@@ -293,12 +293,55 @@ impl Default for RandomObstacles {
 /// Most random obstacles one map may have.
 pub const MAX_RANDOM_OBSTACLES: usize = 100;
 
-/// An axis-aligned box or a circle, in area coordinates (origin at the lower-left corner).
+/// Most vertices of one polygon obstacle.
+pub const MAX_POLYGON_POINTS: usize = 100_000;
+
+/// An axis-aligned box, a circle, or a simple polygon (its ring of vertices, not closed:
+/// the last vertex joins the first), in area coordinates (origin at the lower-left corner).
+/// Polygons are what real areas become: the parts of the bounding box outside an outline,
+/// and its holes; they carry border generators along their rings (see `field.rs`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Obstacle {
     Box { center: [f64; 2], size: [f64; 2] },
     Circle { center: [f64; 2], radius: f64 },
+    Polygon { points: Vec<[f64; 2]> },
+}
+
+/// The point of segment `a`–`b` nearest to `p`.
+fn nearest_on_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    [a[0] + t * dx, a[1] + t * dy]
+}
+
+/// The segments of a ring, the last vertex joined to the first.
+pub fn ring_segments(points: &[[f64; 2]]) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
+    (0..points.len()).map(move |i| (points[i], points[(i + 1) % points.len()]))
+}
+
+/// Even–odd rule: whether `p` lies inside the ring.
+fn ring_contains(points: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut inside = false;
+    for (a, b) in ring_segments(points) {
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) / (b[1] - a[1]) * (b[0] - a[0]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+/// The signed area of a ring: positive when its vertices run counter-clockwise.
+pub fn ring_area(points: &[[f64; 2]]) -> f64 {
+    ring_segments(points).map(|(a, b)| a[0] * b[1] - b[0] * a[1]).sum::<f64>() / 2.0
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -518,6 +561,13 @@ impl Obstacle {
                     [center[0] + d[0] * radius / r, center[1] + d[1] * radius / r]
                 }
             }
+            Obstacle::Polygon { points } => {
+                if ring_contains(points, p) {
+                    p
+                } else {
+                    nearest_on_ring(points, p)
+                }
+            }
         }
     }
 
@@ -533,8 +583,61 @@ impl Obstacle {
             Obstacle::Circle { center, radius } => {
                 libm::hypot(p[0] - center[0], p[1] - center[1]) - radius
             }
+            Obstacle::Polygon { points } => {
+                let q = nearest_on_ring(points, p);
+                let d = libm::hypot(p[0] - q[0], p[1] - q[1]);
+                if ring_contains(points, p) {
+                    -d
+                } else {
+                    d
+                }
+            }
         }
     }
+
+    /// The bounding box, `[x0, y0, x1, y1]`.
+    pub fn bounds(&self) -> [f64; 4] {
+        match self {
+            Obstacle::Box { center: c, size: s } => {
+                [c[0] - s[0] / 2.0, c[1] - s[1] / 2.0, c[0] + s[0] / 2.0, c[1] + s[1] / 2.0]
+            }
+            Obstacle::Circle { center: c, radius: r } => [c[0] - r, c[1] - r, c[0] + r, c[1] + r],
+            Obstacle::Polygon { points } => points.iter().fold(
+                [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY],
+                |b, p| [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])],
+            ),
+        }
+    }
+
+    /// The vertices of a box or a polygon, counter-clockwise for a box (none for a circle).
+    pub fn ring(&self) -> Vec<[f64; 2]> {
+        match self {
+            Obstacle::Box { center: c, size: s } => {
+                let (hx, hy) = (s[0] / 2.0, s[1] / 2.0);
+                vec![
+                    [c[0] - hx, c[1] - hy],
+                    [c[0] + hx, c[1] - hy],
+                    [c[0] + hx, c[1] + hy],
+                    [c[0] - hx, c[1] + hy],
+                ]
+            }
+            Obstacle::Circle { .. } => Vec::new(),
+            Obstacle::Polygon { points } => points.clone(),
+        }
+    }
+}
+
+/// The point of a ring's boundary nearest to `p`.
+fn nearest_on_ring(points: &[[f64; 2]], p: [f64; 2]) -> [f64; 2] {
+    let mut best = (f64::INFINITY, p);
+    for (a, b) in ring_segments(points) {
+        let q = nearest_on_segment(p, a, b);
+        let d = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+        if d < best.0 {
+            best = (d, q);
+        }
+    }
+    best.1
 }
 
 #[cfg(test)]

@@ -180,9 +180,30 @@ impl Config {
                 positive_up_to(&format!("{field}.radius"), *radius, w.max(h))?;
                 center
             }
+            Obstacle::Polygon { points } => return self.validate_polygon(&field, points),
         };
         in_range(&format!("{field}.center[0]"), center[0], 0.0, w)?;
         in_range(&format!("{field}.center[1]"), center[1], 0.0, h)
+    }
+
+    /// A polygon: at least 3 vertices, each inside the area, and a non-zero area. (Whether
+    /// its ring crosses itself is checked where polygons are made, in Python with shapely.)
+    fn validate_polygon(&self, field: &str, points: &[[f64; 2]]) -> Result<()> {
+        if points.len() < 3 || points.len() > MAX_POLYGON_POINTS {
+            return Err(Error::config(
+                format!("{field}.points"),
+                format!("must have 3 to {MAX_POLYGON_POINTS} vertices, got {}", points.len()),
+            ));
+        }
+        let (w, h) = (self.area.width, self.area.height);
+        for (j, p) in points.iter().enumerate() {
+            in_range(&format!("{field}.points[{j}][0]"), p[0], 0.0, w)?;
+            in_range(&format!("{field}.points[{j}][1]"), p[1], 0.0, h)?;
+        }
+        if ring_area(points).abs() < 1e-9 {
+            return Err(Error::config(format!("{field}.points"), "enclose no area"));
+        }
+        Ok(())
     }
 
     fn validate_random_obstacles(&self, r: &RandomObstacles) -> Result<()> {

@@ -161,13 +161,20 @@ pub fn line_of_sight(obstacles: &[Obstacle], a: [f64; 2], b: [f64; 2], margin: f
     })
 }
 
+/// The eight moves of the grid search, as (dx, dy); bit `k` of a cell's `moves` allows
+/// move `k`.
+const MOVES: [(i64, i64); 8] =
+    [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
+
 /// Collision-free paths on the coverage grid: A* over the cells whose centre keeps
-/// `margin` from every obstacle and wall, then shortened by line of sight.
+/// `margin` from every obstacle and wall, moving only along segments that keep it too (a
+/// wall thinner than a cell can stand between two free cells), then shortened by line of
+/// sight.
 pub struct PathFinder {
-    cells_x: usize,
     cells_y: usize,
     centres: Vec<[f64; 2]>,
     passable: Vec<bool>,
+    moves: Vec<u8>,
     margin: f64,
 }
 
@@ -193,8 +200,36 @@ impl PathFinder {
     pub fn new(cfg: &Config, grid: &CoverageGrid, obstacles: &[Obstacle], margin: f64) -> Self {
         let n = grid.cells_x * grid.cells_y;
         let centres: Vec<[f64; 2]> = (0..n).map(|i| grid.centre_of(i)).collect();
-        let passable = centres.iter().map(|&p| clearance_at(cfg, obstacles, p) >= margin).collect();
-        Self { cells_x: grid.cells_x, cells_y: grid.cells_y, centres, passable, margin }
+        let clearance: Vec<f64> =
+            centres.iter().map(|&p| clearance_at(cfg, obstacles, p)).collect();
+        let passable: Vec<bool> = clearance.iter().map(|&c| c >= margin).collect();
+        let (nx, ny) = (grid.cells_x as i64, grid.cells_y as i64);
+        let moves = (0..n)
+            .map(|i| {
+                let (ix, iy) = ((i / grid.cells_y) as i64, (i % grid.cells_y) as i64);
+                let mut bits = 0u8;
+                for (k, &(dx, dy)) in MOVES.iter().enumerate() {
+                    let (x, y) = (ix + dx, iy + dy);
+                    if !passable[i] || x < 0 || y < 0 || x >= nx || y >= ny {
+                        continue;
+                    }
+                    let j = (x * ny + y) as usize;
+                    let (a, b) = (centres[i], centres[j]);
+                    let half = libm::hypot(b[0] - a[0], b[1] - a[1]) / 2.0;
+                    let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+                    // Distance is 1-Lipschitz: clear at the midpoint by half the segment
+                    // plus the margin means clear all along; else look along it.
+                    let clear = passable[j]
+                        && (clearance_at(cfg, obstacles, mid) >= margin + half
+                            || line_of_sight(obstacles, a, b, margin));
+                    if clear {
+                        bits |= 1 << k;
+                    }
+                }
+                bits
+            })
+            .collect();
+        Self { cells_y: grid.cells_y, centres, passable, moves, margin }
     }
 
     /// The passable cell nearest `p`.
@@ -233,7 +268,7 @@ impl PathFinder {
 
     /// Cells from `from` to `to` (both included), 8-connected without cutting corners.
     fn astar(&self, from: usize, to: usize) -> Vec<usize> {
-        let (nx, ny) = (self.cells_x as i64, self.cells_y as i64);
+        let ny = self.cells_y as i64;
         let n = self.centres.len();
         let h = |i: usize| {
             libm::hypot(
@@ -251,16 +286,14 @@ impl PathFinder {
                 break;
             }
             let (ix, iy) = ((i / self.cells_y) as i64, (i % self.cells_y) as i64);
-            for (dx, dy) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+            for (k, &(dx, dy)) in MOVES.iter().enumerate() {
                 let (x, y) = (ix + dx, iy + dy);
-                if x < 0 || y < 0 || x >= nx || y >= ny {
+                if self.moves[i] & (1 << k) == 0 {
                     continue;
                 }
                 let j = (x * ny + y) as usize;
                 let side = |x: i64, y: i64| self.passable[(x * ny + y) as usize];
-                if !self.passable[j]
-                    || (dx != 0 && dy != 0 && !(side(ix + dx, iy) && side(ix, iy + dy)))
-                {
+                if dx != 0 && dy != 0 && !(side(ix + dx, iy) && side(ix, iy + dy)) {
                     continue;
                 }
                 let step = libm::hypot(

@@ -1,0 +1,1 @@
+../../python/physfield/presets/areas/office.yaml
