@@ -17,6 +17,7 @@ nav:
   - Baselines: baselines.md
   - Beyond the paper: beyond.md
   - Maps: maps.md
+  - Real areas: areas.md
   - Clusters: clusters.md
   - RL environments: rl.md
   - Reliability: reliability.md

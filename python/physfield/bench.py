@@ -143,6 +143,36 @@ def env_figures(repeats: int = 5) -> None:
     )
 
 
+def occupancy_load_seconds(side: int = 4000, repeats: int = 3) -> float:
+    """Median time to make a ``Config`` from a ``side`` × ``side`` ROS map (0.05 m: a
+    200 m floor of 10 m rooms with 0.2 m walls and 1.5 m doors, some of it unknown): the
+    image read, thresholded, merged into boxes and validated by the core."""
+    from PIL import Image
+
+    from physfield import config
+
+    img = np.full((side, side), 254, np.uint8)
+    for k in range(0, side, 200):  # walls every 10 m, a door in each 10 m of wall
+        img[k : k + 4, :] = 0
+        img[:, k : k + 4] = 0
+        for d in range(100, side, 200):
+            img[k : k + 4, d : d + 30] = 254
+            img[d : d + 30, k : k + 4] = 254
+    img[: side // 4, : side // 4] = 205  # unknown
+    times = []
+    with tempfile.TemporaryDirectory() as tmp:
+        Image.fromarray(img).save(f"{tmp}/big.pgm")
+        yaml = f"{tmp}/big.yaml"
+        with open(yaml, "w") as f:
+            f.write("image: big.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+        for _ in range(repeats):
+            config._area_file_cached.cache_clear()  # read the file afresh every time
+            start = time.perf_counter()
+            pf.Config.from_dict({"area": {"occupancy": yaml}, "coverage": {"cell": 1.0}})
+            times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
 def main(
     evolve: bool = False,
     cluster: bool = False,
@@ -205,6 +235,8 @@ def main(
         f"tiny calls (a 0.1 s episode): evaluate {t_tiny * 1e6:.0f} µs, "
         f"genome_size {t_size * 1e6:.1f} µs (the config is compiled once, not per call)"
     )
+
+    print(f"areas: {occupancy_load_seconds():.2f} s to load a 4000 x 4000 occupancy map")
 
     short = pf.Config.preset("paper-30s")
     population = rng.standard_normal((16, pf.genome_size(short)))

@@ -99,12 +99,16 @@ def coverage_heatmap(ep: Episode, path: Path) -> Path:
     return save(fig, path)
 
 
-def map_gallery(episodes: Sequence[Episode], path: Path) -> Path:
-    """One panel per episode: its map, the cells its team covered, and every agent's path."""
+def map_gallery(
+    episodes: Sequence[Episode], path: Path, titles: Sequence[str] | None = None
+) -> Path:
+    """One panel per episode: its map, the cells its team covered, and every agent's path;
+    each titled with ``titles`` (or its seed) and its coverage."""
     cols = min(3, len(episodes))
     rows = -(-len(episodes) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), squeeze=False)
-    for ax, ep in zip(axes.flat, episodes, strict=False):
+    names = titles or [f"seed {ep.seed}" for ep in episodes]
+    for ax, ep, name in zip(axes.flat, episodes, names, strict=False):
         c = ep.config.coverage.cell
         nx, ny = ep.visits.shape
         covered = np.ma.masked_where(~ep.coverable | (ep.visits == 0), ep.visits > 0).T
@@ -120,7 +124,7 @@ def map_gallery(episodes: Sequence[Episode], path: Path) -> Path:
         for a in range(ep.trajectory.shape[1]):
             ax.plot(*ep.trajectory[:, a].T, lw=0.8)
         draw_area(ax, ep.config, ep.obstacles)
-        ax.set_title(f"seed {ep.seed}: {100 * ep.coverage_fraction:.1f}% covered", fontsize=9)
+        ax.set_title(f"{name}: {100 * ep.coverage_fraction:.1f}% covered", fontsize=9)
         ax.set_xlabel("")
         ax.set_ylabel("")
     for ax in list(axes.flat)[len(episodes) :]:

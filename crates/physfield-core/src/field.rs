@@ -340,6 +340,30 @@ mod tests {
     }
 
     #[test]
+    fn polygon_rings_carry_border_generators_half_a_spacing_inside() {
+        let mut cfg = Config::default();
+        // A hole (a 4 × 2 box as a polygon) and a piece along the top wall, whose edge on
+        // the wall gets none (the border ring is there).
+        cfg.area.obstacles.push(Obstacle::Polygon {
+            points: vec![[8.0, 8.0], [12.0, 8.0], [12.0, 10.0], [8.0, 10.0]],
+        });
+        cfg.area.obstacles.push(Obstacle::Polygon {
+            points: vec![[0.0, 18.0], [20.0, 18.0], [20.0, 20.0], [0.0, 20.0]],
+        });
+        let plain = Generators::layout(&Config::default());
+        let g = Generators::layout(&cfg);
+        let extra: Vec<[f64; 2]> = (plain.len()..g.len()).map(|i| [g.xs[i], g.ys[i]]).collect();
+        // The hole: 4 + 2 + 4 + 2 generators; the piece: 20 along y = 18 (its sides are walls).
+        assert_eq!(extra.len(), 12 + 20);
+        assert!(extra[..12].iter().all(|p| cfg.area.obstacles[0].distance(*p) < 0.0));
+        assert!(extra[..12]
+            .iter()
+            .all(|p| (cfg.area.obstacles[0].distance(*p) + 0.5).abs() < 1e-9));
+        assert!(extra[12..].iter().all(|p| (p[1] - 18.5).abs() < 1e-12));
+        assert!(g.weights[g.interior..].iter().all(|&w| w == 300.0));
+    }
+
+    #[test]
     fn an_area_of_partial_cells_is_clipped_as_the_coverage_grid_is() {
         let mut cfg = Config::default();
         cfg.area.width = 20.4;

@@ -689,6 +689,40 @@ mod tests {
     }
 
     #[test]
+    fn polygon_geometry_is_signed_and_nearest_on_its_ring() {
+        // An L: the 4 × 4 square less its top-right 2 × 2 quarter.
+        let l = Obstacle::Polygon {
+            points: vec![[0.0, 0.0], [4.0, 0.0], [4.0, 2.0], [2.0, 2.0], [2.0, 4.0], [0.0, 4.0]],
+        };
+        assert!((l.distance([1.0, 1.0]) + 1.0).abs() < 1e-12); // inside, 1 from the edges
+        assert!((l.distance([3.0, 3.0]) - 1.0).abs() < 1e-12); // in the missing quarter
+        assert!((l.distance([5.0, 1.0]) - 1.0).abs() < 1e-12);
+        assert_eq!(l.nearest_point([3.0, 3.0]), [3.0, 2.0]);
+        assert_eq!(l.nearest_point([1.0, 1.0]), [1.0, 1.0]);
+        assert_eq!(l.bounds(), [0.0, 0.0, 4.0, 4.0]);
+        assert_eq!(ring_area(&l.ring()), 12.0);
+    }
+
+    #[test]
+    fn polygons_are_checked_by_name() {
+        let mut c = Config::default();
+        c.area.obstacles.push(Obstacle::Polygon { points: vec![[1.0, 1.0], [2.0, 2.0]] });
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.starts_with("config area.obstacles[0].points: must have 3"), "{err}");
+        c.area.obstacles[0] =
+            Obstacle::Polygon { points: vec![[1.0, 1.0], [25.0, 1.0], [1.0, 5.0]] };
+        let err = c.validate().unwrap_err().to_string();
+        assert!(
+            err.starts_with("config area.obstacles[0].points[1][0]: must be in [0, 20]"),
+            "{err}"
+        );
+        c.area.obstacles[0] =
+            Obstacle::Polygon { points: vec![[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]] };
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.contains("enclose no area"), "{err}");
+    }
+
+    #[test]
     fn json_round_trip() {
         let mut c = Config::default();
         c.area.obstacles.push(Obstacle::Circle { center: [10.0, 10.0], radius: 2.0 });
