@@ -269,3 +269,24 @@ def test_shipped_areas_run_every_controller_and_save_their_map(tmp_path: Path) -
         # The TOML names the area file (by its full path), and reads back to the same config.
         (tmp_path / f"{preset}.toml").write_text(cfg.to_toml())
         assert pf.Config.from_toml(tmp_path / f"{preset}.toml") == cfg
+
+
+def test_the_rl_environments_run_on_a_real_area() -> None:
+    pytest.importorskip("gymnasium")
+    from physfield.envs import FieldEnv, coverage_v0
+
+    cfg = pf.Config.preset("field-30s").with_overrides({"episode.duration": 4.0})
+    env = FieldEnv(config=cfg)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape[1:] == (math.ceil(cfg.area.width), math.ceil(cfg.area.height))
+    # The obstacles channel marks the pond and the corner outside the L.
+    assert obs[3].sum() > 0
+    total = 0.0
+    for _ in range(2):
+        obs, reward, *_ = env.step(env.action_space.sample())
+        total += reward
+    assert total >= 0
+    par = coverage_v0.parallel_env(config=cfg)
+    par.reset(seed=2)
+    _, rewards, *_ = par.step({a: np.zeros(2, np.float32) for a in par.agents})
+    assert len(rewards) == cfg.agents.count
