@@ -137,6 +137,18 @@ def test_animation_has_the_expected_frames(episode: pf.Episode, tmp_path: Path) 
         assert gif.format == "GIF" and gif.n_frames == frames
 
 
+def test_a_baseline_on_a_real_area_animates(tmp_path: Path) -> None:
+    # The lawnmower has no field to draw under it; the office map is all boxes.
+    cfg = pf.Config.preset("office-30s").with_overrides(
+        {"controller.kind": "lawnmower", "episode.duration": 3.0}
+    )
+    ep = pf.simulate(cfg, None, 2)
+    assert len(ep.field_weights) == 0
+    path, frames = animate(ep, tmp_path / "office.gif", fps=5, speed=3.0)
+    with Image.open(path) as gif:
+        assert gif.n_frames == frames == len(frame_samples(ep, 5, 3.0))
+
+
 def test_shapes_experiment_writes_its_table(tmp_path: Path) -> None:
     pytest.importorskip("torch")
     from physfield.experiment import SHAPES, run_shapes

@@ -107,7 +107,10 @@ def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) ->
     c = cfg.coverage.cell
 
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
-    field, grid = _field_image(ax, cfg, ep.generators, ep.field_weights[0])
+    # A baseline has no field: a neutral one is drawn under it.
+    has_field = len(ep.field_weights) > 0
+    first = ep.field_weights[0] if has_field else np.zeros(len(ep.generators))
+    field, grid = _field_image(ax, cfg, ep.generators, first)
     nx, ny = ep.visits.shape
     covered = ax.imshow(
         np.zeros((ny, nx, 4)), origin="lower", extent=(0, nx * c, 0, ny * c), zorder=2
@@ -119,7 +122,8 @@ def animate(ep: Episode, out: str | Path, fps: int = 10, speed: float = 10.0) ->
 
     def draw(frame: int) -> list[object]:
         t = samples[frame]
-        field.set_data(grid(ep.field_weights[field_rows[frame]]))
+        if has_field:
+            field.set_data(grid(ep.field_weights[field_rows[frame]]))
         covered.set_data(_sensed_rgba(first_covered <= t))
         agents.set_offsets(shown[t])
         # A failed agent stays where it fell, greyed and crossed.
