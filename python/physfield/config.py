@@ -6,7 +6,6 @@ Rust core, which every ``Config`` is checked against on construction.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import math
@@ -14,13 +13,33 @@ import tomllib
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
+from pydantic import Field, PrivateAttr, ValidationError
 
 from physfield import _core
 from physfield.errors import ConfigError, PhysFieldError
+from physfield.sections import (
+    CONTROLLERS,
+    POLICY_INPUTS,
+    AgentsConfig,
+    AreaConfig,
+    BoxObstacle,
+    CircleObstacle,
+    ControllerConfig,
+    CorrelatedWalkConfig,
+    CoverageConfig,
+    CoverageFieldConfig,
+    EpisodeConfig,
+    EvolutionConfig,
+    FieldConfig,
+    Obstacle,
+    PolicyConfig,
+    PolygonObstacle,
+    RandomObstaclesConfig,
+    Section,
+)
 
 __all__ = [
     "CONTROLLERS",
@@ -37,278 +56,13 @@ __all__ = [
     "EpisodeConfig",
     "EvolutionConfig",
     "FieldConfig",
+    "Obstacle",
     "PolicyConfig",
     "PolygonObstacle",
     "RandomObstaclesConfig",
     "presets",
     "reference_markdown",
 ]
-
-
-class _Section(BaseModel):
-    # Frozen: a Config is validated once and compiled into the core's ``CoreConfig``, which
-    # every call reuses; a change is a new Config (``with_overrides``).
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class BoxObstacle(_Section):
-    """An axis-aligned box: centre and full size, metres."""
-
-    kind: Literal["box"] = "box"
-    center: tuple[float, float]
-    size: tuple[float, float]
-
-
-class CircleObstacle(_Section):
-    """A circle: centre and radius, metres."""
-
-    kind: Literal["circle"] = "circle"
-    center: tuple[float, float]
-    radius: float
-
-
-class PolygonObstacle(_Section):
-    """A simple polygon: its ring of vertices (not closed: the last joins the first),
-    metres. Real areas (``area.shape``) become these: the parts of the bounding box outside
-    the outline, and its holes."""
-
-    kind: Literal["polygon"] = "polygon"
-    points: tuple[tuple[float, float], ...]
-
-
-Obstacle = Annotated[BoxObstacle | CircleObstacle | PolygonObstacle, Field(discriminator="kind")]
-
-
-class RandomObstaclesConfig(_Section):
-    """Obstacles drawn anew for every episode from its seed: how many, which shapes, how
-    big (a box's sides, a circle's diameter) and the least free gap between any two and
-    between each and the walls, metres."""
-
-    count: tuple[int, int] = (1, 4)
-    kinds: tuple[Literal["box", "circle"], ...] = ("box", "circle")
-    size: tuple[float, float] = (1.0, 6.0)
-    clearance: float = 1.0
-
-
-class AreaConfig(_Section):
-    """The search area, origin at its lower-left corner: a rectangle, or a real area read
-    from a file (``shape``: a GeoJSON outline; ``occupancy``: a ROS map), whose bounding
-    box then sets ``width`` and ``height``; fixed obstacles, and random ones
-    (``random_obstacles``) that give each episode its own map."""
-
-    width: float = 20.0
-    height: float = 20.0
-    obstacles: tuple[Obstacle, ...] = ()
-    random_obstacles: RandomObstaclesConfig | None = None
-    shape: str | None = None
-    crs: Literal["metres", "lonlat"] = "metres"
-    occupancy: str | None = None
-    # Metres per area unit for a shape or occupancy file: the paper's world magnified.
-    scale: float = Field(1.0, gt=0, le=1e4)
-    # What ``shape`` or ``occupancy`` gave (not written to TOML: the file is).
-    file_obstacles: tuple[Obstacle, ...] = Field(default=(), exclude=True)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _read_area_file(cls, data: Any) -> Any:
-        if not isinstance(data, dict) or not (data.get("shape") or data.get("occupancy")):
-            return data
-        if data.get("shape") and data.get("occupancy"):
-            raise ConfigError("config area: give shape or occupancy, not both")
-        area = _area_file(
-            str(data.get("shape") or data["occupancy"]),
-            "shape" if data.get("shape") else "occupancy",
-            str(data.get("crs", "metres")),
-            float(data.get("scale", 1.0)),
-        )
-        return {
-            **data,
-            "width": area.width,
-            "height": area.height,
-            "file_obstacles": area.obstacles,
-        }
-
-
-class FieldConfig(_Section):
-    """The generator grid and the potential k·w/(d²+1)."""
-
-    generator_spacing: float = 1.0
-    border_weight: float = 300.0
-    k: float = 1.0
-
-
-class AgentsConfig(_Section):
-    """The team: bodies, the velocity command and its tracking."""
-
-    count: int = 5
-    radius: float = 0.25
-    mass: float = 1.0
-    velocity_scale: float = 0.02
-    repulsion_radius: float = 2.0
-    repulsion_gain: float = 1.0
-    noise: float = 0.5
-    max_speed: float = 1.0
-    velocity_tau: float = 0.3
-    max_accel: float = 3.0
-    start_positions: tuple[tuple[float, float], ...] | None = None
-    failures: int = 0
-    failure_window: tuple[float, float] = (20.0, 60.0)
-
-
-PolicyInput = Literal[
-    "mean_distance",
-    "previous_weight",
-    "x",
-    "y",
-    "covered",
-    "time_since_visit",
-    "nearest_distance",
-    "uncovered_nearby",
-    "obstacle_distance",
-    "coverable",
-]
-POLICY_INPUTS: tuple[str, ...] = PolicyInput.__args__  # type: ignore[attr-defined]
-PAPER_INPUTS = ("mean_distance", "previous_weight", "x", "y")
-
-
-class PolicyConfig(_Section):
-    """The network inputs → hidden… → 1 and how often it reshapes the field."""
-
-    inputs: tuple[PolicyInput, ...] = PAPER_INPUTS  # type: ignore[assignment]
-    neighbourhood: float = 3.0
-    hidden: tuple[int, ...] = (3,)
-    field_update_interval: float = 2.0
-
-
-class CoverageConfig(_Section):
-    """The coverage grid; sensor_radius 0 means the cell under the agent centre."""
-
-    cell: float = 1.0
-    sensor_radius: float = 0.0
-
-
-class EpisodeConfig(_Section):
-    """Episode length and time steps, seconds."""
-
-    duration: float = 120.0
-    physics_dt: float = 1.0 / 60.0
-    control_interval: float = 0.1
-
-
-class RepulsiveConfig(_Section):
-    """Howard, Matarić & Sukhatme (2002) deployment: 1/r² repulsion within ``range``."""
-
-    agent_gain: float = 10.0
-    wall_gain: float = 1.0
-    range: float = 10.0
-    velocity_scale: float = 1.0
-
-
-class PherphysConfig(_Section):
-    """Virtual pheromones with physics: drop interval, weight, half-life, evaporation."""
-
-    drop_interval: float = 1.0
-    initial_weight: float = 100.0
-    half_life: float = 20.0
-    min_weight: float = 1.0
-    sense_range: float = 0.0
-
-
-class SticoConfig(_Section):
-    """StiCo: circle radius (0 = tile the area), trail marks, two antennas, a cooldown."""
-
-    circle_radius: float = 0.0
-    drop_interval: float = 0.2
-    trail_lifetime: float = 60.0
-    sense_distance: float = 0.6
-    antenna_angle: float = 45.0
-    sense_radius: float = 0.3
-    cooldown: float = 1.0
-
-
-class LawnmowerConfig(_Section):
-    """Boustrophedon: lane spacing (0 = the sensor width) and waypoint arrival radius."""
-
-    lane_spacing: float = 0.0
-    arrival_radius: float = 0.2
-    replan: bool = False
-
-
-class CorrelatedWalkConfig(_Section):
-    """Full speed, heading jittered by N(0, turn_sigma°) per control interval; or Lévy."""
-
-    turn_sigma: float = 4.0
-    levy: bool = False
-    levy_mu: float = 2.0
-    levy_min_flight: float = 1.0
-
-
-ControllerKind = Literal[
-    "physfield",
-    "static-field",
-    "random-walk",
-    "repulsive",
-    "pherphys",
-    "stico",
-    "lawnmower",
-    "correlated-walk",
-    "coverage-field",
-]
-CONTROLLERS: tuple[str, ...] = ControllerKind.__args__  # type: ignore[attr-defined]
-
-
-class CoverageFieldConfig(_Section):
-    """The hand-set field: covered generators get covered_weight, the rest uncovered_weight."""
-
-    covered_weight: float = 100.0
-    uncovered_weight: float = -100.0
-
-
-class ControllerConfig(_Section):
-    """What drives the agents: the paper's field controller, or a baseline."""
-
-    kind: ControllerKind = "physfield"
-    repulsive: RepulsiveConfig = Field(default_factory=RepulsiveConfig)
-    pherphys: PherphysConfig = Field(default_factory=PherphysConfig)
-    stico: SticoConfig = Field(default_factory=SticoConfig)
-    lawnmower: LawnmowerConfig = Field(default_factory=LawnmowerConfig)
-    correlated_walk: CorrelatedWalkConfig = Field(default_factory=CorrelatedWalkConfig)
-    coverage_field: CoverageFieldConfig = Field(default_factory=CoverageFieldConfig)
-
-
-class EvolutionConfig(_Section):
-    """The search (docs/model.md): the paper's GA by default, or CMA-ES."""
-
-    optimizer: Literal["ga", "cma"] = "ga"
-    population: int = Field(50, ge=2, le=100_000)
-    generations: int = Field(20, ge=1, le=100_000)
-    episodes_per_eval: int = Field(1, ge=1, le=10_000)
-    selectivity: float = Field(0.05, ge=0.0, le=1.0)
-    mutation_rate: float = Field(0.01, ge=0.0, le=1.0)
-    mutation_sigma: float = Field(0.5, ge=0.0, le=1.0e3)
-    cma_sigma: float = Field(1.0, gt=0.0, le=1.0e3)
-    test_seeds: int = Field(20, ge=2, le=100_000)
-    seed: int = Field(0, ge=0, lt=2**63)
-
-
-@functools.lru_cache(maxsize=32)
-def _area_file_cached(path: str, kind: str, crs: str, scale: float, stamp: tuple[int, int]) -> Any:
-    from physfield import areas
-
-    if kind == "shape":
-        return areas.load_shape(path, crs, scale)
-    return areas.load_occupancy(path, scale)
-
-
-def _area_file(path: str, kind: str, crs: str, scale: float) -> Any:
-    """The area a shape or occupancy file gives, read once per file version (configs are
-    copied often: ``with_overrides`` reads the file again otherwise)."""
-    try:
-        st = Path(path).stat()
-        stamp = (st.st_mtime_ns, st.st_size)
-    except OSError:
-        stamp = (0, 0)  # the reader names the missing file
-    return _area_file_cached(path, kind, crs, scale, stamp)
 
 
 def _anchored(data: dict[str, Any], base: Path) -> dict[str, Any]:
@@ -371,7 +125,7 @@ def presets() -> list[str]:
     return sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml"))
 
 
-class Config(_Section):
+class Config(Section):
     """A whole simulation config. Build one with ``preset``, ``from_toml`` or ``from_dict``."""
 
     area: AreaConfig = Field(default_factory=AreaConfig)
