@@ -25,44 +25,18 @@ from physfield.sections import (
     POLICY_INPUTS,
     AgentsConfig,
     AreaConfig,
-    BoxObstacle,
-    CircleObstacle,
     ControllerConfig,
-    CorrelatedWalkConfig,
     CoverageConfig,
-    CoverageFieldConfig,
     EpisodeConfig,
     EvolutionConfig,
     FieldConfig,
     Obstacle,
     PolicyConfig,
-    PolygonObstacle,
-    RandomObstaclesConfig,
     Section,
 )
 
-__all__ = [
-    "CONTROLLERS",
-    "POLICY_INPUTS",
-    "AgentsConfig",
-    "AreaConfig",
-    "BoxObstacle",
-    "CircleObstacle",
-    "Config",
-    "ControllerConfig",
-    "CorrelatedWalkConfig",
-    "CoverageConfig",
-    "CoverageFieldConfig",
-    "EpisodeConfig",
-    "EvolutionConfig",
-    "FieldConfig",
-    "Obstacle",
-    "PolicyConfig",
-    "PolygonObstacle",
-    "RandomObstaclesConfig",
-    "presets",
-    "reference_markdown",
-]
+# The sections live in ``sections.py``; these names are re-exported for the package.
+__all__ = ["CONTROLLERS", "POLICY_INPUTS", "Config", "Obstacle", "presets", "reference_markdown"]
 
 
 def _anchored(data: dict[str, Any], base: Path) -> dict[str, Any]:
