@@ -40,7 +40,7 @@ def square(side: float) -> list:
 
 def test_a_square_polygon_gives_exactly_the_rectangles_results(tmp_path: Path) -> None:
     path = geojson(tmp_path, square(20.0))
-    for kind in CONTROLLERS:
+    for kind in pf.config.CONTROLLERS:
         rect = pf.Config.preset("paper-30s").with_overrides({"controller.kind": kind})
         poly = rect.with_overrides({"area.shape": str(path)})
         assert poly.area.file_obstacles == ()
