@@ -290,3 +290,14 @@ def test_the_rl_environments_run_on_a_real_area() -> None:
     par.reset(seed=2)
     _, rewards, *_ = par.step({a: np.zeros(2, np.float32) for a in par.agents})
     assert len(rewards) == cfg.agents.count
+
+
+def test_the_map_loading_benchmark_reads_its_map_afresh() -> None:
+    # `physfield bench` times loading a large occupancy map; here a small one, once.
+    from physfield import bench, sections
+
+    seconds = bench.occupancy_load_seconds(side=400, repeats=2)
+    assert 0 < seconds < 60
+    # The cache was cleared before each read: the last one read the file, not the cache.
+    info = sections.read_area_file.cache_info()
+    assert (info.hits, info.misses) == (0, 1)

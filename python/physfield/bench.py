@@ -149,7 +149,7 @@ def occupancy_load_seconds(side: int = 4000, repeats: int = 3) -> float:
     image read, thresholded, merged into boxes and validated by the core."""
     from PIL import Image
 
-    from physfield import config
+    from physfield import sections
 
     img = np.full((side, side), 254, np.uint8)
     for k in range(0, side, 200):  # walls every 10 m, a door in each 10 m of wall
@@ -166,7 +166,7 @@ def occupancy_load_seconds(side: int = 4000, repeats: int = 3) -> float:
         with open(yaml, "w") as f:
             f.write("image: big.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
         for _ in range(repeats):
-            config._area_file_cached.cache_clear()  # read the file afresh every time
+            sections.read_area_file.cache_clear()  # read the file afresh every time
             start = time.perf_counter()
             pf.Config.from_dict({"area": {"occupancy": yaml}, "coverage": {"cell": 1.0}})
             times.append(time.perf_counter() - start)

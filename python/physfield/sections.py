@@ -36,6 +36,7 @@ __all__ = [
     "RepulsiveConfig",
     "Section",
     "SticoConfig",
+    "read_area_file",
 ]
 
 
@@ -286,7 +287,9 @@ class EvolutionConfig(Section):
 
 
 @functools.lru_cache(maxsize=32)
-def _area_file_cached(path: str, kind: str, crs: str, scale: float, stamp: tuple[int, int]) -> Any:
+def read_area_file(path: str, kind: str, crs: str, scale: float, stamp: tuple[int, int]) -> Any:
+    """The ``areas.Area`` of a shape or occupancy file, cached per file version (``stamp``:
+    its modification time and size)."""
     from physfield import areas
 
     if kind == "shape":
@@ -302,4 +305,4 @@ def _area_file(path: str, kind: str, crs: str, scale: float) -> Any:
         stamp = (st.st_mtime_ns, st.st_size)
     except OSError:
         stamp = (0, 0)  # the reader names the missing file
-    return _area_file_cached(path, kind, crs, scale, stamp)
+    return read_area_file(path, kind, crs, scale, stamp)
