@@ -36,47 +36,44 @@ impl CoverageGrid {
         let (width, height) = (cfg.area.width, cfg.area.height);
         let cells_x = (width / cell).ceil() as usize;
         let cells_y = (height / cell).ceil() as usize;
-        let bounds = |ix: usize, iy: usize| {
-            let (x0, y0) = (ix as f64 * cell, iy as f64 * cell);
-            (x0, y0, (x0 + cell).min(width), (y0 + cell).min(height))
-        };
         let mut coverable_area = Vec::with_capacity(cells_x * cells_y);
         for ix in 0..cells_x {
             for iy in 0..cells_y {
-                let (x0, y0, x1, y1) = bounds(ix, iy);
-                coverable_area.push((x1 - x0) * (y1 - y0));
+                let (x0, y0) = (ix as f64 * cell, iy as f64 * cell);
+                coverable_area.push(((x0 + cell).min(width) - x0) * ((y0 + cell).min(height) - y0));
             }
         }
-        // A cell is blocked when its centre lies inside an obstacle. Only the cells that
-        // meet an obstacle's bounding box are tested: an occupancy map has thousands.
-        let index = |v: f64, n: usize| ((v / cell).floor().max(0.0) as usize).min(n - 1);
-        for o in obstacles {
-            let [bx0, by0, bx1, by1] = o.bounds();
-            for ix in index(bx0, cells_x)..=index(bx1, cells_x) {
-                for iy in index(by0, cells_y)..=index(by1, cells_y) {
-                    let (x0, y0, x1, y1) = bounds(ix, iy);
-                    if o.distance([(x0 + x1) / 2.0, (y0 + y1) / 2.0]) < 0.0 {
-                        coverable_area[ix * cells_y + iy] = 0.0;
-                    }
-                }
-            }
-        }
-        let total_coverable_m2 = coverable_area.iter().sum();
-        Self {
+        let n = coverable_area.len();
+        let mut grid = Self {
             cells_x,
             cells_y,
             cell,
             width,
             height,
             sensor_radius: cfg.coverage.sensor_radius,
-            visits: vec![0; coverable_area.len()],
-            all_coverable: coverable_area.iter().all(|&a| a > 0.0),
-            last_seen: vec![f64::NEG_INFINITY; coverable_area.len()],
+            visits: vec![0; n],
+            all_coverable: true,
+            last_seen: vec![f64::NEG_INFINITY; n],
             coverable_area,
             covered_m2: 0.0,
             covered_cells: 0,
-            total_coverable_m2,
+            total_coverable_m2: 0.0,
+        };
+        // A cell is blocked when its centre lies inside an obstacle. Only the cells that
+        // meet an obstacle's bounding box are tested: an occupancy map has thousands.
+        for o in obstacles {
+            let [x0, y0, x1, y1] = o.bounds();
+            let window = [
+                grid.cell_index(x0, cells_x)..grid.cell_index(x1, cells_x) + 1,
+                grid.cell_index(y0, cells_y)..grid.cell_index(y1, cells_y) + 1,
+            ];
+            for i in grid.cells_in(window, |_, centre| o.distance(centre) < 0.0) {
+                grid.coverable_area[i] = 0.0;
+            }
         }
+        grid.total_coverable_m2 = grid.coverable_area.iter().sum();
+        grid.all_coverable = grid.coverable_area.iter().all(|&a| a > 0.0);
+        grid
     }
 
     fn cell_index(&self, v: f64, n: usize) -> usize {
