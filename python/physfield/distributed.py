@@ -64,9 +64,15 @@ def _check_address(scheduler: str) -> None:
         raise ClusterError(problem, scheduler=scheduler) from None
 
 
+@functools.cache
+def _defaults_fingerprint() -> str:
+    """The default config's fingerprint, made once per process: every task checks it."""
+    return Config().fingerprint()
+
+
 def identity() -> dict[str, str]:
     """What must match between client and workers: the physfield and core versions."""
-    return {"physfield": physfield.__version__, "core defaults": Config().fingerprint()}
+    return {"physfield": physfield.__version__, "core defaults": _defaults_fingerprint()}
 
 
 @functools.lru_cache(maxsize=16)

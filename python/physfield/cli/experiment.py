@@ -12,12 +12,12 @@ from physfield.cli.options import (
     backend_for,
     genome_option,
     load_config,
-    load_genome,
     out_option,
     require_extra,
     with_cluster_options,
     with_config_options,
 )
+from physfield.files import read_genome
 from physfield.rundir import RunDir
 
 
@@ -88,7 +88,7 @@ def failures(
     from physfield.experiment import run_failures
 
     cfg = load_config(preset, config_file, sets, run=genome)
-    genes = load_genome(genome)
+    genes = read_genome(genome)
     with backend_for(scheduler, worker_wait) as backend:
         run_failures(cfg, genes, seeds, out, backend=backend)
     click.echo((out / "failures.md").read_text(), nl=False)
@@ -140,9 +140,9 @@ def maps(
         # this config's.
         own = RunDir(without_maps).config() if RunDir(without_maps).has_config else cfg
         policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
-        genes = load_genome(without_maps)
+        genes = read_genome(without_maps)
         others = [ControllerSpec("evolved without maps", "physfield", genes, policy)]
     with backend_for(scheduler, worker_wait) as backend:
-        run_maps(cfg, load_genome(genome), seeds, out, backend=backend, train=train, others=others)
+        run_maps(cfg, read_genome(genome), seeds, out, backend=backend, train=train, others=others)
     click.echo((out / "maps.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (maps.csv, maps.md, maps_gallery.png)")

@@ -8,11 +8,11 @@ import click
 
 from physfield.cli.options import (
     load_config,
-    load_genome,
     out_option,
     require_extra,
     with_config_options,
 )
+from physfield.files import read_genome
 
 
 @click.command("export")
@@ -35,5 +35,5 @@ def command(
     from physfield.torch import export_policy
 
     cfg = load_config(preset, config_file, sets, run=source)
-    program, weights = export_policy(cfg, load_genome(source), out)
+    program, weights = export_policy(cfg, read_genome(source), out)
     click.echo(f"wrote {program} and {weights}")

@@ -11,12 +11,10 @@ from pathlib import Path
 from typing import Any
 
 import click
-import numpy as np
 
 from physfield.backend import Backend, LocalBackend
 from physfield.config import Config, presets
 from physfield.errors import MissingExtra
-from physfield.files import read_genome
 from physfield.rundir import RunDir
 
 __all__ = [
@@ -24,7 +22,6 @@ __all__ = [
     "backend_for",
     "genome_option",
     "load_config",
-    "load_genome",
     "out_option",
     "require_extra",
     "seed_option",
@@ -44,15 +41,16 @@ EXTRA_MODULES = {
 }
 
 
+def has_extra(extra: str) -> bool:
+    """Whether the optional ``extra`` is installed (its module can be found)."""
+    return importlib.util.find_spec(EXTRA_MODULES[extra]) is not None
+
+
 def require_extra(extra: str, feature: str) -> None:
     """Raises ``MissingExtra`` (one line naming the pip command) unless ``extra`` is
     installed."""
-    if importlib.util.find_spec(EXTRA_MODULES[extra]) is None:
+    if not has_extra(extra):
         raise MissingExtra(extra, feature)
-
-
-def has_extra(extra: str) -> bool:
-    return importlib.util.find_spec(EXTRA_MODULES[extra]) is not None
 
 
 def parse_sets(values: tuple[str, ...]) -> dict[str, object]:
@@ -87,11 +85,6 @@ def load_config(
     else:
         cfg = RunDir(run).config()
     return cfg.with_overrides(parse_sets(sets)) if sets else cfg
-
-
-def load_genome(path: Path) -> np.ndarray:
-    """A genome file or a run directory's best genome (``files.read_genome``)."""
-    return read_genome(path)
 
 
 def stacked(options: list[Callable[[Any], Any]]) -> Callable[[Any], Any]:

@@ -11,11 +11,11 @@ from physfield.cli.figures import try_figures
 from physfield.cli.options import (
     genome_option,
     load_config,
-    load_genome,
     out_option,
     seed_option,
     with_config_options,
 )
+from physfield.files import read_genome
 from physfield.simulation import genome_size, simulate
 
 
@@ -53,7 +53,7 @@ def command(
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = None
     if genome:
-        genes = load_genome(genome)
+        genes = read_genome(genome)
     elif random_genome:
         genes = np.random.default_rng(seed).standard_normal(genome_size(cfg))
     ep = simulate(cfg, genes, seed)
