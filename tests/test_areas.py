@@ -301,3 +301,9 @@ def test_the_map_loading_benchmark_reads_its_map_afresh() -> None:
     # The cache was cleared before each read: the last one read the file, not the cache.
     info = sections.read_area_file.cache_info()
     assert (info.hits, info.misses) == (0, 1)
+
+
+@pytest.mark.parametrize("scale", [0.0, -2.0, float("nan"), 2e4])
+def test_a_bad_scale_is_refused_by_name_before_the_file_is_read(scale: float) -> None:
+    with pytest.raises(pf.ConfigError, match=r"^config area\.scale: "):
+        pf.Config.preset("office").with_overrides({"area.scale": scale})

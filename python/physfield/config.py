@@ -117,7 +117,7 @@ class Config(Section):
 
     def model_post_init(self, context: Any, /) -> None:
         _reject_non_finite(self.model_dump(mode="python"), "")
-        self._core_config = _core.CoreConfig(self.core_json())
+        self.core()
 
     def core(self) -> _core.CoreConfig:
         """The config as the Rust core holds it: parsed and validated once, shared by every
@@ -169,7 +169,7 @@ class Config(Section):
 
     @classmethod
     def preset(cls, name: str) -> Config:
-        """One of the shipped presets: ``paper`` or ``paper-30s``."""
+        """One of the shipped presets (``presets()`` lists them)."""
         if name not in presets():
             raise ConfigError(f"preset {name!r}: unknown, choose one of {presets()}")
         preset = resources.files("physfield").joinpath("presets", f"{name}.toml")

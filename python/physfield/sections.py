@@ -7,7 +7,7 @@ import functools
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from physfield.errors import ConfigError
 
@@ -85,6 +85,11 @@ class RandomObstaclesConfig(Section):
     clearance: float = 1.0
 
 
+#: Metres per area unit: positive, at most 10 km.
+Scale = Annotated[float, Field(gt=0, le=1e4)]
+_SCALE: TypeAdapter[float] = TypeAdapter(Scale)
+
+
 class AreaConfig(Section):
     """The search area, origin at its lower-left corner: a rectangle, or a real area read
     from a file (``shape``: a GeoJSON outline; ``occupancy``: a ROS map), whose bounding
@@ -99,7 +104,7 @@ class AreaConfig(Section):
     crs: Literal["metres", "lonlat"] = "metres"
     occupancy: str | None = None
     # Metres per area unit for a shape or occupancy file: the paper's world magnified.
-    scale: float = Field(1.0, gt=0, le=1e4)
+    scale: Scale = 1.0
     # What ``shape`` or ``occupancy`` gave (not written to TOML: the file is).
     file_obstacles: tuple[Obstacle, ...] = Field(default=(), exclude=True)
 
@@ -110,11 +115,15 @@ class AreaConfig(Section):
             return data
         if data.get("shape") and data.get("occupancy"):
             raise ConfigError("config area: give shape or occupancy, not both")
+        try:
+            scale = _SCALE.validate_python(data.get("scale", 1.0))
+        except ValidationError:
+            return data  # the field's own check names the bad scale; no file is read
         area = _area_file(
             str(data.get("shape") or data["occupancy"]),
             "shape" if data.get("shape") else "occupancy",
             str(data.get("crs", "metres")),
-            float(data.get("scale", 1.0)),
+            scale,
         )
         return {
             **data,
