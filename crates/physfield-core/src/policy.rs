@@ -4,7 +4,7 @@
 //! Genome layout (docs/model.md), layer after layer: W (inputs × outputs, row-major), then b.
 
 pub use crate::config::genome_size;
-use crate::config::WEIGHT_LIMIT;
+use crate::config::{Config, WEIGHT_LIMIT};
 use crate::error::{check_finite, Error, Result};
 
 /// The paper's inputs per generator: mean agent distance, previous weight, x, y.
@@ -32,6 +32,11 @@ pub struct Policy {
 }
 
 impl Policy {
+    /// The network of `genome` for `cfg`'s `[policy]` (its inputs and hidden layers).
+    pub fn for_config(cfg: &Config, genome: &[f64]) -> Result<Self> {
+        Self::from_genome(cfg.policy.inputs.len(), &cfg.policy.hidden, genome)
+    }
+
     pub fn from_genome(inputs: usize, hidden: &[usize], genome: &[f64]) -> Result<Self> {
         let expected = genome_size(inputs, hidden);
         if genome.len() != expected {

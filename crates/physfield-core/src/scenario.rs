@@ -72,8 +72,7 @@ impl Scenario {
 
     /// The policy network of `genome` for this config.
     pub fn policy(&self, genome: &[f64]) -> Result<Policy> {
-        let p = &self.config.policy;
-        Policy::from_genome(p.inputs.len(), &p.hidden, genome)
+        Policy::for_config(&self.config, genome)
     }
 
     /// Interior generator positions, (x, y) per generator.

@@ -52,9 +52,8 @@ pub fn policy_forward<'py>(
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let cfg = config.config();
     check_columns("inputs", inputs.shape(), cfg.policy.inputs.len())?;
-    let p = &cfg.policy;
     let genes = contiguous("genome", &genome)?;
-    let policy = core::Policy::from_genome(p.inputs.len(), &p.hidden, genes).map_err(py_err)?;
+    let policy = core::Policy::for_config(cfg, genes).map_err(py_err)?;
     let x = contiguous("inputs", &inputs)?;
     Ok(detached(py, "policy_forward", || policy.new_weights(x))?.into_pyarray(py))
 }

@@ -200,9 +200,8 @@ impl PathFinder {
     pub fn new(cfg: &Config, grid: &CoverageGrid, obstacles: &[Obstacle], margin: f64) -> Self {
         let n = grid.cells_x * grid.cells_y;
         let centres: Vec<[f64; 2]> = (0..n).map(|i| grid.centre_of(i)).collect();
-        let clearance: Vec<f64> =
-            centres.iter().map(|&p| clearance_at(cfg, obstacles, p)).collect();
-        let passable: Vec<bool> = clearance.iter().map(|&c| c >= margin).collect();
+        let passable: Vec<bool> =
+            centres.iter().map(|&p| clearance_at(cfg, obstacles, p) >= margin).collect();
         let (nx, ny) = (grid.cells_x as i64, grid.cells_y as i64);
         let moves = (0..n)
             .map(|i| {
