@@ -23,6 +23,7 @@ from physfield.errors import (
 )
 from physfield.rundir import RunDir
 from physfield.simulation import (
+    config_force,
     draw_maps,
     evaluate,
     field_force,
@@ -45,6 +46,7 @@ __all__ = [
     "PhysFieldError",
     "RunDir",
     "RunError",
+    "config_force",
     "draw_maps",
     "evaluate",
     "field_force",

@@ -13,6 +13,7 @@ __all__ = [
     "InputError",
     "PhysFieldError",
     "Stepper",
+    "config_force",
     "default_config",
     "draw_maps",
     "evaluate",
@@ -84,6 +85,9 @@ def field_force(
     generators: npt.NDArray[np.float64],
     weights: npt.NDArray[np.float64],
     k: float = 1.0,
+) -> npt.NDArray[np.float64]: ...
+def config_force(
+    config: CoreConfig, agents: npt.NDArray[np.float64], weights: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]: ...
 def policy_forward(
     config: CoreConfig, genome: npt.NDArray[np.float64], inputs: npt.NDArray[np.float64]

@@ -139,6 +139,9 @@ class FieldConfig(Section):
     generator_spacing: float = 1.0
     border_weight: float = 300.0
     k: float = 1.0
+    solver: Literal["direct", "split"] = "direct"
+    split_radius: float = 6.0
+    split_order: int = 6
 
 
 class AgentsConfig(Section):
@@ -236,6 +239,7 @@ class LawnmowerConfig(Section):
     lane_spacing: float = 0.0
     arrival_radius: float = 0.2
     replan: bool = False
+    partition: Literal["strips", "blocks"] = "strips"
 
 
 class CorrelatedWalkConfig(Section):

@@ -83,6 +83,15 @@ def field_force(
     )
 
 
+def config_force(cfg: Config, agents: ArrayLike, weights: ArrayLike) -> np.ndarray:
+    """F at each agent (N, 2) of the config's generators, the interior ones at ``weights``
+    (G,) and the border ring at its fixed weight, by the config's ``field.solver``
+    (docs/model.md#the-split-solver) → (N, 2)."""
+    return _core.config_force(
+        core_config(cfg), checked_floats("agents", agents, 2), checked_floats("weights", weights, 1)
+    )
+
+
 def policy_forward(cfg: Config, genome: ArrayLike, inputs: ArrayLike) -> np.ndarray:
     """New generator weights in [-100, 100] for input rows (M, 4), for one genome (D,)."""
     return _core.policy_forward(

@@ -23,6 +23,7 @@ pub mod episode;
 pub mod error;
 pub mod field;
 pub mod map;
+mod neighbours;
 pub mod policy;
 pub mod scenario;
 pub mod sigmoid;

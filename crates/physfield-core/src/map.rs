@@ -46,6 +46,42 @@ impl CellLists {
     }
 }
 
+/// `CellLists` kept as runs of consecutive cell indices, `[first, end)`: a count over a
+/// list is a few differences of a prefix sum, not a look at every cell.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct CellRuns {
+    offsets: Vec<usize>,
+    runs: Vec<[u32; 2]>,
+    /// Cells in each list.
+    counts: Vec<usize>,
+}
+
+impl CellRuns {
+    fn of_lists(lists: &CellLists) -> Self {
+        let mut out = Self { offsets: vec![0], runs: Vec::new(), counts: Vec::new() };
+        for i in 0..lists.offsets.len() - 1 {
+            let cells = lists.of(i);
+            let first_run = out.runs.len();
+            for &c in cells {
+                let c = c as u32;
+                let own = out.runs.len() > first_run;
+                match out.runs.last_mut() {
+                    Some(run) if own && run[1] == c => run[1] += 1,
+                    _ => out.runs.push([c, c + 1]),
+                }
+            }
+            out.offsets.push(out.runs.len());
+            out.counts.push(cells.len());
+        }
+        out
+    }
+
+    /// List `i`'s runs and its number of cells.
+    pub(crate) fn of(&self, i: usize) -> (&[[u32; 2]], usize) {
+        (&self.runs[self.offsets[i]..self.offsets[i + 1]], self.counts[i])
+    }
+}
+
 /// An episode's obstacles and everything derived from them that its run reads.
 #[derive(Clone, Debug)]
 pub struct Map {
@@ -57,7 +93,7 @@ pub struct Map {
     /// `time_since_visit`, the coverage field).
     pub(crate) own_cells: CellLists,
     /// Per interior generator: the coverable cells within `policy.neighbourhood`.
-    pub(crate) nearby_cells: CellLists,
+    pub(crate) nearby_cells: CellRuns,
     /// Per interior generator, the `obstacle_distance` input (empty unless asked for).
     pub(crate) obstacle_distance: Vec<f64>,
     /// Per interior generator, the `coverable` input (empty unless asked for).
@@ -87,14 +123,15 @@ impl Map {
         };
         let r = cfg.policy.neighbourhood;
         let nearby_cells = if uses(UncoveredNearby) {
-            CellLists::build(g, |i| {
+            let lists = CellLists::build(g, |i| {
                 let [x, y] = at(i);
                 grid.coverable_cells_near(at(i), r + EDGE_SLACK, |c| {
                     (c[0] - x).powi(2) + (c[1] - y).powi(2) <= r * r
                 })
-            })
+            });
+            CellRuns::of_lists(&lists)
         } else {
-            CellLists::default()
+            CellRuns::default()
         };
         let diagonal = libm::hypot(cfg.area.width, cfg.area.height);
         let obstacle_distance = if uses(ObstacleDistance) {

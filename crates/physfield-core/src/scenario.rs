@@ -7,9 +7,9 @@ use rand::Rng;
 
 use std::sync::Arc;
 
-use crate::config::{Config, Obstacle, ValidConfig};
+use crate::config::{Config, FieldSolver, Obstacle, ValidConfig};
 use crate::error::{Error, Result};
-use crate::field::Generators;
+use crate::field::{Generators, SplitPlan};
 use crate::map::{draw_obstacles, Map};
 use crate::policy::Policy;
 use crate::streams::{stream, STREAM_FAILURES, STREAM_STARTS};
@@ -34,6 +34,8 @@ pub struct Scenario {
     /// The map of the fixed obstacles alone: every episode's, unless the config draws
     /// random obstacles, when each episode has its own.
     pub(crate) fixed_map: Arc<Map>,
+    /// The split solver's lattice and far kernel, when `field.solver = "split"`.
+    pub(crate) split: Option<SplitPlan>,
 }
 
 /// When each agent fails: `None` for the agents that work to the end.
@@ -51,7 +53,10 @@ impl Scenario {
         let dt = config.episode.physics_dt;
         let generators = Generators::layout(&config);
         let fixed_map = Arc::new(Map::new(&config, &generators, config.area.obstacles.clone()));
+        let split = (config.field.solver == FieldSolver::Split)
+            .then(|| SplitPlan::new(&config, &generators));
         Arc::new(Self {
+            split,
             generators,
             steps: whole_steps(config.episode.duration, dt),
             steps_per_control: whole_steps(config.episode.control_interval, dt),
@@ -73,6 +78,33 @@ impl Scenario {
     /// The policy network of `genome` for this config.
     pub fn policy(&self, genome: &[f64]) -> Result<Policy> {
         Policy::for_config(&self.config, genome)
+    }
+
+    /// F at each of `agents` of this config's generators with the interior `weights`
+    /// (the border ring at its fixed weight), by the config's solver.
+    pub fn field_force(&self, agents: &[[f64; 2]], weights: &[f64]) -> Result<Vec<[f64; 2]>> {
+        let mut g = self.generators.clone();
+        if weights.len() != g.interior {
+            return Err(Error::input(
+                "weights",
+                format!(
+                    "has {} values but there are {} interior generators",
+                    weights.len(),
+                    g.interior
+                ),
+            ));
+        }
+        crate::error::check_finite("weights", weights)?;
+        crate::error::check_finite("agents", agents.as_flattened())?;
+        g.interior_weights_mut().copy_from_slice(weights);
+        let k = self.config.field.k;
+        Ok(match &self.split {
+            None => agents.iter().map(|&p| g.force(p, k)).collect(),
+            Some(plan) => {
+                let field = plan.field(&g);
+                agents.iter().map(|&p| plan.force(&field, &g, p)).collect()
+            }
+        })
     }
 
     /// Interior generator positions, (x, y) per generator.

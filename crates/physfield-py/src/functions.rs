@@ -42,6 +42,24 @@ pub fn field_force<'py>(
     out.into_pyarray(py).reshape([n, 2])
 }
 
+/// F at each agent of the config's generators with the given interior weights, by the
+/// config's `field.solver`: (N, 2), (G,) -> (N, 2).
+#[pyfunction]
+pub fn config_force<'py>(
+    py: Python<'py>,
+    config: &CoreConfig,
+    agents: PyReadonlyArray2<'py, f64>,
+    weights: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    check_columns("agents", agents.shape(), 2)?;
+    let n = agents.shape()[0];
+    let (a, w) = (contiguous("agents", &agents)?, contiguous("weights", &weights)?);
+    let points: Vec<[f64; 2]> = a.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
+    let scn = config.scenario();
+    let forces = detached(py, "config_force", || scn.field_force(&points, w))?;
+    forces.as_flattened().to_vec().into_pyarray(py).reshape([n, 2])
+}
+
 /// New generator weights of a genome's network: (D,), (M, len(inputs)) -> (M,).
 #[pyfunction]
 pub fn policy_forward<'py>(

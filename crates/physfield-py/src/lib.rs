@@ -23,6 +23,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<stepper::Stepper>()?;
     m.add_function(wrap_pyfunction!(functions::default_config, m)?)?;
     m.add_function(wrap_pyfunction!(functions::field_force, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::config_force, m)?)?;
     m.add_function(wrap_pyfunction!(functions::policy_forward, m)?)?;
     m.add_function(wrap_pyfunction!(functions::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(functions::draw_maps, m)?)?;

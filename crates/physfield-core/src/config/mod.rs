@@ -194,6 +194,20 @@ pub struct LawnmowerConfig {
     pub arrival_radius: f64,
     /// When an agent fails, the survivors take over its unswept lanes.
     pub replan: bool,
+    /// How an empty area is divided among the agents: full-height strips, or compact
+    /// blocks of equal area (for large teams).
+    pub partition: Partition,
+}
+
+/// The lawnmower's division of an empty area (`controller.lawnmower.partition`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Partition {
+    /// One full-height strip per agent, left to right.
+    #[default]
+    Strips,
+    /// Rows of blocks as near square as the team allows, one per agent, all of equal area.
+    Blocks,
 }
 
 impl Default for RepulsiveConfig {
@@ -242,7 +256,7 @@ pub const TURN_SIGMA_DEFAULT: f64 = 4.0;
 
 impl Default for LawnmowerConfig {
     fn default() -> Self {
-        Self { lane_spacing: 0.0, arrival_radius: 0.2, replan: false }
+        Self { lane_spacing: 0.0, arrival_radius: 0.2, replan: false, partition: Partition::Strips }
     }
 }
 
@@ -308,6 +322,25 @@ pub struct FieldConfig {
     pub border_weight: f64,
     /// The constant k of the potential k·w / (d² + 1).
     pub k: f64,
+    /// How the force at an agent is summed: every generator, or near ones exactly plus a
+    /// far field interpolated from the generator lattice (docs/model.md#the-split-solver).
+    pub solver: FieldSolver,
+    /// The split solver's cutoff: generators closer than this are summed exactly, metres.
+    pub split_radius: f64,
+    /// Points per axis of the split solver's far-field interpolation (4, 6 or 8).
+    pub split_order: usize,
+}
+
+/// How the field's force is computed (`field.solver`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FieldSolver {
+    /// Σ over every generator: the paper's sum, and the default.
+    #[default]
+    Direct,
+    /// The exact sum within `split_radius`, plus a smooth far part computed on the
+    /// generator lattice once per weight update.
+    Split,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -382,7 +415,14 @@ impl Default for AreaConfig {
 
 impl Default for FieldConfig {
     fn default() -> Self {
-        Self { generator_spacing: 1.0, border_weight: 300.0, k: 1.0 }
+        Self {
+            generator_spacing: 1.0,
+            border_weight: 300.0,
+            k: 1.0,
+            solver: FieldSolver::Direct,
+            split_radius: 6.0,
+            split_order: 6,
+        }
     }
 }
 

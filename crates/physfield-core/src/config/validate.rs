@@ -46,6 +46,28 @@ impl Config {
         }
         in_range("field.border_weight", f.border_weight, -1.0e6, 1.0e6)?;
         in_range("field.k", f.k, 0.0, 1.0e6)?;
+        if f.solver == FieldSolver::Split {
+            let side = a.width.min(a.height);
+            if !(f.split_radius.is_finite()
+                && f.split_radius >= f.generator_spacing
+                && f.split_radius <= side)
+            {
+                return Err(Error::config(
+                    "field.split_radius",
+                    format!(
+                        "must be in [{}, {side}] (one generator spacing to the area's shorter \
+                         side), got {}",
+                        f.generator_spacing, f.split_radius
+                    ),
+                ));
+            }
+            if ![4, 6, 8].contains(&f.split_order) {
+                return Err(Error::config(
+                    "field.split_order",
+                    format!("must be 4, 6 or 8, got {}", f.split_order),
+                ));
+            }
+        }
 
         let g = &self.agents;
         if !(1..=10_000).contains(&g.count) {

@@ -8,9 +8,12 @@ use std::sync::Arc;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{add, clip, coulomb, scale, uniform_noise, Controller, Steering, View};
+use super::{
+    add, clip, scale, uniform_noise, Controller, Repulsion, Steering, View, NEIGHBOUR_GRID_FROM,
+};
 use crate::config::{PolicyInput, WEIGHT_LIMIT};
-use crate::field::Generators;
+use crate::field::{Generators, SplitField};
+use crate::neighbours::NeighbourGrid;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 use crate::streams::{stream, STREAM_WEIGHTS};
@@ -31,6 +34,13 @@ pub struct FieldController<'a> {
     scn: Arc<Scenario>,
     rule: Rule<'a>,
     generators: Generators,
+    /// The split solver's far field of `generators`, when the config asks for it; `stale`
+    /// once the weights change, recomputed at the next command.
+    split: Option<SplitField>,
+    stale: bool,
+    repulsion: Repulsion,
+    /// Working agents binned for the `nearest_distance` input of a large team.
+    nearest: Option<NeighbourGrid>,
     /// All generators' inputs, input-major, for one batched network pass.
     batch: Vec<f64>,
     work: Vec<f64>,
@@ -41,8 +51,13 @@ pub struct FieldController<'a> {
 /// Euclidean distance; plain sqrt, since hypot's overflow care costs 4× here for nothing.
 #[inline]
 fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    squared_distance(a, b).sqrt()
+}
+
+#[inline]
+fn squared_distance(a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (a[0] - b[0], a[1] - b[1]);
-    (dx * dx + dy * dy).sqrt()
+    dx * dx + dy * dy
 }
 
 impl<'a> FieldController<'a> {
@@ -74,7 +89,18 @@ impl<'a> FieldController<'a> {
         }
         let batch = vec![0.0; scn.config.policy.inputs.len() * generators.interior];
         let diagonal = libm::hypot(scn.config.area.width, scn.config.area.height);
-        Self { scn: Arc::clone(scn), rule, generators, batch, work: Vec::new(), diagonal }
+        Self {
+            scn: Arc::clone(scn),
+            rule,
+            generators,
+            split: None,
+            stale: true,
+            repulsion: Repulsion::default(),
+            nearest: None,
+            batch,
+            work: Vec::new(),
+            diagonal,
+        }
     }
 
     /// Covered fraction of generator `i`'s own square (1 when it holds no coverable cell).
@@ -113,8 +139,14 @@ impl<'a> FieldController<'a> {
                 out.iter_mut().for_each(|o| *o = *o / n / self.diagonal);
             }
             PolicyInput::NearestDistance => {
-                out.fill(f64::INFINITY);
-                per_agent(out, f64::min);
+                if let Some(grid) = &self.nearest {
+                    for ((o, &x), &y) in out.iter_mut().zip(xs).zip(ys) {
+                        *o = grid.nearest(view.positions, [x, y], squared_distance);
+                    }
+                } else {
+                    out.fill(f64::INFINITY);
+                    per_agent(out, f64::min);
+                }
                 out.iter_mut().for_each(|o| *o /= self.diagonal);
             }
             PolicyInput::PreviousWeight => {
@@ -136,11 +168,20 @@ impl<'a> FieldController<'a> {
                 }
             }
             PolicyInput::UncoveredNearby => {
+                // Unsensed cells before each index, so a run's count is one difference.
                 let visits = view.coverage.visits();
+                let mut before = Vec::with_capacity(visits.len() + 1);
+                before.push(0u32);
+                let mut open = 0u32;
+                for &v in visits {
+                    open += u32::from(v == 0);
+                    before.push(open);
+                }
                 for (i, o) in out.iter_mut().enumerate() {
-                    let cells = view.map.nearby_cells.of(i);
-                    let open = cells.iter().filter(|&&c| visits[c] == 0).count();
-                    *o = if cells.is_empty() { 0.0 } else { open as f64 / cells.len() as f64 };
+                    let (runs, cells) = view.map.nearby_cells.of(i);
+                    let open: u32 =
+                        runs.iter().map(|&[a, b]| before[b as usize] - before[a as usize]).sum();
+                    *o = if cells == 0 { 0.0 } else { open as f64 / cells as f64 };
                 }
             }
             PolicyInput::ObstacleDistance => out.copy_from_slice(&view.map.obstacle_distance),
@@ -160,6 +201,17 @@ impl<'a> FieldController<'a> {
 
     /// Every interior generator's inputs into `batch`, input-major.
     fn gather_inputs(&mut self, view: &View) {
+        let cfg = &self.scn.config;
+        let team = view.positions.len();
+        if team >= NEIGHBOUR_GRID_FROM && cfg.policy.inputs.contains(&PolicyInput::NearestDistance)
+        {
+            // Cells about one agent each: a query looks at a few cells whatever the team.
+            let cell = (cfg.area.width * cfg.area.height / team as f64)
+                .sqrt()
+                .max(cfg.field.generator_spacing);
+            let grid = self.nearest.get_or_insert_with(NeighbourGrid::default);
+            grid.rebuild(view.positions, |j| view.working[j], cell);
+        }
         let g = self.generators.interior;
         let mut batch = std::mem::take(&mut self.batch);
         // (`max(1)`: a chunk size must be positive; with no generator the batch is empty.)
@@ -171,8 +223,9 @@ impl<'a> FieldController<'a> {
     }
 }
 
-impl Controller for FieldController<'_> {
-    fn before_step(&mut self, view: &View) -> bool {
+impl FieldController<'_> {
+    /// The field update of this step, if one is due; true when the weights changed.
+    fn reshape(&mut self, view: &View) -> bool {
         if view.step % self.scn.steps_per_update != 0 {
             return false;
         }
@@ -199,6 +252,34 @@ impl Controller for FieldController<'_> {
         }
     }
 
+    /// Recomputes the split solver's far field if the weights changed since.
+    fn refresh_split(&mut self) {
+        let Some(plan) = &self.scn.split else { return };
+        if self.stale {
+            match &mut self.split {
+                Some(field) => plan.refresh(field, &self.generators.weights),
+                None => self.split = Some(plan.field(&self.generators)),
+            }
+            self.stale = false;
+        }
+    }
+
+    /// F at `p`, by the config's solver (after `refresh_split`).
+    fn force(&self, p: [f64; 2]) -> [f64; 2] {
+        match (&self.scn.split, &self.split) {
+            (Some(plan), Some(field)) => plan.force(field, &self.generators, p),
+            _ => self.generators.force(p, self.scn.config.field.k),
+        }
+    }
+}
+
+impl Controller for FieldController<'_> {
+    fn before_step(&mut self, view: &View) -> bool {
+        let changed = self.reshape(view);
+        self.stale |= changed;
+        changed
+    }
+
     fn steer(&mut self, steering: Steering) {
         if let (Rule::Steered { next, pending }, Steering::Weights(w)) = (&mut self.rule, steering)
         {
@@ -217,15 +298,16 @@ impl Controller for FieldController<'_> {
 
     /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed.
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], noise: &mut ChaCha8Rng) {
+        self.refresh_split();
         let cfg = &self.scn.config;
         let a = &cfg.agents;
         let positions = view.positions;
+        self.repulsion.prepare(positions, view.working, a.repulsion_radius);
         for (i, p) in positions.iter().enumerate() {
-            let f = self.generators.force(*p, cfg.field.k);
-            let mut v = add(
-                scale(f, a.velocity_scale),
-                coulomb(positions, view.working, i, a.repulsion_radius, a.repulsion_gain),
-            );
+            let f = self.force(*p);
+            let repulsion =
+                self.repulsion.at(positions, view.working, i, a.repulsion_radius, a.repulsion_gain);
+            let mut v = add(scale(f, a.velocity_scale), repulsion);
             v = add(v, uniform_noise(noise, a.noise));
             commands[i] = clip(v, a.max_speed);
         }

@@ -1,5 +1,6 @@
 //! Boustrophedon coverage, the planned and centralised upper reference. In an empty area
-//! it is split into one vertical strip per agent and each agent sweeps its strip back and
+//! it is split into one vertical strip per agent (or, with `partition = "blocks"`, into
+//! compact blocks of equal area, for large teams) and each agent sweeps its part back and
 //! forth in lanes one sensor width apart, at full speed, slowing only to reach each turn.
 //! Once the map has obstacles it plans around them instead: the free area is split by the
 //! boustrophedon cellular decomposition (`boustrophedon`), each cell swept by lanes, the
@@ -14,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{decompose, lanes_of, Cell, Lane, PathFinder};
 use super::{Controller, View};
-use crate::config::{Config, Obstacle};
+use crate::config::{Config, Obstacle, Partition};
 use crate::map::Map;
 
 /// One agent's plan: the waypoints it flies in order, and for each the lane it sweeps or
@@ -46,6 +47,9 @@ pub struct Lawnmower {
     next: Vec<usize>,
     /// Mean x of each agent's own lanes: where replanning finds its nearest lanes.
     home_x: Vec<f64>,
+    /// Each block's middle y, when the area is cut into blocks: replanning then looks for
+    /// the nearest block in both axes, as rows of blocks share their x.
+    home_y: Option<Vec<f64>>,
     max_speed: f64,
     arrival_radius: f64,
     replan: bool,
@@ -59,12 +63,18 @@ const MIN_LANE_SPACING: f64 = 1.0e-3;
 
 /// Lane ends of one strip [x0, x1] × [0, height], lanes `spacing` apart.
 pub fn strip_waypoints(x0: f64, x1: f64, height: f64, spacing: f64) -> Vec<[f64; 2]> {
+    block_waypoints([x0, x1], [0.0, height], spacing)
+}
+
+/// Lane ends of one block [x0, x1] × [y0, y1]: vertical lanes `spacing` apart.
+fn block_waypoints([x0, x1]: [f64; 2], [y0, y1]: [f64; 2], spacing: f64) -> Vec<[f64; 2]> {
+    let height = y1 - y0;
     // Lanes closer than a millimetre mean nothing to a robot; the cap also keeps a tiny
     // sensor radius (found by fuzzing: 1e-220 m) from asking for an endless route.
     let lanes = ((x1 - x0) / spacing.max(MIN_LANE_SPACING)).round().max(1.0) as usize;
     let lane_width = (x1 - x0) / lanes as f64;
     let margin = (spacing / 2.0).min(height / 2.0);
-    let (low, high) = (margin, height - margin);
+    let (low, high) = (y0 + margin, y1 - margin);
     let mut points = Vec::with_capacity(2 * lanes);
     for lane in 0..lanes {
         let x = x0 + (lane as f64 + 0.5) * lane_width;
@@ -107,13 +117,16 @@ impl Lawnmower {
             routes: vec![Route::default(); n],
             next: vec![0; n],
             home_x: vec![0.0; n],
+            home_y: None,
             max_speed: cfg.agents.max_speed,
             arrival_radius: cfg.controller.lawnmower.arrival_radius,
             replan: cfg.controller.lawnmower.replan,
             planner: None,
             stall: vec![(0, f64::INFINITY, 0.0); n],
         };
-        if map.obstacles.is_empty() {
+        if map.obstacles.is_empty() && cfg.controller.lawnmower.partition == Partition::Blocks {
+            mower.plan_blocks(cfg, starts);
+        } else if map.obstacles.is_empty() {
             mower.plan_strips(cfg, starts);
         } else {
             mower.plan_cells(cfg, starts, map);
@@ -133,6 +146,52 @@ impl Lawnmower {
             route.lanes = points.chunks_exact(2).map(|l| [l[0], l[1]]).collect();
             route.points = points;
             self.home_x[agent] = (x0 + x1) / 2.0;
+        }
+    }
+
+    /// Rows of blocks, one block per agent, each of the area's n-th part: about √(n·H/W)
+    /// rows, the agents spread over them as evenly as whole numbers allow, each row as tall
+    /// as its share of the agents. Agents take rows in the order of their start y, and
+    /// blocks within a row in the order of their start x.
+    fn plan_blocks(&mut self, cfg: &Config, starts: &[[f64; 2]]) {
+        let (w, h) = (cfg.area.width, cfg.area.height);
+        let n = starts.len();
+        let rows = ((n as f64 * h / w).sqrt().round() as usize).clamp(1, n);
+        let spacing = lane_spacing(cfg);
+        let mut by_y: Vec<usize> = (0..n).collect();
+        by_y.sort_by(|&a, &b| starts[a][1].total_cmp(&starts[b][1]));
+        let mut home_y = vec![0.0; n];
+        let (mut taken, mut y0) = (0, 0.0);
+        for row in 0..rows {
+            let count = (row + 1) * n / rows - row * n / rows;
+            let y1 = if row + 1 == rows { h } else { y0 + h * count as f64 / n as f64 };
+            let team: Vec<usize> = by_y[taken..taken + count].to_vec();
+            let row_starts: Vec<[f64; 2]> = team.iter().map(|&a| starts[a]).collect();
+            for (k, &local) in by_start_x(&row_starts).iter().enumerate() {
+                let agent = team[local];
+                let (x0, x1) = (w * k as f64 / count as f64, w * (k + 1) as f64 / count as f64);
+                let points = block_waypoints([x0, x1], [y0, y1], spacing);
+                let route = &mut self.routes[agent];
+                route.lane_of = (0..points.len()).map(|i| i / 2).collect();
+                route.lanes = points.chunks_exact(2).map(|l| [l[0], l[1]]).collect();
+                route.points = points;
+                self.home_x[agent] = (x0 + x1) / 2.0;
+                home_y[agent] = (y0 + y1) / 2.0;
+            }
+            taken += count;
+            y0 = y1;
+        }
+        self.home_y = Some(home_y);
+    }
+
+    /// How far `lane` lies from `agent`'s own lanes: in x, or from its block's middle.
+    fn home_distance(&self, agent: usize, lane: &Lane) -> f64 {
+        match &self.home_y {
+            None => (self.home_x[agent] - lane[0][0]).abs(),
+            Some(home_y) => {
+                let mid = [(lane[0][0] + lane[1][0]) / 2.0, (lane[0][1] + lane[1][1]) / 2.0];
+                dist([self.home_x[agent], home_y[agent]], mid)
+            }
         }
     }
 
@@ -198,17 +257,16 @@ impl Lawnmower {
         let mut taken: Vec<Vec<Lane>> = vec![Vec::new(); self.routes.len()];
         for lane in lanes {
             let nearest = (0..working.len()).filter(|&i| working[i]).min_by(|&a, &b| {
-                let (da, db) =
-                    ((self.home_x[a] - lane[0][0]).abs(), (self.home_x[b] - lane[0][0]).abs());
-                da.total_cmp(&db)
+                self.home_distance(a, &lane).total_cmp(&self.home_distance(b, &lane))
             });
             if let Some(agent) = nearest {
                 taken[agent].push(lane);
             }
         }
         for (agent, mut lanes) in taken.into_iter().enumerate() {
-            let home = self.home_x[agent];
-            lanes.sort_by(|a, b| (a[0][0] - home).abs().total_cmp(&(b[0][0] - home).abs()));
+            lanes.sort_by(|a, b| {
+                self.home_distance(agent, a).total_cmp(&self.home_distance(agent, b))
+            });
             for lane in lanes {
                 let route = &mut self.routes[agent];
                 match route.points.last().copied() {

@@ -20,6 +20,7 @@ use crate::config::Obstacle;
 use crate::config::{Config, ControllerKind};
 use crate::coverage::CoverageGrid;
 use crate::map::Map;
+use crate::neighbours::NeighbourGrid;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 
@@ -156,18 +157,58 @@ pub(crate) fn renew_marks<M>(
     marks.extend(fresh);
 }
 
-/// Coulomb repulsion of agent `i` from the other working agents closer than `radius`:
-/// gain·d/r³.
-pub(crate) fn coulomb(
+/// Teams at least this large find their repulsion partners through a neighbour grid.
+pub(crate) const NEIGHBOUR_GRID_FROM: usize = 32;
+
+/// Coulomb repulsion between working agents closer than `radius`: gain·d/r³. A large team
+/// bins its agents once per control step; either way each agent's sum adds the same
+/// partners in index order, so the grid changes no bit.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Repulsion {
+    grid: NeighbourGrid,
+    near: Vec<u32>,
+    gridded: bool,
+}
+
+impl Repulsion {
+    /// Bins the working agents for this control step's `at` calls.
+    pub(crate) fn prepare(&mut self, positions: &[[f64; 2]], working: &[bool], radius: f64) {
+        self.gridded = positions.len() >= NEIGHBOUR_GRID_FROM && radius > 0.0;
+        if self.gridded {
+            self.grid.rebuild(positions, |j| working[j], radius);
+        }
+    }
+
+    /// Agent `i`'s repulsion from the other working agents (after `prepare`).
+    pub(crate) fn at(
+        &mut self,
+        positions: &[[f64; 2]],
+        working: &[bool],
+        i: usize,
+        radius: f64,
+        gain: f64,
+    ) -> [f64; 2] {
+        if !self.gridded {
+            return coulomb(positions, working, i, radius, gain, 0..positions.len());
+        }
+        self.grid.near(positions[i], radius, &mut self.near);
+        coulomb(positions, working, i, radius, gain, self.near.iter().map(|&j| j as usize))
+    }
+}
+
+/// Agent `i`'s repulsion from the `partners` (ascending) that work and lie within `radius`.
+fn coulomb(
     positions: &[[f64; 2]],
     working: &[bool],
     i: usize,
     radius: f64,
     gain: f64,
+    partners: impl Iterator<Item = usize>,
 ) -> [f64; 2] {
     let p = positions[i];
     let mut v = [0.0, 0.0];
-    for (j, q) in positions.iter().enumerate() {
+    for j in partners {
+        let q = positions[j];
         let d = [p[0] - q[0], p[1] - q[1]];
         let r2 = d[0] * d[0] + d[1] * d[1];
         if j != i && working[j] && r2 < radius * radius && r2 > 0.0 {

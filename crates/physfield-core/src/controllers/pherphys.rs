@@ -10,7 +10,7 @@ use std::sync::Arc;
 use rand_chacha::ChaCha8Rng;
 
 use super::{
-    add, clip, coulomb, renew_marks, scale, uniform_noise, Controller, ControllerStats, View,
+    add, clip, renew_marks, scale, uniform_noise, Controller, ControllerStats, Repulsion, View,
 };
 use crate::config::PherphysConfig;
 use crate::field;
@@ -29,6 +29,7 @@ pub struct Pherphys {
     /// `ws` with the pheromones out of one agent's sense range set to zero.
     sensed: Vec<f64>,
     border: usize,
+    repulsion: Repulsion,
 }
 
 /// w0 · 2^(−age / half_life).
@@ -54,6 +55,7 @@ impl Pherphys {
             ws: g.weights[g.interior..].to_vec(),
             sensed: Vec::new(),
             border,
+            repulsion: Repulsion::default(),
         }
     }
 
@@ -106,6 +108,7 @@ impl Controller for Pherphys {
         let scn = Arc::clone(&self.scn);
         let a = &scn.config.agents;
         let range = self.params.sense_range;
+        self.repulsion.prepare(positions, view.working, a.repulsion_radius);
         for (i, &p) in positions.iter().enumerate() {
             let f = if range > 0.0 {
                 self.sensed_weights(p, range);
@@ -115,7 +118,7 @@ impl Controller for Pherphys {
             };
             let v = add(
                 scale(f, a.velocity_scale),
-                coulomb(positions, view.working, i, a.repulsion_radius, a.repulsion_gain),
+                self.repulsion.at(positions, view.working, i, a.repulsion_radius, a.repulsion_gain),
             );
             commands[i] = clip(add(v, uniform_noise(noise, a.noise)), a.max_speed);
         }

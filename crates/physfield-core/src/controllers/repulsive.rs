@@ -5,7 +5,7 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use super::{clip, coulomb, Controller, View};
+use super::{clip, Controller, Repulsion, View};
 use crate::config::{Config, RepulsiveConfig};
 
 pub struct Repulsive {
@@ -13,6 +13,7 @@ pub struct Repulsive {
     width: f64,
     height: f64,
     max_speed: f64,
+    repulsion: Repulsion,
 }
 
 impl Repulsive {
@@ -22,6 +23,7 @@ impl Repulsive {
             width: cfg.area.width,
             height: cfg.area.height,
             max_speed: cfg.agents.max_speed,
+            repulsion: Repulsion::default(),
         }
     }
 
@@ -40,8 +42,10 @@ impl Repulsive {
 impl Controller for Repulsive {
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
         let (positions, working) = (view.positions, view.working);
+        let (range, gain) = (self.params.range, self.params.agent_gain);
+        self.repulsion.prepare(positions, working, range);
         for (i, &p) in positions.iter().enumerate() {
-            let mut f = coulomb(positions, working, i, self.params.range, self.params.agent_gain);
+            let mut f = self.repulsion.at(positions, working, i, range, gain);
             for wall in [[0.0, p[1]], [self.width, p[1]], [p[0], 0.0], [p[0], self.height]] {
                 self.push_from(p, wall, &mut f);
             }

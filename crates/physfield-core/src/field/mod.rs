@@ -3,6 +3,11 @@
 //! Generators are kept as structure-of-arrays so the kernel streams three contiguous
 //! slices. Interior generators come first, then the fixed border ring.
 
+mod fft;
+mod split;
+
+pub(crate) use split::{SplitField, SplitPlan};
+
 use rayon::prelude::*;
 
 use crate::config::{ring_area, ring_segments, Config, Obstacle};
