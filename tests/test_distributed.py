@@ -39,6 +39,22 @@ def test_evaluate_on_the_cluster_is_bit_identical(dask_cluster: object) -> None:
     assert counts == sorted(counts) and counts[-1] == 35 and len(counts) >= 2
 
 
+def test_the_split_solver_is_bit_identical_on_the_cluster(dask_cluster: object) -> None:
+    cfg = pf.Config().with_overrides(
+        {
+            "area.width": 30.0,
+            "area.height": 30.0,
+            "agents.count": 12,
+            "field.solver": "split",
+            "episode.duration": 6.0,
+        }
+    )
+    genomes = np.random.default_rng(4).standard_normal((3, pf.genome_size(cfg)))
+    with backend(dask_cluster, task_seconds=0.0) as cluster:
+        remote = cluster.evaluate(cfg, genomes, [2, 7])
+    np.testing.assert_array_equal(remote, pf.evaluate(cfg, genomes, [2, 7]))
+
+
 def test_a_client_can_be_passed_in(dask_cluster: object) -> None:
     from distributed import Client
 

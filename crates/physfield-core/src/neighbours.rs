@@ -22,7 +22,21 @@ impl NeighbourGrid {
     /// Bins the `points` for which `keep` holds into cells of side `cell` (at least) over
     /// their bounding box.
     pub(crate) fn rebuild(&mut self, points: &[[f64; 2]], keep: impl Fn(usize) -> bool, cell: f64) {
+        self.rebuild_over(points, keep, cell, None);
+    }
+
+    /// `rebuild` over a box that holds `bounds` (`[min, max]`) as well as the points.
+    pub(crate) fn rebuild_over(
+        &mut self,
+        points: &[[f64; 2]],
+        keep: impl Fn(usize) -> bool,
+        cell: f64,
+        bounds: Option<[[f64; 2]; 2]>,
+    ) {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        if let Some([b_lo, b_hi]) = bounds {
+            (lo, hi) = (b_lo, b_hi);
+        }
         for (i, p) in points.iter().enumerate() {
             if keep(i) {
                 for a in 0..2 {
@@ -31,7 +45,7 @@ impl NeighbourGrid {
                 }
             }
         }
-        if lo[0] > hi[0] {
+        if lo[0] > hi[0] || lo[1] > hi[1] {
             (lo, hi) = ([0.0; 2], [0.0; 2]);
         }
         let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
@@ -94,39 +108,104 @@ impl NeighbourGrid {
         out.sort_unstable();
     }
 
-    /// The smallest distance from `p` to a binned point (∞ when there are none), searching
-    /// rings of cells outward until no farther ring can hold a closer point. `squared` is
-    /// the squared distance; the root of the least square is the least root, bit for bit.
-    pub(crate) fn nearest(
+    /// The distance from each query to its nearest binned point (∞ when there are none;
+    /// `out[i]` for `queries[i]`), for queries inside
+    /// the grid (`rebuild_over` their bounds). The queries of one cell share a short list
+    /// of candidates: the binned points that can be nearest to some place in the cell.
+    /// `squared` is the squared distance: the root of the least square is the least root,
+    /// bit for bit, and a minimum does not depend on the order it is taken in.
+    pub(crate) fn nearest_each(
         &self,
         points: &[[f64; 2]],
-        p: [f64; 2],
+        queries: &[[f64; 2]],
         squared: impl Fn([f64; 2], [f64; 2]) -> f64,
-    ) -> f64 {
+        out: &mut [f64],
+    ) {
         if self.items.is_empty() {
-            return f64::INFINITY;
+            out.fill(f64::INFINITY);
+            return;
         }
-        let (cx, cy) = (self.axis_cell(p[0], 0) as isize, self.axis_cell(p[1], 1) as isize);
-        let mut best = f64::INFINITY;
+        let cells = self.dims[0] * self.dims[1];
+        let mut by_cell: Vec<Vec<u32>> = vec![Vec::new(); cells];
+        for (i, &q) in queries.iter().enumerate() {
+            by_cell[self.cell_index(q) as usize].push(i as u32);
+        }
+        let mut candidates: Vec<(f64, [f64; 2])> = Vec::new();
+        for (c, members) in by_cell.iter().enumerate() {
+            if members.is_empty() {
+                continue;
+            }
+            let (cx, cy) = (c / self.dims[1], c % self.dims[1]);
+            self.candidates_of_cell(points, cx, cy, &mut candidates);
+            // Nearest to the cell first: once a candidate's distance to the cell exceeds
+            // the best found, no later one can be nearer (a margin covers the rounding).
+            candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for &i in members {
+                let q = queries[i as usize];
+                let mut best = f64::INFINITY;
+                for &(to_cell, a) in &candidates {
+                    if to_cell * to_cell * (1.0 - 1e-9) > best {
+                        break;
+                    }
+                    best = best.min(squared(q, a));
+                }
+                out[i as usize] = best.sqrt();
+            }
+        }
+    }
+
+    /// The points that may be the nearest to some place in cell (cx, cy), with their
+    /// distance to the cell: every point no farther from the cell than the least farthest
+    /// distance of a point found near it.
+    fn candidates_of_cell(
+        &self,
+        points: &[[f64; 2]],
+        cx: usize,
+        cy: usize,
+        out: &mut Vec<(f64, [f64; 2])>,
+    ) {
+        let slack = 1e-9 * self.cell;
+        let lo = [0, 1].map(|a| self.origin[a] + [cx, cy][a] as f64 * self.cell - slack);
+        let hi = [lo[0] + self.cell + 2.0 * slack, lo[1] + self.cell + 2.0 * slack];
+        let nearest_to_box = |p: [f64; 2]| {
+            let d = [0, 1].map(|a| (lo[a] - p[a]).max(p[a] - hi[a]).max(0.0));
+            libm::hypot(d[0], d[1])
+        };
+        let farthest_from_box = |p: [f64; 2]| {
+            let d = [0, 1].map(|a| (p[a] - lo[a]).abs().max((p[a] - hi[a]).abs()));
+            libm::hypot(d[0], d[1])
+        };
+        let (cx, cy) = (cx as isize, cy as isize);
+        let inside = |x: isize, y: isize| {
+            x >= 0 && y >= 0 && x < self.dims[0] as isize && y < self.dims[1] as isize
+        };
         let rings = self.dims[0].max(self.dims[1]) as isize;
-        for k in 0..=rings {
-            for (x, y) in ring(cx, cy, k) {
-                if x < 0 || y < 0 || x >= self.dims[0] as isize || y >= self.dims[1] as isize {
-                    continue;
-                }
+        // The first ring holding a point: every place in the cell is within that point's
+        // farthest distance, so the answer is no farther.
+        let mut bound = f64::INFINITY;
+        let mut k = 0;
+        while k <= rings && bound == f64::INFINITY {
+            for (x, y) in ring(cx, cy, k).filter(|&(x, y)| inside(x, y)) {
                 for &i in self.cell_items(x as usize, y as usize) {
-                    best = best.min(squared(p, points[i as usize]));
+                    bound = bound.min(farthest_from_box(points[i as usize]));
                 }
             }
-            // Points in ring k + 1 or beyond are at least k cells away (from `p`'s cell, or
-            // from the edge cell nearest `p` when it lies outside the grid); the factor
-            // allows for the rounding of the binning.
-            let reach = k as f64 * self.cell;
-            if best <= reach * reach * (1.0 - 1e-12) {
-                break;
+            k += 1;
+        }
+        // Points in ring K + 1 or beyond are at least K cells from the cell.
+        let reach = ((bound / self.cell) * (1.0 + 1e-9)).ceil() as isize + 1;
+        out.clear();
+        for k in 0..=reach.min(rings) {
+            for (x, y) in ring(cx, cy, k).filter(|&(x, y)| inside(x, y)) {
+                for &i in self.cell_items(x as usize, y as usize) {
+                    let p = points[i as usize];
+                    let to_cell = nearest_to_box(p);
+                    if to_cell <= bound * (1.0 + 1e-9) {
+                        out.push((to_cell, p));
+                    }
+                }
             }
         }
-        best.sqrt()
     }
 }
 
@@ -188,18 +267,24 @@ mod tests {
         }
 
         #[test]
-        fn nearest_is_the_all_pairs_minimum_bit_for_bit(
+        fn nearest_each_is_the_all_pairs_minimum_bit_for_bit(
             points in prop::collection::vec((0.0..80.0f64, 0.0..80.0f64), 1..100),
-            queries in prop::collection::vec((-30.0..110.0f64, -30.0..110.0f64), 1..30),
+            queries in prop::collection::vec((0.0..80.0f64, 0.0..80.0f64), 1..200),
             cell in 0.5..30.0f64,
+            clustered in any::<bool>(),
         ) {
-            let points: Vec<[f64; 2]> = points.into_iter().map(|(x, y)| [x, y]).collect();
+            // Clustered: every point squeezed into one corner, far from most queries.
+            let squeeze = if clustered { 0.05 } else { 1.0 };
+            let points: Vec<[f64; 2]> =
+                points.into_iter().map(|(x, y)| [x * squeeze, y * squeeze]).collect();
+            let queries: Vec<[f64; 2]> = queries.into_iter().map(|(x, y)| [x, y]).collect();
             let mut grid = NeighbourGrid::default();
-            grid.rebuild(&points, |_| true, cell);
-            for (x, y) in queries {
-                let want = points.iter().map(|&q| distance([x, y], q)).fold(f64::INFINITY, f64::min);
-                let squared = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
-                let got = grid.nearest(&points, [x, y], squared);
+            grid.rebuild_over(&points, |_| true, cell, Some([[0.0, 0.0], [80.0, 80.0]]));
+            let squared = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+            let mut out = vec![0.0; queries.len()];
+            grid.nearest_each(&points, &queries, squared, &mut out);
+            for (q, got) in queries.iter().zip(&out) {
+                let want = points.iter().map(|&p| distance(*q, p)).fold(f64::INFINITY, f64::min);
                 prop_assert_eq!(got.to_bits(), want.to_bits());
             }
         }

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
+
+from physfield.scale import SIDES
 
 
 @click.command("bench")
@@ -18,9 +22,52 @@ import click
     is_flag=True,
     help="Time the RL environments' batched steps instead (needs the rl extra).",
 )
-def command(evolve: bool, cluster: bool, envs: bool) -> None:
+@click.option(
+    "--scale",
+    is_flag=True,
+    help="Time 30 s episodes on squares of 20 to 320 m at the paper's density instead: "
+    "direct sum, split solver and the correlated-walk floor, with the split force error "
+    "and memory (minutes).",
+)
+@click.option(
+    "--sides",
+    default=",".join(f"{s:g}" for s in SIDES),
+    show_default=True,
+    help="With --scale: the squares' sides, metres, comma-separated.",
+)
+@click.option("--repeats", default=3, show_default=True, help="With --scale: timed rounds.")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="With --scale: write scale.json and scale.png (the log–log figure) here.",
+)
+def command(
+    evolve: bool,
+    cluster: bool,
+    envs: bool,
+    scale: bool,
+    sides: str,
+    repeats: int,
+    out: Path | None,
+) -> None:
     """Print the speed figures: field kernel per pair, one paper episode on one core, and
     evaluate throughput on one core versus all (criterion has the same in cargo bench)."""
+    if scale:
+        from physfield import scale as scaling
+
+        try:
+            values = tuple(float(v) for v in sides.split(","))
+        except ValueError:
+            message = f"must be numbers separated by commas, got {sides!r}"
+            raise click.BadParameter(message, param_hint="--sides") from None
+        if not values or any(not 8.0 <= v <= 640.0 for v in values):
+            message = f"each side must be in [8, 640] m, got {sides!r}"
+            raise click.BadParameter(message, param_hint="--sides")
+        if repeats < 1:
+            raise click.BadParameter(f"must be at least 1, got {repeats}", param_hint="--repeats")
+        scaling.print_table(scaling.scale_table(values, repeats, out))
+        return
     from physfield import bench
 
     bench.main(evolve=evolve, cluster=cluster, envs=envs)

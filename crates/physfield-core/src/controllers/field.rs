@@ -140,9 +140,8 @@ impl<'a> FieldController<'a> {
             }
             PolicyInput::NearestDistance => {
                 if let Some(grid) = &self.nearest {
-                    for ((o, &x), &y) in out.iter_mut().zip(xs).zip(ys) {
-                        *o = grid.nearest(view.positions, [x, y], squared_distance);
-                    }
+                    let queries: Vec<[f64; 2]> = xs.iter().zip(ys).map(|(&x, &y)| [x, y]).collect();
+                    grid.nearest_each(view.positions, &queries, squared_distance, out);
                 } else {
                     out.fill(f64::INFINITY);
                     per_agent(out, f64::min);
@@ -210,7 +209,9 @@ impl<'a> FieldController<'a> {
                 .sqrt()
                 .max(cfg.field.generator_spacing);
             let grid = self.nearest.get_or_insert_with(NeighbourGrid::default);
-            grid.rebuild(view.positions, |j| view.working[j], cell);
+            // Over the whole area too, so that every generator lies inside the grid.
+            let area = [[0.0, 0.0], [cfg.area.width, cfg.area.height]];
+            grid.rebuild_over(view.positions, |j| view.working[j], cell, Some(area));
         }
         let g = self.generators.interior;
         let mut batch = std::mem::take(&mut self.batch);

@@ -288,3 +288,29 @@ pub(crate) fn add(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
 pub(crate) fn scale(a: [f64; 2], s: f64) -> [f64; 2] {
     [a[0] * s, a[1] * s]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn gridded_repulsion_equals_the_all_pairs_sum_bit_for_bit(
+            points in prop::collection::vec((0.0..30.0f64, 0.0..30.0f64), 32..120),
+            radius in 0.5..8.0f64,
+            skip in 2usize..7,
+        ) {
+            let positions: Vec<[f64; 2]> = points.into_iter().map(|(x, y)| [x, y]).collect();
+            let working: Vec<bool> = (0..positions.len()).map(|i| i % skip != 0).collect();
+            let mut repulsion = Repulsion::default();
+            repulsion.prepare(&positions, &working, radius);
+            prop_assert!(repulsion.gridded);
+            for i in 0..positions.len() {
+                let all = coulomb(&positions, &working, i, radius, 1.3, 0..positions.len());
+                let got = repulsion.at(&positions, &working, i, radius, 1.3);
+                prop_assert_eq!((got[0].to_bits(), got[1].to_bits()), (all[0].to_bits(), all[1].to_bits()));
+            }
+        }
+    }
+}

@@ -5,18 +5,22 @@
 //!
 //! It transforms many signals at once: signal `b`'s element `k` sits at `k * stride + b`,
 //! so every butterfly is a loop over contiguous signals that the compiler vectorizes.
-//! The passes are Stockham's self-sorting form, radix 4, 3 and 2: lengths 2^a · 3^b.
+//! The passes are Stockham's self-sorting form, radix 4, 3, 5 and 2: lengths 2^a · 3^b · 5^c.
 
-/// The smallest length of the form 2^a · 3^b that is at least `n`.
+/// The smallest length of the form 2^a · 3^b · 5^c that is at least `n`.
 pub(crate) fn good_length(n: usize) -> usize {
     let mut best = usize::MAX;
     let mut three = 1usize;
     while three < 2 * n.max(1) {
-        let mut len = three;
-        while len < n {
-            len *= 2;
+        let mut odd = three;
+        while odd < 2 * n.max(1) {
+            let mut len = odd;
+            while len < n {
+                len *= 2;
+            }
+            best = best.min(len);
+            odd *= 5;
         }
-        best = best.min(len);
         three *= 3;
     }
     best
@@ -40,17 +44,17 @@ pub(crate) struct Fft {
 }
 
 impl Fft {
-    /// The plan for `len` (of the form 2^a · 3^b, as `good_length` gives).
+    /// The plan for `len` (of the form 2^a · 3^b · 5^c, as `good_length` gives).
     pub(crate) fn new(len: usize) -> Self {
         let mut radices = Vec::new();
         let mut rest = len;
-        for radix in [4, 3, 2] {
+        for radix in [4, 3, 5, 2] {
             while rest % radix == 0 {
                 radices.push(radix);
                 rest /= radix;
             }
         }
-        assert_eq!(rest, 1, "FFT length {len} is not 2^a · 3^b");
+        assert_eq!(rest, 1, "FFT length {len} is not 2^a · 3^b · 5^c");
         let mut span = 1;
         let passes = radices
             .into_iter()
@@ -94,17 +98,41 @@ impl Fft {
         {
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2, checked just above.
-                unsafe { self.forward_avx2(re, im, scratch_re, scratch_im, stride, batch) };
+                unsafe { self.forward_avx2(re, im, scratch_re, scratch_im, stride, batch, true) };
                 return;
             }
         }
-        self.forward_portable(re, im, scratch_re, scratch_im, stride, batch);
+        self.forward_portable(re, im, scratch_re, scratch_im, stride, batch, true);
+    }
+
+    /// `forward`, leaving the result where the last pass wrote it: true when that is the
+    /// scratch (the caller reads it from there, and no copy is made).
+    pub(crate) fn forward_in_place_or_scratch(
+        &self,
+        (re, im): (&mut [f64], &mut [f64]),
+        (scratch_re, scratch_im): (&mut [f64], &mut [f64]),
+        stride: usize,
+        batch: usize,
+    ) -> bool {
+        assert!(batch <= stride && re.len() >= self.len * stride && im.len() == re.len());
+        assert!(scratch_re.len() == re.len() && scratch_im.len() == re.len());
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe {
+                    self.forward_avx2(re, im, scratch_re, scratch_im, stride, batch, false)
+                };
+            }
+        }
+        self.forward_portable(re, im, scratch_re, scratch_im, stride, batch, false)
     }
 
     /// The same source as `forward_portable`, compiled with AVX2 so the batch loops run four
     /// signals wide. Without FMA, the operations and their rounding are the portable build's.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn forward_avx2(
         &self,
         re: &mut [f64],
@@ -113,10 +141,12 @@ impl Fft {
         sim: &mut [f64],
         stride: usize,
         batch: usize,
-    ) {
-        self.run_passes(re, im, sre, sim, stride, batch);
+        copy_back: bool,
+    ) -> bool {
+        self.run_passes(re, im, sre, sim, stride, batch, copy_back)
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn forward_portable(
         &self,
         re: &mut [f64],
@@ -125,11 +155,14 @@ impl Fft {
         sim: &mut [f64],
         stride: usize,
         batch: usize,
-    ) {
-        self.run_passes(re, im, sre, sim, stride, batch);
+        copy_back: bool,
+    ) -> bool {
+        self.run_passes(re, im, sre, sim, stride, batch, copy_back)
     }
 
+    /// The passes; true when the result is left in the scratch.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn run_passes(
         &self,
         re: &mut [f64],
@@ -138,7 +171,8 @@ impl Fft {
         sim: &mut [f64],
         stride: usize,
         batch: usize,
-    ) {
+        copy_back: bool,
+    ) -> bool {
         // Ping-pong between the data and the scratch; an odd number of passes ends in the
         // scratch, copied back.
         let mut in_data = true;
@@ -150,13 +184,15 @@ impl Fft {
             }
             in_data = !in_data;
         }
-        if !in_data {
+        if !in_data && copy_back {
             for k in 0..self.len {
                 let row = k * stride..k * stride + batch;
                 re[row.clone()].copy_from_slice(&sre[row.clone()]);
                 im[row.clone()].copy_from_slice(&sim[row]);
             }
+            return false;
         }
+        !in_data
     }
 }
 
@@ -261,6 +297,40 @@ fn run_pass(
                     y3i[b] = fi + hr;
                 }
             }
+            5 => {
+                let outs = [0, 1, 2, 3, 4].map(|r| (out + r * span) * stride);
+                let ([y0r, y1r, y2r, y3r, y4r], [y0i, y1i, y2i, y3i, y4i]) =
+                    (rows_mut(dst_re, outs, batch), rows_mut(dst_im, outs, batch));
+                let ((a0r, a0i), (a1r, a1i), (a2r, a2i)) = (src(0), src(1), src(2));
+                let ((a3r, a3i), (a4r, a4i)) = (src(3), src(4));
+                let ((w1r, w1i), (w2r, w2i), (w3r, w3i), (w4r, w4i)) = (tw(1), tw(2), tw(3), tw(4));
+                // cos and sin of 2π/5 and 4π/5.
+                let (c1, c2) = (0.309_016_994_374_947_45, -0.809_016_994_374_947_5);
+                let (s1, s2) = (0.951_056_516_295_153_5, 0.587_785_252_292_473_1);
+                for b in 0..batch {
+                    let (t1r, t1i) = (a1r[b] * w1r - a1i[b] * w1i, a1r[b] * w1i + a1i[b] * w1r);
+                    let (t2r, t2i) = (a2r[b] * w2r - a2i[b] * w2i, a2r[b] * w2i + a2i[b] * w2r);
+                    let (t3r, t3i) = (a3r[b] * w3r - a3i[b] * w3i, a3r[b] * w3i + a3i[b] * w3r);
+                    let (t4r, t4i) = (a4r[b] * w4r - a4i[b] * w4i, a4r[b] * w4i + a4i[b] * w4r);
+                    let (p1r, p1i, m1r, m1i) = (t1r + t4r, t1i + t4i, t1r - t4r, t1i - t4i);
+                    let (p2r, p2i, m2r, m2i) = (t2r + t3r, t2i + t3i, t2r - t3r, t2i - t3i);
+                    let (u1r, u1i) = (a0r[b] + c1 * p1r + c2 * p2r, a0i[b] + c1 * p1i + c2 * p2i);
+                    let (u2r, u2i) = (a0r[b] + c2 * p1r + c1 * p2r, a0i[b] + c2 * p1i + c1 * p2i);
+                    let (v1r, v1i) = (s1 * m1r + s2 * m2r, s1 * m1i + s2 * m2i);
+                    let (v2r, v2i) = (s2 * m1r - s1 * m2r, s2 * m1i - s1 * m2i);
+                    y0r[b] = a0r[b] + p1r + p2r;
+                    y0i[b] = a0i[b] + p1i + p2i;
+                    // y1, y4 = u1 ∓ i·v1; y2, y3 = u2 ∓ i·v2.
+                    y1r[b] = u1r + v1i;
+                    y1i[b] = u1i - v1r;
+                    y4r[b] = u1r - v1i;
+                    y4i[b] = u1i + v1r;
+                    y2r[b] = u2r + v2i;
+                    y2i[b] = u2i - v2r;
+                    y3r[b] = u2r - v2i;
+                    y3i[b] = u2i + v2r;
+                }
+            }
             _ => unreachable!("radix {radix}"),
         }
     }
@@ -286,9 +356,9 @@ mod tests {
     #[test]
     fn good_lengths_are_the_smallest_2a3b_at_least_n() {
         assert_eq!(good_length(1), 1);
-        assert_eq!(good_length(5), 6);
+        assert_eq!(good_length(5), 5);
         assert_eq!(good_length(7), 8);
-        assert_eq!(good_length(325), 384);
+        assert_eq!(good_length(331), 360);
         assert_eq!(good_length(324), 324);
         for n in 1..2000 {
             let g = good_length(n);
@@ -298,7 +368,8 @@ mod tests {
 
     #[test]
     fn every_length_matches_the_naive_transform_in_each_signal_of_a_batch() {
-        for len in [1, 2, 3, 4, 6, 8, 9, 12, 16, 18, 24, 27, 32, 36, 48, 54, 64, 72, 96] {
+        for len in [1, 2, 3, 4, 5, 6, 8, 9, 10, 12, 15, 16, 18, 24, 25, 27, 30, 45, 60, 64, 72, 90]
+        {
             let fft = Fft::new(len);
             let (stride, batch) = (5, 3);
             let value = |k: usize, b: usize| (((k * 31 + b * 17) % 23) as f64 - 11.0) / 7.0;
@@ -328,7 +399,7 @@ mod tests {
 
     #[test]
     fn the_avx2_and_portable_builds_agree_bit_for_bit() {
-        let len = 384;
+        let len = 360;
         let fft = Fft::new(len);
         let (stride, batch) = (7, 7);
         let data: Vec<f64> = (0..len * stride).map(|i| ((i as f64) * 0.37).sin() * 100.0).collect();
@@ -336,7 +407,7 @@ mod tests {
             let (mut re, mut im) = (data.clone(), data.iter().map(|v| v * 0.5).collect::<Vec<_>>());
             let (mut sre, mut sim) = (vec![0.0; re.len()], vec![0.0; re.len()]);
             if portable {
-                fft.forward_portable(&mut re, &mut im, &mut sre, &mut sim, stride, batch);
+                fft.forward_portable(&mut re, &mut im, &mut sre, &mut sim, stride, batch, true);
             } else {
                 fft.forward((&mut re, &mut im), (&mut sre, &mut sim), stride, batch);
             }

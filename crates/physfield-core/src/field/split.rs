@@ -49,7 +49,7 @@ pub(crate) struct SplitPlan {
     /// The far kernel's 2-D spectrum, transposed (`ky * px + kx`), divided by px·py.
     kernel_re: Vec<f64>,
     kernel_im: Vec<f64>,
-    /// Lagrange denominators of the interpolation stencil.
+    /// Reciprocal Lagrange denominators of the interpolation stencil.
     denominators: Vec<f64>,
 }
 
@@ -72,13 +72,25 @@ pub(crate) struct SplitField {
 /// one thread take turns, so their number does not multiply the memory.
 #[derive(Default)]
 struct Workspace {
-    a: (Vec<f64>, Vec<f64>),
-    b: (Vec<f64>, Vec<f64>),
-    scratch: (Vec<f64>, Vec<f64>),
+    a: Buffer,
+    b: Buffer,
+    c: Buffer,
+    scratch: Buffer,
 }
+
+/// Real and imaginary parts.
+type Buffer = (Vec<f64>, Vec<f64>);
 
 thread_local! {
     static WORKSPACE: RefCell<Workspace> = RefCell::new(Workspace::default());
+}
+
+/// Grows both arrays to at least `len` values, leaving those there as they were.
+fn sized(v: &mut Buffer, len: usize) {
+    if v.0.len() < len {
+        v.0.resize(len, 0.0);
+        v.1.resize(len, 0.0);
+    }
 }
 
 fn resized(v: &mut (Vec<f64>, Vec<f64>), len: usize) -> (&mut [f64], &mut [f64]) {
@@ -103,14 +115,14 @@ fn lattice_axis(coords: &[f64], s: f64) -> Vec<f64> {
     out
 }
 
-/// `dst[j * rows + i] = src[i * cols + j]` for the given rows and columns.
-fn transpose(src: &[f64], cols: usize, rows: usize, dst: &mut [f64]) {
+/// `dst[j * rows + i] = src[i * stride + j]` for the first `cols` columns of `rows` rows.
+fn transpose(src: &[f64], stride: usize, rows: usize, cols: usize, dst: &mut [f64]) {
     const BLOCK: usize = 16;
     for i0 in (0..rows).step_by(BLOCK) {
         for j0 in (0..cols).step_by(BLOCK) {
             for i in i0..(i0 + BLOCK).min(rows) {
                 for j in j0..(j0 + BLOCK).min(cols) {
-                    dst[j * rows + i] = src[i * cols + j];
+                    dst[j * rows + i] = src[i * stride + j];
                 }
             }
         }
@@ -217,8 +229,8 @@ impl SplitPlan {
         let (sre, sim) = resized(&mut ws.scratch, px * py);
         self.fft_x.forward((re, im), (sre, sim), py, py);
         let (tre, tim) = resized(&mut ws.b, px * py);
-        transpose(re, py, px, tre);
-        transpose(im, py, px, tim);
+        transpose(re, py, px, py, tre);
+        transpose(im, py, px, py, tim);
         self.fft_y.forward((tre, tim), (sre, sim), px, px);
         let scale = 1.0 / (px * py) as f64;
         self.kernel_re = tre.iter().map(|v| v * scale).collect();
@@ -267,18 +279,52 @@ impl SplitPlan {
         let [nx, ny] = self.nodes;
         let [ox, oy] = self.far_grid();
         let m = self.margin as isize;
-        let (sre, sim) = resized(&mut ws.scratch, px * py);
-        // Weights, x-major with row stride py; only their first ny columns are nonzero, so
-        // the x pass transforms those alone.
-        let (are, aim) = resized(&mut ws.a, px * py);
-        for ix in 0..nx {
-            are[ix * py..ix * py + ny].copy_from_slice(&field.node_weights[ix * ny..][..ny]);
+        let n = px * py;
+        for buffer in [&mut ws.a, &mut ws.b, &mut ws.c, &mut ws.scratch] {
+            sized(buffer, n);
         }
-        self.fft_x.forward((are, aim), (sre, sim), py, ny);
-        let (bre, bim) = resized(&mut ws.b, px * py);
-        transpose(are, py, px, bre);
-        transpose(aim, py, px, bim);
-        self.fft_y.forward((bre, bim), (sre, sim), px, px);
+        // Each transform leaves its result in the data or the scratch; a swap of the two
+        // buffers (not a copy) puts it back under its name.
+        let transform = |fft: &Fft, data: &mut Buffer, scratch: &mut Buffer, len, stride, batch| {
+            let moved = fft.forward_in_place_or_scratch(
+                (&mut data.0[..len], &mut data.1[..len]),
+                (&mut scratch.0[..len], &mut scratch.1[..len]),
+                stride,
+                batch,
+            );
+            if moved {
+                std::mem::swap(data, scratch);
+            }
+        };
+        // Weights, x-major with row stride py, zero-padded to px rows; the x pass reads
+        // their first ny columns alone.
+        for ix in 0..px {
+            let row = ix * py..ix * py + ny;
+            if ix < nx {
+                ws.a.0[row.clone()].copy_from_slice(&field.node_weights[ix * ny..][..ny]);
+            } else {
+                ws.a.0[row.clone()].fill(0.0);
+            }
+            ws.a.1[row].fill(0.0);
+        }
+        transform(&self.fft_x, &mut ws.a, &mut ws.scratch, n, py, ny);
+        // Transposed (ky-major, stride px), the rows past ny zero: the padding.
+        transpose(&ws.a.0, py, px, ny, &mut ws.b.0);
+        transpose(&ws.a.1, py, px, ny, &mut ws.b.1);
+        ws.b.0[ny * px..n].fill(0.0);
+        ws.b.1[ny * px..n].fill(0.0);
+        // The weights are real: the spectrum at (−kx, −ky) is the conjugate of that at
+        // (kx, ky), so the y pass transforms the first half of the kx alone.
+        let half = px / 2 + 1;
+        transform(&self.fft_y, &mut ws.b, &mut ws.scratch, n, px, half);
+        let (bre, bim) = (&mut ws.b.0[..n], &mut ws.b.1[..n]);
+        for ky in 0..py {
+            let mirror = (py - ky) % py * px;
+            for kx in half..px {
+                bre[ky * px + kx] = bre[mirror + px - kx];
+                bim[ky * px + kx] = -bim[mirror + px - kx];
+            }
+        }
         for (((r, i), &kr), &ki) in
             bre.iter_mut().zip(bim.iter_mut()).zip(&self.kernel_re).zip(&self.kernel_im)
         {
@@ -286,22 +332,21 @@ impl SplitPlan {
             *r = wr * kr - wi * ki;
             *i = -(wr * ki + wi * kr);
         }
-        self.fft_y.forward((bre, bim), (sre, sim), px, px);
+        transform(&self.fft_y, &mut ws.b, &mut ws.scratch, n, px, px);
         // The far grid's rows, cyclic y index (oy − margin) mod py, into a (px × oy) array.
-        let (are, aim) = (&mut ws.a.0[..px * oy], &mut ws.a.1[..px * oy]);
         for j in 0..oy {
             let y = (j as isize - m).rem_euclid(py as isize) as usize;
             for kx in 0..px {
-                are[kx * oy + j] = bre[y * px + kx];
-                aim[kx * oy + j] = bim[y * px + kx];
+                ws.c.0[kx * oy + j] = ws.b.0[y * px + kx];
+                ws.c.1[kx * oy + j] = ws.b.1[y * px + kx];
             }
         }
-        let (sre, sim) = (&mut ws.scratch.0[..px * oy], &mut ws.scratch.1[..px * oy]);
-        self.fft_x.forward((are, aim), (sre, sim), oy, oy);
+        transform(&self.fft_x, &mut ws.c, &mut ws.scratch, px * oy, oy, oy);
+        let (cre, cim) = (&ws.c.0, &ws.c.1);
         for i in 0..ox {
             let x = (i as isize - m).rem_euclid(px as isize) as usize;
-            field.far_x[i * oy..][..oy].copy_from_slice(&are[x * oy..][..oy]);
-            for (o, &v) in field.far_y[i * oy..][..oy].iter_mut().zip(&aim[x * oy..][..oy]) {
+            field.far_x[i * oy..][..oy].copy_from_slice(&cre[x * oy..][..oy]);
+            for (o, &v) in field.far_y[i * oy..][..oy].iter_mut().zip(&cim[x * oy..][..oy]) {
                 *o = -v;
             }
         }
@@ -371,6 +416,23 @@ impl SplitPlan {
         Some(self.near_portable(field, p, x0, y0))
     }
 
+    /// The nodes of the box's row at `dx` from `p` that may lie within the cutoff, from the
+    /// box's first column `y0` on: the first and how many (a multiple of the lanes, inside
+    /// the padded lattice); none when the whole row lies beyond the cutoff.
+    #[inline(always)]
+    fn row_span(&self, py: f64, dx: f64, y0: usize) -> Option<(usize, usize)> {
+        let left = self.cutoff2 - dx * dx;
+        if left <= 0.0 {
+            return None;
+        }
+        let half = left.sqrt();
+        let at = |v: f64| ((v - self.near_ys[0]) / self.spacing).floor().max(0.0) as usize;
+        let first = at(py - half).max(y0);
+        let last = at(py + half) + 1;
+        let count = (last + 1).saturating_sub(first).div_ceil(LANES).max(1) * LANES;
+        Some((first.min(self.near_ys.len() - count), count))
+    }
+
     /// `near_portable` in AVX2 registers, four lanes at once: the same operations (no FMA)
     /// in the same order per lane, so the same bits.
     #[cfg(target_arch = "x86_64")]
@@ -379,16 +441,18 @@ impl SplitPlan {
         use std::arch::x86_64::*;
         let (c2, [f0, f1, f2]) = (self.cutoff2, self.far);
         let stride = self.near_ys.len();
-        let ys = &self.near_ys[y0..y0 + self.near_width];
         let (one, cut) = (_mm256_set1_pd(1.0), _mm256_set1_pd(c2));
         let (k0, k1, k2) = (_mm256_set1_pd(f0), _mm256_set1_pd(f1), _mm256_set1_pd(f2));
         let py = _mm256_set1_pd(p[1]);
         let mut ax = _mm256_setzero_pd();
         let mut ay = _mm256_setzero_pd();
         for ix in x0..x0 + self.near_rows {
-            let dx = _mm256_set1_pd(p[0] - self.near_xs[ix]);
+            let dxs = p[0] - self.near_xs[ix];
+            let Some((first, count)) = self.row_span(p[1], dxs, y0) else { continue };
+            let dx = _mm256_set1_pd(dxs);
             let dx2 = _mm256_mul_pd(dx, dx);
-            let ws = &field.near_weights[ix * stride + y0..][..self.near_width];
+            let ys = &self.near_ys[first..first + count];
+            let ws = &field.near_weights[ix * stride + first..][..count];
             for (yc, wc) in ys.chunks_exact(LANES).zip(ws.chunks_exact(LANES)) {
                 // SAFETY: both chunks hold exactly four values.
                 let (y, w) =
@@ -415,18 +479,19 @@ impl SplitPlan {
         [(lx[0] + lx[2]) + (lx[1] + lx[3]), (ly[0] + ly[2]) + (ly[1] + ly[3])]
     }
 
-    /// The box's rows, each `near_width` nodes from `y0`, in lanes of four. Nodes beyond
+    /// The box's rows, each over the nodes `row_span` picks, in lanes of four. Nodes beyond
     /// the cutoff add zero.
     fn near_portable(&self, field: &SplitField, p: [f64; 2], x0: usize, y0: usize) -> [f64; 2] {
         let (c2, [f0, f1, f2]) = (self.cutoff2, self.far);
         let stride = self.near_ys.len();
-        let ys = &self.near_ys[y0..y0 + self.near_width];
         let mut ax = [0.0f64; LANES];
         let mut ay = [0.0f64; LANES];
         for ix in x0..x0 + self.near_rows {
             let dx = p[0] - self.near_xs[ix];
+            let Some((first, count)) = self.row_span(p[1], dx, y0) else { continue };
             let dx2 = dx * dx;
-            let ws = &field.near_weights[ix * stride + y0..][..self.near_width];
+            let ys = &self.near_ys[first..first + count];
+            let ws = &field.near_weights[ix * stride + first..][..count];
             for (yc, wc) in ys.chunks_exact(LANES).zip(ws.chunks_exact(LANES)) {
                 for l in 0..LANES {
                     let dy = p[1] - yc[l];
@@ -447,28 +512,35 @@ impl SplitPlan {
 /// Accumulator lanes of the near sum.
 const LANES: usize = 4;
 
-/// Π_{b≠a} (a − b) over the stencil's nodes a, b ∈ −back..order−back.
+/// 1 / Π_{b≠a} (a − b) over the stencil's nodes a, b ∈ −back..order−back.
 fn lagrange_denominators(order: usize) -> Vec<f64> {
     let back = (order / 2 - 1) as isize;
     let nodes: Vec<isize> = (0..order as isize).map(|a| a - back).collect();
     nodes
         .iter()
-        .map(|&a| nodes.iter().filter(|&&b| b != a).map(|&b| (a - b) as f64).product())
+        .map(|&a| 1.0 / nodes.iter().filter(|&&b| b != a).map(|&b| (a - b) as f64).product::<f64>())
         .collect()
 }
 
-/// The Lagrange weights at `t` ∈ [0, 1) of nodes −back..order−back.
-fn lagrange(t: f64, back: isize, denominators: &[f64]) -> [f64; 8] {
-    let order = denominators.len();
+/// The Lagrange weights at `t` ∈ [0, 1) of nodes −back..order−back: each the product of
+/// (t − node) over the other nodes (from running products before and after it) times its
+/// reciprocal denominator.
+fn lagrange(t: f64, back: isize, reciprocals: &[f64]) -> [f64; 8] {
+    let order = reciprocals.len();
+    let mut offsets = [0.0; 8];
+    for (b, o) in offsets[..order].iter_mut().enumerate() {
+        *o = t - (b as isize - back) as f64;
+    }
     let mut w = [0.0; 8];
-    for (a, wa) in w[..order].iter_mut().enumerate() {
-        let mut num = 1.0;
-        for b in 0..order {
-            if b != a {
-                num *= t - (b as isize - back) as f64;
-            }
-        }
-        *wa = num / denominators[a];
+    let mut before = 1.0;
+    for a in 0..order {
+        w[a] = before;
+        before *= offsets[a];
+    }
+    let mut after = 1.0;
+    for a in (0..order).rev() {
+        w[a] *= after * reciprocals[a];
+        after *= offsets[a];
     }
     w
 }
