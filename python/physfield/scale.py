@@ -67,12 +67,21 @@ def force_error(side: float, points: int = 1000, radius: float | None = None) ->
 _MEMORY_PROBE = """
 import resource, sys, numpy as np, physfield as pf
 from physfield.scale import scale_config
+
+def peak_kb():
+    # VmHWM starts afresh with the new program; ru_maxrss carries the parent's peak over
+    # an exec on Linux, so it is only the fallback.
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmHWM"))
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
 cfg = scale_config(float(sys.argv[1]), sys.argv[2])
-genome = np.zeros((1, cfg.core().genome_size)) if sys.argv[3] == "1" else None
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-if genome is not None or sys.argv[2] == "walk":
-    pf.evaluate(cfg, genome if sys.argv[2] != "walk" else None, [1], threads=1)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before)
+genome = None if sys.argv[2] == "walk" else np.zeros((1, cfg.core().genome_size))
+before = peak_kb()
+pf.evaluate(cfg, genome, [1], threads=1)
+print(peak_kb() - before)
 """
 
 
@@ -80,7 +89,7 @@ def peak_memory_mb(side: float, method: str) -> float:
     """How much one episode raises a fresh process's peak resident memory (beyond what
     importing and compiling the config took), MB."""
     env = dict(os.environ, RAYON_NUM_THREADS="1")
-    args = [sys.executable, "-c", _MEMORY_PROBE, str(side), method, "1"]
+    args = [sys.executable, "-c", _MEMORY_PROBE, str(side), method]
     out = subprocess.run(args, capture_output=True, text=True, check=True, env=env)
     return int(out.stdout.split()[-1]) / 1024
 

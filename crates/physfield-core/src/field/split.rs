@@ -416,21 +416,12 @@ impl SplitPlan {
         Some(self.near_portable(field, p, x0, y0))
     }
 
-    /// The nodes of the box's row at `dx` from `p` that may lie within the cutoff, from the
-    /// box's first column `y0` on: the first and how many (a multiple of the lanes, inside
-    /// the padded lattice); none when the whole row lies beyond the cutoff.
+    /// The nodes of the box's row at `dx` from `p` that may lie within the cutoff: the
+    /// box's columns from `y0` (a whole number of lanes); none when the row lies beyond.
+    /// (Narrowing each row to its chord of the disc costs more than the terms it saves.)
     #[inline(always)]
-    fn row_span(&self, py: f64, dx: f64, y0: usize) -> Option<(usize, usize)> {
-        let left = self.cutoff2 - dx * dx;
-        if left <= 0.0 {
-            return None;
-        }
-        let half = left.sqrt();
-        let at = |v: f64| ((v - self.near_ys[0]) / self.spacing).floor().max(0.0) as usize;
-        let first = at(py - half).max(y0);
-        let last = at(py + half) + 1;
-        let count = (last + 1).saturating_sub(first).div_ceil(LANES).max(1) * LANES;
-        Some((first.min(self.near_ys.len() - count), count))
+    fn row_span(&self, dx: f64, y0: usize) -> Option<(usize, usize)> {
+        (dx * dx < self.cutoff2).then_some((y0, self.near_width))
     }
 
     /// `near_portable` in AVX2 registers, four lanes at once: the same operations (no FMA)
@@ -448,7 +439,7 @@ impl SplitPlan {
         let mut ay = _mm256_setzero_pd();
         for ix in x0..x0 + self.near_rows {
             let dxs = p[0] - self.near_xs[ix];
-            let Some((first, count)) = self.row_span(p[1], dxs, y0) else { continue };
+            let Some((first, count)) = self.row_span(dxs, y0) else { continue };
             let dx = _mm256_set1_pd(dxs);
             let dx2 = _mm256_mul_pd(dx, dx);
             let ys = &self.near_ys[first..first + count];
@@ -488,7 +479,7 @@ impl SplitPlan {
         let mut ay = [0.0f64; LANES];
         for ix in x0..x0 + self.near_rows {
             let dx = p[0] - self.near_xs[ix];
-            let Some((first, count)) = self.row_span(p[1], dx, y0) else { continue };
+            let Some((first, count)) = self.row_span(dx, y0) else { continue };
             let dx2 = dx * dx;
             let ys = &self.near_ys[first..first + count];
             let ws = &field.near_weights[ix * stride + first..][..count];
