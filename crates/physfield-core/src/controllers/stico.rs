@@ -19,6 +19,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{reflect_off_walls, renew_marks, turn_margin, Controller, ControllerStats, View};
 use crate::config::{Config, SticoConfig};
+use crate::neighbours::NeighbourGrid;
 use crate::scenario::{whole_steps, Scenario};
 use crate::streams::{stream, STREAM_CONTROLLER};
 
@@ -34,8 +35,40 @@ pub struct Stico {
     turns: Vec<f64>,
     last_reversal: Vec<f64>,
     /// (x, y, owner, time dropped), oldest first.
-    marks: Vec<(f64, f64, usize, f64)>,
+    marks: Vec<Mark>,
+    /// The marks binned by place once there are many, rebuilt after each drop: an antenna
+    /// then looks at the marks near it, not at all of them (the same answer).
+    mark_grid: Option<NeighbourGrid>,
+    grid_stale: bool,
+    near: Vec<u32>,
     reversals: u32,
+}
+
+type Mark = (f64, f64, usize, f64);
+
+/// Trails at least this long are searched through a neighbour grid.
+const MARK_GRID_FROM: usize = 4096;
+
+/// Whether an antenna at `a` senses a mark of another agent's trail within `radius`: by
+/// scanning every mark, or those the grid holds near `a`.
+fn senses_trail(
+    marks: &[Mark],
+    grid: Option<&NeighbourGrid>,
+    radius: f64,
+    agent: usize,
+    a: [f64; 2],
+    near: &mut Vec<u32>,
+) -> bool {
+    let r2 = radius * radius;
+    let hit =
+        |&(x, y, owner, _): &Mark| owner != agent && (x - a[0]).powi(2) + (y - a[1]).powi(2) < r2;
+    match grid {
+        None => marks.iter().any(hit),
+        Some(grid) => {
+            grid.near(a, radius, near);
+            near.iter().any(|&j| hit(&marks[j as usize]))
+        }
+    }
 }
 
 /// The circle radius: the configured one, or (0) the radius at which the team's circles
@@ -67,6 +100,9 @@ impl Stico {
             turns,
             last_reversal: vec![f64::NEG_INFINITY; n],
             marks: Vec::new(),
+            mark_grid: None,
+            grid_stale: false,
+            near: Vec::new(),
             reversals: 0,
         }
     }
@@ -76,14 +112,6 @@ impl Stico {
         let a = self.headings[i] + self.turns[i] * self.params.antenna_angle.to_radians();
         let d = self.params.sense_distance;
         [p[0] + d * libm::cos(a), p[1] + d * libm::sin(a)]
-    }
-
-    /// Whether the antenna at `a` senses another agent's trail.
-    fn senses_trail(&self, agent: usize, a: [f64; 2]) -> bool {
-        let r2 = self.params.sense_radius * self.params.sense_radius;
-        self.marks
-            .iter()
-            .any(|&(x, y, owner, _)| owner != agent && (x - a[0]).powi(2) + (y - a[1]).powi(2) < r2)
     }
 
     /// Test hook: point agent `i` along `heading` (radians), circling `turn` (±1).
@@ -103,6 +131,7 @@ impl Controller for Stico {
             let fresh = view.positions.iter().enumerate().filter(|&(i, _)| working[i]);
             let fresh = fresh.map(|(i, p)| (p[0], p[1], i, t));
             renew_marks(&mut self.marks, |m| t - m.3 < lifetime, fresh);
+            self.grid_stale = true;
         }
         false
     }
@@ -111,6 +140,17 @@ impl Controller for Stico {
         let (t, positions) = (view.t, view.positions);
         let speed = self.scn.config.agents.max_speed;
         let dt = self.scn.config.episode.control_interval;
+        let radius = self.params.sense_radius;
+        if self.grid_stale {
+            self.grid_stale = false;
+            self.mark_grid = (self.marks.len() >= MARK_GRID_FROM).then(|| {
+                let points: Vec<[f64; 2]> = self.marks.iter().map(|m| [m.0, m.1]).collect();
+                let mut grid = self.mark_grid.take().unwrap_or_default();
+                // Cells of a metre at least: few enough to rebuild at every drop.
+                grid.rebuild(&points, |_| true, radius.max(1.0));
+                grid
+            });
+        }
         for (i, &p) in positions.iter().enumerate() {
             self.headings[i] += self.turns[i] * speed / self.radius * dt;
             let h = [libm::cos(self.headings[i]), libm::sin(self.headings[i])];
@@ -118,9 +158,11 @@ impl Controller for Stico {
             if back != h {
                 self.headings[i] = libm::atan2(back[1], back[0]);
                 self.turns[i] = -self.turns[i];
-            } else if t - self.last_reversal[i] >= self.params.cooldown
-                && self.senses_trail(i, self.inner_antenna(i, p))
-            {
+            } else if t - self.last_reversal[i] >= self.params.cooldown && {
+                let antenna = self.inner_antenna(i, p);
+                let grid = self.mark_grid.as_ref();
+                senses_trail(&self.marks, grid, radius, i, antenna, &mut self.near)
+            } {
                 self.turns[i] = -self.turns[i];
                 self.last_reversal[i] = t;
                 self.reversals += 1;
@@ -180,6 +222,28 @@ mod tests {
             }
             assert!(farthest > 1.5, "turn {turn}: at most {farthest} m from the wall");
         }
+    }
+
+    #[test]
+    fn the_mark_grid_senses_exactly_the_marks_a_scan_senses() {
+        use rand::SeedableRng;
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let marks: Vec<Mark> = (0..5000)
+            .map(|k| (rng.random_range(0.0..40.0), rng.random_range(0.0..40.0), k % 7, 0.0))
+            .collect();
+        let points: Vec<[f64; 2]> = marks.iter().map(|m| [m.0, m.1]).collect();
+        let mut grid = NeighbourGrid::default();
+        grid.rebuild(&points, |_| true, 0.3);
+        let mut near = Vec::new();
+        let mut hits = 0;
+        for k in 0..20_000 {
+            let a = [rng.random_range(-1.0..41.0), rng.random_range(-1.0..41.0)];
+            let (agent, r) = (k % 7, [0.3, 0.05, 1.0][k % 3]);
+            let scan = senses_trail(&marks, None, r, agent, a, &mut near);
+            assert_eq!(senses_trail(&marks, Some(&grid), r, agent, a, &mut near), scan);
+            hits += usize::from(scan);
+        }
+        assert!(hits > 1000 && hits < 19_000, "{hits}");
     }
 
     #[test]
