@@ -153,6 +153,7 @@ def _figure(rows: list[dict[str, Any]], path: Path) -> None:
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        import matplotlib.ticker
     except ImportError:
         return
     fig, ax = plt.subplots(figsize=(5.5, 4))
@@ -163,6 +164,7 @@ def _figure(rows: list[dict[str, Any]], path: Path) -> None:
     ax.set_xlabel("side of the square, m (one agent per 80 m²)")
     ax.set_ylabel("ms per 30 s episode, one core")
     ax.set_xticks(sides, [f"{s:g}" for s in sides])
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()

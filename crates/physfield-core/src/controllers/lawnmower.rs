@@ -63,18 +63,24 @@ const MIN_LANE_SPACING: f64 = 1.0e-3;
 
 /// Lane ends of one strip [x0, x1] × [0, height], lanes `spacing` apart.
 pub fn strip_waypoints(x0: f64, x1: f64, height: f64, spacing: f64) -> Vec<[f64; 2]> {
-    block_waypoints([x0, x1], [0.0, height], spacing)
+    // The nearest whole number of lanes. Lanes closer than a millimetre mean nothing to a
+    // robot; the cap also keeps a tiny sensor radius (found by fuzzing: 1e-220 m) from
+    // asking for an endless route.
+    let lanes = ((x1 - x0) / spacing.max(MIN_LANE_SPACING)).round().max(1.0) as usize;
+    let margin = (spacing / 2.0).min(height / 2.0);
+    block_waypoints([x0, x1], [0.0, height], [margin, margin], lanes)
 }
 
-/// Lane ends of one block [x0, x1] × [y0, y1]: vertical lanes `spacing` apart.
-fn block_waypoints([x0, x1]: [f64; 2], [y0, y1]: [f64; 2], spacing: f64) -> Vec<[f64; 2]> {
-    let height = y1 - y0;
-    // Lanes closer than a millimetre mean nothing to a robot; the cap also keeps a tiny
-    // sensor radius (found by fuzzing: 1e-220 m) from asking for an endless route.
-    let lanes = ((x1 - x0) / spacing.max(MIN_LANE_SPACING)).round().max(1.0) as usize;
+/// Lane ends of one block [x0, x1] × [y0, y1]: `lanes` vertical lanes, evenly spaced,
+/// turning `margins` (below, above) inside the block.
+fn block_waypoints(
+    [x0, x1]: [f64; 2],
+    [y0, y1]: [f64; 2],
+    [below, above]: [f64; 2],
+    lanes: usize,
+) -> Vec<[f64; 2]> {
     let lane_width = (x1 - x0) / lanes as f64;
-    let margin = (spacing / 2.0).min(height / 2.0);
-    let (low, high) = (y0 + margin, y1 - margin);
+    let (low, high) = (y0 + below, y1 - above);
     let mut points = Vec::with_capacity(2 * lanes);
     for lane in 0..lanes {
         let x = x0 + (lane as f64 + 0.5) * lane_width;
@@ -170,7 +176,16 @@ impl Lawnmower {
             for (k, &local) in by_start_x(&row_starts).iter().enumerate() {
                 let agent = team[local];
                 let (x0, x1) = (w * k as f64 / count as f64, w * (k + 1) as f64 / count as f64);
-                let points = block_waypoints([x0, x1], [y0, y1], spacing);
+                // Lanes no wider than the sensor: a block's width is no whole number of
+                // cells, and a wider lane would leave a column of cells between two.
+                let lanes = ((x1 - x0) / spacing.max(MIN_LANE_SPACING)).ceil().max(1.0) as usize;
+                // Half a lane from a wall, as a strip turns; a quarter from a neighbouring
+                // row, so the cells the row boundary cuts are reached from one side or the
+                // other (half a lane on both would leave a band a cell wide between turns).
+                let edge = |on_wall: bool| if on_wall { 0.5 } else { 0.25 } * spacing;
+                let margins =
+                    [edge(row == 0), edge(row + 1 == rows)].map(|m: f64| m.min((y1 - y0) / 2.0));
+                let points = block_waypoints([x0, x1], [y0, y1], margins, lanes);
                 let route = &mut self.routes[agent];
                 route.lane_of = (0..points.len()).map(|i| i / 2).collect();
                 route.lanes = points.chunks_exact(2).map(|l| [l[0], l[1]]).collect();
