@@ -18,6 +18,7 @@ nav:
   - Beyond the paper: beyond.md
   - Maps: maps.md
   - Real areas: areas.md
+  - Swarm scale: scale.md
   - Clusters: clusters.md
   - RL environments: rl.md
   - Reliability: reliability.md
