@@ -154,6 +154,22 @@ def test_bench_scale_writes_its_table_and_figure(tmp_path: Path) -> None:
     assert bad.returncode != 0 and "--sides" in bad.stderr
 
 
+def test_the_new_keys_leave_older_fingerprints_so_older_runs_resume() -> None:
+    # The fingerprints of these presets before the split solver and the blocks existed.
+    before = {
+        "paper": "be4d3e01da850676",
+        "paper-30s": "f003b717d91025a5",
+        "coverage-30s": "cc019b5f68b64dad",
+        "maps-30s": "a2c921f1470aae72",
+    }
+    for preset, fingerprint in before.items():
+        assert pf.Config.preset(preset).fingerprint() == fingerprint, preset
+    cfg = pf.Config.preset("paper-30s")
+    assert cfg.with_overrides({"field.solver": "split"}).fingerprint() != before["paper-30s"]
+    partition = {"controller.lawnmower.partition": "blocks"}
+    assert cfg.with_overrides(partition).fingerprint() != before["paper-30s"]
+
+
 def test_scale_configs_keep_the_paper_density() -> None:
     for side, agents in ((20.0, 5), (160.0, 320), (320.0, 1280)):
         cfg = scale_config(side, "split")

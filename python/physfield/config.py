@@ -72,6 +72,17 @@ def _reject_non_finite(node: Any, path: str) -> None:
         raise ConfigError(f"config {path}: must be a finite number, got {node}")
 
 
+#: Keys added after checkpoints were first written, with their defaults: left out of
+#: `Config.fingerprint` while they hold them (keys whose default is none are left out of
+#: the TOML already).
+_LATER_DEFAULTS: dict[tuple[str, ...], object] = {
+    ("field", "solver"): "direct",
+    ("field", "split_radius"): 6.0,
+    ("field", "split_order"): 6,
+    ("controller", "lawnmower", "partition"): "strips",
+}
+
+
 def reference_markdown() -> str:
     """The config reference (docs/configuration.md): every key of every section with its
     default, from the core's defaults (the one source; a test checks Python's agree and the
@@ -195,8 +206,18 @@ class Config(Section):
 
     def fingerprint(self) -> str:
         """A short, stable fingerprint of the full config (its TOML, every default filled
-        in): what a checkpoint and a Dask worker check a config by."""
-        return hashlib.sha256(self.to_toml().encode()).hexdigest()[:16]
+        in): what a checkpoint and a Dask worker check a config by. Keys added since
+        checkpoints were first written count only when they differ from their default, so
+        a run written before they existed still resumes."""
+        data = self.model_dump(mode="json", exclude_none=True)
+        for path, default in _LATER_DEFAULTS.items():
+            *sections, key = path
+            node = data
+            for section in sections:
+                node = node[section]
+            if node.get(key) == default:
+                del node[key]
+        return hashlib.sha256(tomli_w.dumps(data).encode()).hexdigest()[:16]
 
     def to_toml(self) -> str:
         """The full config as TOML text (``from_toml`` reads it back unchanged)."""

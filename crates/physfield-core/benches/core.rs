@@ -1,6 +1,7 @@
 //! Criterion benchmarks for the budgets of the simulation-core issue: the field kernel per
-//! agent–generator pair, one physics step, one `paper` episode, batch throughput, and a
-//! random map against a 30 s episode.
+//! agent–generator pair, one physics step, one `paper` episode, batch throughput, a random
+//! map against a 30 s episode, and at swarm scale (160 m, 320 agents) the split solver
+//! against the direct sum.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use physfield_core::{agents::Swarm, evaluate, field, run_episode, Config, Generators, Scenario};
@@ -99,5 +100,39 @@ fn maps(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernel, physics_step, episode, batch, tiles, maps);
+/// 160 m × 160 m with 320 agents, as `swarm-30s`: one field update plus one force at
+/// every agent (`field_force`), and a whole 30 s episode, split against direct.
+fn swarm(c: &mut Criterion) {
+    use physfield_core::config::{FieldSolver, PolicyInput::*};
+    let mut cfg = Config::default();
+    (cfg.area.width, cfg.area.height, cfg.agents.count) = (160.0, 160.0, 320);
+    cfg.policy.inputs =
+        vec![Covered, TimeSinceVisit, NearestDistance, UncoveredNearby, PreviousWeight];
+    cfg.policy.neighbourhood = 3.0;
+    cfg.episode.duration = 30.0;
+    let direct = Scenario::new(cfg.clone()).unwrap();
+    cfg.field.solver = FieldSolver::Split;
+    let split = Scenario::new(cfg).unwrap();
+    let agents: Vec<[f64; 2]> =
+        (0..320).map(|i| [(i as f64 * 7.31) % 160.0, (i as f64 * 3.17) % 160.0]).collect();
+    let weights: Vec<f64> =
+        (0..split.interior_generators()).map(|i| ((i * 7919) % 201) as f64 - 100.0).collect();
+    let genome: Vec<f64> = (0..22).map(|i| ((i * 37) % 11) as f64 / 5.0 - 1.0).collect();
+    let mut group = c.benchmark_group("swarm_160m_320_agents");
+    group.sample_size(10);
+    for (name, scn) in [("split", &split), ("direct", &direct)] {
+        group.bench_function(format!("field_force_{name}"), |b| {
+            b.iter(|| scn.field_force(black_box(&agents), &weights).unwrap())
+        });
+    }
+    for (name, scn) in [("split", &split), ("direct", &direct)] {
+        let policy = scn.policy(&genome).unwrap();
+        group.bench_function(format!("episode_30s_{name}"), |b| {
+            b.iter(|| run_episode(scn, Some(&policy), black_box(1), false).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kernel, physics_step, episode, batch, tiles, maps, swarm);
 criterion_main!(benches);
