@@ -234,7 +234,8 @@ class SticoConfig(Section):
 
 
 class LawnmowerConfig(Section):
-    """Boustrophedon: lane spacing (0 = the sensor width) and waypoint arrival radius."""
+    """Boustrophedon: lane spacing (0 = the sensor width), waypoint arrival radius,
+    replanning after failures, and how an empty area is divided (strips or blocks)."""
 
     lane_spacing: float = 0.0
     arrival_radius: float = 0.2

@@ -109,15 +109,15 @@ impl NeighbourGrid {
     }
 
     /// The distance from each query to its nearest binned point (∞ when there are none;
-    /// `out[i]` for `queries[i]`), for queries inside
-    /// the grid (`rebuild_over` their bounds). The queries of one cell share a short list
+    /// `out[i]` for the query at (`xs[i]`, `ys[i]`)), for queries inside the grid
+    /// (`rebuild_over` their bounds). The queries of one cell share a short list
     /// of candidates: the binned points that can be nearest to some place in the cell.
     /// `squared` is the squared distance: the root of the least square is the least root,
     /// bit for bit, and a minimum does not depend on the order it is taken in.
     pub(crate) fn nearest_each(
         &self,
         points: &[[f64; 2]],
-        queries: &[[f64; 2]],
+        (xs, ys): (&[f64], &[f64]),
         squared: impl Fn([f64; 2], [f64; 2]) -> f64,
         out: &mut [f64],
     ) {
@@ -127,8 +127,8 @@ impl NeighbourGrid {
         }
         let cells = self.dims[0] * self.dims[1];
         let mut by_cell: Vec<Vec<u32>> = vec![Vec::new(); cells];
-        for (i, &q) in queries.iter().enumerate() {
-            by_cell[self.cell_index(q) as usize].push(i as u32);
+        for (i, (&x, &y)) in xs.iter().zip(ys).enumerate() {
+            by_cell[self.cell_index([x, y]) as usize].push(i as u32);
         }
         let mut candidates: Vec<(f64, [f64; 2])> = Vec::new();
         for (c, members) in by_cell.iter().enumerate() {
@@ -141,7 +141,7 @@ impl NeighbourGrid {
             // the best found, no later one can be nearer (a margin covers the rounding).
             candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
             for &i in members {
-                let q = queries[i as usize];
+                let q = [xs[i as usize], ys[i as usize]];
                 let mut best = f64::INFINITY;
                 for &(to_cell, a) in &candidates {
                     if to_cell * to_cell * (1.0 - 1e-9) > best {
@@ -282,7 +282,8 @@ mod tests {
             grid.rebuild_over(&points, |_| true, cell, Some([[0.0, 0.0], [80.0, 80.0]]));
             let squared = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
             let mut out = vec![0.0; queries.len()];
-            grid.nearest_each(&points, &queries, squared, &mut out);
+            let (qx, qy): (Vec<f64>, Vec<f64>) = queries.iter().map(|q| (q[0], q[1])).unzip();
+            grid.nearest_each(&points, (&qx, &qy), squared, &mut out);
             for (q, got) in queries.iter().zip(&out) {
                 let want = points.iter().map(|&p| distance(*q, p)).fold(f64::INFINITY, f64::min);
                 prop_assert_eq!(got.to_bits(), want.to_bits());

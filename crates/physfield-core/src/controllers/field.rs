@@ -140,8 +140,7 @@ impl<'a> FieldController<'a> {
             }
             PolicyInput::NearestDistance => {
                 if let Some(grid) = &self.nearest {
-                    let queries: Vec<[f64; 2]> = xs.iter().zip(ys).map(|(&x, &y)| [x, y]).collect();
-                    grid.nearest_each(view.positions, &queries, squared_distance, out);
+                    grid.nearest_each(view.positions, (xs, ys), squared_distance, out);
                 } else {
                     out.fill(f64::INFINITY);
                     per_agent(out, f64::min);

@@ -87,32 +87,35 @@ impl Fft {
     /// space of the same size.
     pub(crate) fn forward(
         &self,
-        (re, im): (&mut [f64], &mut [f64]),
-        (scratch_re, scratch_im): (&mut [f64], &mut [f64]),
+        data: (&mut [f64], &mut [f64]),
+        scratch: (&mut [f64], &mut [f64]),
         stride: usize,
         batch: usize,
     ) {
-        assert!(batch <= stride && re.len() >= self.len * stride && im.len() == re.len());
-        assert!(scratch_re.len() == re.len() && scratch_im.len() == re.len());
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
-                unsafe { self.forward_avx2(re, im, scratch_re, scratch_im, stride, batch, true) };
-                return;
-            }
-        }
-        self.forward_portable(re, im, scratch_re, scratch_im, stride, batch, true);
+        self.dispatch(data, scratch, stride, batch, true);
     }
 
     /// `forward`, leaving the result where the last pass wrote it: true when that is the
     /// scratch (the caller reads it from there, and no copy is made).
     pub(crate) fn forward_in_place_or_scratch(
         &self,
+        data: (&mut [f64], &mut [f64]),
+        scratch: (&mut [f64], &mut [f64]),
+        stride: usize,
+        batch: usize,
+    ) -> bool {
+        self.dispatch(data, scratch, stride, batch, false)
+    }
+
+    /// The AVX2 build when the CPU has it, else the portable one; true when the result
+    /// is left in the scratch.
+    fn dispatch(
+        &self,
         (re, im): (&mut [f64], &mut [f64]),
         (scratch_re, scratch_im): (&mut [f64], &mut [f64]),
         stride: usize,
         batch: usize,
+        copy_back: bool,
     ) -> bool {
         assert!(batch <= stride && re.len() >= self.len * stride && im.len() == re.len());
         assert!(scratch_re.len() == re.len() && scratch_im.len() == re.len());
@@ -121,11 +124,11 @@ impl Fft {
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2, checked just above.
                 return unsafe {
-                    self.forward_avx2(re, im, scratch_re, scratch_im, stride, batch, false)
+                    self.forward_avx2(re, im, scratch_re, scratch_im, stride, batch, copy_back)
                 };
             }
         }
-        self.forward_portable(re, im, scratch_re, scratch_im, stride, batch, false)
+        self.forward_portable(re, im, scratch_re, scratch_im, stride, batch, copy_back)
     }
 
     /// The same source as `forward_portable`, compiled with AVX2 so the batch loops run four

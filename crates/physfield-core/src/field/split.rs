@@ -29,7 +29,8 @@ pub(crate) struct SplitPlan {
     nodes: [usize; 2],
     node_xs: Vec<f64>,
     node_ys: Vec<f64>,
-    /// Each generator's lattice node (`ix * ny + iy`), or none: off the lattice.
+    /// Each generator's place in the padded lattice of the near sum, or none: off the
+    /// lattice.
     node_of: Vec<Option<usize>>,
     /// The near sum's box: `near_rows` rows of `near_width` nodes (a multiple of the
     /// lanes) over the lattice padded by `near_pad` zero-weight nodes on every side, so
@@ -56,9 +57,8 @@ pub(crate) struct SplitPlan {
 /// One episode's far field, recomputed when the weights change.
 #[derive(Clone, Debug)]
 pub(crate) struct SplitField {
-    /// Every lattice generator's weight, `ix * ny + iy`.
-    node_weights: Vec<f64>,
-    /// The same on the padded lattice of the near sum.
+    /// Every lattice generator's weight on the padded lattice (zero in the padding): the
+    /// near sum reads it, and the far field's transform its unpadded part.
     near_weights: Vec<f64>,
     off_xs: Vec<f64>,
     off_ys: Vec<f64>,
@@ -91,14 +91,6 @@ fn sized(v: &mut Buffer, len: usize) {
         v.0.resize(len, 0.0);
         v.1.resize(len, 0.0);
     }
-}
-
-fn resized(v: &mut (Vec<f64>, Vec<f64>), len: usize) -> (&mut [f64], &mut [f64]) {
-    v.0.clear();
-    v.0.resize(len, 0.0);
-    v.1.clear();
-    v.1.resize(len, 0.0);
-    (&mut v.0, &mut v.1)
 }
 
 /// The regular prefix of a generator axis: coordinates spaced exactly `s` apart, as
@@ -141,18 +133,18 @@ impl SplitPlan {
             (i >= 0.0 && (i as usize) < coords.len() && coords[i as usize] == v)
                 .then_some(i as usize)
         };
+        let near_rows = (2.0 * f.split_radius / s).ceil() as usize + 2;
+        let near_width = near_rows.div_ceil(LANES) * LANES;
+        let near_pad = near_width;
         let node_of: Vec<Option<usize>> = (0..generators.len())
             .map(|g| {
                 let ix = node_index(&node_xs, generators.xs[g])?;
                 let iy = node_index(&node_ys, generators.ys[g])?;
-                Some(ix * ny + iy)
+                Some((ix + near_pad) * (ny + 2 * near_pad) + iy + near_pad)
             })
             .collect();
         let off_lattice = (0..generators.len()).filter(|&g| node_of[g].is_none()).collect();
 
-        let near_rows = (2.0 * f.split_radius / s).ceil() as usize + 2;
-        let near_width = near_rows.div_ceil(LANES) * LANES;
-        let near_pad = near_width;
         let padded = |coords: &[f64]| -> Vec<f64> {
             let below = (0..near_pad).map(|i| coords[0] - (near_pad - i) as f64 * s);
             let last = coords[coords.len() - 1];
@@ -214,8 +206,8 @@ impl SplitPlan {
         let (px, py) = (self.fft_x.len(), self.fft_y.len());
         let reach = |n: usize| (n + self.margin) as isize - 1;
         let (rx, ry) = (reach(self.nodes[0]), reach(self.nodes[1]));
-        let mut ws = Workspace::default();
-        let (re, im) = resized(&mut ws.a, px * py);
+        let n = px * py;
+        let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
         for dx in -rx..=rx {
             for dy in -ry..=ry {
                 let (x, y) = (dx as f64 * self.spacing, dy as f64 * self.spacing);
@@ -226,13 +218,13 @@ impl SplitPlan {
                 im[at] = y * g;
             }
         }
-        let (sre, sim) = resized(&mut ws.scratch, px * py);
-        self.fft_x.forward((re, im), (sre, sim), py, py);
-        let (tre, tim) = resized(&mut ws.b, px * py);
-        transpose(re, py, px, py, tre);
-        transpose(im, py, px, py, tim);
-        self.fft_y.forward((tre, tim), (sre, sim), px, px);
-        let scale = 1.0 / (px * py) as f64;
+        let (mut sre, mut sim) = (vec![0.0; n], vec![0.0; n]);
+        self.fft_x.forward((&mut re, &mut im), (&mut sre, &mut sim), py, py);
+        let (mut tre, mut tim) = (vec![0.0; n], vec![0.0; n]);
+        transpose(&re, py, px, py, &mut tre);
+        transpose(&im, py, px, py, &mut tim);
+        self.fft_y.forward((&mut tre, &mut tim), (&mut sre, &mut sim), px, px);
+        let scale = 1.0 / n as f64;
         self.kernel_re = tre.iter().map(|v| v * scale).collect();
         self.kernel_im = tim.iter().map(|v| v * scale).collect();
     }
@@ -246,7 +238,6 @@ impl SplitPlan {
     pub(crate) fn field(&self, generators: &Generators) -> SplitField {
         let [ox, oy] = self.far_grid();
         let mut field = SplitField {
-            node_weights: vec![0.0; self.nodes[0] * self.nodes[1]],
             near_weights: vec![0.0; self.near_xs.len() * self.near_ys.len()],
             off_xs: self.off_lattice.iter().map(|&g| generators.xs[g]).collect(),
             off_ys: self.off_lattice.iter().map(|&g| generators.ys[g]).collect(),
@@ -260,11 +251,9 @@ impl SplitPlan {
 
     /// Recomputes `field`'s far part for the generator `weights`.
     pub(crate) fn refresh(&self, field: &mut SplitField, weights: &[f64]) {
-        let (ny, pad, stride) = (self.nodes[1], self.near_pad, self.near_ys.len());
         for (g, &w) in weights.iter().enumerate() {
             if let Some(node) = self.node_of[g] {
-                field.node_weights[node] = w;
-                field.near_weights[(node / ny + pad) * stride + node % ny + pad] = w;
+                field.near_weights[node] = w;
             }
         }
         for (o, &g) in field.off_ws.iter_mut().zip(&self.off_lattice) {
@@ -298,10 +287,12 @@ impl SplitPlan {
         };
         // Weights, x-major with row stride py, zero-padded to px rows; the x pass reads
         // their first ny columns alone.
+        let (pad, stride) = (self.near_pad, self.near_ys.len());
         for ix in 0..px {
             let row = ix * py..ix * py + ny;
             if ix < nx {
-                ws.a.0[row.clone()].copy_from_slice(&field.node_weights[ix * ny..][..ny]);
+                let weights = &field.near_weights[(ix + pad) * stride + pad..][..ny];
+                ws.a.0[row.clone()].copy_from_slice(weights);
             } else {
                 ws.a.0[row.clone()].fill(0.0);
             }
@@ -416,14 +407,6 @@ impl SplitPlan {
         Some(self.near_portable(field, p, x0, y0))
     }
 
-    /// The nodes of the box's row at `dx` from `p` that may lie within the cutoff: the
-    /// box's columns from `y0` (a whole number of lanes); none when the row lies beyond.
-    /// (Narrowing each row to its chord of the disc costs more than the terms it saves.)
-    #[inline(always)]
-    fn row_span(&self, dx: f64, y0: usize) -> Option<(usize, usize)> {
-        (dx * dx < self.cutoff2).then_some((y0, self.near_width))
-    }
-
     /// `near_portable` in AVX2 registers, four lanes at once: the same operations (no FMA)
     /// in the same order per lane, so the same bits.
     #[cfg(target_arch = "x86_64")]
@@ -432,6 +415,7 @@ impl SplitPlan {
         use std::arch::x86_64::*;
         let (c2, [f0, f1, f2]) = (self.cutoff2, self.far);
         let stride = self.near_ys.len();
+        let ys = &self.near_ys[y0..y0 + self.near_width];
         let (one, cut) = (_mm256_set1_pd(1.0), _mm256_set1_pd(c2));
         let (k0, k1, k2) = (_mm256_set1_pd(f0), _mm256_set1_pd(f1), _mm256_set1_pd(f2));
         let py = _mm256_set1_pd(p[1]);
@@ -439,11 +423,12 @@ impl SplitPlan {
         let mut ay = _mm256_setzero_pd();
         for ix in x0..x0 + self.near_rows {
             let dxs = p[0] - self.near_xs[ix];
-            let Some((first, count)) = self.row_span(dxs, y0) else { continue };
+            if dxs * dxs >= c2 {
+                continue; // the whole row lies beyond the cutoff
+            }
             let dx = _mm256_set1_pd(dxs);
             let dx2 = _mm256_mul_pd(dx, dx);
-            let ys = &self.near_ys[first..first + count];
-            let ws = &field.near_weights[ix * stride + first..][..count];
+            let ws = &field.near_weights[ix * stride + y0..][..self.near_width];
             for (yc, wc) in ys.chunks_exact(LANES).zip(ws.chunks_exact(LANES)) {
                 // SAFETY: both chunks hold exactly four values.
                 let (y, w) =
@@ -470,19 +455,22 @@ impl SplitPlan {
         [(lx[0] + lx[2]) + (lx[1] + lx[3]), (ly[0] + ly[2]) + (ly[1] + ly[3])]
     }
 
-    /// The box's rows, each over the nodes `row_span` picks, in lanes of four. Nodes beyond
-    /// the cutoff add zero.
+    /// The box's rows (skipping those wholly beyond the cutoff), `near_width` nodes each
+    /// from `y0`, in lanes of four. Nodes beyond the cutoff add zero. (Narrowing each row
+    /// to its chord of the disc costs more per row than the terms it saves.)
     fn near_portable(&self, field: &SplitField, p: [f64; 2], x0: usize, y0: usize) -> [f64; 2] {
         let (c2, [f0, f1, f2]) = (self.cutoff2, self.far);
         let stride = self.near_ys.len();
+        let ys = &self.near_ys[y0..y0 + self.near_width];
         let mut ax = [0.0f64; LANES];
         let mut ay = [0.0f64; LANES];
         for ix in x0..x0 + self.near_rows {
             let dx = p[0] - self.near_xs[ix];
-            let Some((first, count)) = self.row_span(dx, y0) else { continue };
+            if dx * dx >= c2 {
+                continue; // the whole row lies beyond the cutoff
+            }
             let dx2 = dx * dx;
-            let ys = &self.near_ys[first..first + count];
-            let ws = &field.near_weights[ix * stride + first..][..count];
+            let ws = &field.near_weights[ix * stride + y0..][..self.near_width];
             for (yc, wc) in ys.chunks_exact(LANES).zip(ws.chunks_exact(LANES)) {
                 for l in 0..LANES {
                     let dy = p[1] - yc[l];
