@@ -41,6 +41,10 @@ METRICS = (
     "redundancy",
     "contacts",
     "distance_flown",
+    "messages",
+    "message_bytes",
+    "belief_staleness",
+    "stale_redundant_m2",
 )
 
 # What a reader must know to read a row fairly: these are not sweeping methods.

@@ -25,6 +25,7 @@ from physfield.sections import (
     POLICY_INPUTS,
     AgentsConfig,
     AreaConfig,
+    CommsConfig,
     ControllerConfig,
     CoverageConfig,
     EpisodeConfig,
@@ -80,6 +81,11 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("field", "split_radius"): 6.0,
     ("field", "split_order"): 6,
     ("controller", "lawnmower", "partition"): "strips",
+    ("comms", "mode"): "global",
+    ("comms", "range"): 5.0,
+    ("comms", "interval"): 1.0,
+    ("comms", "loss"): 0.2,
+    ("comms", "failure_timeout"): 5.0,
 }
 
 
@@ -120,6 +126,7 @@ class Config(Section):
     coverage: CoverageConfig = Field(default_factory=CoverageConfig)
     episode: EpisodeConfig = Field(default_factory=EpisodeConfig)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    comms: CommsConfig = Field(default_factory=CommsConfig)
     evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
     # The core's reading of this config, made once on construction (which is when every
@@ -217,6 +224,8 @@ class Config(Section):
                 node = node[section]
             if node.get(key) == default:
                 del node[key]
+        if data.get("comms") == {}:
+            del data["comms"]
         return hashlib.sha256(tomli_w.dumps(data).encode()).hexdigest()[:16]
 
     def to_toml(self) -> str:

@@ -17,7 +17,7 @@ from pydantic import TypeAdapter
 from physfield import _core
 from physfield.config import Config, Obstacle
 
-__all__ = ["WRITING", "Episode", "atomic_write", "parse_obstacles"]
+__all__ = ["NO_COMMS", "WRITING", "Episode", "atomic_write", "parse_obstacles"]
 
 _ARRAYS = (
     "times",
@@ -65,6 +65,17 @@ def parse_obstacles(text: str) -> tuple[Obstacle, ...]:
     return _OBSTACLES.validate_json(text)
 
 
+#: An episode's comms figures under global comms (and in files from before local comms).
+NO_COMMS: dict[str, float] = {
+    "messages": 0,
+    "message_bytes": 0,
+    "messages_delivered": 0,
+    "belief_staleness": 0.0,
+    "belief_known": 1.0,
+    "stale_redundant_m2": 0.0,
+}
+
+
 @dataclass(frozen=True, eq=False)
 class Episode:
     """The outcome and recording of one episode (the Python API (docs/api.md)).
@@ -98,6 +109,10 @@ class Episode:
     # The episode's map: every obstacle, the config's fixed ones first, then those drawn
     # for this seed (``area.random_obstacles``). ``coverable`` is its grid.
     obstacles: tuple[Obstacle, ...] = ()
+    # Local comms (docs/comms.md; all zero with global comms): ``messages`` broadcast,
+    # ``message_bytes``, ``messages_delivered``, ``belief_staleness`` (s), ``belief_known``
+    # (fraction) and ``stale_redundant_m2``.
+    comms: dict[str, float] = field(default_factory=lambda: dict(NO_COMMS))
 
     def working(self, t: float) -> int:
         """How many agents still work at time ``t``."""
@@ -135,6 +150,10 @@ class Episode:
             "redundancy": self.redundancy,
             "contacts": float(self.collisions),
             "distance_flown": self.distance_flown,
+            "messages": float(self.comms["messages"]),
+            "message_bytes": float(self.comms["message_bytes"]),
+            "belief_staleness": float(self.comms["belief_staleness"]),
+            "stale_redundant_m2": float(self.comms["stale_redundant_m2"]),
         }
 
     @property
@@ -166,6 +185,18 @@ class Episode:
             },
             controller_stats={"reversals": r.reversals, "pheromones": r.pheromones},
             distance_flown=r.distance_flown,
+            comms=(
+                {
+                    "messages": r.messages,
+                    "message_bytes": r.message_bytes,
+                    "messages_delivered": r.messages_delivered,
+                    "belief_staleness": r.belief_staleness,
+                    "belief_known": r.belief_known,
+                    "stale_redundant_m2": r.stale_redundant_m2,
+                }
+                if config.comms.mode == "local"
+                else dict(NO_COMMS)
+            ),
             wall_seconds=wall_seconds,
             failure_times=r.failure_times,
             obstacles=parse_obstacles(r.obstacles),
@@ -190,6 +221,7 @@ class Episode:
             "controller_stats": self.controller_stats,
             "distance_flown": self.distance_flown,
             "wall_seconds": self.wall_seconds,
+            "comms": self.comms,
             "obstacles": _OBSTACLES.dump_python(self.obstacles, mode="json"),
         }
         arrays = {name: getattr(self, name) for name in _ARRAYS}
@@ -221,6 +253,9 @@ class Episode:
             keys = {"seed", "coverage_m2", "coverage_fraction", "contacts", "distance_flown"}
             if not isinstance(meta, dict) or not keys <= set(meta):
                 raise ValueError("its meta_json lacks the episode's scalars")
+            meta.setdefault("comms", dict(NO_COMMS))
+            if not isinstance(meta["comms"], dict) or set(meta["comms"]) != set(NO_COMMS):
+                raise ValueError("its meta_json comms figures are malformed")
             failures = data.get("failure_times", np.full(config.agents.count, np.nan))
             # Files from before maps were drawn per episode hold the config's obstacles.
             meta["obstacles"] = _OBSTACLES.validate_python(

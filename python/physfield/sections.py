@@ -22,6 +22,7 @@ __all__ = [
     "ControllerConfig",
     "CorrelatedWalkConfig",
     "CoverageConfig",
+    "CommsConfig",
     "CoverageFieldConfig",
     "EpisodeConfig",
     "EvolutionConfig",
@@ -283,6 +284,19 @@ class ControllerConfig(Section):
     lawnmower: LawnmowerConfig = Field(default_factory=LawnmowerConfig)
     correlated_walk: CorrelatedWalkConfig = Field(default_factory=CorrelatedWalkConfig)
     coverage_field: CoverageFieldConfig = Field(default_factory=CoverageFieldConfig)
+
+
+class CommsConfig(Section):
+    """What each agent knows of the others (docs/comms.md): ``global``, one shared map
+    read at once; ``local``, each agent's own belief, exchanged every ``interval`` seconds
+    with the teammates within ``range`` metres, each message lost with probability
+    ``loss``; a teammate unheard for ``failure_timeout`` seconds is believed failed."""
+
+    mode: Literal["global", "local"] = "global"
+    range: float = 5.0
+    interval: float = 1.0
+    loss: float = 0.2
+    failure_timeout: float = 5.0
 
 
 class EvolutionConfig(Section):

@@ -108,10 +108,22 @@ impl CoverageGrid {
     /// position `prev`. Every sensed cell's last-seen time becomes `t`.
     #[inline]
     pub fn observe(&mut self, p: [f64; 2], prev: Option<[f64; 2]>, t: f64) {
+        self.observe_noting(p, prev, t, |_| {});
+    }
+
+    /// `observe`, calling `first(i)` for each cell `i` this sample covers for the first time.
+    #[inline]
+    pub fn observe_noting(
+        &mut self,
+        p: [f64; 2],
+        prev: Option<[f64; 2]>,
+        t: f64,
+        first: impl FnMut(usize),
+    ) {
         if self.sensor_radius == 0.0 {
-            self.observe_centre(p, prev, t);
+            self.observe_centre(p, prev, t, first);
         } else {
-            self.observe_disc(p, prev, t);
+            self.observe_disc(p, prev, t, first);
         }
     }
 
@@ -119,7 +131,13 @@ impl CoverageGrid {
     /// (the same answers as `observe_disc` would give looking at that cell alone). Small
     /// enough to inline into the episode's step, which it runs for every agent.
     #[inline]
-    fn observe_centre(&mut self, p: [f64; 2], prev: Option<[f64; 2]>, t: f64) {
+    fn observe_centre(
+        &mut self,
+        p: [f64; 2],
+        prev: Option<[f64; 2]>,
+        t: f64,
+        mut first: impl FnMut(usize),
+    ) {
         let (ix, iy) = (self.cell_index(p[0], self.cells_x), self.cell_index(p[1], self.cells_y));
         let i = ix * self.cells_y + iy;
         if !self.all_coverable && self.coverable_area[i] == 0.0 {
@@ -127,11 +145,17 @@ impl CoverageGrid {
         }
         self.last_seen[i] = t;
         if !prev.is_some_and(|q| self.senses(q, ix, iy)) {
-            self.visit(i);
+            self.visit(i, &mut first);
         }
     }
 
-    fn observe_disc(&mut self, p: [f64; 2], prev: Option<[f64; 2]>, t: f64) {
+    fn observe_disc(
+        &mut self,
+        p: [f64; 2],
+        prev: Option<[f64; 2]>,
+        t: f64,
+        mut first: impl FnMut(usize),
+    ) {
         let r = self.sensor_radius;
         let (ix0, ix1) =
             (self.cell_index(p[0] - r, self.cells_x), self.cell_index(p[0] + r, self.cells_x));
@@ -147,18 +171,45 @@ impl CoverageGrid {
                 if prev.is_some_and(|q| self.senses(q, ix, iy)) {
                     continue;
                 }
-                self.visit(i);
+                self.visit(i, &mut first);
             }
         }
     }
 
     /// A new visit to coverable cell `i`; its first covers it.
-    fn visit(&mut self, i: usize) {
+    #[inline]
+    fn visit(&mut self, i: usize, first: &mut impl FnMut(usize)) {
         if self.visits[i] == 0 {
             self.covered_m2 += self.coverable_area[i];
             self.covered_cells += 1;
+            first(i);
         }
         self.visits[i] = self.visits[i].saturating_add(1);
+    }
+
+    /// Takes in what `other`, a grid of the same map, knows: each cell's larger visit
+    /// count and latest sensing time. Commutative and idempotent, and a cell neither has
+    /// sensed stays unsensed. (`covered_m2` adds the newly known cells in index order.)
+    pub fn merge_from(&mut self, other: &CoverageGrid) {
+        debug_assert_eq!(self.visits.len(), other.visits.len());
+        for i in 0..self.visits.len() {
+            let (mine, theirs) = (self.visits[i], other.visits[i]);
+            if theirs > mine {
+                if mine == 0 {
+                    self.covered_m2 += self.coverable_area[i];
+                    self.covered_cells += 1;
+                }
+                self.visits[i] = theirs;
+            }
+            if other.last_seen[i] > self.last_seen[i] {
+                self.last_seen[i] = other.last_seen[i];
+            }
+        }
+    }
+
+    /// Area of coverable cell `i`, m².
+    pub fn cell_area(&self, i: usize) -> f64 {
+        self.coverable_area[i]
     }
 
     pub fn covered_m2(&self) -> f64 {

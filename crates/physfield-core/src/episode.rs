@@ -7,7 +7,8 @@ use std::sync::Arc;
 use rand_chacha::ChaCha8Rng;
 
 use crate::agents::{Contacts, World};
-use crate::config::Obstacle;
+use crate::comms::{Beliefs, CommsStats};
+use crate::config::{CommsMode, Obstacle};
 use crate::controllers::{self, Controller, ControllerStats, Steered, View};
 use crate::coverage::CoverageGrid;
 use crate::error::Result;
@@ -49,6 +50,8 @@ pub struct EpisodeResult {
     pub coverable: Vec<bool>,
     /// When each agent failed, seconds (`None`: it worked to the end).
     pub failure_times: Vec<Option<f64>>,
+    /// Messages, bytes and how well beliefs kept up (all zero with global comms).
+    pub comms: CommsStats,
     pub recording: Option<Recording>,
 }
 
@@ -61,6 +64,8 @@ pub(crate) struct Run<'a> {
     pub(crate) arena: usize,
     pub(crate) controller: Box<dyn Controller + 'a>,
     pub(crate) grid: CoverageGrid,
+    /// Each agent's belief, with local comms.
+    pub(crate) beliefs: Option<Beliefs>,
     noise: ChaCha8Rng,
     pub(crate) positions: Vec<[f64; 2]>,
     previous: Vec<[f64; 2]>,
@@ -136,6 +141,8 @@ impl<'a> Run<'a> {
             arena: world.add_arena(&scn.config, &map.obstacles, &starts),
             controller,
             grid: map.grid.clone(),
+            beliefs: (scn.config.comms.mode == CommsMode::Local)
+                .then(|| Beliefs::new(&scn.config, &map.grid, &starts, seed)),
             map,
             noise: stream(seed, STREAM_NOISE),
             positions: starts.clone(),
@@ -160,9 +167,10 @@ impl<'a> Run<'a> {
 
     /// `decide` of the controller at the moment before physics step `step`.
     pub(crate) fn decide(&mut self, policy: &Policy, step: usize, out: &mut [f64]) -> bool {
-        let Run { controller, positions, working, grid, scn, map, .. } = self;
+        let Run { controller, positions, working, grid, scn, map, beliefs, .. } = self;
         let t = step as f64 * scn.config.episode.physics_dt;
-        let view = View { step, t, positions, working, coverage: grid, map };
+        let beliefs = beliefs.as_ref();
+        let view = View { step, t, positions, working, coverage: grid, map, beliefs };
         controller.decide(policy, &view, out)
     }
 
@@ -174,8 +182,9 @@ impl<'a> Run<'a> {
                 self.working[agent] = false;
                 world.fail(self.arena, agent);
                 self.failed_at[agent] = Some(t);
-                let Run { controller, positions, working, grid, map, .. } = self;
-                let view = View { step, t, positions, working, coverage: grid, map };
+                let Run { controller, positions, working, grid, map, beliefs, .. } = self;
+                let beliefs = beliefs.as_ref();
+                let view = View { step, t, positions, working, coverage: grid, map, beliefs };
                 controller.on_failure(agent, &view);
             }
         }
@@ -185,14 +194,38 @@ impl<'a> Run<'a> {
     /// interval, and the bodies' velocity tracking.
     fn before_physics(&mut self, step: usize, world: &mut World) {
         let t = step as f64 * self.scn.config.episode.physics_dt;
-        let Run { controller, positions, working, grid, commands, noise, recording, map, .. } =
-            self;
-        let view = View { step, t, positions, working, coverage: grid, map };
+        let Run {
+            controller,
+            positions,
+            working,
+            grid,
+            commands,
+            noise,
+            recording,
+            map,
+            beliefs,
+            ..
+        } = self;
+        // Messages carry the state at their instant: the beliefs before the controller
+        // acts on them, and the marks it drops at this step.
+        let exchange = beliefs.is_some() && step % self.scn.steps_per_exchange == 0;
+        if let (Some(b), true) = (beliefs.as_mut(), exchange) {
+            b.exchange(t, positions, working);
+        }
+        let view =
+            View { step, t, positions, working, coverage: grid, map, beliefs: beliefs.as_ref() };
         if controller.before_step(&view) {
             if let Some(rec) = recording.as_mut() {
                 rec.field(t, controller.as_ref());
             }
         }
+        if let (Some(b), true) = (beliefs.as_mut(), exchange) {
+            controller.exchange(b.deliveries());
+            let senders = (0..working.len()).filter(|&s| working[s]);
+            b.count_bytes(senders.map(|s| controller.message_bytes(s)).sum());
+        }
+        let view =
+            View { step, t, positions, working, coverage: grid, map, beliefs: beliefs.as_ref() };
         if step % self.scn.steps_per_control == 0 {
             controller.command(&view, commands, noise);
         }
@@ -205,6 +238,14 @@ impl<'a> Run<'a> {
         let done = step + 1;
         let t = done as f64 * self.scn.config.episode.physics_dt;
         world.positions(self.arena, &mut self.positions);
+        if let Some(beliefs) = self.beliefs.as_mut() {
+            // Against the team's grid before this step: what it already held is redundant.
+            for (i, (p, q)) in self.positions.iter().zip(&self.previous).enumerate() {
+                if self.working[i] {
+                    beliefs.observe(i, *p, *q, t, &self.grid);
+                }
+            }
+        }
         for ((p, q), &ok) in self.positions.iter().zip(&self.previous).zip(&self.working) {
             if !ok {
                 continue;
@@ -215,6 +256,11 @@ impl<'a> Run<'a> {
         }
         self.previous.copy_from_slice(&self.positions);
         self.fail_due(world, done, t);
+        if done % self.scn.steps_per_control == 0 {
+            if let Some(beliefs) = self.beliefs.as_mut() {
+                beliefs.sample(&self.grid, &self.working);
+            }
+        }
         if done % self.scn.steps_per_control == 0 || done == self.scn.steps {
             if let Some(rec) = self.recording.as_mut() {
                 rec.sample(t, &self.grid, &self.positions, &self.working);
@@ -233,6 +279,7 @@ impl<'a> Run<'a> {
             coverable: self.grid.coverable_mask(),
             obstacles: self.map.obstacles.clone(),
             failure_times: self.failed_at,
+            comms: self.beliefs.as_ref().map(Beliefs::stats).unwrap_or_default(),
             recording: self.recording,
         }
     }

@@ -16,6 +16,7 @@
 
 pub mod agents;
 pub mod batch;
+pub mod comms;
 pub mod config;
 pub mod controllers;
 pub mod coverage;

@@ -31,6 +31,8 @@ pub struct Scenario {
     pub(crate) steps: usize,
     pub(crate) steps_per_control: usize,
     pub(crate) steps_per_update: usize,
+    /// Physics steps between exchanges of beliefs (`comms.mode = "local"`).
+    pub(crate) steps_per_exchange: usize,
     /// The map of the fixed obstacles alone: every episode's, unless the config draws
     /// random obstacles, when each episode has its own.
     pub(crate) fixed_map: Arc<Map>,
@@ -61,6 +63,7 @@ impl Scenario {
             steps: whole_steps(config.episode.duration, dt),
             steps_per_control: whole_steps(config.episode.control_interval, dt),
             steps_per_update: whole_steps(config.policy.field_update_interval, dt),
+            steps_per_exchange: whole_steps(config.comms.interval, dt),
             fixed_map,
             config,
         })

@@ -356,12 +356,22 @@ impl Episodes {
         let Scratch { velocities, order } = scratch;
         velocities.resize(run.positions.len(), [0.0; 2]);
         tile.world.velocities(run.arena, velocities);
-        let visits = run.grid.visits();
+        let t = self.step() as f64 * cfg.episode.physics_dt;
+        let (mut believed, mut believed_working) = (Vec::new(), Vec::new());
         for ((i, p), o) in run.positions.iter().enumerate().zip(out.chunks_exact_mut(size)) {
             o.fill(0.0);
             if !run.working[i] {
                 continue;
             }
+            // With local comms, what the agent believes: its coverage belief, its teammates
+            // where it last heard of them.
+            let (visits, team, team_working) = match &run.beliefs {
+                Some(b) => {
+                    b.team_of(i, t, *p, &mut believed, &mut believed_working);
+                    (b.grid(i).visits(), &believed[..], &believed_working[..])
+                }
+                None => (run.grid.visits(), &run.positions[..], &run.working[..]),
+            };
             let clamp = |x: f64| x.clamp(-1.0, 1.0) as f32;
             o[0] = clamp(p[0] / w);
             o[1] = clamp(p[1] / h);
@@ -386,15 +396,15 @@ impl Episodes {
                 }
             }
             order.clear();
-            for (j, q) in run.positions.iter().enumerate() {
-                if j != i && run.working[j] {
+            for (j, q) in team.iter().enumerate() {
+                if j != i && team_working[j] {
                     let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
                     order.push((dx * dx + dy * dy, j));
                 }
             }
             order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             for &(_, j) in order.iter().take(self.view.neighbours) {
-                let q = run.positions[j];
+                let q = team[j];
                 o[k] = clamp((q[0] - p[0]) / diagonal);
                 o[k + 1] = clamp((q[1] - p[1]) / diagonal);
                 o[k + 2] = 1.0;

@@ -12,6 +12,8 @@ pub(crate) const STREAM_CONTROLLER: u64 = 3;
 pub(crate) const STREAM_FAILURES: u64 = 4;
 /// The episode's random obstacles (`area.random_obstacles`): episode seeds are map seeds.
 pub(crate) const STREAM_MAP: u64 = 5;
+/// Which messages are lost (`comms.loss`).
+pub(crate) const STREAM_COMMS: u64 = 6;
 
 /// Stream `id` of episode `seed`.
 pub(crate) fn stream(seed: u64, id: u64) -> ChaCha8Rng {

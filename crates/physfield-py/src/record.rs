@@ -17,6 +17,15 @@ pub struct EpisodeRecord {
     agent_agent: u32,
     reversals: u32,
     pheromones: u32,
+    /// Local comms (zero with global ones): broadcasts, their bytes, messages received.
+    messages: u64,
+    message_bytes: u64,
+    messages_delivered: u64,
+    /// Mean age of what agents believe of covered cells, s; mean fraction they know of.
+    belief_staleness: f64,
+    belief_known: f64,
+    /// Area covered again by agents that believed it uncovered, m².
+    stale_redundant_m2: f64,
     /// When each agent failed, s (NaN: it worked to the end), (agents,).
     failure_times: Py<PyArray1<f64>>,
     /// Sample times, s (T,).
@@ -56,6 +65,12 @@ impl EpisodeRecord {
             agent_agent: ep.contacts.agent_agent,
             reversals: ep.controller.reversals,
             pheromones: ep.controller.pheromones,
+            messages: ep.comms.messages,
+            message_bytes: ep.comms.bytes,
+            messages_delivered: ep.comms.delivered,
+            belief_staleness: ep.comms.staleness,
+            belief_known: ep.comms.known,
+            stale_redundant_m2: ep.comms.redundant_m2,
             failure_times: failed.into_pyarray(py).unbind(),
             times: rec.times.into_pyarray(py).unbind(),
             coverage_curve: rec.coverage_curve.into_pyarray(py).unbind(),

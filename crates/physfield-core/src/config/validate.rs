@@ -186,6 +186,25 @@ impl Config {
                 ),
             ));
         }
+        self.validate_comms()
+    }
+
+    fn validate_comms(&self) -> Result<()> {
+        let c = &self.comms;
+        // Finite, as JSON and TOML configs carry it: a range past the area's is unlimited.
+        in_range("comms.range", c.range, 0.0, 1.0e6)?;
+        in_range("comms.loss", c.loss, 0.0, 1.0)?;
+        if c.mode == CommsMode::Local {
+            let dt = self.episode.control_interval;
+            in_range("comms.interval", c.interval, dt, 1.0e3)?;
+            in_range("comms.failure_timeout", c.failure_timeout, c.interval, 1.0e6)?;
+            if self.field.solver == FieldSolver::Split {
+                return Err(Error::config(
+                    "comms.mode",
+                    "\"local\" needs field.solver = \"direct\" (each agent has its own field)",
+                ));
+            }
+        }
         Ok(())
     }
 

@@ -2,6 +2,9 @@
 //! reshapes every `field_update_interval` (never, without a policy: the static field).
 //! The hand-set `coverage-field` is the same controller with a fixed rule in place of the
 //! network: covered generators get `covered_weight`, uncovered ones `uncovered_weight`.
+//! With local comms each agent has a field of its own: at every update it sets its weights
+//! from the inputs as it believes them (its coverage belief, its teammates where it last
+//! heard of them), and it follows that field.
 
 use std::sync::Arc;
 
@@ -11,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use super::{
     add, clip, scale, uniform_noise, Controller, Repulsion, Steering, View, NEIGHBOUR_GRID_FROM,
 };
-use crate::config::{PolicyInput, WEIGHT_LIMIT};
+use crate::config::{CommsMode, PolicyInput, WEIGHT_LIMIT};
 use crate::field::{Generators, SplitField};
 use crate::neighbours::NeighbourGrid;
 use crate::policy::Policy;
@@ -46,6 +49,15 @@ pub struct FieldController<'a> {
     work: Vec<f64>,
     /// The area diagonal the distance inputs are scaled by.
     diagonal: f64,
+    /// Each agent's own field, with local comms.
+    own: Option<OwnFields>,
+}
+
+/// Every agent's interior weights (local comms), and the team as one agent believes it.
+struct OwnFields {
+    weights: Vec<Vec<f64>>,
+    positions: Vec<[f64; 2]>,
+    working: Vec<bool>,
 }
 
 /// Euclidean distance; plain sqrt, since hypot's overflow care costs 4× here for nothing.
@@ -89,7 +101,13 @@ impl<'a> FieldController<'a> {
         }
         let batch = vec![0.0; scn.config.policy.inputs.len() * generators.interior];
         let diagonal = libm::hypot(scn.config.area.width, scn.config.area.height);
+        let own = (scn.config.comms.mode == CommsMode::Local).then(|| OwnFields {
+            weights: vec![generators.interior_weights().to_vec(); scn.config.agents.count],
+            positions: Vec::new(),
+            working: Vec::new(),
+        });
         Self {
+            own,
             scn: Arc::clone(scn),
             rule,
             generators,
@@ -224,11 +242,44 @@ impl<'a> FieldController<'a> {
 }
 
 impl FieldController<'_> {
-    /// The field update of this step, if one is due; true when the weights changed.
+    /// The field update of this step, if one is due; true when the weights changed. With
+    /// local comms, every working agent reshapes its own field on what it believes.
     fn reshape(&mut self, view: &View) -> bool {
         if view.step % self.scn.steps_per_update != 0 {
             return false;
         }
+        let (Some(mut own), Some(beliefs)) = (self.own.take(), view.beliefs) else {
+            return self.reshape_with(view);
+        };
+        let g = self.generators.interior;
+        let mut changed = false;
+        if let Rule::Steered { .. } = self.rule {
+            // One decision from outside, for every agent's field.
+            changed = self.reshape_with(view);
+            own.weights.iter_mut().for_each(|w| w.copy_from_slice(&self.generators.weights[..g]));
+        } else {
+            for a in (0..own.weights.len()).filter(|&a| view.working[a]) {
+                beliefs.team_of(a, view.t, view.positions[a], &mut own.positions, &mut own.working);
+                let believed = View {
+                    step: view.step,
+                    t: view.t,
+                    positions: &own.positions,
+                    working: &own.working,
+                    coverage: beliefs.grid(a),
+                    map: view.map,
+                    beliefs: view.beliefs,
+                };
+                self.generators.weights[..g].copy_from_slice(&own.weights[a]);
+                changed |= self.reshape_with(&believed);
+                own.weights[a].copy_from_slice(&self.generators.weights[..g]);
+            }
+        }
+        self.own = Some(own);
+        changed
+    }
+
+    /// The field update by the rule, on what `view` shows.
+    fn reshape_with(&mut self, view: &View) -> bool {
         match self.rule {
             Rule::Static => false,
             Rule::Network(policy) => {
@@ -303,7 +354,11 @@ impl Controller for FieldController<'_> {
         let a = &cfg.agents;
         let positions = view.positions;
         self.repulsion.prepare(positions, view.working, a.repulsion_radius);
+        let g = self.generators.interior;
         for (i, p) in positions.iter().enumerate() {
+            if let Some(own) = &self.own {
+                self.generators.weights[..g].copy_from_slice(&own.weights[i]);
+            }
             let f = self.force(*p);
             let repulsion =
                 self.repulsion.at(positions, view.working, i, a.repulsion_radius, a.repulsion_gain);
@@ -313,8 +368,12 @@ impl Controller for FieldController<'_> {
         }
     }
 
+    /// With local comms, agent 0's field.
     fn field_weights(&self) -> Option<&[f64]> {
-        Some(self.generators.interior_weights())
+        match &self.own {
+            Some(own) => Some(&own.weights[0]),
+            None => Some(self.generators.interior_weights()),
+        }
     }
 }
 
@@ -355,6 +414,7 @@ mod tests {
                 working: &[true],
                 coverage: &grid,
                 map: &scn.fixed_map,
+                beliefs: None,
             };
             inputs_for(under, &view, &mut out);
             assert_eq!(out[0], 1.0, "covered");
@@ -374,6 +434,7 @@ mod tests {
             working: &[false],
             coverage: &grid,
             map: &scn.fixed_map,
+            beliefs: None,
         };
         inputs_for(under, &view, &mut out);
         assert_eq!(out[2], 1.0);
@@ -395,6 +456,7 @@ mod tests {
             working: &[true; 5],
             coverage: &grid,
             map: &scn.fixed_map,
+            beliefs: None,
         };
         assert!(field.before_step(&view));
         let w = field.field_weights().unwrap();

@@ -10,12 +10,17 @@
 //! With `replan = true`, when an agent fails its unswept lanes (the one in progress whole)
 //! go to the working agents, each lane to the one whose own lanes lie nearest in x,
 //! appended to its route nearest lane first. Without it, the plan stays as it was.
+//!
+//! With local comms no agent sees a failure: an agent that has not heard of a teammate for
+//! `comms.failure_timeout` believes it failed, guesses its progress from where it was last
+//! heard of (the nearest point of its planned route), and takes over the lanes from there
+//! on that the same rule, over the teammates it believes working, gives to itself.
 
 use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{decompose, lanes_of, Cell, Lane, PathFinder};
 use super::{Controller, View};
-use crate::config::{Config, Obstacle, Partition};
+use crate::config::{CommsMode, Config, Obstacle, Partition};
 use crate::map::Map;
 
 /// One agent's plan: the waypoints it flies in order, and for each the lane it sweeps or
@@ -56,6 +61,14 @@ pub struct Lawnmower {
     planner: Option<Planner>,
     /// Per agent: the waypoint watched, the nearest it came, and when.
     stall: Vec<(usize, f64, f64)>,
+    /// With local comms: the plan as made at the start (what every agent knows of the
+    /// others' routes), and which teammates each agent believes failed.
+    local: Option<LocalReplan>,
+}
+
+struct LocalReplan {
+    planned: Vec<Route>,
+    believed_failed: Vec<Vec<bool>>,
 }
 
 /// The narrowest lane spacing used, metres.
@@ -129,6 +142,7 @@ impl Lawnmower {
             replan: cfg.controller.lawnmower.replan,
             planner: None,
             stall: vec![(0, f64::INFINITY, 0.0); n],
+            local: None,
         };
         if map.obstacles.is_empty() && cfg.controller.lawnmower.partition == Partition::Blocks {
             mower.plan_blocks(cfg, starts);
@@ -136,6 +150,10 @@ impl Lawnmower {
             mower.plan_strips(cfg, starts);
         } else {
             mower.plan_cells(cfg, starts, map);
+        }
+        if cfg.comms.mode == CommsMode::Local && mower.replan {
+            let planned = mower.routes.clone();
+            mower.local = Some(LocalReplan { planned, believed_failed: vec![vec![false; n]; n] });
         }
         mower
     }
@@ -269,6 +287,14 @@ impl Lawnmower {
         route.points.truncate(first);
         route.lane_of.truncate(first);
         self.next[failed] = first;
+        let taken = self.share_out(lanes, working);
+        for (agent, lanes) in taken.into_iter().enumerate() {
+            self.append_lanes(agent, lanes);
+        }
+    }
+
+    /// Each lane to the `working` agent whose own lanes lie nearest it.
+    fn share_out(&self, lanes: Vec<Lane>, working: &[bool]) -> Vec<Vec<Lane>> {
         let mut taken: Vec<Vec<Lane>> = vec![Vec::new(); self.routes.len()];
         for lane in lanes {
             let nearest = (0..working.len()).filter(|&i| working[i]).min_by(|&a, &b| {
@@ -278,20 +304,49 @@ impl Lawnmower {
                 taken[agent].push(lane);
             }
         }
-        for (agent, mut lanes) in taken.into_iter().enumerate() {
-            lanes.sort_by(|a, b| {
-                self.home_distance(agent, a).total_cmp(&self.home_distance(agent, b))
-            });
-            for lane in lanes {
-                let route = &mut self.routes[agent];
-                match route.points.last().copied() {
-                    Some(last) => {
-                        append_lane(route, self.planner.as_ref(), last, lane);
-                    }
-                    None => push_lane(route, lane),
+        taken
+    }
+
+    /// Appends `lanes` to `agent`'s route, the nearest its own lanes first.
+    fn append_lanes(&mut self, agent: usize, mut lanes: Vec<Lane>) {
+        lanes.sort_by(|a, b| self.home_distance(agent, a).total_cmp(&self.home_distance(agent, b)));
+        for lane in lanes {
+            let route = &mut self.routes[agent];
+            match route.points.last().copied() {
+                Some(last) => {
+                    append_lane(route, self.planner.as_ref(), last, lane);
                 }
+                None => push_lane(route, lane),
             }
         }
+    }
+
+    /// With local comms: each working agent that newly believes a teammate failed takes
+    /// over its share of that teammate's lanes from where it was last heard of.
+    fn infer_failures(&mut self, view: &View) {
+        let (Some(mut local), Some(beliefs)) = (self.local.take(), view.beliefs) else {
+            return;
+        };
+        let n = self.routes.len();
+        for a in (0..n).filter(|&a| view.working[a]) {
+            for j in 0..n {
+                if local.believed_failed[a][j] || !beliefs.believes_failed(a, j, view.t) {
+                    continue;
+                }
+                local.believed_failed[a][j] = true;
+                let planned = &local.planned[j];
+                let at = beliefs.heard(a, j).at;
+                let nearest = (0..planned.points.len()).min_by(|&x, &y| {
+                    dist(planned.points[x], at).total_cmp(&dist(planned.points[y], at))
+                });
+                let Some(point) = nearest else { continue };
+                let lanes = planned.lanes[planned.lane_of[point]..].to_vec();
+                let working: Vec<bool> = (0..n).map(|k| !local.believed_failed[a][k]).collect();
+                let mine = self.share_out(lanes, &working).swap_remove(a);
+                self.append_lanes(a, mine);
+            }
+        }
+        self.local = Some(local);
     }
 }
 
@@ -352,12 +407,14 @@ fn visiting_order(mut cells: Vec<Cell>, cell: f64) -> Vec<Cell> {
 
 impl Controller for Lawnmower {
     fn on_failure(&mut self, agent: usize, view: &View) {
-        if self.replan {
+        // With local comms, no agent sees the failure; it infers it (`infer_failures`).
+        if self.replan && self.local.is_none() {
             self.reassign(agent, view.working);
         }
     }
 
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
+        self.infer_failures(view);
         let positions = view.positions;
         for (i, &p) in positions.iter().enumerate() {
             let route = &self.routes[i].points;

@@ -7,6 +7,7 @@ mod commanded;
 mod correlated_walk;
 mod field;
 mod lawnmower;
+mod marks;
 mod pherphys;
 mod random_walk;
 mod repulsive;
@@ -16,6 +17,7 @@ use std::sync::Arc;
 
 use rand_chacha::ChaCha8Rng;
 
+use crate::comms::{Beliefs, Delivery};
 use crate::config::Obstacle;
 use crate::config::{Config, ControllerKind};
 use crate::coverage::CoverageGrid;
@@ -55,6 +57,9 @@ pub struct View<'a> {
     pub coverage: &'a CoverageGrid,
     /// The episode's map: its obstacles and what the generators' inputs read of it.
     pub map: &'a Map,
+    /// Each agent's own belief, when `comms.mode = "local"`: controllers then act on it
+    /// instead of `coverage` and the true positions.
+    pub beliefs: Option<&'a Beliefs>,
 }
 
 /// What an outside caller (an RL environment) decides for a steered episode.
@@ -89,6 +94,15 @@ pub trait Controller: Send + Sync {
 
     /// Agent `agent` has just failed.
     fn on_failure(&mut self, _agent: usize, _view: &View) {}
+
+    /// The deliveries of this step's exchange of beliefs (local comms), for what the
+    /// controller shares itself: the marks an agent knows.
+    fn exchange(&mut self, _deliveries: &[Delivery]) {}
+
+    /// Bytes agent `agent`'s message spends on the controller's own part.
+    fn message_bytes(&self, _agent: usize) -> u64 {
+        0
+    }
 
     /// Takes an outside decision; controllers built by `build_steered` use it.
     fn steer(&mut self, _steering: Steering) {}
@@ -143,18 +157,6 @@ pub fn build_steered(
         Steered::Field => Box::new(FieldController::steered(scn, seed)),
         Steered::Agents => Box::new(Commanded::new(&scn.config, agents)),
     }
-}
-
-/// Renews a trail of marks kept oldest first: drops the marks before the first one still
-/// `alive`, then appends the `fresh` ones. (PherPhys pheromones and StiCo trails.)
-pub(crate) fn renew_marks<M>(
-    marks: &mut Vec<M>,
-    alive: impl Fn(&M) -> bool,
-    fresh: impl IntoIterator<Item = M>,
-) {
-    let first_alive = marks.iter().position(alive).unwrap_or(marks.len());
-    marks.drain(..first_alive);
-    marks.extend(fresh);
 }
 
 /// Teams at least this large find their repulsion partners through a neighbour grid.

@@ -3,16 +3,17 @@
 //! the generators' own kernel, 2·k·w·(p − g)/(|p − g|² + 1)², so its push tapers with
 //! distance. The border ring keeps agents in as it does for the field controller; agents
 //! also repel each other (Coulomb) and carry the same zero-mean noise. With a finite
-//! `sense_range` an agent feels only the pheromones within that distance of it.
+//! `sense_range` an agent feels only the pheromones within that distance of it. With local
+//! comms an agent feels the pheromones it dropped or heard of (`marks`).
 
 use std::sync::Arc;
 
 use rand_chacha::ChaCha8Rng;
 
-use super::{
-    add, clip, renew_marks, scale, uniform_noise, Controller, ControllerStats, Repulsion, View,
-};
-use crate::config::PherphysConfig;
+use super::marks::Marks;
+use super::{add, clip, scale, uniform_noise, Controller, ControllerStats, Repulsion, View};
+use crate::comms::{Delivery, MARK_BYTES};
+use crate::config::{CommsMode, PherphysConfig};
 use crate::field;
 use crate::scenario::{whole_steps, Scenario};
 
@@ -20,9 +21,10 @@ pub struct Pherphys {
     scn: Arc<Scenario>,
     params: PherphysConfig,
     steps_per_drop: usize,
-    /// (x, y, time dropped) of every live pheromone, oldest first.
-    marks: Vec<(f64, f64, f64)>,
-    /// Kernel input: the border ring, then the live pheromones.
+    /// (x, y, time dropped, owner) of every live pheromone, oldest first: one list, or one
+    /// per agent with local comms.
+    marks: Marks<(f64, f64, f64, usize)>,
+    /// Kernel input: the border ring, then the live pheromones of one list.
     xs: Vec<f64>,
     ys: Vec<f64>,
     ws: Vec<f64>,
@@ -49,7 +51,7 @@ impl Pherphys {
                 cfg.controller.pherphys.drop_interval,
                 cfg.episode.physics_dt,
             ),
-            marks: Vec::new(),
+            marks: Marks::new(cfg.agents.count, cfg.comms.mode == CommsMode::Local),
             xs: g.xs[g.interior..].to_vec(),
             ys: g.ys[g.interior..].to_vec(),
             ws: g.weights[g.interior..].to_vec(),
@@ -76,9 +78,21 @@ impl Pherphys {
         }
     }
 
-    /// The weights of all live pheromones at time `t`, oldest first.
+    /// The weights of all live pheromones agent 0 knows of at time `t`, oldest first.
     pub fn weights_at(&self, t: f64) -> Vec<f64> {
-        self.marks.iter().map(|m| self.weight(m.2, t)).collect()
+        self.marks.of(0).iter().map(|m| self.weight(m.2, t)).collect()
+    }
+
+    /// The kernel's input: the border ring, then list `list`'s pheromones at time `t`.
+    fn load(&mut self, list: usize, t: f64) {
+        self.xs.truncate(self.border);
+        self.ys.truncate(self.border);
+        self.ws.truncate(self.border);
+        for &(x, y, dropped, _) in &self.marks.lists()[list] {
+            self.xs.push(x);
+            self.ys.push(y);
+            self.ws.push(decayed(&self.params, dropped, t));
+        }
     }
 }
 
@@ -87,22 +101,19 @@ impl Controller for Pherphys {
         let t = view.t;
         if view.step % self.steps_per_drop == 0 {
             // Only working agents drop pheromones.
-            let fresh = view.positions.iter().zip(view.working).filter(|(_, &w)| w);
-            let (params, fresh) = (&self.params, fresh.map(|(p, _)| (p[0], p[1], t)));
-            renew_marks(&mut self.marks, |m| decayed(params, m.2, t) >= params.min_weight, fresh);
+            let fresh = view.positions.iter().enumerate().filter(|&(i, _)| view.working[i]);
+            let fresh = fresh.map(|(i, p)| (i, (p[0], p[1], t, i)));
+            let params = &self.params;
+            self.marks.renew(|m| decayed(params, m.2, t) >= params.min_weight, fresh);
         }
         false
     }
 
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], noise: &mut ChaCha8Rng) {
         let (t, positions) = (view.t, view.positions);
-        self.xs.truncate(self.border);
-        self.ys.truncate(self.border);
-        self.ws.truncate(self.border);
-        for &(x, y, dropped) in &self.marks {
-            self.xs.push(x);
-            self.ys.push(y);
-            self.ws.push(self.weight(dropped, t));
+        let lists = self.marks.lists().len();
+        if lists == 1 {
+            self.load(0, t);
         }
         // A handle of its own: the loop below borrows `self` mutably.
         let scn = Arc::clone(&self.scn);
@@ -110,6 +121,9 @@ impl Controller for Pherphys {
         let range = self.params.sense_range;
         self.repulsion.prepare(positions, view.working, a.repulsion_radius);
         for (i, &p) in positions.iter().enumerate() {
+            if lists > 1 {
+                self.load(self.marks.list_of(i), t);
+            }
             let f = if range > 0.0 {
                 self.sensed_weights(p, range);
                 field::force(p, &self.xs, &self.ys, &self.sensed, self.scn.config.field.k)
@@ -124,7 +138,15 @@ impl Controller for Pherphys {
         }
     }
 
+    fn exchange(&mut self, deliveries: &[Delivery]) {
+        self.marks.merge(deliveries);
+    }
+
+    fn message_bytes(&self, agent: usize) -> u64 {
+        MARK_BYTES * self.marks.of(agent).len() as u64
+    }
+
     fn stats(&self) -> ControllerStats {
-        ControllerStats { pheromones: self.marks.len() as u32, ..Default::default() }
+        ControllerStats { pheromones: self.marks.count() as u32, ..Default::default() }
     }
 }

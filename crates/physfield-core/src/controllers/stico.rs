@@ -11,14 +11,19 @@
 //! At a wall or obstacle the agent turns back like a billiard ball: the heading's normal
 //! component is reversed and so is the circling direction, the mirror image of the circle
 //! it was on, so it moves away from the wall instead of running along it.
+//!
+//! With local comms an agent's antennas sense the trails it knows of: its own, and those
+//! it heard of (`marks`).
 
 use std::sync::Arc;
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{reflect_off_walls, renew_marks, turn_margin, Controller, ControllerStats, View};
-use crate::config::{Config, SticoConfig};
+use super::marks::Marks;
+use super::{reflect_off_walls, turn_margin, Controller, ControllerStats, View};
+use crate::comms::{Delivery, MARK_BYTES};
+use crate::config::{CommsMode, Config, SticoConfig};
 use crate::neighbours::NeighbourGrid;
 use crate::scenario::{whole_steps, Scenario};
 use crate::streams::{stream, STREAM_CONTROLLER};
@@ -34,11 +39,13 @@ pub struct Stico {
     /// +1 counter-clockwise, −1 clockwise.
     turns: Vec<f64>,
     last_reversal: Vec<f64>,
-    /// (x, y, owner, time dropped), oldest first.
-    marks: Vec<Mark>,
-    /// The marks binned by place once there are many, rebuilt after each drop: an antenna
-    /// then looks at the marks near it, not at all of them (the same answer).
-    mark_grid: Option<NeighbourGrid>,
+    /// (x, y, owner, time dropped), oldest first: one list, or one per agent with local
+    /// comms.
+    marks: Marks<Mark>,
+    /// Each list's marks binned by place once there are many, rebuilt after each drop or
+    /// exchange: an antenna then looks at the marks near it, not at all of them (the same
+    /// answer).
+    mark_grids: Vec<Option<NeighbourGrid>>,
     grid_stale: bool,
     near: Vec<u32>,
     reversals: u32,
@@ -99,8 +106,8 @@ impl Stico {
             headings,
             turns,
             last_reversal: vec![f64::NEG_INFINITY; n],
-            marks: Vec::new(),
-            mark_grid: None,
+            marks: Marks::new(n, cfg.comms.mode == CommsMode::Local),
+            mark_grids: Vec::new(),
             grid_stale: false,
             near: Vec::new(),
             reversals: 0,
@@ -129,8 +136,8 @@ impl Controller for Stico {
             let lifetime = self.params.trail_lifetime;
             let working = view.working;
             let fresh = view.positions.iter().enumerate().filter(|&(i, _)| working[i]);
-            let fresh = fresh.map(|(i, p)| (p[0], p[1], i, t));
-            renew_marks(&mut self.marks, |m| t - m.3 < lifetime, fresh);
+            let fresh = fresh.map(|(i, p)| (i, (p[0], p[1], i, t)));
+            self.marks.renew(|m| t - m.3 < lifetime, fresh);
             self.grid_stale = true;
         }
         false
@@ -141,15 +148,19 @@ impl Controller for Stico {
         let speed = self.scn.config.agents.max_speed;
         let dt = self.scn.config.episode.control_interval;
         let radius = self.params.sense_radius;
+        let lists = self.marks.lists();
+        self.mark_grids.resize_with(lists.len(), || None);
         if self.grid_stale {
             self.grid_stale = false;
-            self.mark_grid = (self.marks.len() >= MARK_GRID_FROM).then(|| {
-                let points: Vec<[f64; 2]> = self.marks.iter().map(|m| [m.0, m.1]).collect();
-                let mut grid = self.mark_grid.take().unwrap_or_default();
-                // Cells of a metre at least: few enough to rebuild at every drop.
-                grid.rebuild(&points, |_| true, radius.max(1.0));
-                grid
-            });
+            for (list, grid) in lists.iter().zip(&mut self.mark_grids) {
+                *grid = (list.len() >= MARK_GRID_FROM).then(|| {
+                    let points: Vec<[f64; 2]> = list.iter().map(|m| [m.0, m.1]).collect();
+                    let mut grid = grid.take().unwrap_or_default();
+                    // Cells of a metre at least: few enough to rebuild at every drop.
+                    grid.rebuild(&points, |_| true, radius.max(1.0));
+                    grid
+                });
+            }
         }
         for (i, &p) in positions.iter().enumerate() {
             self.headings[i] += self.turns[i] * speed / self.radius * dt;
@@ -160,8 +171,9 @@ impl Controller for Stico {
                 self.turns[i] = -self.turns[i];
             } else if t - self.last_reversal[i] >= self.params.cooldown && {
                 let antenna = self.inner_antenna(i, p);
-                let grid = self.mark_grid.as_ref();
-                senses_trail(&self.marks, grid, radius, i, antenna, &mut self.near)
+                let list = self.marks.list_of(i);
+                let (marks, grid) = (&self.marks.lists()[list], self.mark_grids[list].as_ref());
+                senses_trail(marks, grid, radius, i, antenna, &mut self.near)
             } {
                 self.turns[i] = -self.turns[i];
                 self.last_reversal[i] = t;
@@ -172,8 +184,19 @@ impl Controller for Stico {
         }
     }
 
+    fn exchange(&mut self, deliveries: &[Delivery]) {
+        if !deliveries.is_empty() {
+            self.marks.merge(deliveries);
+            self.grid_stale = true;
+        }
+    }
+
+    fn message_bytes(&self, agent: usize) -> u64 {
+        MARK_BYTES * self.marks.of(agent).len() as u64
+    }
+
     fn stats(&self) -> ControllerStats {
-        ControllerStats { reversals: self.reversals, pheromones: self.marks.len() as u32 }
+        ControllerStats { reversals: self.reversals, pheromones: self.marks.count() as u32 }
     }
 }
 
@@ -211,6 +234,7 @@ mod tests {
                     working: &[true],
                     coverage: &grid,
                     map: &scn.fixed_map,
+                    beliefs: None,
                 };
                 stico.before_step(&view);
                 if step % steps_per_control == 0 {
