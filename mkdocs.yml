@@ -19,6 +19,7 @@ nav:
   - Maps: maps.md
   - Real areas: areas.md
   - Swarm scale: scale.md
+  - Decentralized coverage: comms.md
   - Clusters: clusters.md
   - RL environments: rl.md
   - Reliability: reliability.md

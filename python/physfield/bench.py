@@ -143,6 +143,28 @@ def env_figures(repeats: int = 5) -> None:
     )
 
 
+def comms_cost_ratios(repeats: int = 9) -> dict[str, tuple[float, float]]:
+    """Per controller, the median one-core cost of a ``local-30s`` episode (5 agents, 5 m,
+    20% loss) and of the same episode with global comms, measured interleaved."""
+    local = pf.Config.preset("local-30s")
+    rng = np.random.default_rng(1)
+    genome = rng.standard_normal((1, pf.genome_size(local)))
+    seeds = [1, 2, 3, 4]
+    out = {}
+    for kind in ("physfield", "coverage-field", "pherphys", "stico", "lawnmower"):
+        mine = local.with_overrides({"controller.kind": kind})
+        pair = (mine, mine.with_overrides({"comms.mode": "global"}))
+        genes = genome if kind == "physfield" else None
+        times: tuple[list[float], list[float]] = ([], [])
+        for _ in range(repeats + 1):
+            for cfg, spent in zip(pair, times, strict=True):
+                start = time.perf_counter()
+                pf.evaluate(cfg, genes, seeds, threads=1)
+                spent.append((time.perf_counter() - start) / len(seeds))
+        out[kind] = (statistics.median(times[0][1:]), statistics.median(times[1][1:]))
+    return out
+
+
 def occupancy_load_seconds(side: int = 4000, repeats: int = 3) -> float:
     """Median time to make a ``Config`` from a ``side`` × ``side`` ROS map (0.05 m: a
     200 m floor of 10 m rooms with 0.2 m walls and 1.5 m doors, some of it unknown): the
@@ -237,6 +259,15 @@ def main(
     )
 
     print(f"areas: {occupancy_load_seconds():.2f} s to load a 4000 x 4000 occupancy map")
+
+    ratios = comms_cost_ratios()
+    print(
+        "local comms (local-30s, 5 agents) against global, one core: "
+        + ", ".join(
+            f"{kind} {loc * 1e3:.1f}/{glob * 1e3:.1f} ms ({loc / glob:.2f}x)"
+            for kind, (loc, glob) in ratios.items()
+        )
+    )
 
     short = pf.Config.preset("paper-30s")
     population = rng.standard_normal((16, pf.genome_size(short)))

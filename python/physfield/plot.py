@@ -26,6 +26,7 @@ from physfield.stats import t_critical_95
 
 __all__ = [
     "FIELD_CMAP",
+    "comms_figure",
     "coverage_heatmap",
     "coverage_over_time",
     "draw_area",
@@ -314,4 +315,58 @@ def coverage_over_time(
         fig.tight_layout()
     else:
         ax.legend()
+    return save(fig, path)
+
+
+def comms_figure(
+    coverage: Mapping[str, Mapping[str, Mapping[str, Mapping[str, object]]]],
+    ranges: Sequence[float],
+    losses: Sequence[float],
+    path: Path,
+) -> Path:
+    """Coverage against radio range, one panel per condition (rows) and loss (columns),
+    one line per controller with its 95% interval; global comms at the right edge.
+    ``coverage``: condition → setting label → controller → ``describe`` summary."""
+    conditions = list(coverage)
+    fig, axes = plt.subplots(
+        len(conditions),
+        len(losses),
+        figsize=(4.2 * len(losses), 3.6 * len(conditions)),
+        sharex=True,
+        sharey=True,
+        squeeze=False,
+    )
+    far = max(ranges) * 2.5  # where global comms sits on the range axis
+    xs = [*ranges, far]
+    for row, condition in enumerate(conditions):
+        by_setting = coverage[condition]
+        for col, loss in enumerate(losses):
+            ax = axes[row][col]
+            labels = [*(f"{r:g} m, loss {loss:g}" for r in ranges), "global"]
+            for controller in by_setting["global"]:
+                stats = [by_setting[label][controller] for label in labels]
+                mean = np.array([float(s["mean"]) for s in stats])  # type: ignore[arg-type]
+                lo = np.array([float(s["ci95"][0]) for s in stats])  # type: ignore[index]
+                hi = np.array([float(s["ci95"][1]) for s in stats])  # type: ignore[index]
+                (line,) = ax.plot(xs[:-1], mean[:-1], marker="o", ms=3, lw=1.5, label=controller)
+                ax.fill_between(xs[:-1], lo[:-1], hi[:-1], color=line.get_color(), alpha=0.15)
+                ax.errorbar(
+                    [far],
+                    mean[-1:],
+                    yerr=[mean[-1:] - lo[-1:], hi[-1:] - mean[-1:]],
+                    color=line.get_color(),
+                    marker="s",
+                    ms=4,
+                    capsize=2,
+                )
+            ax.set_xscale("log")
+            ax.set_xticks(xs, [*(f"{r:g}" for r in ranges), "global"])
+            ax.minorticks_off()
+            ax.set_title(f"{condition}, loss {loss:g}", fontsize=9)
+            if row == len(conditions) - 1:
+                ax.set_xlabel("radio range (m)")
+            if col == 0:
+                ax.set_ylabel("covered area (m²)")
+    axes[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    fig.tight_layout()
     return save(fig, path)

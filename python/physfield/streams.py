@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "COMMS",
     "COMPARE",
     "FAILURES",
     "GA",
@@ -35,6 +36,8 @@ COMPARE = 5
 FAILURES = 6
 #: The maps experiment's held-out maps.
 MAPS = 7
+#: The comms experiment's held-out seeds.
+COMMS = 8
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:

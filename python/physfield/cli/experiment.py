@@ -1,4 +1,4 @@
-"""``physfield experiment``: the shapes, failures and maps experiments."""
+"""``physfield experiment``: the shapes, failures, maps and comms experiments."""
 
 from __future__ import annotations
 
@@ -146,3 +146,51 @@ def maps(
         run_maps(cfg, read_genome(genome), seeds, out, backend=backend, train=train, others=others)
     click.echo((out / "maps.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (maps.csv, maps.md, maps_gallery.png)")
+
+
+@group.command("comms")
+@with_config_options
+@genome_option(
+    f"The field evolved with local comms (its config, with local comms, is used): {GENOME_HELP}"
+)
+@click.option(
+    "--global-genome",
+    type=click.Path(exists=True, path_type=Path),
+    help="A field evolved with global comms, run beside it: a run directory (say of "
+    "coverage-30s; its network's inputs are used) or a genome file for this config's network.",
+)
+@seeds_option("Held-out seeds per controller, setting and condition, the same for all.")
+@out_option("runs/comms", "Folder for comms.csv, comms.md and the figure.")
+@with_cluster_options
+def comms(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path,
+    global_genome: Path | None,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Coverage against radio range (1, 2, 5, 10, 20 m and global) and message loss (0,
+    0.3, 0.7, and the config's own), without and with agents failing: the evolved fields,
+    PherPhys, StiCo, the correlated walk and the lawnmower with and without replanning, on
+    the same held-out seeds. Writes comms.csv, comms.md and comms.png."""
+    from physfield.comms import run_comms
+    from physfield.compare import ControllerSpec
+
+    cfg = load_config(preset, config_file, sets, run=genome)
+    fields = [ControllerSpec("field (trained local)", "physfield", read_genome(genome))]
+    if global_genome:
+        # A run directory brings its own network (inputs, hidden layers); a file runs on
+        # this config's.
+        run = RunDir(global_genome)
+        own = run.config() if run.has_config else cfg
+        policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
+        genes = read_genome(global_genome)
+        fields.append(ControllerSpec("field (trained global)", "physfield", genes, policy))
+    with backend_for(scheduler, worker_wait) as backend:
+        run_comms(cfg, fields, seeds, out, backend=backend)
+    click.echo((out / "comms.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (comms.csv, comms.md, comms.png, comms.svg)")

@@ -1,0 +1,256 @@
+"""``physfield experiment comms``: coverage against radio range and message loss
+(docs/comms.md). Every controller runs on the same held-out seeds with global comms and
+with local comms at each range and loss, without and with agent failures: the evolved
+field (trained with local comms, and with global knowledge), PherPhys, StiCo, the
+correlated walk and the lawnmower with and without replanning.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from physfield import streams
+from physfield.backend import Backend
+from physfield.compare import ControllerSpec, compare
+from physfield.config import Config
+from physfield.episode import Episode, atomic_write
+from physfield.experiment import failure_conditions
+from physfield.stats import describe
+
+__all__ = [
+    "COMMS_CONTROLLERS",
+    "LOSSES",
+    "RANGES",
+    "CommsReport",
+    "Setting",
+    "run_comms",
+    "settings",
+]
+
+RANGES = (1.0, 2.0, 5.0, 10.0, 20.0)
+LOSSES = (0.0, 0.3, 0.7)
+
+# The baselines beside the evolved fields: those that share what they know (pheromones,
+# trails, a plan) and the walk, which shares nothing.
+COMMS_CONTROLLERS = (
+    ("pherphys", "pherphys", ()),
+    ("stico", "stico", ()),
+    ("correlated-walk", "correlated-walk", ()),
+    ("lawnmower", "lawnmower", ()),
+    ("lawnmower (replan)", "lawnmower", (("controller.lawnmower.replan", True),)),
+)
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One comms setting: global, or local at a range (m) and loss."""
+
+    range: float | None = None
+    loss: float | None = None
+
+    @property
+    def label(self) -> str:
+        if self.range is None:
+            return "global"
+        return f"{self.range:g} m, loss {self.loss:g}"
+
+    def apply(self, cfg: Config) -> Config:
+        if self.range is None:
+            return cfg.with_overrides({"comms.mode": "global"})
+        return cfg.with_overrides(
+            {"comms.mode": "local", "comms.range": self.range, "comms.loss": self.loss}
+        )
+
+
+def settings(cfg: Config) -> list[Setting]:
+    """Global, every range × loss, and the config's own range and loss if not among them."""
+    grid = [Setting(r, loss) for loss in LOSSES for r in RANGES]
+    own = Setting(cfg.comms.range, cfg.comms.loss)
+    return [Setting(), *grid, *([own] if own not in grid else [])]
+
+
+@dataclass(frozen=True)
+class CommsReport:
+    """Per condition (failures or not), setting label and controller: the coverage summary
+    (``describe`` of m²) and the mean comms figures of its episodes."""
+
+    coverage: dict[str, dict[str, dict[str, dict[str, object]]]]
+    costs: dict[str, dict[str, dict[str, dict[str, float]]]]
+    own: Setting
+
+
+def _cell(s: dict[str, object]) -> str:
+    lo, hi = s["ci95"]  # type: ignore[misc]
+    return f"{s['mean']:.1f} [{lo:.1f}, {hi:.1f}]"
+
+
+def _above(a: dict[str, object], b: dict[str, object]) -> bool:
+    """Whether a's 95% interval lies wholly above b's."""
+    return float(a["ci95"][0]) > float(b["ci95"][1])  # type: ignore[index]
+
+
+def run_comms(
+    cfg: Config,
+    fields: list[ControllerSpec],
+    seeds: int,
+    out: Path,
+    seed: int = 0,
+    backend: Backend | None = None,
+) -> CommsReport:
+    """Every controller (the evolved ``fields`` first, each with its own policy section as
+    overrides) on ``seeds`` held-out seeds at every comms setting, without and with
+    failures (the config's, or 2 agents in [20, 60] s). Writes ``comms.csv`` (one row per
+    episode), ``comms.md`` and ``comms.png``."""
+    specs = fields + [ControllerSpec(label, kind, None, x) for label, kind, x in COMMS_CONTROLLERS]
+    test = [int(s) for s in streams.seeds(seed, streams.COMMS, seeds)]
+    chosen = settings(cfg)
+    results: dict[str, dict[str, dict[str, list[Episode]]]] = {}
+    for condition, ccfg in failure_conditions(cfg).items():
+        results[condition] = {s.label: compare(s.apply(ccfg), specs, test, backend) for s in chosen}
+    coverage = {
+        c: {
+            s: {
+                label: describe(np.array([ep.coverage_m2 for ep in eps]))
+                for label, eps in by.items()
+            }
+            for s, by in by_setting.items()
+        }
+        for c, by_setting in results.items()
+    }
+    costs = {
+        c: {
+            s: {
+                label: {k: float(np.mean([ep.comms[k] for ep in eps])) for k in eps[0].comms}
+                for label, eps in by.items()
+            }
+            for s, by in by_setting.items()
+        }
+        for c, by_setting in results.items()
+    }
+    report = CommsReport(coverage, costs, Setting(cfg.comms.range, cfg.comms.loss))
+    out.mkdir(parents=True, exist_ok=True)
+    csv_bytes = _csv(results, {s.label: s for s in chosen}).encode()
+    md = markdown(report, [s.label for s in chosen], cfg, seeds, [f.label for f in fields]).encode()
+    atomic_write(out / "comms.csv", lambda f: f.write(csv_bytes))
+    atomic_write(out / "comms.md", lambda f: f.write(md))
+    try:
+        from physfield import plot
+    except ImportError:
+        return report
+    plot.comms_figure(report.coverage, RANGES, LOSSES, out / "comms")
+    return report
+
+
+def _csv(
+    results: dict[str, dict[str, dict[str, list[Episode]]]], by_label: dict[str, Setting]
+) -> str:
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    keys = ["messages", "message_bytes", "messages_delivered", "belief_staleness", "belief_known"]
+    keys.append("stale_redundant_m2")
+    writer.writerow(
+        ["condition", "comms", "range", "loss", "controller", "seed", "coverage_m2", *keys]
+    )
+    for condition, by_setting in results.items():
+        for label, by in by_setting.items():
+            s = by_label[label]
+            for controller, episodes in by.items():
+                for ep in episodes:
+                    row = [condition, label, s.range or "", s.loss if s.loss is not None else ""]
+                    row += [controller, ep.seed, ep.coverage_m2, *(ep.comms[k] for k in keys)]
+                    writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
+    return text.getvalue()
+
+
+def markdown(
+    report: CommsReport, labels: list[str], cfg: Config, seeds: int, fields: list[str]
+) -> str:
+    """The report: coverage per loss against range, the headline comparisons at the
+    config's own setting, and what the messages cost there."""
+    own = report.own.label
+    lines = [
+        f"Coverage (m², mean [95% CI], n = {seeds} held-out seeds) in {cfg.episode.duration:g} s, "
+        f"{cfg.agents.count} agents, exchanges every {cfg.comms.interval:g} s.",
+        "",
+    ]
+    for condition, by_setting in report.coverage.items():
+        lines += [f"**{condition}**", ""]
+        for loss in LOSSES:
+            heads = ["global", *(f"{r:g} m" for r in RANGES)]
+            cols = ["global", *(f"{r:g} m, loss {loss:g}" for r in RANGES)]
+            lines += [
+                f"loss {loss:g}:",
+                "",
+                "| controller | " + " | ".join(heads) + " |",
+                "|---|" + "---|" * len(heads),
+            ]
+            for label in by_setting["global"]:
+                cells = [_cell(by_setting[c][label]) for c in cols]
+                lines.append(f"| {label} | " + " | ".join(cells) + " |")
+            lines.append("")
+        if own not in [f"{r:g} m, loss {loss:g}" for r in RANGES for loss in LOSSES]:
+            lines += [f"at {own}:", "", "| controller | coverage m² |", "|---|---|"]
+            lines += [f"| {label} | {_cell(s)} |" for label, s in by_setting[own].items()]
+            lines.append("")
+    lines += _headline(report, fields)
+    lines += ["", f"What the messages cost at {own} (no failures; means per episode):", ""]
+    lines += [
+        "| controller | messages | kB sent | belief staleness (s) | known | redundant m² |",
+        "|---|---|---|---|---|---|",
+    ]
+    first = next(iter(report.costs))
+    for label, c in report.costs[first][own].items():
+        lines.append(
+            f"| {label} | {c['messages']:.0f} | {c['message_bytes'] / 1e3:.0f} | "
+            f"{c['belief_staleness']:.2f} | {c['belief_known']:.2f} | "
+            f"{c['stale_redundant_m2']:.1f} |"
+        )
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _headline(report: CommsReport, fields: list[str]) -> list[str]:
+    """The field at the config's own setting against its global self and the baselines,
+    and, per loss, the shortest range from which it beats the walk at every longer one."""
+    own = report.own.label
+    conditions = list(report.coverage)
+    plain, failing = report.coverage[conditions[0]], report.coverage[conditions[-1]]
+    lines = [f"At {own}:", ""]
+    for field in fields:
+        local, glob = plain[own][field], plain["global"][field]
+        kept = float(local["mean"]) / float(glob["mean"])
+        above = {b: _above(local, plain[own][b]) for b in ("pherphys", "correlated-walk")}
+        said = "; ".join(f"{'above' if a else 'not above'} {b} (CIs)" for b, a in above.items())
+        lines.append(
+            f"- {field}: {_cell(local)}, {kept:.1%} of its {_cell(glob)} with global comms; {said}."
+        )
+
+    def change(label: str) -> float:
+        return float(plain[own][label]["mean"]) / float(plain["global"][label]["mean"]) - 1
+
+    changes = ", ".join(f"{label} {change(label):+.1%}" for label in plain["global"])
+    lines.append(f"- Change from global comms to {own}: {changes}.")
+    for field in fields:
+        f, lm = failing[own][field], failing[own]["lawnmower (replan)"]
+        verdict = "above" if _above(f, lm) else "below" if _above(lm, f) else "overlapping"
+        lines.append(
+            f"- {conditions[-1]}: {field} {_cell(f)} against the replanning lawnmower "
+            f"{_cell(lm)} ({verdict})."
+        )
+    for field in fields:
+        for loss in LOSSES:
+            wins = [
+                _above(
+                    plain[f"{r:g} m, loss {loss:g}"][field],
+                    plain[f"{r:g} m, loss {loss:g}"]["correlated-walk"],
+                )
+                for r in RANGES
+            ]
+            from_range = next((RANGES[i] for i in range(len(RANGES)) if all(wins[i:])), None)
+            said = "at no range" if from_range is None else f"from {from_range:g} m on"
+            lines.append(f"- {field}, loss {loss:g}: beats the walk (CIs apart) {said}.")
+    return lines
