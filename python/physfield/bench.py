@@ -2,9 +2,9 @@
 
 Prints medians of repeated runs: the field kernel per agent–generator pair (one thread),
 one ``paper`` episode on one core and its real-time factor, the cost of a call with a
-tiny batch, drawing a random map against
-a ``maps-30s`` episode, ``evaluate`` throughput on one
-core versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, and with
+tiny batch, drawing a random map against a ``maps-30s`` episode, a ``local-30s`` episode
+(local comms) against the same with global comms, ``evaluate`` throughput on one core
+versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, and with
 ``--cluster`` a Dask cluster on this machine against local ``evaluate``.
 """
 

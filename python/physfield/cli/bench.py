@@ -51,8 +51,9 @@ def command(
     repeats: int,
     out: Path | None,
 ) -> None:
-    """Print the speed figures: field kernel per pair, one paper episode on one core, and
-    evaluate throughput on one core versus all (criterion has the same in cargo bench)."""
+    """Print the speed figures: field kernel per pair, one paper episode on one core, local
+    comms against global, and evaluate throughput on one core versus all (criterion has
+    the same in cargo bench)."""
     if scale:
         from physfield import scale as scaling
 

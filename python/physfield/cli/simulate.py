@@ -70,5 +70,13 @@ def command(
         f"coverage {ep.coverage_m2:.1f} m² ({100 * ep.coverage_fraction:.1f}%) in "
         f"{cfg.episode.duration:g} s, {kind}, seed {seed}"
     )
+    if cfg.comms.mode == "local":
+        c = ep.comms
+        click.echo(
+            f"local comms: {c['messages']:,} messages ({c['message_bytes'] / 1e3:,.0f} kB), "
+            f"{c['messages_delivered']:,} received; beliefs {c['belief_staleness']:.1f} s stale "
+            f"and {100 * c['belief_known']:.0f}% complete on average; "
+            f"{c['stale_redundant_m2']:.0f} m² covered again unknowingly"
+        )
     click.echo(f"simulated {ep.realtime_factor:,.0f}× faster than real time")
     click.echo(f"wrote {path}" + (f" and {len(made)} figures in {out / 'figures'}" if made else ""))
