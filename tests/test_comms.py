@@ -34,6 +34,17 @@ def test_the_local_presets_are_the_coverage_world_with_short_lossy_radios() -> N
     assert pf.Config.preset("coverage").comms.mode == "global"
 
 
+def test_the_local_presets_are_pinned() -> None:
+    # Their results change only on purpose, with the reason in docs/comms.md.
+    cfg = pf.Config.preset("local-30s")
+    genomes = np.random.default_rng(5).standard_normal((2, pf.genome_size(cfg)))
+    pinned = [[83, 114, 87, 82], [18, 22, 16, 15]]
+    np.testing.assert_array_equal(pf.evaluate(cfg, genomes, [0, 1, 2, 3]), pinned)
+    failing = pf.Config.preset("local-failures").with_overrides({"controller.kind": "pherphys"})
+    ep = pf.simulate(failing, None, 3)
+    assert (ep.coverage_m2, ep.comms["messages"], ep.comms["message_bytes"]) == (272, 448, 1877462)
+
+
 @pytest.mark.parametrize("kind", CONTROLLERS)
 def test_local_comms_reaching_everyone_every_step_fly_the_global_episode(kind: str) -> None:
     glob = local(**{"comms.mode": "global", "controller.kind": kind})
