@@ -7,11 +7,13 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "Bodies",
     "ConfigError",
     "CoreConfig",
     "EpisodeRecord",
     "InputError",
     "PhysFieldError",
+    "Pilot",
     "Stepper",
     "config_force",
     "default_config",
@@ -168,3 +170,34 @@ class Stepper:
     def observation_size(self) -> int: ...
     @property
     def core_seconds(self) -> float: ...
+
+@final
+class Pilot:
+    """One episode's controller driven from outside: measured positions in, commands out."""
+
+    def __new__(
+        cls,
+        config: CoreConfig,
+        genome: npt.NDArray[np.float64] | None,
+        seed: int,
+        starts: npt.NDArray[np.float64] | None = None,
+    ) -> Pilot: ...
+    @property
+    def step(self) -> int: ...
+    @property
+    def finished(self) -> bool: ...
+    def positions(self) -> npt.NDArray[np.float64]: ...
+    def decide(self) -> npt.NDArray[np.float64]: ...
+    def sense(self, positions: npt.NDArray[np.float64], failed: npt.NDArray[np.bool_]) -> None: ...
+    def finish(self) -> EpisodeRecord: ...
+
+@final
+class Bodies:
+    """One episode's Rapier bodies driven one physics step at a time from outside."""
+
+    def __new__(cls, config: CoreConfig, seed: int) -> Bodies: ...
+    @property
+    def failure_times(self) -> npt.NDArray[np.float64]: ...
+    def positions(self) -> npt.NDArray[np.float64]: ...
+    def step(self, commands: npt.NDArray[np.float64]) -> None: ...
+    def fail(self, agent: int) -> None: ...

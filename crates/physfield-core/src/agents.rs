@@ -322,8 +322,13 @@ pub struct Swarm {
 impl Swarm {
     /// Builds the world with one agent at each of `starts`.
     pub fn new(cfg: &Config, starts: &[[f64; 2]]) -> Self {
+        Self::with_obstacles(cfg, &cfg.area.obstacles, starts)
+    }
+
+    /// The world of a map holding `obstacles` (an episode's), one agent at each of `starts`.
+    pub fn with_obstacles(cfg: &Config, obstacles: &[Obstacle], starts: &[[f64; 2]]) -> Self {
         let mut world = World::new(cfg);
-        world.add_arena(cfg, &cfg.area.obstacles, starts);
+        world.add_arena(cfg, obstacles, starts);
         Self { world, agents: starts.len() }
     }
 

@@ -2,6 +2,7 @@
 //! field every `field_update_interval`, agents following it through Rapier, coverage
 //! updated after every physics step.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use rand_chacha::ChaCha8Rng;
@@ -69,10 +70,10 @@ pub(crate) struct Run<'a> {
     noise: ChaCha8Rng,
     pub(crate) positions: Vec<[f64; 2]>,
     previous: Vec<[f64; 2]>,
-    commands: Vec<[f64; 2]>,
+    pub(crate) commands: Vec<[f64; 2]>,
     /// False once an agent has failed.
     pub(crate) working: Vec<bool>,
-    failures: FailureTimes,
+    pub(crate) failures: FailureTimes,
     failed_at: Vec<Option<f64>>,
     distance_flown: f64,
     recording: Option<Recording>,
@@ -99,7 +100,7 @@ impl Recording {
 impl<'a> Run<'a> {
     /// Sets the episode up in its own arena of `world`, at t = 0, with the config's
     /// controller.
-    fn start(
+    pub(crate) fn start(
         scn: &Arc<Scenario>,
         policy: Option<&'a Policy>,
         seed: u64,
@@ -108,8 +109,31 @@ impl<'a> Run<'a> {
     ) -> Result<Self> {
         let map = scn.map(seed)?;
         let starts = scn.start_positions(seed, &map.obstacles)?;
-        let controller = controllers::build(scn, policy, seed, &starts, &map);
-        Ok(Self::start_with(scn, map, controller, seed, &starts, record, world))
+        let failures = scn.failure_times(seed);
+        let policy = policy.map(Cow::Borrowed);
+        Self::start_at(scn, policy, seed, map, &starts, failures, record, world)
+    }
+
+    /// `start` with the agents at `starts` and failing at `failures` (for a pilot: measured
+    /// starts, and failures reported as they come).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn start_at(
+        scn: &Arc<Scenario>,
+        policy: Option<Cow<'a, Policy>>,
+        seed: u64,
+        map: Arc<Map>,
+        starts: &[[f64; 2]],
+        failures: FailureTimes,
+        record: bool,
+        world: &mut World,
+    ) -> Result<Self> {
+        let controller = controllers::build(scn, policy, seed, starts, &map);
+        Ok(Self::start_with(scn, map, controller, (seed, failures), starts, record, world))
+    }
+
+    /// The scenario this run is an episode of.
+    pub(crate) fn scn(&self) -> &Scenario {
+        &self.scn
     }
 
     /// `start` for an episode an outside caller steers.
@@ -122,14 +146,15 @@ impl<'a> Run<'a> {
         let map = scn.map(seed)?;
         let starts = scn.start_positions(seed, &map.obstacles)?;
         let controller = controllers::build_steered(scn, steered, seed, starts.len());
-        Ok(Self::start_with(scn, map, controller, seed, &starts, false, world))
+        let failures = scn.failure_times(seed);
+        Ok(Self::start_with(scn, map, controller, (seed, failures), &starts, false, world))
     }
 
     fn start_with(
         scn: &Arc<Scenario>,
         map: Arc<Map>,
         controller: Box<dyn Controller + 'a>,
-        seed: u64,
+        (seed, failures): (u64, FailureTimes),
         starts: &[[f64; 2]],
         record: bool,
         world: &mut World,
@@ -149,7 +174,7 @@ impl<'a> Run<'a> {
             previous: starts.clone(),
             commands: vec![[0.0; 2]; n],
             working: vec![true; n],
-            failures: scn.failure_times(seed),
+            failures,
             failed_at: vec![None; n],
             distance_flown: 0.0,
             recording: record.then(Recording::default),
@@ -176,7 +201,7 @@ impl<'a> Run<'a> {
 
     /// Agents fail at the first sample instant at or after their failure time, before that
     /// instant is recorded: the trajectory is NaN from the failure time on.
-    fn fail_due(&mut self, world: &mut World, step: usize, t: f64) {
+    pub(crate) fn fail_due(&mut self, world: &mut World, step: usize, t: f64) {
         for agent in 0..self.failures.len() {
             if self.working[agent] && self.failures[agent].is_some_and(|w| t >= w) {
                 self.working[agent] = false;
@@ -192,7 +217,7 @@ impl<'a> Run<'a> {
 
     /// Before physics step `step`: the controller's housekeeping, commands every control
     /// interval, and the bodies' velocity tracking.
-    fn before_physics(&mut self, step: usize, world: &mut World) {
+    pub(crate) fn before_physics(&mut self, step: usize, world: &mut World) {
         let t = step as f64 * self.scn.config.episode.physics_dt;
         let Run {
             controller,
@@ -235,9 +260,15 @@ impl<'a> Run<'a> {
     /// After physics step `step`: the working agents sense and fly, failures fall due, and
     /// every control interval (and at the end) a sample is recorded.
     fn after_physics(&mut self, step: usize, world: &mut World) {
+        world.positions(self.arena, &mut self.positions);
+        self.sense(step, world);
+    }
+
+    /// After physics step `step`, with `positions` where the agents now are: what
+    /// `after_physics` does once it has read them from the world.
+    pub(crate) fn sense(&mut self, step: usize, world: &mut World) {
         let done = step + 1;
         let t = done as f64 * self.scn.config.episode.physics_dt;
-        world.positions(self.arena, &mut self.positions);
         if let Some(beliefs) = self.beliefs.as_mut() {
             // Against the team's grid before this step: what it already held is redundant.
             for (i, (p, q)) in self.positions.iter().zip(&self.previous).enumerate() {
@@ -268,7 +299,7 @@ impl<'a> Run<'a> {
         }
     }
 
-    fn finish(self, world: &World) -> EpisodeResult {
+    pub(crate) fn finish(self, world: &World) -> EpisodeResult {
         EpisodeResult {
             coverage_m2: self.grid.covered_m2(),
             coverage_fraction: self.grid.fraction(),

@@ -6,6 +6,7 @@ mod config;
 mod convert;
 mod errors;
 mod functions;
+mod pilot;
 mod pools;
 mod record;
 mod stepper;
@@ -21,6 +22,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<config::CoreConfig>()?;
     m.add_class::<record::EpisodeRecord>()?;
     m.add_class::<stepper::Stepper>()?;
+    m.add_class::<pilot::Pilot>()?;
+    m.add_class::<pilot::Bodies>()?;
     m.add_function(wrap_pyfunction!(functions::default_config, m)?)?;
     m.add_function(wrap_pyfunction!(functions::field_force, m)?)?;
     m.add_function(wrap_pyfunction!(functions::config_force, m)?)?;

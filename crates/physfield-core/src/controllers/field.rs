@@ -6,6 +6,7 @@
 //! from the inputs as it believes them (its coverage belief, its teammates where it last
 //! heard of them), and it follows that field.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use rand::Rng;
@@ -26,7 +27,7 @@ enum Rule<'a> {
     /// Never: the random initial field stays.
     Static,
     /// The genome's network, from the configured inputs.
-    Network(&'a Policy),
+    Network(Cow<'a, Policy>),
     /// The hand-set coverage rule.
     Coverage { covered: f64, uncovered: f64 },
     /// Weights decided outside (an RL environment), applied at the next update.
@@ -74,7 +75,7 @@ fn squared_distance(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 impl<'a> FieldController<'a> {
     /// Interior weights drawn uniformly in [−100, 100] from the seed's weight stream.
-    pub fn new(scn: &Arc<Scenario>, policy: Option<&'a Policy>, seed: u64) -> Self {
+    pub fn new(scn: &Arc<Scenario>, policy: Option<Cow<'a, Policy>>, seed: u64) -> Self {
         let rule = policy.map_or(Rule::Static, Rule::Network);
         Self::with_rule(scn, rule, seed)
     }
@@ -282,8 +283,13 @@ impl FieldController<'_> {
     fn reshape_with(&mut self, view: &View) -> bool {
         match self.rule {
             Rule::Static => false,
-            Rule::Network(policy) => {
-                self.update_field(policy, view);
+            Rule::Network(_) => {
+                // Taken out while `update_field` borrows `self` mutably, then put back.
+                let rule = std::mem::replace(&mut self.rule, Rule::Static);
+                if let Rule::Network(policy) = &rule {
+                    self.update_field(policy, view);
+                }
+                self.rule = rule;
                 true
             }
             Rule::Coverage { covered, uncovered } => {

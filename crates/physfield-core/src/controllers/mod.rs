@@ -13,6 +13,7 @@ mod random_walk;
 mod repulsive;
 mod stico;
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
 use rand_chacha::ChaCha8Rng;
@@ -127,7 +128,7 @@ pub trait Controller: Send + Sync {
 /// `physfield`.
 pub fn build<'a>(
     scn: &Arc<Scenario>,
-    policy: Option<&'a Policy>,
+    policy: Option<Cow<'a, Policy>>,
     seed: u64,
     starts: &[[f64; 2]],
     map: &Map,
