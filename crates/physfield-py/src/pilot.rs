@@ -132,6 +132,7 @@ impl Pilot {
 #[pyclass(module = "physfield._core")]
 pub struct Bodies {
     swarm: Mutex<core::agents::Swarm>,
+    starts: Vec<[f64; 2]>,
     failure_times: Vec<f64>,
 }
 
@@ -145,7 +146,13 @@ impl Bodies {
         let swarm = core::agents::Swarm::with_obstacles(&scn.config, &map.obstacles, &starts);
         let failure_times =
             scn.failure_times(seed).into_iter().map(|t| t.unwrap_or(f64::NAN)).collect();
-        Ok(Self { swarm: Mutex::new(swarm), failure_times })
+        Ok(Self { swarm: Mutex::new(swarm), starts, failure_times })
+    }
+
+    /// Where the episode starts its agents, exactly (the bodies hold single precision).
+    #[getter]
+    fn starts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.starts)
     }
 
     /// When the seed fails each agent, s (NaN: never), as `simulate` fails them.

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from physfield.cli import bench, compare, evolve, experiment, export, figures, simulate
+from physfield.cli import bench, compare, evolve, experiment, export, figures, fly, simulate
 from physfield.errors import ArgumentError, ClusterError, Interrupted, PhysFieldError, RunError
 
 __all__ = ["cli", "main", "worded"]
@@ -25,6 +25,8 @@ for verb in (
     compare.command,
     evolve.command,
     export.command,
+    fly.fly_command,
+    fly.robots_command,
 ):
     cli.add_command(verb)
 

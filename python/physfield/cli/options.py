@@ -38,6 +38,8 @@ EXTRA_MODULES = {
     "torch": "torch",
     "distributed": "distributed",
     "rl": "gymnasium",
+    "ros": "zenoh",
+    "viz": "foxglove",
 }
 
 

@@ -1,0 +1,238 @@
+"""``physfield fly`` and ``physfield robots``: a controller flying ROS 2 robots over Zenoh,
+and a stand-in team to fly (the ``ros`` extra)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from physfield.cli.options import (
+    genome_option,
+    load_config,
+    require_extra,
+    seed_option,
+    with_config_options,
+)
+from physfield.files import read_genome
+
+
+def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
+    """Where the Zenoh session goes, and the topics, as both verbs take them."""
+    options = [
+        click.option(
+            "--connect",
+            multiple=True,
+            metavar="ENDPOINT",
+            help="A Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (an rmw_zenohd router).",
+        ),
+        click.option(
+            "--listen",
+            multiple=True,
+            metavar="ENDPOINT",
+            help="A Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7448 (the other side connects)",
+        ),
+        click.option("--scout", is_flag=True, help="Turn Zenoh's multicast scouting on."),
+        click.option(
+            "--domain",
+            type=click.IntRange(0, 232),
+            default=0,
+            show_default=True,
+            help="ROS_DOMAIN_ID.",
+        ),
+        click.option(
+            "--pose-topic",
+            default="/uav{i}/pose",
+            show_default=True,
+            help="Pose topics ({i}: robot).",
+        ),
+        click.option(
+            "--cmd-topic", default="/uav{i}/cmd_vel", show_default=True, help="Command topics."
+        ),
+        click.option(
+            "--sim-time",
+            is_flag=True,
+            help="Lockstep: poses carry simulated time, every step waits for every robot.",
+        ),
+        click.option(
+            "--stale-after",
+            type=click.FloatRange(0.01, 60.0),
+            default=0.5,
+            show_default=True,
+            help="Seconds after which a silent robot (or command) counts as stale.",
+        ),
+    ]
+    for option in reversed(options):
+        f = option(f)
+    return f
+
+
+def open_link(
+    node: str, connect: tuple[str, ...], listen: tuple[str, ...], scout: bool, domain: int
+) -> Any:
+    from physfield import ros
+    from physfield.link import Link
+
+    if not connect and not listen and not scout:
+        raise click.UsageError(
+            "give --connect or --listen (or --scout) so the robots can be reached"
+        )
+    return Link(
+        node, ros.endpoints(connect, "connect"), ros.endpoints(listen, "listen"), scout, domain
+    )
+
+
+@click.command("fly")
+@with_config_options
+@genome_option(
+    "The evolved field: a run directory (whose config is used), best.npz, .npy or "
+    "policy.json. Without it, the config's controller (--set controller.kind=...).",
+    required=False,
+)
+@seed_option("Episode seed: the map, the initial field and the noise.", 0, maximum=2**64 - 1)
+@link_options
+@click.option(
+    "--fail-after",
+    type=click.FloatRange(0.01, 3600.0),
+    default=5.0,
+    show_default=True,
+    help="Seconds unheard after which a robot is failed for the controller (real time).",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Record what was flown as OUT/episode.npz (plot, animate and export --mcap read it).",
+)
+@click.option("--live", is_flag=True, help="Serve the flight on a Foxglove WebSocket (127.0.0.1).")
+@click.option("--live-port", type=click.IntRange(0, 65535), default=8765, show_default=True)
+def fly_command(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path | None,
+    seed: int,
+    connect: tuple[str, ...],
+    listen: tuple[str, ...],
+    scout: bool,
+    domain: int,
+    pose_topic: str,
+    cmd_topic: str,
+    sim_time: bool,
+    stale_after: float,
+    fail_after: float,
+    out: Path | None,
+    live: bool,
+    live_port: int,
+) -> None:
+    """Fly a controller on ROS 2 robots over Zenoh: PoseStamped in, Twist out, for the
+    config's duration. Ctrl-C, a lost router and any error send zero commands first."""
+    require_extra("ros", "physfield fly")
+    if live:
+        require_extra("viz", "--live")
+    from physfield import ros
+    from physfield.fly import fly
+
+    cfg = load_config(preset, config_file, sets, run=genome)
+    genes = read_genome(genome) if genome else None
+    n = cfg.agents.count
+    poses, commands = (
+        ros.topic_names(pose_topic, n, "pose_topic"),
+        ros.topic_names(cmd_topic, n, "cmd_topic"),
+    )
+    link = open_link("physfield_fly", connect, listen, scout, domain)
+    server = None
+    try:
+        on_sample = None
+        if live:
+            from physfield import viz
+
+            server = viz.LiveServer(cfg, port=live_port)
+            on_sample = server.sample
+            click.echo(f"live: ws://127.0.0.1:{server.port} (Foxglove or Lichtblick)", err=True)
+        result = fly(
+            cfg,
+            genes,
+            seed,
+            link,
+            poses,
+            commands,
+            stale_after,
+            fail_after,
+            sim_time,
+            on_sample=on_sample,
+        )
+    finally:
+        if server is not None:
+            server.stop()
+        link.close()
+    ep = result.episode
+    click.echo(
+        f"flew {cfg.episode.duration:g} s: coverage {ep.coverage_m2:.1f} m² "
+        f"({100 * ep.coverage_fraction:.1f}%)"
+    )
+    if len(result.latencies_ms):
+        p50, p99 = np.percentile(result.latencies_ms, [50, 99])
+        click.echo(
+            f"loop latency, pose received to command sent: p50 {p50:.2f} ms, p99 {p99:.2f} ms; "
+            f"missed control steps {result.missed_steps}"
+        )
+    if result.stale:
+        click.echo(
+            f"stale robots: {len(result.stale)} times ({sorted({r for _, r in result.stale})})"
+        )
+    if out is not None:
+        path = ep.save(out / "episode.npz")
+        click.echo(f"wrote {path}")
+
+
+@click.command("robots")
+@with_config_options
+@seed_option(
+    "Episode seed: the map, start positions and failures of the robots.", 0, maximum=2**64 - 1
+)
+@link_options
+def robots_command(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    seed: int,
+    connect: tuple[str, ...],
+    listen: tuple[str, ...],
+    scout: bool,
+    domain: int,
+    pose_topic: str,
+    cmd_topic: str,
+    sim_time: bool,
+    stale_after: float,
+) -> None:
+    """A stand-in team for fly: PhysField's physics plays the robots, publishing their
+    poses and obeying their commands over Zenoh, in real time or in lockstep."""
+    require_extra("ros", "physfield robots")
+    from physfield import ros
+    from physfield.robots import play_robots
+
+    cfg = load_config(preset, config_file, sets)
+    n = cfg.agents.count
+    poses, commands = (
+        ros.topic_names(pose_topic, n, "pose_topic"),
+        ros.topic_names(cmd_topic, n, "cmd_topic"),
+    )
+    link = open_link("physfield_robots", connect, listen, scout, domain)
+    try:
+        trajectory = play_robots(
+            cfg,
+            seed,
+            link,
+            poses,
+            commands,
+            sim_time,
+            stale_after,
+            log=lambda line: click.echo(line, err=True),
+        )
+    finally:
+        link.close()
+    click.echo(f"played {n} robots for {cfg.episode.duration:g} s ({len(trajectory)} samples)")

@@ -1,0 +1,111 @@
+"""A Zenoh session speaking rmw_zenoh's wire format (the ``ros`` extra): a ROS 2 node's
+liveliness token, publishers that attach sequence number, timestamp and GID to every
+sample, and subscriptions that match any type hash. ``fly`` and ``robots`` both use it.
+"""
+
+from __future__ import annotations
+
+import secrets
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from physfield import ros
+
+__all__ = ["Link", "Publisher"]
+
+
+class Publisher:
+    """One topic's publisher: CDR payloads out, each with rmw_zenoh's attachment."""
+
+    def __init__(self, session: Any, key: str) -> None:
+        self._publisher = session.declare_publisher(key)
+        self._gid = secrets.token_bytes(16)
+        self._sequence = 0
+        self.key = key
+
+    def put(self, payload: bytes) -> None:
+        self._sequence += 1
+        attachment = ros.Attachment(self._sequence, time.time_ns(), self._gid).encode()
+        self._publisher.put(payload, attachment=attachment)
+
+    @property
+    def matched(self) -> bool:
+        return bool(self._publisher.matching_status.matching)
+
+
+class Link:
+    """A Zenoh session as one ROS 2 node named ``node``, on ``domain``."""
+
+    def __init__(
+        self,
+        node: str,
+        connect: list[str],
+        listen: list[str],
+        scout: bool = False,
+        domain: int = 0,
+    ) -> None:
+        import zenoh
+
+        try:
+            self.session = zenoh.open(ros.session_config(connect, listen, scout))
+        except zenoh.ZError as err:
+            where = ", ".join(connect + listen) or "no endpoint"
+            raise ConnectionError(f"cannot open a Zenoh session on {where}: {err}") from None
+        self.domain, self.node = domain, node
+        self.id = str(self.session.info.zid())
+        self._entities = 0
+        self._tokens = [
+            self.session.liveliness().declare_token(ros.node_token(domain, self.id, 0, node))
+        ]
+        self._subscribers: list[Any] = []
+        self._lock = threading.Lock()
+        self.malformed = 0
+
+    def _token(self, kind: str, topic: str, ros_type: str) -> None:
+        self._entities += 1
+        key = ros.entity_token(
+            self.domain, self.id, 0, self._entities, kind, self.node, topic, ros_type
+        )
+        self._tokens.append(self.session.liveliness().declare_token(key))
+
+    def publisher(self, topic: str, ros_type: str) -> Publisher:
+        self._token("MP", topic, ros_type)
+        return Publisher(self.session, ros.topic_key(self.domain, topic, ros_type))
+
+    def subscribe(
+        self,
+        topic: str,
+        ros_type: str,
+        decode: Callable[[bytes], Any],
+        on_message: Callable[[Any, float], None],
+    ) -> None:
+        """Calls ``on_message(decoded, received_at)`` for every well-formed sample on
+        ``topic`` (any type hash); a malformed one is logged on one line and dropped."""
+        self._token("MS", topic, ros_type)
+        key = ros.topic_key(self.domain, topic, ros_type, "*")
+
+        def handle(sample: Any) -> None:
+            received = time.monotonic()
+            try:
+                message = decode(sample.payload.to_bytes())
+            except ValueError as err:
+                with self._lock:
+                    self.malformed += 1
+                print(f"physfield: {topic}: {err}; sample dropped", file=sys.stderr, flush=True)
+                return
+            on_message(message, received)
+
+        self._subscribers.append(self.session.declare_subscriber(key, handle))
+
+    def connected(self) -> bool:
+        """Whether the session reaches a router or a peer."""
+        info = self.session.info
+        return bool(list(info.routers_zid()) or list(info.peers_zid()))
+
+    def close(self) -> None:
+        for token in self._tokens:
+            token.undeclare()
+        self.session.close()

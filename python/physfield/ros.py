@@ -1,0 +1,212 @@
+"""ROS 2 over Zenoh with no ROS install (the ``ros`` extra): rmw_zenoh's wire format
+(docs/robots.md), as its design document gives it.
+
+- A topic's data travels on the key ``<domain>/<topic>/<DDS type name>/<type hash>``, for
+  example ``0/uav1/cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_<hex>``; the hash is
+  ROS 2's RIHS01 type hash (Jazzy's here). Subscribers match any hash (``*``).
+- Payloads are CDR, little-endian, with the header ``00 01 00 00`` (``rosbags``).
+- Every sample carries a 33-byte attachment: the publisher's sequence number (int64 LE,
+  rising by one per sample), the source timestamp (int64 LE, ns since the UNIX epoch), and
+  the publisher's 16-byte GID after its length (one byte, 16).
+- Liveliness tokens make a node and its publishers and subscriptions visible to the ROS
+  graph (``ros2 topic list``): ``@ros2_lv/<domain>/<session id>/<node id>/<entity id>/<kind>/
+  <enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]``, names mangled (``/`` → ``%``).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import re
+import struct
+from dataclasses import dataclass
+from typing import Any
+
+from physfield.errors import ArgumentError
+
+__all__ = [
+    "ATTACHMENT_SIZE",
+    "POSE",
+    "TWIST",
+    "Attachment",
+    "dds_type_name",
+    "decode_pose",
+    "decode_twist",
+    "encode_pose",
+    "encode_twist",
+    "endpoints",
+    "entity_token",
+    "mangle",
+    "node_token",
+    "session_config",
+    "topic_key",
+    "topic_names",
+    "type_hash",
+]
+
+POSE = "geometry_msgs/msg/PoseStamped"
+TWIST = "geometry_msgs/msg/Twist"
+ATTACHMENT_SIZE = 33
+#: The compact QoS rmw_zenoh writes for the defaults with a depth of 10 (its
+#: ``qos_to_keyexpr``): reliability, durability, history and depth, deadline, lifespan,
+#: liveliness.
+DEFAULT_QOS = "::,10:,:,:,,"
+
+_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
+_ENDPOINT = re.compile(r"^(tcp|udp)/(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.\-]+):([0-9]{1,5})$")
+
+
+@functools.cache
+def _typestore() -> Any:
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def dds_type_name(ros_type: str) -> str:
+    """``geometry_msgs/msg/Twist`` → ``geometry_msgs::msg::dds_::Twist_``."""
+    package, kind, name = ros_type.split("/")
+    return f"{package}::{kind}::dds_::{name}_"
+
+
+def type_hash(ros_type: str) -> str:
+    """The RIHS01 type hash of ``ros_type`` (ROS 2 Jazzy's definitions)."""
+    return str(_typestore().hash_rihs01(ros_type))
+
+
+def topic_key(domain: int, topic: str, ros_type: str, hash_: str | None = None) -> str:
+    """The key a topic's samples travel on; ``hash_="*"`` to match any type hash."""
+    return f"{domain}/{topic.strip('/')}/{dds_type_name(ros_type)}/{hash_ or type_hash(ros_type)}"
+
+
+def mangle(name: str) -> str:
+    """A name in a liveliness token: each ``/`` replaced by ``%`` (``%`` alone if empty)."""
+    return name.replace("/", "%") or "%"
+
+
+def node_token(domain: int, session: str, node_id: int, node: str, namespace: str = "") -> str:
+    """The liveliness token of a node."""
+    ns = mangle(namespace)
+    return f"@ros2_lv/{domain}/{session}/{node_id}/{node_id}/NN/%/{ns}/{node}"
+
+
+def entity_token(
+    domain: int,
+    session: str,
+    node_id: int,
+    entity_id: int,
+    kind: str,
+    node: str,
+    topic: str,
+    ros_type: str,
+    qos: str = DEFAULT_QOS,
+    namespace: str = "",
+) -> str:
+    """The liveliness token of a publisher (``kind="MP"``) or subscription (``"MS"``)."""
+    name = "/" + topic.strip("/")
+    return (
+        f"@ros2_lv/{domain}/{session}/{node_id}/{entity_id}/{kind}/%/{mangle(namespace)}/{node}/"
+        f"{mangle(name)}/{dds_type_name(ros_type)}/{type_hash(ros_type)}/{qos}"
+    )
+
+
+@dataclass(frozen=True)
+class Attachment:
+    """What rmw_zenoh attaches to every sample."""
+
+    sequence: int
+    timestamp_ns: int
+    gid: bytes
+
+    def encode(self) -> bytes:
+        if len(self.gid) != 16:
+            raise ValueError(f"a GID has 16 bytes, got {len(self.gid)}")
+        return struct.pack("<qqB", self.sequence, self.timestamp_ns, 16) + self.gid
+
+    @classmethod
+    def decode(cls, data: bytes) -> Attachment:
+        if len(data) != ATTACHMENT_SIZE or data[16] != 16:
+            raise ValueError(f"an attachment has {ATTACHMENT_SIZE} bytes, got {len(data)}")
+        sequence, stamp = struct.unpack_from("<qq", data)
+        return cls(sequence, stamp, bytes(data[17:]))
+
+
+def _stamp(ns: int) -> tuple[int, int]:
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+def encode_pose(x: float, y: float, stamp_ns: int, frame: str = "map") -> bytes:
+    """A ``PoseStamped`` at (x, y, 0), unrotated, in CDR."""
+    ts = _typestore()
+    t = ts.types
+    sec, nanosec = _stamp(stamp_ns)
+    header = t["std_msgs/msg/Header"](
+        stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame
+    )
+    pose = t["geometry_msgs/msg/Pose"](
+        position=t["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
+        orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+    )
+    return bytes(ts.serialize_cdr(t[POSE](header=header, pose=pose), POSE))
+
+
+def decode_pose(data: bytes) -> tuple[float, float, int]:
+    """(x, y, stamp in ns) of a ``PoseStamped`` in CDR; ``ValueError`` if malformed."""
+    try:
+        msg = _typestore().deserialize_cdr(data, POSE)
+        p, stamp = msg.pose.position, msg.header.stamp
+        return float(p.x), float(p.y), int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    except Exception as err:  # rosbags raises several kinds on bad bytes
+        raise ValueError(f"malformed {POSE} ({type(err).__name__}: {err})") from None
+
+
+def encode_twist(vx: float, vy: float) -> bytes:
+    """A ``Twist`` of linear (vx, vy, 0) and no rotation, in CDR."""
+    ts = _typestore()
+    v = ts.types["geometry_msgs/msg/Vector3"]
+    msg = ts.types[TWIST](linear=v(x=float(vx), y=float(vy), z=0.0), angular=v(x=0.0, y=0.0, z=0.0))
+    return bytes(ts.serialize_cdr(msg, TWIST))
+
+
+def decode_twist(data: bytes) -> tuple[float, float]:
+    """(vx, vy) of a ``Twist`` in CDR; ``ValueError`` if malformed."""
+    try:
+        msg = _typestore().deserialize_cdr(data, TWIST)
+        return float(msg.linear.x), float(msg.linear.y)
+    except Exception as err:
+        raise ValueError(f"malformed {TWIST} ({type(err).__name__}: {err})") from None
+
+
+def topic_names(template: str, agents: int, option: str) -> list[str]:
+    """One topic per agent from a template holding ``{i}`` (say ``/uav{i}/pose``), each a
+    valid ROS name; else a one-line ``ArgumentError`` naming ``option``."""
+    if template.count("{i}") != 1:
+        raise ArgumentError(option, repr(template), "must hold {i} once, e.g. /uav{i}/pose")
+    names = [template.replace("{i}", str(i)) for i in range(agents)]
+    if not _NAME.match(names[0]):
+        raise ArgumentError(option, repr(template), "must give ROS names: letters, digits, _ and /")
+    return names
+
+
+def endpoints(values: tuple[str, ...] | list[str], option: str) -> list[str]:
+    """Zenoh endpoints such as ``tcp/127.0.0.1:7447``, checked."""
+    for v in values:
+        m = _ENDPOINT.match(v)
+        if not m or not 0 < int(m.group(3)) < 65536:
+            raise ArgumentError(option, repr(v), "must be a Zenoh endpoint such as tcp/HOST:PORT")
+    return list(values)
+
+
+def session_config(
+    connect: list[str], listen: list[str], scout: bool = False, mode: str = "peer"
+) -> Any:
+    """A Zenoh session's config: ``mode`` (``peer``, ``client`` or ``router``), the
+    endpoints, multicast scouting off unless ``scout``."""
+    import zenoh
+
+    conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    conf.insert_json5("scouting/multicast/enabled", json.dumps(scout))
+    conf.insert_json5("connect/endpoints", json.dumps(connect))
+    conf.insert_json5("listen/endpoints", json.dumps(listen))
+    return conf
