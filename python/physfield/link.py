@@ -49,8 +49,11 @@ class Link:
     ) -> None:
         import zenoh
 
+        # Listening makes a peer; only connecting, a client, whose every sample goes
+        # through the router or peer it connects to, so losing that one is noticed.
+        mode = "peer" if listen or scout else "client"
         try:
-            self.session = zenoh.open(ros.session_config(connect, listen, scout))
+            self.session = zenoh.open(ros.session_config(connect, listen, scout, mode))
         except zenoh.ZError as err:
             where = ", ".join(connect + listen) or "no endpoint"
             raise ConnectionError(f"cannot open a Zenoh session on {where}: {err}") from None
