@@ -36,6 +36,10 @@ from physfield.link import Link, Publisher
 __all__ = ["FlyResult", "LinkLost", "fly"]
 
 
+# How much before a control step is due the real-time loop wakes to wait for fresh poses.
+WAKE_EARLY = 0.01
+
+
 class LinkLost(ConnectionError):
     """The Zenoh session lost its router or peer."""
 
@@ -49,7 +53,7 @@ class FlyResult:
     latencies_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # (seconds into the flight, robot) each time a robot's pose went stale.
     stale: list[tuple[float, int]] = field(default_factory=list)
-    # Real time: control steps that started late by a whole control interval or more.
+    # Real time: control steps that came half a control interval or more late.
     missed_steps: int = 0
 
 
@@ -223,15 +227,25 @@ def _realtime(
     started = time.monotonic()
     commands = pilot.decide()
     _send(publishers, commands)
-    next_at = started + period
+    last_read = started
     while not pilot.finished:
-        delay = next_at - time.monotonic()
+        # A control step about every control interval, taken as soon as every robot not
+        # stale has sent a pose since it woke: the loop falls into step with the robots'
+        # publishing, and a pose waits for the loop only as long as the loop takes.
+        delay = last_read + period - WAKE_EARLY - time.monotonic()
         if delay > 0:
             time.sleep(delay)
-        elif -delay >= period:
+        skip = failed | was_stale
+
+        def fresh(since: float = time.monotonic(), skip: np.ndarray = skip) -> bool:
+            return all(
+                skip[i] or (p is not None and p[3] > since) for i, p in enumerate(poses.latest)
+            )
+
+        poses.wait_for(fresh, period / 2)
+        if time.monotonic() - last_read >= 1.5 * period:
             missed += 1
-        next_at += period
-        now = time.monotonic()
+        now = last_read = time.monotonic()
         with poses.changed:
             latest = list(poses.latest)
         positions = np.array([p[:2] for p in latest])  # type: ignore[index]

@@ -12,6 +12,7 @@ from physfield.cli.options import (
     genome_option,
     load_config,
     out_option,
+    require_extra,
     seed_option,
     with_config_options,
 )
@@ -34,6 +35,14 @@ from physfield.simulation import genome_size, simulate
 )
 @seed_option("Episode seed: initial weights, start positions, noise.", 0, maximum=2**64 - 1)
 @out_option("runs/episode", "Directory for episode.npz.")
+@click.option(
+    "--live",
+    is_flag=True,
+    help="Then play the episode over and over on a Foxglove WebSocket (127.0.0.1) until "
+    "Ctrl-C. Needs the viz extra.",
+)
+@click.option("--live-port", type=click.IntRange(0, 65535), default=8765, show_default=True)
+@click.option("--live-speed", type=click.FloatRange(0.01, 1000.0), default=1.0, show_default=True)
 def command(
     preset: str | None,
     config_file: Path | None,
@@ -42,6 +51,9 @@ def command(
     random_genome: bool,
     seed: int,
     out: Path,
+    live: bool,
+    live_port: int,
+    live_speed: float,
 ) -> None:
     """Run one episode and save it as OUT/episode.npz.
 
@@ -50,6 +62,8 @@ def command(
     """
     if genome and random_genome:
         raise click.UsageError("give --genome or --random, not both")
+    if live:
+        require_extra("viz", "--live")
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = None
     if genome:
@@ -80,3 +94,14 @@ def command(
         )
     click.echo(f"simulated {ep.realtime_factor:,.0f}× faster than real time")
     click.echo(f"wrote {path}" + (f" and {len(made)} figures in {out / 'figures'}" if made else ""))
+    if live:
+        from physfield import viz
+
+        server = viz.LiveServer(cfg, port=live_port)
+        click.echo(
+            f"live: ws://127.0.0.1:{server.port} (Foxglove or Lichtblick); Ctrl-C stops", err=True
+        )
+        try:
+            viz.replay(ep, server, live_speed)
+        finally:
+            server.stop()
