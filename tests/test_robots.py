@@ -6,7 +6,6 @@ starts is stopped, even on failure, and every socket it opens is checked to be l
 
 from __future__ import annotations
 
-import os
 import signal
 import socket
 import subprocess
@@ -23,6 +22,8 @@ import pytest
 import physfield as pf
 
 zenoh = pytest.importorskip("zenoh")
+
+from loopback import assert_loopback  # noqa: E402
 
 from physfield import ros  # noqa: E402
 from physfield.link import Link  # noqa: E402
@@ -87,38 +88,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def local_addresses(pid: int) -> set[str]:
-    """The local addresses of every TCP and UDP socket process ``pid`` holds."""
-    inodes = set()
-    for fd in Path(f"/proc/{pid}/fd").iterdir():
-        try:
-            target = os.readlink(fd)
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
-    found = set()
-    for table in ("tcp", "tcp6", "udp", "udp6"):
-        for line in Path(f"/proc/{pid}/net/{table}").read_text().splitlines()[1:]:
-            fields = line.split()
-            if fields[9] in inodes:
-                found.add(fields[1].split(":")[0])
-    return found
-
-
-LOOPBACK = {"0100007F", "00000000000000000000000001000000", "0000000000000000FFFF00000100007F"}
-
-
-def assert_loopback(proc: subprocess.Popen[str]) -> None:
-    """Waits (up to 10 s) for ``proc`` to open its sockets, then checks each is loopback."""
-    addresses: set[str] = set()
-    deadline = time.monotonic() + 10
-    while not addresses and proc.poll() is None and time.monotonic() < deadline:
-        addresses = local_addresses(proc.pid)
-        time.sleep(0.02)
-    assert addresses and addresses <= LOOPBACK, addresses
 
 
 @contextmanager
