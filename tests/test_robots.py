@@ -82,6 +82,28 @@ def test_cdr_round_trips_for_both_messages() -> None:
     assert ros.decode_pose(pose) == (12.919820190, 4.5, 1_234_567_890_123)
     with pytest.raises(ValueError, match="malformed geometry_msgs/msg/PoseStamped"):
         ros.decode_pose(b"\x00\x01\x00\x00garbage")
+    with pytest.raises(ValueError, match="malformed geometry_msgs/msg/Twist"):
+        ros.decode_twist(twist[:-1])
+
+
+def test_the_hand_laid_cdr_is_rosbags_byte_for_byte() -> None:
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t = store.types
+    for frame in ["map", "", "odom", "a_longer_frame_name"]:
+        stamp = t["builtin_interfaces/msg/Time"](sec=12, nanosec=345)
+        header = t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
+        pose = t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=1.5, y=-2.25, z=0.0),
+            orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+        )
+        theirs = bytes(store.serialize_cdr(t[ros.POSE](header=header, pose=pose), ros.POSE))
+        assert ros.encode_pose(1.5, -2.25, 12_000_000_345, frame) == theirs
+        assert ros.decode_pose(theirs) == (1.5, -2.25, 12_000_000_345)
+    v = t["geometry_msgs/msg/Vector3"]
+    twist = t[ros.TWIST](linear=v(x=0.5, y=-1.0, z=0.0), angular=v(x=0.0, y=0.0, z=0.0))
+    assert ros.encode_twist(0.5, -1.0) == bytes(store.serialize_cdr(twist, ros.TWIST))
 
 
 def free_port() -> int:

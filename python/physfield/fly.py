@@ -36,10 +36,6 @@ from physfield.link import Link, Publisher
 __all__ = ["FlyResult", "LinkLost", "fly"]
 
 
-# How much before a control step is due the real-time loop wakes to wait for fresh poses.
-WAKE_EARLY = 0.01
-
-
 class LinkLost(ConnectionError):
     """The Zenoh session lost its router or peer."""
 
@@ -53,17 +49,20 @@ class FlyResult:
     latencies_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # (seconds into the flight, robot) each time a robot's pose went stale.
     stale: list[tuple[float, int]] = field(default_factory=list)
-    # Real time: control steps that came half a control interval or more late.
+    # Real time: control steps that fell due while the loop was late, taken together with
+    # the next one (their commands never sent).
     missed_steps: int = 0
 
 
 class Poses:
-    """Every robot's latest pose (x, y, stamp ns, received at), and in lockstep each pose
-    by the physics steps done at its stamp."""
+    """Every robot's latest pose (``xy``, ``stamp`` ns, ``received`` at, −∞ for none), and
+    in lockstep each pose by the physics steps done at its stamp."""
 
     def __init__(self, robots: int, physics_dt: float, lockstep: bool) -> None:
         self.changed = threading.Condition()
-        self.latest: list[tuple[float, float, int, float] | None] = [None] * robots
+        self.xy = np.zeros((robots, 2))
+        self.stamp = np.zeros(robots, dtype=np.int64)
+        self.received = np.full(robots, -math.inf)
         self.by_step: list[dict[int, tuple[float, float]]] = [{} for _ in range(robots)]
         self.dt, self.lockstep = physics_dt, lockstep
 
@@ -74,16 +73,27 @@ class Poses:
                 print(f"physfield: robot {robot}: pose not finite; sample dropped", file=sys.stderr)
                 return
             with self.changed:
-                self.latest[robot] = (x, y, stamp, received)
+                self.xy[robot] = x, y
+                self.stamp[robot], self.received[robot] = stamp, received
                 if self.lockstep:
                     self.by_step[robot][round(stamp / 1e9 / self.dt)] = (x, y)
-                self.changed.notify_all()
+                    # Only lockstep waits on the condition: in real time the loop polls,
+                    # so hundreds of robots do not wake it hundreds of times a step.
+                    self.changed.notify_all()
 
         return receive
 
     def wait_for(self, ready: Callable[[], bool], timeout: float) -> bool:
         with self.changed:
             return self.changed.wait_for(ready, timeout)
+
+    def poll(self, ready: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not ready():
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.0002)
+        return True
 
 
 def _send(publishers: list[Publisher], commands: np.ndarray) -> None:
@@ -118,18 +128,17 @@ def fly(
     zero = np.zeros((n, 2))
     started = time.monotonic()
     try:
-        first = (
-            (lambda: all(0 in s for s in poses.by_step))
-            if lockstep
-            else (lambda: all(p is not None for p in poses.latest))
-        )
-        if not poses.wait_for(first, first_pose_timeout):
-            silent = [pose_topics[i] for i, p in enumerate(poses.latest) if p is None]
+
+        def first() -> bool:
+            if lockstep:
+                return all(0 in s for s in poses.by_step)
+            return bool(np.isfinite(poses.received).all())
+
+        if not poses.poll(first, first_pose_timeout):
+            silent = [pose_topics[i] for i in np.nonzero(~np.isfinite(poses.received))[0]]
             raise TimeoutError(f"no pose in {first_pose_timeout:g} s from {', '.join(silent)}")
         with poses.changed:
-            starts = np.array(
-                [s[0] for s in poses.by_step] if lockstep else [p[:2] for p in poses.latest]  # type: ignore[index]
-            )
+            starts = np.array([s[0] for s in poses.by_step]) if lockstep else poses.xy.copy()
         pilot = _core.Pilot(cfg.core(), genome, seed, starts)
         run = _lockstep if lockstep else _realtime
         result = run(
@@ -222,34 +231,35 @@ def _realtime(
     was_stale = np.zeros(n, dtype=bool)
     stale: list[tuple[float, int]] = []
     latencies: list[float] = []
-    missed = 0
+    missed = taken = 0
     lost_since: float | None = None
     started = time.monotonic()
     commands = pilot.decide()
     _send(publishers, commands)
-    last_read = started
     while not pilot.finished:
-        # A control step about every control interval, taken as soon as every robot not
-        # stale has sent a pose since it woke: the loop falls into step with the robots'
-        # publishing, and a pose waits for the loop only as long as the loop takes.
-        delay = last_read + period - WAKE_EARLY - time.monotonic()
+        # Control step k is due k control intervals after the start. The loop wakes half an
+        # interval before, and takes it as soon as every robot not stale has sent a pose
+        # since (at most half an interval after it is due): it falls into step with the
+        # robots' publishing, so a pose waits for the loop only as long as the loop takes,
+        # and the controller's clock keeps the wall clock's.
+        due_at = started + (taken + 1) * period
+        delay = due_at - period / 2 - time.monotonic()
         if delay > 0:
             time.sleep(delay)
         skip = failed | was_stale
 
         def fresh(since: float = time.monotonic(), skip: np.ndarray = skip) -> bool:
-            return all(
-                skip[i] or (p is not None and p[3] > since) for i, p in enumerate(poses.latest)
-            )
+            return bool(np.all(skip | (poses.received > since)))
 
-        poses.wait_for(fresh, period / 2)
-        if time.monotonic() - last_read >= 1.5 * period:
-            missed += 1
-        now = last_read = time.monotonic()
+        poses.poll(fresh, max(0.0, due_at + period / 2 - time.monotonic()))
+        now = time.monotonic()
+        # Control steps that fell due while the loop was late are taken now, and counted
+        # as missed.
+        due = max(taken + 1, int((now - started) / period + 0.5))
+        missed += due - taken - 1
+        steps, taken = due - taken, due
         with poses.changed:
-            latest = list(poses.latest)
-        positions = np.array([p[:2] for p in latest])  # type: ignore[index]
-        received = np.array([p[3] for p in latest])  # type: ignore[index]
+            positions, received = poses.xy.copy(), poses.received.copy()
         age = now - received
         is_stale = age > stale_after
         for i in np.nonzero(is_stale & ~was_stale)[0]:
@@ -260,7 +270,9 @@ def _realtime(
         for i in np.nonzero(newly_failed)[0]:
             log(f"physfield fly: robot {i} unheard for {fail_after:g} s: failed")
         failed |= newly_failed
-        for _ in range(per_control):
+        for _ in range(steps * per_control):
+            if pilot.finished:
+                break
             pilot.sense(positions, failed)
             commands = pilot.decide()
         out = np.where(is_stale[:, None], 0.0, commands)

@@ -135,46 +135,50 @@ def _stamp(ns: int) -> tuple[int, int]:
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
+# CDR, little-endian (the encapsulation header 00 01 00 00), laid out by hand for the two
+# messages: rosbags' general codec costs tens of µs a message, too much for hundreds of
+# robots at 10 Hz (tests check the bytes against rosbags').
+_CDR_LE = b"\x00\x01\x00\x00"
+_TWIST = struct.Struct("<6d")
+_POSE = struct.Struct("<7d")  # position x, y, z, orientation x, y, z, w
+
+
 def encode_pose(x: float, y: float, stamp_ns: int, frame: str = "map") -> bytes:
     """A ``PoseStamped`` at (x, y, 0), unrotated, in CDR."""
-    ts = _typestore()
-    t = ts.types
-    sec, nanosec = _stamp(stamp_ns)
-    header = t["std_msgs/msg/Header"](
-        stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame
-    )
-    pose = t["geometry_msgs/msg/Pose"](
-        position=t["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
-        orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
-    )
-    return bytes(ts.serialize_cdr(t[POSE](header=header, pose=pose), POSE))
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    name = frame.encode() + b"\x00"
+    head = struct.pack("<iII", sec, nanosec, len(name)) + name
+    pad = b"\x00" * (-len(head) % 8)  # the pose's float64s align to 8 in the body
+    return _CDR_LE + head + pad + _POSE.pack(float(x), float(y), 0.0, 0.0, 0.0, 0.0, 1.0)
 
 
 def decode_pose(data: bytes) -> tuple[float, float, int]:
     """(x, y, stamp in ns) of a ``PoseStamped`` in CDR; ``ValueError`` if malformed."""
     try:
-        msg = _typestore().deserialize_cdr(data, POSE)
-        p, stamp = msg.pose.position, msg.header.stamp
-        return float(p.x), float(p.y), int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-    except Exception as err:  # rosbags raises several kinds on bad bytes
-        raise ValueError(f"malformed {POSE} ({type(err).__name__}: {err})") from None
+        if data[:4] != _CDR_LE:
+            raise ValueError("not little-endian CDR")
+        sec, nanosec, length = struct.unpack_from("<iII", data, 4)
+        if length == 0 or length > 4096 or data[16 + length - 1] != 0:
+            raise ValueError("bad frame_id")
+        start = 16 + length
+        start += -(start - 4) % 8
+        x, y, *_ = _POSE.unpack_from(data, start)
+        return x, y, sec * 1_000_000_000 + nanosec
+    except (struct.error, IndexError, ValueError) as err:
+        raise ValueError(f"malformed {POSE} ({err})") from None
 
 
 def encode_twist(vx: float, vy: float) -> bytes:
     """A ``Twist`` of linear (vx, vy, 0) and no rotation, in CDR."""
-    ts = _typestore()
-    v = ts.types["geometry_msgs/msg/Vector3"]
-    msg = ts.types[TWIST](linear=v(x=float(vx), y=float(vy), z=0.0), angular=v(x=0.0, y=0.0, z=0.0))
-    return bytes(ts.serialize_cdr(msg, TWIST))
+    return _CDR_LE + _TWIST.pack(float(vx), float(vy), 0.0, 0.0, 0.0, 0.0)
 
 
 def decode_twist(data: bytes) -> tuple[float, float]:
     """(vx, vy) of a ``Twist`` in CDR; ``ValueError`` if malformed."""
-    try:
-        msg = _typestore().deserialize_cdr(data, TWIST)
-        return float(msg.linear.x), float(msg.linear.y)
-    except Exception as err:
-        raise ValueError(f"malformed {TWIST} ({type(err).__name__}: {err})") from None
+    if len(data) != 4 + _TWIST.size or data[:4] != _CDR_LE:
+        raise ValueError(f"malformed {TWIST} ({len(data)} bytes)")
+    vx, vy, *_ = _TWIST.unpack_from(data, 4)
+    return vx, vy
 
 
 def topic_names(template: str, agents: int, option: str) -> list[str]:
