@@ -253,9 +253,9 @@ def _realtime(
 
         poses.poll(fresh, max(0.0, due_at + period / 2 - time.monotonic()))
         now = time.monotonic()
-        # Control steps that fell due while the loop was late are taken now, and counted
-        # as missed.
-        due = max(taken + 1, int((now - started) / period + 0.5))
+        # A step whose whole slot passed while the loop was late is missed: it is flown now,
+        # with the next one, and counted.
+        due = max(taken + 1, int((now - started) / period))
         missed += due - taken - 1
         steps, taken = due - taken, due
         with poses.changed:
