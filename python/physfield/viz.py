@@ -20,6 +20,7 @@ import math
 import os
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -210,12 +211,17 @@ def _weights_lattice(ep: Episode, row: int) -> tuple[np.ndarray, tuple[float, fl
     return values, (x0 - cell / 2, y0 - cell / 2), cell
 
 
-def log_episode(channels: Channels, ep: Episode) -> None:
-    """Every message of ``ep``, in time order."""
+def log_episode(
+    channels: Channels, ep: Episode, before: Callable[[float], None] | None = None
+) -> None:
+    """Every message of ``ep``, in time order; ``before(t)`` runs before each sample's
+    messages (a live replay waits there for its time to come)."""
     channels.map(0.0, ep.obstacles)
     updates = list(zip(ep.field_times, range(len(ep.field_times)), strict=True))
     failures = sorted((t, i) for i, t in enumerate(ep.failure_times) if math.isfinite(t))
     for k, t in enumerate(ep.times):
+        if before is not None:
+            before(float(t))
         while updates and updates[0][0] <= t:
             ft, row = updates.pop(0)
             values, origin, cell = _weights_lattice(ep, row)
@@ -284,15 +290,16 @@ class LiveServer:
 
 
 def replay(ep: Episode, server: LiveServer, speed: float = 1.0, loops: int | None = None) -> None:
-    """Plays ``ep`` on ``server`` at ``speed`` × real time, over and over (``loops`` times,
-    or until interrupted)."""
-    server._obstacles = ep.obstacles
+    """Plays ``ep`` on ``server`` at ``speed`` × real time, every channel, over and over
+    (``loops`` times, or until interrupted)."""
     done = 0
     while loops is None or done < loops:
         start = time.monotonic()
-        for k, t in enumerate(ep.times):
-            delay = start + float(t) / speed - time.monotonic()
+
+        def wait(t: float, start: float = start) -> None:
+            delay = start + t / speed - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-            server.sample(float(t), ep.trajectory[k])
+
+        log_episode(server.channels, ep, before=wait)
         done += 1
