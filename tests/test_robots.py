@@ -145,7 +145,7 @@ def test_robots_and_fly_in_lockstep_are_simulate_bit_for_bit(tmp_path: Path) -> 
     np.save(genome, np.linspace(-1, 1, pf.genome_size(cfg)))
     endpoint = f"tcp/127.0.0.1:{port}"
     with started("robots", *WORLD, "--listen", endpoint, "--sim-time") as robots:
-        time.sleep(0.5)
+        assert_loopback(robots)  # listening before fly connects
         fly_args = ["fly", *WORLD, "--genome", str(genome), "--connect", endpoint, "--sim-time"]
         with started(*fly_args, "--out", str(tmp_path / "flown")) as flyer:
             assert_loopback(robots)
@@ -188,6 +188,13 @@ class FakeTeam:
                     pub.put(ros.encode_pose(3.0 + 3 * i, 10.0, time.time_ns()))
             time.sleep(0.05)
 
+    def wait_commands(self, count: int, timeout: float = 30.0) -> None:
+        """Until every robot has had ``count`` commands (a slow start under load)."""
+        deadline = time.monotonic() + timeout
+        while min(len(c) for c in self.commands) < count:
+            assert time.monotonic() < deadline, [len(c) for c in self.commands]
+            time.sleep(0.02)
+
     def close(self) -> None:
         self._stop.set()
         self._thread.join()
@@ -211,7 +218,7 @@ def test_a_stale_pose_gets_zero_and_a_malformed_one_a_logged_line() -> None:
     with team(endpoint) as robots:
         args = ["fly", *REALTIME, "--set", "episode.duration=3", "--connect", endpoint]
         with started(*args, "--stale-after", "0.3") as flyer:
-            time.sleep(1.2)
+            robots.wait_commands(3)
             robots.silent.add(2)
             robots.pubs[0].put(b"\x00\x01\x00\x00not a pose")
             code, out, err = finished(flyer)
@@ -229,9 +236,8 @@ def test_ctrl_c_sends_zero_commands_to_every_robot() -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     with team(endpoint) as robots:
         with started("fly", *REALTIME, "--connect", endpoint) as flyer:
-            time.sleep(1.5)
+            robots.wait_commands(4)
             assert_loopback(flyer)
-            assert all(len(c) > 3 for c in robots.commands)
             flyer.send_signal(signal.SIGINT)
             code, _, err = finished(flyer, 30)
         time.sleep(0.3)
@@ -246,9 +252,12 @@ def test_a_killed_router_stops_the_flight_with_zero_commands() -> None:
         [sys.executable, "-c", ROUTER, endpoint], stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     try:
-        time.sleep(0.8)
-        with team(endpoint, "connect"), started("fly", *REALTIME, "--connect", endpoint) as flyer:
-            time.sleep(1.5)
+        assert_loopback(router)  # type: ignore[arg-type]  # (and listening, before we connect)
+        with (
+            team(endpoint, "connect") as robots,
+            started("fly", *REALTIME, "--connect", endpoint) as flyer,
+        ):
+            robots.wait_commands(3)
             assert_loopback(router)  # type: ignore[arg-type]
             router.kill()
             code, _, err = finished(flyer, 30)
