@@ -36,6 +36,10 @@ from physfield.link import Link, Publisher
 __all__ = ["FlyResult", "LinkLost", "fly"]
 
 
+# Seconds the first commands wait for every robot's command subscription to be matched.
+MATCH_TIMEOUT = 2.0
+
+
 class LinkLost(ConnectionError):
     """The Zenoh session lost its router or peer."""
 
@@ -140,6 +144,11 @@ def fly(
         with poses.changed:
             starts = np.array([s[0] for s in poses.by_step]) if lockstep else poses.xy.copy()
         pilot = _core.Pilot(cfg.core(), genome, seed, starts)
+        # A command sent before a robot's subscription is matched is lost (a lockstep team
+        # would wait for it): give them a moment, not forever.
+        matched_by = time.monotonic() + MATCH_TIMEOUT
+        while not all(p.matched for p in publishers) and time.monotonic() < matched_by:
+            time.sleep(0.005)
         run = _lockstep if lockstep else _realtime
         result = run(
             cfg,
