@@ -306,3 +306,13 @@ def test_bad_topics_endpoints_and_a_missing_extra_are_one_line_errors(
     )
     monkeypatch.setitem(cli.options.EXTRA_MODULES, "ros", "physfield_no_such_module")
     assert "pip install 'physfield[ros]'" in run("fly", "--connect", "tcp/127.0.0.1:7447")
+
+
+def test_a_pilot_knows_its_episodes_map() -> None:
+    from physfield import _core
+    from physfield.episode import parse_obstacles
+
+    cfg = pf.Config.preset("maps-30s").with_overrides({"episode.duration": 1.0})
+    pilot = _core.Pilot(cfg.core(), None, 7)
+    assert parse_obstacles(pilot.obstacles()) == pf.simulate(cfg, None, 7).obstacles
+    assert len(parse_obstacles(pilot.obstacles())) >= 1

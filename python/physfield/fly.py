@@ -30,7 +30,7 @@ import numpy as np
 
 from physfield import _core, ros
 from physfield.config import Config
-from physfield.episode import Episode
+from physfield.episode import Episode, parse_obstacles
 from physfield.link import Link, Publisher
 
 __all__ = ["FlyResult", "LinkLost", "fly"]
@@ -118,10 +118,12 @@ def fly(
     first_pose_timeout: float = 10.0,
     on_sample: Callable[[float, np.ndarray, np.ndarray | None], None] | None = None,
     log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
+    on_map: Callable[[tuple[Any, ...]], None] | None = None,
 ) -> FlyResult:
     """Flies one episode of ``cfg`` (its duration) on the robots behind ``link``.
-    ``on_sample(t, positions, field_weights)`` is called every control step (the live
-    view). Raises ``LinkLost`` or ``TimeoutError`` after sending zero commands."""
+    ``on_map(obstacles)`` is called once with the episode's map, ``on_sample(t, positions,
+    field_weights)`` every control step (the live view). Raises ``LinkLost`` or
+    ``TimeoutError`` after sending zero commands."""
     n = cfg.agents.count
     dt, period = cfg.episode.physics_dt, cfg.episode.control_interval
     per_control = max(1, round(period / dt))
@@ -144,6 +146,8 @@ def fly(
         with poses.changed:
             starts = np.array([s[0] for s in poses.by_step]) if lockstep else poses.xy.copy()
         pilot = _core.Pilot(cfg.core(), genome, seed, starts)
+        if on_map is not None:
+            on_map(parse_obstacles(pilot.obstacles()))
         # A command sent before a robot's subscription is matched is lost (a lockstep team
         # would wait for it): give them a moment, not forever.
         matched_by = time.monotonic() + MATCH_TIMEOUT

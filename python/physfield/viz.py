@@ -285,6 +285,11 @@ class LiveServer:
             self._map_at = now
         self.channels.sample(t, positions)
 
+    def set_map(self, obstacles: tuple[Any, ...]) -> None:
+        """The obstacles the map entity shows (an episode's, random ones included)."""
+        self._obstacles = obstacles
+        self._map_at = -math.inf
+
     def stop(self) -> None:
         self.server.stop()
 

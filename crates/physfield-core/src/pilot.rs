@@ -85,6 +85,11 @@ impl<'a> Pilot<'a> {
         self.step >= self.run.scn().steps
     }
 
+    /// The episode's map: its obstacles, fixed ones first.
+    pub fn obstacles(&self) -> &[crate::config::Obstacle] {
+        &self.run.map.obstacles
+    }
+
     /// Where the agents start.
     pub fn positions(&self) -> &[[f64; 2]] {
         &self.run.positions

@@ -90,6 +90,11 @@ impl Pilot {
         self.with(|p| Ok(p.finished()))
     }
 
+    /// The episode's map as the config writes obstacles (JSON), fixed ones first.
+    fn obstacles(&self) -> PyResult<String> {
+        self.with(|p| Ok(core::config::obstacles_json(p.obstacles())))
+    }
+
     /// The agents' positions as last sensed (at first, where they start), (agents, 2).
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.with(|p| array2(py, p.positions()))

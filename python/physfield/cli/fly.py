@@ -146,12 +146,12 @@ def fly_command(
     link = open_link("physfield_fly", connect, listen, scout, domain)
     server = None
     try:
-        on_sample = None
+        on_sample = on_map = None
         if live:
             from physfield import viz
 
             server = viz.LiveServer(cfg, port=live_port)
-            on_sample = server.sample
+            on_sample, on_map = server.sample, server.set_map
             click.echo(f"live: ws://127.0.0.1:{server.port} (Foxglove or Lichtblick)", err=True)
         result = fly(
             cfg,
@@ -164,6 +164,7 @@ def fly_command(
             fail_after,
             sim_time,
             on_sample=on_sample,
+            on_map=on_map,
         )
     finally:
         if server is not None:
