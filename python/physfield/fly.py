@@ -100,6 +100,22 @@ class Poses:
         return True
 
 
+@dataclass
+class _Flight:
+    """What both loops fly with."""
+
+    cfg: Config
+    pilot: Any
+    poses: Poses
+    publishers: list[Publisher]
+    link: Link
+    per_control: int
+    stale_after: float
+    fail_after: float
+    on_sample: Callable[[float, np.ndarray], None] | None
+    log: Callable[[str], None]
+
+
 def _send(publishers: list[Publisher], commands: np.ndarray) -> None:
     for pub, (vx, vy) in zip(publishers, commands, strict=True):
         pub.put(ros.encode_twist(vx, vy))
@@ -116,13 +132,13 @@ def fly(
     fail_after: float = 5.0,
     lockstep: bool = False,
     first_pose_timeout: float = 10.0,
-    on_sample: Callable[[float, np.ndarray, np.ndarray | None], None] | None = None,
+    on_sample: Callable[[float, np.ndarray], None] | None = None,
     log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
     on_map: Callable[[tuple[Any, ...]], None] | None = None,
 ) -> FlyResult:
     """Flies one episode of ``cfg`` (its duration) on the robots behind ``link``.
-    ``on_map(obstacles)`` is called once with the episode's map, ``on_sample(t, positions,
-    field_weights)`` every control step (the live view). Raises ``LinkLost`` or
+    ``on_map(obstacles)`` is called once with the episode's map, ``on_sample(t,
+    positions)`` every control step (the live view). Raises ``LinkLost`` or
     ``TimeoutError`` after sending zero commands."""
     n = cfg.agents.count
     dt, period = cfg.episode.physics_dt, cfg.episode.control_interval
@@ -154,7 +170,7 @@ def fly(
         while not all(p.matched for p in publishers) and time.monotonic() < matched_by:
             time.sleep(0.005)
         run = _lockstep if lockstep else _realtime
-        result = run(
+        flight = _Flight(
             cfg,
             pilot,
             poses,
@@ -166,6 +182,7 @@ def fly(
             on_sample,
             log,
         )
+        result = run(flight)
     except BaseException:
         _send(publishers, zero)
         log(f"physfield fly: sent zero commands to {n} robots")
@@ -177,18 +194,9 @@ def fly(
     return FlyResult(episode, *result)
 
 
-def _lockstep(
-    cfg: Config,
-    pilot: Any,
-    poses: Poses,
-    publishers: list[Publisher],
-    link: Link,
-    per_control: int,
-    stale_after: float,
-    fail_after: float,
-    on_sample: Callable[[float, np.ndarray, np.ndarray | None], None] | None,
-    log: Callable[[str], None],
-) -> tuple[np.ndarray, list[tuple[float, int]], int]:
+def _lockstep(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
+    cfg, pilot, poses, publishers, link = f.cfg, f.pilot, f.poses, f.publishers, f.link
+    per_control, stale_after, log = f.per_control, f.stale_after, f.log
     n = cfg.agents.count
     failed = np.zeros(n, dtype=bool)
     last = pilot.positions()
@@ -198,8 +206,8 @@ def _lockstep(
         commands = pilot.decide()
         if step % per_control == 0:
             _send(publishers, np.where(failed[:, None], 0.0, commands))
-            if on_sample is not None:
-                on_sample(step * cfg.episode.physics_dt, last, None)
+            if f.on_sample is not None:
+                f.on_sample(step * cfg.episode.physics_dt, last)
         done = step + 1
 
         def arrived(done: int = done) -> bool:
@@ -226,18 +234,9 @@ def _lockstep(
     return np.zeros(0), stale, 0
 
 
-def _realtime(
-    cfg: Config,
-    pilot: Any,
-    poses: Poses,
-    publishers: list[Publisher],
-    link: Link,
-    per_control: int,
-    stale_after: float,
-    fail_after: float,
-    on_sample: Callable[[float, np.ndarray, np.ndarray | None], None] | None,
-    log: Callable[[str], None],
-) -> tuple[np.ndarray, list[tuple[float, int]], int]:
+def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
+    cfg, pilot, poses, publishers, link = f.cfg, f.pilot, f.poses, f.publishers, f.link
+    per_control, stale_after, fail_after, log = f.per_control, f.stale_after, f.fail_after, f.log
     n = cfg.agents.count
     period = cfg.episode.control_interval
     failed = np.zeros(n, dtype=bool)
@@ -293,8 +292,8 @@ def _realtime(
         fresh = received[~is_stale]
         if len(fresh):
             latencies.append((time.monotonic() - fresh.max()) * 1e3)
-        if on_sample is not None:
-            on_sample(now - started, positions, None)
+        if f.on_sample is not None:
+            f.on_sample(now - started, positions)
         if link.connected():
             lost_since = None
         elif lost_since is None:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import secrets
 import sys
-import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -64,8 +63,6 @@ class Link:
             self.session.liveliness().declare_token(ros.node_token(domain, self.id, 0, node))
         ]
         self._subscribers: list[Any] = []
-        self._lock = threading.Lock()
-        self.malformed = 0
 
     def _token(self, kind: str, topic: str, ros_type: str) -> None:
         self._entities += 1
@@ -95,8 +92,6 @@ class Link:
             try:
                 message = decode(sample.payload.to_bytes())
             except ValueError as err:
-                with self._lock:
-                    self.malformed += 1
                 print(f"physfield: {topic}: {err}; sample dropped", file=sys.stderr, flush=True)
                 return
             on_message(message, received)

@@ -277,7 +277,7 @@ class LiveServer:
         self._map_at = -math.inf
         self._obstacles = cfg.area.obstacles
 
-    def sample(self, t: float, positions: np.ndarray, _weights: np.ndarray | None = None) -> None:
+    def sample(self, t: float, positions: np.ndarray) -> None:
         """The agents at ``t``; the map again every second, for viewers that join late."""
         now = time.monotonic()
         if now - self._map_at >= 1.0:
