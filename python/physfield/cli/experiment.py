@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -20,6 +20,10 @@ from physfield.cli.options import (
 from physfield.files import read_genome
 from physfield.rundir import RunDir
 
+if TYPE_CHECKING:
+    from physfield.compare import ControllerSpec
+    from physfield.config import Config
+
 
 @click.group("experiment")
 def group() -> None:
@@ -30,6 +34,17 @@ def seeds_option(what: str) -> Callable[[Any], Any]:
     return click.option(
         "--seeds", type=click.IntRange(2, 10_000), default=30, show_default=True, help=what
     )
+
+
+def field_with_own_network(label: str, source: Path, cfg: Config) -> ControllerSpec:
+    """The field of the genome at ``source``, run beside another: a run directory brings
+    its own network (inputs, hidden layers) as overrides; a file runs on ``cfg``'s."""
+    from physfield.compare import ControllerSpec
+
+    run = RunDir(source)
+    own = run.config() if run.has_config else cfg
+    policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
+    return ControllerSpec(label, "physfield", read_genome(source), policy)
 
 
 GENOME_HELP = (
@@ -124,7 +139,6 @@ def maps(
     StiCo, the lawnmower with and without replanning) on the same held-out random maps,
     sparse and dense, without and with agents failing. Writes maps.csv, maps.md (with the
     field's generalization gap) and a gallery of six test maps."""
-    from physfield.compare import ControllerSpec
     from physfield.maps import run_maps, training_seeds
 
     cfg = load_config(preset, config_file, sets, run=genome)
@@ -136,12 +150,7 @@ def maps(
     train = training_seeds(run.config(), seeds) if run.has_config else None
     others = None
     if without_maps:
-        # A run directory brings its own network (inputs, hidden layers); a file runs on
-        # this config's.
-        own = RunDir(without_maps).config() if RunDir(without_maps).has_config else cfg
-        policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
-        genes = read_genome(without_maps)
-        others = [ControllerSpec("evolved without maps", "physfield", genes, policy)]
+        others = [field_with_own_network("evolved without maps", without_maps, cfg)]
     with backend_for(scheduler, worker_wait) as backend:
         run_maps(cfg, read_genome(genome), seeds, out, backend=backend, train=train, others=others)
     click.echo((out / "maps.md").read_text(), nl=False)
@@ -183,13 +192,7 @@ def comms(
     cfg = load_config(preset, config_file, sets, run=genome)
     fields = [ControllerSpec("field (trained local)", "physfield", read_genome(genome))]
     if global_genome:
-        # A run directory brings its own network (inputs, hidden layers); a file runs on
-        # this config's.
-        run = RunDir(global_genome)
-        own = run.config() if run.has_config else cfg
-        policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
-        genes = read_genome(global_genome)
-        fields.append(ControllerSpec("field (trained global)", "physfield", genes, policy))
+        fields.append(field_with_own_network("field (trained global)", global_genome, cfg))
     with backend_for(scheduler, worker_wait) as backend:
         run_comms(cfg, fields, seeds, out, backend=backend)
     click.echo((out / "comms.md").read_text(), nl=False)

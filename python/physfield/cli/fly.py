@@ -70,19 +70,30 @@ def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
     return f
 
 
-def open_link(
-    node: str, connect: tuple[str, ...], listen: tuple[str, ...], scout: bool, domain: int
-) -> Any:
+def open_team(
+    node: str,
+    robots: int,
+    pose_topic: str,
+    cmd_topic: str,
+    connect: tuple[str, ...],
+    listen: tuple[str, ...],
+    scout: bool,
+    domain: int,
+) -> tuple[list[str], list[str], Any]:
+    """Every robot's pose and command topic from the templates, and the node's link."""
     from physfield import ros
     from physfield.link import Link
 
+    poses = ros.topic_names(pose_topic, robots, "pose_topic")
+    commands = ros.topic_names(cmd_topic, robots, "cmd_topic")
     if not connect and not listen and not scout:
         raise click.UsageError(
             "give --connect or --listen (or --scout) so the robots can be reached"
         )
-    return Link(
+    link = Link(
         node, ros.endpoints(connect, "connect"), ros.endpoints(listen, "listen"), scout, domain
     )
+    return poses, commands, link
 
 
 @click.command("fly")
@@ -133,17 +144,14 @@ def fly_command(
     require_extra("ros", "physfield fly")
     if live:
         require_extra("viz", "--live")
-    from physfield import ros
     from physfield.fly import fly
 
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = read_genome(genome) if genome else None
     n = cfg.agents.count
-    poses, commands = (
-        ros.topic_names(pose_topic, n, "pose_topic"),
-        ros.topic_names(cmd_topic, n, "cmd_topic"),
+    poses, commands, link = open_team(
+        "physfield_fly", n, pose_topic, cmd_topic, connect, listen, scout, domain
     )
-    link = open_link("physfield_fly", connect, listen, scout, domain)
     server = None
     try:
         on_sample = on_map = None
@@ -213,16 +221,13 @@ def robots_command(
     """A stand-in team for fly: PhysField's physics plays the robots, publishing their
     poses and obeying their commands over Zenoh, in real time or in lockstep."""
     require_extra("ros", "physfield robots")
-    from physfield import ros
     from physfield.robots import play_robots
 
     cfg = load_config(preset, config_file, sets)
     n = cfg.agents.count
-    poses, commands = (
-        ros.topic_names(pose_topic, n, "pose_topic"),
-        ros.topic_names(cmd_topic, n, "cmd_topic"),
+    poses, commands, link = open_team(
+        "physfield_robots", n, pose_topic, cmd_topic, connect, listen, scout, domain
     )
-    link = open_link("physfield_robots", connect, listen, scout, domain)
     try:
         trajectory = play_robots(
             cfg,
