@@ -180,24 +180,11 @@ impl Beliefs {
             }
         }
         self.stats.delivered += self.deliveries.len() as u64;
-        if self.deliveries.is_empty() {
-            return;
-        }
-        // What each sender held before anything was merged.
-        self.sent_grids.resize_with(n, || self.grids[0].clone());
-        self.sent_heard.resize_with(n, Vec::new);
-        let mut copied = vec![false; n];
-        for &(s, _) in &self.deliveries {
-            if !copied[s] {
-                copied[s] = true;
-                self.sent_grids[s].clone_from(&self.grids[s]);
-                self.sent_heard[s].clone_from(&self.heard[s]);
-            }
-        }
-        for &(s, r) in &self.deliveries {
-            self.grids[r].merge_from(&self.sent_grids[s]);
-            merge_heard(&mut self.heard[r], &self.sent_heard[s]);
-        }
+        let deliveries = &self.deliveries;
+        merge_one_hop(&mut self.grids, &mut self.sent_grids, deliveries, CoverageGrid::merge_from);
+        merge_one_hop(&mut self.heard, &mut self.sent_heard, deliveries, |mine, theirs| {
+            merge_heard(mine, theirs)
+        });
     }
 
     /// The messages the last exchange delivered: (sender, receiver), sender-major.
@@ -242,6 +229,31 @@ impl Beliefs {
             known: mean(self.known_sum, self.samples),
             ..self.stats
         }
+    }
+}
+
+/// One hop of an exchange over `held` (one item per agent): each receiver of `deliveries`
+/// (sender-major) merges what its sender held before any merge. `sent` keeps the senders'
+/// copies, reused from exchange to exchange.
+pub(crate) fn merge_one_hop<T: Clone>(
+    held: &mut [T],
+    sent: &mut Vec<T>,
+    deliveries: &[Delivery],
+    merge: impl Fn(&mut T, &T),
+) {
+    let Some(first) = held.first() else { return };
+    if sent.len() < held.len() {
+        sent.resize(held.len(), first.clone());
+    }
+    let mut last = None;
+    for &(s, _) in deliveries {
+        if last != Some(s) {
+            sent[s].clone_from(&held[s]);
+            last = Some(s);
+        }
+    }
+    for &(s, r) in deliveries {
+        merge(&mut held[r], &sent[s]);
     }
 }
 

@@ -201,7 +201,7 @@ impl<'a> Run<'a> {
 
     /// Agents fail at the first sample instant at or after their failure time, before that
     /// instant is recorded: the trajectory is NaN from the failure time on.
-    pub(crate) fn fail_due(&mut self, world: &mut World, step: usize, t: f64) {
+    fn fail_due(&mut self, world: &mut World, step: usize, t: f64) {
         for agent in 0..self.failures.len() {
             if self.working[agent] && self.failures[agent].is_some_and(|w| t >= w) {
                 self.working[agent] = false;

@@ -3,7 +3,7 @@
 //! the marks it dropped and those it heard of. Every list is kept oldest first, by
 //! (time dropped, owner), the order in which the team's one list receives them.
 
-use crate::comms::Delivery;
+use crate::comms::{merge_one_hop, Delivery};
 
 /// A mark's place in a list: (time dropped, owner), unique to the mark.
 pub(crate) trait Mark: Clone {
@@ -87,18 +87,9 @@ impl<M: Mark> Marks<M> {
         if !self.local || deliveries.is_empty() {
             return;
         }
-        self.sent.resize_with(self.lists.len(), Vec::new);
-        let mut copied = vec![false; self.lists.len()];
-        for &(s, _) in deliveries {
-            if !copied[s] {
-                copied[s] = true;
-                self.sent[s].clone_from(&self.lists[s]);
-            }
-        }
-        for &(s, r) in deliveries {
-            let mine = std::mem::take(&mut self.lists[r]);
-            self.lists[r] = union(&mine, &self.sent[s]);
-        }
+        merge_one_hop(&mut self.lists, &mut self.sent, deliveries, |mine, theirs| {
+            *mine = union(mine, theirs)
+        });
     }
 }
 
