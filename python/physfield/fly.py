@@ -31,7 +31,7 @@ import numpy as np
 from physfield import _core, ros
 from physfield.config import Config
 from physfield.episode import Episode, parse_obstacles
-from physfield.link import Link, Publisher
+from physfield.link import Link, Publisher, wait_matched
 
 __all__ = ["FlyResult", "LinkLost", "fly"]
 
@@ -166,9 +166,7 @@ def fly(
             on_map(parse_obstacles(pilot.obstacles()))
         # A command sent before a robot's subscription is matched is lost (a lockstep team
         # would wait for it): give them a moment, not forever.
-        matched_by = time.monotonic() + MATCH_TIMEOUT
-        while not all(p.matched for p in publishers) and time.monotonic() < matched_by:
-            time.sleep(0.005)
+        wait_matched(publishers, MATCH_TIMEOUT)
         run = _lockstep if lockstep else _realtime
         flight = _Flight(
             cfg,

@@ -13,7 +13,7 @@ from typing import Any
 
 from physfield import ros
 
-__all__ = ["Link", "Publisher"]
+__all__ = ["Link", "Publisher", "wait_matched"]
 
 
 class Publisher:
@@ -33,6 +33,17 @@ class Publisher:
     @property
     def matched(self) -> bool:
         return bool(self._publisher.matching_status.matching)
+
+
+def wait_matched(publishers: list[Publisher], timeout: float) -> bool:
+    """Waits until every publisher has a matching subscriber (a sample sent before is
+    lost), for ``timeout`` seconds at most; whether they all have."""
+    deadline = time.monotonic() + timeout
+    while not all(p.matched for p in publishers):
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.005)
+    return True
 
 
 class Link:

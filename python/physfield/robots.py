@@ -21,7 +21,7 @@ import numpy as np
 
 from physfield import _core, ros
 from physfield.config import Config
-from physfield.link import Link
+from physfield.link import Link, wait_matched
 
 __all__ = ["play_robots"]
 
@@ -72,9 +72,7 @@ def play_robots(
     for i, topic in enumerate(cmd_topics):
         link.subscribe(topic, ros.TWIST, ros.decode_twist, commands.receiver(i))
     publishers = [link.publisher(topic, ros.POSE) for topic in pose_topics]
-    deadline = time.monotonic() + command_timeout
-    while not all(p.matched for p in publishers) and time.monotonic() < deadline:
-        time.sleep(0.01)
+    wait_matched(publishers, command_timeout)
 
     def publish(positions: np.ndarray, stamp_ns: int) -> None:
         for i in np.nonzero(working)[0]:
