@@ -18,7 +18,7 @@ from physfield import streams
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare
 from physfield.config import Config
-from physfield.episode import Episode, atomic_write
+from physfield.episode import NO_COMMS, Episode, atomic_write
 from physfield.experiment import failure_conditions
 from physfield.stats import describe
 
@@ -135,14 +135,16 @@ def run_comms(
     report = CommsReport(coverage, costs, Setting(cfg.comms.range, cfg.comms.loss))
     out.mkdir(parents=True, exist_ok=True)
     csv_bytes = _csv(results, {s.label: s for s in chosen}).encode()
-    md = markdown(report, [s.label for s in chosen], cfg, seeds, [f.label for f in fields]).encode()
+    md = markdown(report, cfg, seeds, [f.label for f in fields]).encode()
     atomic_write(out / "comms.csv", lambda f: f.write(csv_bytes))
     atomic_write(out / "comms.md", lambda f: f.write(md))
     try:
         from physfield import plot
     except ImportError:
         return report
-    plot.comms_figure(report.coverage, RANGES, LOSSES, out / "comms")
+    plot.comms_figure(
+        report.coverage, RANGES, LOSSES, lambda r, loss: Setting(r, loss).label, out / "comms"
+    )
     return report
 
 
@@ -151,8 +153,7 @@ def _csv(
 ) -> str:
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    keys = ["messages", "message_bytes", "messages_delivered", "belief_staleness", "belief_known"]
-    keys.append("stale_redundant_m2")
+    keys = list(NO_COMMS)
     writer.writerow(
         ["condition", "comms", "range", "loss", "controller", "seed", "coverage_m2", *keys]
     )
@@ -167,9 +168,7 @@ def _csv(
     return text.getvalue()
 
 
-def markdown(
-    report: CommsReport, labels: list[str], cfg: Config, seeds: int, fields: list[str]
-) -> str:
+def markdown(report: CommsReport, cfg: Config, seeds: int, fields: list[str]) -> str:
     """The report: coverage per loss against range, the headline comparisons at the
     config's own setting, and what the messages cost there."""
     own = report.own.label
@@ -182,7 +181,7 @@ def markdown(
         lines += [f"**{condition}**", ""]
         for loss in LOSSES:
             heads = ["global", *(f"{r:g} m" for r in RANGES)]
-            cols = ["global", *(f"{r:g} m, loss {loss:g}" for r in RANGES)]
+            cols = ["global", *(Setting(r, loss).label for r in RANGES)]
             lines += [
                 f"loss {loss:g}:",
                 "",
@@ -193,7 +192,7 @@ def markdown(
                 cells = [_cell(by_setting[c][label]) for c in cols]
                 lines.append(f"| {label} | " + " | ".join(cells) + " |")
             lines.append("")
-        if own not in [f"{r:g} m, loss {loss:g}" for r in RANGES for loss in LOSSES]:
+        if report.own not in [Setting(r, loss) for r in RANGES for loss in LOSSES]:
             lines += [f"at {own}:", "", "| controller | coverage m² |", "|---|---|"]
             lines += [f"| {label} | {_cell(s)} |" for label, s in by_setting[own].items()]
             lines.append("")
@@ -243,13 +242,8 @@ def _headline(report: CommsReport, fields: list[str]) -> list[str]:
         )
     for field in fields:
         for loss in LOSSES:
-            wins = [
-                _above(
-                    plain[f"{r:g} m, loss {loss:g}"][field],
-                    plain[f"{r:g} m, loss {loss:g}"]["correlated-walk"],
-                )
-                for r in RANGES
-            ]
+            at = [plain[Setting(r, loss).label] for r in RANGES]
+            wins = [_above(s[field], s["correlated-walk"]) for s in at]
             from_range = next((RANGES[i] for i in range(len(RANGES)) if all(wins[i:])), None)
             said = "at no range" if from_range is None else f"from {from_range:g} m on"
             lines.append(f"- {field}, loss {loss:g}: beats the walk (CIs apart) {said}.")

@@ -6,7 +6,7 @@ Every function draws one figure, writes it as PNG and SVG, and returns the PNG's
 from __future__ import annotations
 
 import csv
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -322,11 +322,13 @@ def comms_figure(
     coverage: Mapping[str, Mapping[str, Mapping[str, Mapping[str, object]]]],
     ranges: Sequence[float],
     losses: Sequence[float],
+    label: Callable[[float, float], str],
     path: Path,
 ) -> Path:
     """Coverage against radio range, one panel per condition (rows) and loss (columns),
     one line per controller with its 95% interval; global comms at the right edge.
-    ``coverage``: condition → setting label → controller → ``describe`` summary."""
+    ``coverage``: condition → setting label (``label(range, loss)``, or ``global``) →
+    controller → ``describe`` summary."""
     conditions = list(coverage)
     fig, axes = plt.subplots(
         len(conditions),
@@ -342,7 +344,7 @@ def comms_figure(
         by_setting = coverage[condition]
         for col, loss in enumerate(losses):
             ax = axes[row][col]
-            labels = [*(f"{r:g} m, loss {loss:g}" for r in ranges), "global"]
+            labels = [*(label(r, loss) for r in ranges), "global"]
             for controller in by_setting["global"]:
                 stats = [by_setting[label][controller] for label in labels]
                 mean = np.array([float(s["mean"]) for s in stats])  # type: ignore[arg-type]
