@@ -3,11 +3,13 @@ generator's weight every 2 s) learned by RL instead of evolution, on the same wo
 
     pip install 'physfield[rl,ppo]'
     python examples/ppo_field.py --minutes 5 --out runs/ppo
+    python examples/ppo_field.py --decisions 240 --envs 2 --out runs/ppo-short
 
-Trains for ``--minutes`` of wall time on ``--preset`` (default ``paper-30s``, the task the
-GA and CMA-ES evolve on), then scores the deterministic policy on the evolution's 20 test
-seeds (``physfield.evolve.test_seeds(0, 20)``) and writes ``learning_curve.csv``,
-``learning_curve.png`` and ``summary.json`` into ``--out``.
+Trains for ``--minutes`` of wall time, or for ``--decisions`` field decisions (a budget
+that does not depend on how busy the machine is), on ``--preset`` (default ``paper-30s``,
+the task the GA and CMA-ES evolve on), then scores the deterministic policy on the
+evolution's 20 test seeds (``physfield.evolve.test_seeds(0, 20)``) and writes
+``learning_curve.csv``, ``learning_curve.png`` and ``summary.json`` into ``--out``.
 """
 
 from __future__ import annotations
@@ -92,12 +94,14 @@ class FieldVecEnv(VecEnv):
 class Curve(BaseCallback):
     """Mean return of the episodes finished since the last rollout, against time."""
 
-    def __init__(self, env: FieldVecEnv, started: float, minutes: float) -> None:
+    def __init__(self, env: FieldVecEnv, started: float, minutes: float | None) -> None:
         super().__init__()
         self.env, self.started, self.minutes = env, started, minutes
         self.rows: list[tuple[int, float, float]] = []
 
     def _on_step(self) -> bool:
+        if self.minutes is None:
+            return True  # a budget in decisions: learn() stops by itself
         return time.perf_counter() - self.started < self.minutes * 60
 
     def _on_rollout_end(self) -> None:
@@ -125,11 +129,15 @@ def score(act: Any, cfg: pf.Config, seeds: np.ndarray) -> list[float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--preset", default="paper-30s")
-    parser.add_argument("--minutes", type=float, default=5.0)
+    budget = parser.add_mutually_exclusive_group()
+    budget.add_argument("--minutes", type=float, help="wall time to train (default 5)")
+    budget.add_argument("--decisions", type=int, help="field decisions to train, all envs")
     parser.add_argument("--envs", type=int, default=16)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/ppo"))
     args = parser.parse_args()
+    if args.decisions is None and args.minutes is None:
+        args.minutes = 5.0
 
     cfg = pf.Config.preset(args.preset)
     env = FieldVecEnv(args.envs, cfg, args.seed)
@@ -148,7 +156,7 @@ def main() -> None:
     )
     started = time.perf_counter()
     curve = Curve(env, started, args.minutes)
-    model.learn(total_timesteps=10**9, callback=curve)
+    model.learn(total_timesteps=args.decisions or 10**9, callback=curve)
     train_seconds = time.perf_counter() - started
 
     test = test_seeds(0, 20)

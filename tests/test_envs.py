@@ -210,18 +210,20 @@ def test_the_ppo_example_trains_and_scores(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3")  # the ppo extra, which `make test` installs
     example = Path(__file__).resolve().parent.parent / "examples" / "ppo_field.py"
     result = subprocess.run(
-        [sys.executable, str(example), "--minutes", "0.02", "--envs", "2", "--out", str(tmp_path)],
+        # Two rollouts of 2 × 60 decisions: a budget in decisions, whatever the load.
+        [sys.executable, str(example), "--decisions", "240", "--envs", "2", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert result.returncode == 0, result.stderr[-2000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["decisions"] > 0 and len(summary["test_seeds"]) == 20
+    assert summary["decisions"] == 240 and len(summary["test_seeds"]) == 20
     assert set(summary["scores"]) == {
         "ppo (deterministic)",
         "ppo (sampled)",
         "uniform random actions",
     }
     rows = (tmp_path / "learning_curve.csv").read_text().splitlines()
-    assert rows[0] == "decisions,wall_seconds,mean_return_m2" and len(rows) >= 2
+    assert rows[0] == "decisions,wall_seconds,mean_return_m2"
+    assert [int(r.split(",")[0]) for r in rows[1:]] == [120, 240], "a row per rollout"
