@@ -86,6 +86,8 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("comms", "interval"): 1.0,
     ("comms", "loss"): 0.2,
     ("comms", "failure_timeout"): 5.0,
+    ("field", "distance"): "euclidean",
+    ("controller", "coverage_field", "scale_uncovered"): False,
 }
 
 

@@ -39,6 +39,20 @@ INPUTS: dict[str, InputInfo] = {
         "distance to the nearest obstacle or wall / area diagonal (0 inside one)", 0, 0.5, 0.1
     ),
     "coverable": InputInfo("coverable fraction of the generator's own square", 0, 1, 1.0),
+    "path_nearest_distance": InputInfo(
+        "path distance to the nearest working agent / area diagonal, clipped to 1 (1: none "
+        "reaches)",
+        0,
+        1,
+        0.2,
+    ),
+    "path_uncovered": InputInfo(
+        "path distance to the nearest uncovered coverable cell / area diagonal, clipped to 1 "
+        "(1: none left or reachable)",
+        0,
+        1,
+        0.05,
+    ),
 }
 
 

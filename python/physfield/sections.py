@@ -135,7 +135,8 @@ class AreaConfig(Section):
 
 
 class FieldConfig(Section):
-    """The generator grid and the potential k·w/(d²+1)."""
+    """The generator grid and the potential k·w/(d²+1); d is the straight line, or with
+    ``distance = "path"`` the shortest path round obstacles (docs/model.md#path-distance)."""
 
     generator_spacing: float = 1.0
     border_weight: float = 300.0
@@ -143,6 +144,7 @@ class FieldConfig(Section):
     solver: Literal["direct", "split"] = "direct"
     split_radius: float = 6.0
     split_order: int = 6
+    distance: Literal["euclidean", "path"] = "euclidean"
 
 
 class AgentsConfig(Section):
@@ -174,6 +176,8 @@ PolicyInput = Literal[
     "uncovered_nearby",
     "obstacle_distance",
     "coverable",
+    "path_nearest_distance",
+    "path_uncovered",
 ]
 POLICY_INPUTS: tuple[str, ...] = PolicyInput.__args__  # type: ignore[attr-defined]
 PAPER_INPUTS = ("mean_distance", "previous_weight", "x", "y")
@@ -268,10 +272,12 @@ CONTROLLERS: tuple[str, ...] = ControllerKind.__args__  # type: ignore[attr-defi
 
 
 class CoverageFieldConfig(Section):
-    """The hand-set field: covered generators get covered_weight, the rest uncovered_weight."""
+    """The hand-set field: covered generators get covered_weight, the rest uncovered_weight
+    (with ``scale_uncovered``, times the uncovered fraction of their square)."""
 
     covered_weight: float = 100.0
     uncovered_weight: float = -100.0
+    scale_uncovered: bool = False
 
 
 class ControllerConfig(Section):

@@ -25,6 +25,7 @@ pub mod error;
 pub mod field;
 pub mod map;
 mod neighbours;
+pub mod paths;
 pub mod pilot;
 pub mod policy;
 pub mod scenario;

@@ -14,6 +14,7 @@ use crate::config::{
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
 use crate::field::Generators;
+use crate::paths::PathField;
 use crate::streams::{stream, STREAM_MAP};
 
 /// Whole maps drawn before a config's random obstacles are declared impossible.
@@ -98,6 +99,8 @@ pub struct Map {
     pub(crate) obstacle_distance: Vec<f64>,
     /// Per interior generator, the `coverable` input (empty unless asked for).
     pub(crate) coverable: Vec<f64>,
+    /// Path distances to the generators, when the kernel or an input reads them.
+    pub(crate) paths: Option<PathField>,
 }
 
 impl Map {
@@ -154,12 +157,18 @@ impl Map {
         } else {
             Vec::new()
         };
-        Self { obstacles, grid, own_cells, nearby_cells, obstacle_distance, coverable }
+        let paths = cfg.uses_paths().then(|| PathField::new(&grid, generators));
+        Self { obstacles, grid, own_cells, nearby_cells, obstacle_distance, coverable, paths }
     }
 
     /// The coverage grid of this map, nothing sensed yet.
     pub fn grid(&self) -> &CoverageGrid {
         &self.grid
+    }
+
+    /// The map's path field, if its config reads path distances.
+    pub fn paths(&self) -> Option<&PathField> {
+        self.paths.as_ref()
     }
 }
 

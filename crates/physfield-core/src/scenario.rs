@@ -7,7 +7,7 @@ use rand::Rng;
 
 use std::sync::Arc;
 
-use crate::config::{Config, FieldSolver, Obstacle, ValidConfig};
+use crate::config::{Config, FieldDistance, FieldSolver, Obstacle, ValidConfig};
 use crate::error::{Error, Result};
 use crate::field::{Generators, SplitPlan};
 use crate::map::{draw_obstacles, Map};
@@ -84,7 +84,8 @@ impl Scenario {
     }
 
     /// F at each of `agents` of this config's generators with the interior `weights`
-    /// (the border ring at its fixed weight), by the config's solver.
+    /// (the border ring at its fixed weight), by the config's solver; with path distance,
+    /// on the map of the fixed obstacles.
     pub fn field_force(&self, agents: &[[f64; 2]], weights: &[f64]) -> Result<Vec<[f64; 2]>> {
         let mut g = self.generators.clone();
         if weights.len() != g.interior {
@@ -101,6 +102,11 @@ impl Scenario {
         crate::error::check_finite("agents", agents.as_flattened())?;
         g.interior_weights_mut().copy_from_slice(weights);
         let k = self.config.field.k;
+        if self.config.field.distance == FieldDistance::Path {
+            let paths = self.fixed_map.paths().expect("built for path distance");
+            let mut scratch = Default::default();
+            return Ok(agents.iter().map(|&p| paths.force(p, &g, k, &mut scratch)).collect());
+        }
         Ok(match &self.split {
             None => agents.iter().map(|&p| g.force(p, k)).collect(),
             Some(plan) => {

@@ -124,6 +124,18 @@ pub enum PolicyInput {
     ObstacleDistance,
     /// Coverable fraction of the cells in the generator's own square.
     Coverable,
+    /// Path distance to the nearest working agent / area diagonal (1 when none reaches).
+    PathNearestDistance,
+    /// Path distance to the nearest uncovered coverable cell / area diagonal (1 when none
+    /// is left or reachable).
+    PathUncovered,
+}
+
+impl PolicyInput {
+    /// Whether the input reads path distances (the map then builds its path field).
+    pub fn is_path(self) -> bool {
+        matches!(self, PolicyInput::PathNearestDistance | PolicyInput::PathUncovered)
+    }
 }
 
 /// The paper's four inputs, in its order.
@@ -149,11 +161,14 @@ pub struct CoverageFieldConfig {
     pub covered_weight: f64,
     /// Weight of a generator whose square is not yet covered (negative attracts).
     pub uncovered_weight: f64,
+    /// Scales the uncovered weight by the uncovered fraction of the square, so that a
+    /// nearly covered square pulls little (an agent does not settle on it).
+    pub scale_uncovered: bool,
 }
 
 impl Default for CoverageFieldConfig {
     fn default() -> Self {
-        Self { covered_weight: 100.0, uncovered_weight: -100.0 }
+        Self { covered_weight: 100.0, uncovered_weight: -100.0, scale_uncovered: false }
     }
 }
 
@@ -364,6 +379,20 @@ pub struct FieldConfig {
     pub split_radius: f64,
     /// Points per axis of the split solver's far-field interpolation (4, 6 or 8).
     pub split_order: usize,
+    /// What the kernel's d is: the straight line, or the shortest path round obstacles
+    /// (docs/model.md#path-distance).
+    pub distance: FieldDistance,
+}
+
+/// The distance from an agent to a generator in the kernel (`field.distance`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FieldDistance {
+    /// |p − g|: the paper's.
+    #[default]
+    Euclidean,
+    /// The length of the shortest path through free cells; the force follows its first leg.
+    Path,
 }
 
 /// How the field's force is computed (`field.solver`).
@@ -457,6 +486,7 @@ impl Default for FieldConfig {
             solver: FieldSolver::Direct,
             split_radius: 6.0,
             split_order: 6,
+            distance: FieldDistance::Euclidean,
         }
     }
 }
@@ -513,6 +543,12 @@ pub const MAX_GRID_CELLS: f64 = 1.0e6;
 pub const MAX_PHYSICS_STEPS: f64 = 1.0e8;
 
 impl Config {
+    /// Whether a map of this config needs its path field: the kernel or an input reads
+    /// path distances.
+    pub fn uses_paths(&self) -> bool {
+        self.field.distance == FieldDistance::Path || self.policy.inputs.iter().any(|i| i.is_path())
+    }
+
     /// Parses JSON (as the Python layer sends it) and validates it, naming the key path of
     /// any error.
     pub fn from_json(text: &str) -> Result<Self> {

@@ -61,6 +61,13 @@ impl Config {
                     ),
                 ));
             }
+            if f.distance == FieldDistance::Path {
+                return Err(Error::config(
+                    "field.distance",
+                    "\"path\" needs field.solver = \"direct\" (the split solver's far field is \
+                     straight-line)",
+                ));
+            }
             if ![4, 6, 8].contains(&f.split_order) {
                 return Err(Error::config(
                     "field.split_order",

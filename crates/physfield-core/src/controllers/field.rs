@@ -15,9 +15,11 @@ use rand_chacha::ChaCha8Rng;
 use super::{
     add, clip, scale, uniform_noise, Controller, Repulsion, Steering, View, NEIGHBOUR_GRID_FROM,
 };
-use crate::config::{CommsMode, PolicyInput, WEIGHT_LIMIT};
+use crate::config::{CommsMode, FieldDistance, PolicyInput, WEIGHT_LIMIT};
 use crate::field::{Generators, SplitField};
+use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
+use crate::paths::{GridSearch, PathField, PathScratch};
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 use crate::streams::{stream, STREAM_WEIGHTS};
@@ -28,8 +30,9 @@ enum Rule<'a> {
     Static,
     /// The genome's network, from the configured inputs.
     Network(Cow<'a, Policy>),
-    /// The hand-set coverage rule.
-    Coverage { covered: f64, uncovered: f64 },
+    /// The hand-set coverage rule; `scaled`: the uncovered weight times the square's
+    /// uncovered fraction.
+    Coverage { covered: f64, uncovered: f64, scaled: bool },
     /// Weights decided outside (an RL environment), applied at the next update.
     Steered { next: Vec<f64>, pending: bool },
 }
@@ -52,6 +55,12 @@ pub struct FieldController<'a> {
     diagonal: f64,
     /// Each agent's own field, with local comms.
     own: Option<OwnFields>,
+    /// Whether the kernel's distance is the path's (`field.distance = "path"`).
+    path_kernel: bool,
+    /// What path queries and searches reuse from call to call.
+    scratch: PathScratch,
+    search: GridSearch,
+    distances: Vec<f64>,
 }
 
 /// Every agent's interior weights (local comms), and the team as one agent believes it.
@@ -83,7 +92,11 @@ impl<'a> FieldController<'a> {
     /// The hand-set coverage field (controller kind `coverage-field`).
     pub fn coverage_field(scn: &Arc<Scenario>, seed: u64) -> Self {
         let c = &scn.config.controller.coverage_field;
-        let rule = Rule::Coverage { covered: c.covered_weight, uncovered: c.uncovered_weight };
+        let rule = Rule::Coverage {
+            covered: c.covered_weight,
+            uncovered: c.uncovered_weight,
+            scaled: c.scale_uncovered,
+        };
         Self::with_rule(scn, rule, seed)
     }
 
@@ -119,6 +132,10 @@ impl<'a> FieldController<'a> {
             batch,
             work: Vec::new(),
             diagonal,
+            path_kernel: scn.config.field.distance == FieldDistance::Path,
+            scratch: PathScratch::default(),
+            search: GridSearch::default(),
+            distances: Vec::new(),
         }
     }
 
@@ -135,7 +152,7 @@ impl<'a> FieldController<'a> {
     /// One input of every interior generator, into `out` (one value per generator). Input
     /// by input over all generators, so the distance sums are plain loops the compiler
     /// vectorizes; each generator's sum still adds the agents in their order.
-    fn input_column(&self, input: PolicyInput, view: &View, out: &mut [f64]) {
+    fn input_column(&mut self, input: PolicyInput, view: &View, out: &mut [f64]) {
         let cfg = &self.scn.config;
         let g = out.len();
         let (xs, ys) = (&self.generators.xs[..g], &self.generators.ys[..g]);
@@ -203,6 +220,31 @@ impl<'a> FieldController<'a> {
             }
             PolicyInput::ObstacleDistance => out.copy_from_slice(&view.map.obstacle_distance),
             PolicyInput::Coverable => out.copy_from_slice(&view.map.coverable),
+            PolicyInput::PathNearestDistance => {
+                let paths = path_field(view.map);
+                out.fill(f64::INFINITY);
+                let mut d = std::mem::take(&mut self.distances);
+                d.resize(g, 0.0);
+                for (p, _) in view.positions.iter().zip(view.working).filter(|(_, &ok)| ok) {
+                    paths.distances(*p, &self.generators, &mut self.scratch, &mut d);
+                    out.iter_mut().zip(&d).for_each(|(o, &d)| *o = o.min(d));
+                }
+                self.distances = d;
+                out.iter_mut().for_each(|o| *o = (*o / self.diagonal).min(1.0));
+            }
+            PolicyInput::PathUncovered => {
+                let paths = path_field(view.map);
+                let grid = view.coverage;
+                let open = (0..grid.visits().len())
+                    .filter(|&c| grid.visits()[c] == 0 && grid.is_coverable(c));
+                self.search.run(&paths.cells, open);
+                for (i, o) in out.iter_mut().enumerate() {
+                    let d = paths
+                        .generator_cell(i)
+                        .map_or(f64::INFINITY, |c| self.search.metres(c, grid.cell()));
+                    *o = (d / self.diagonal).min(1.0);
+                }
+            }
         }
     }
 
@@ -235,7 +277,8 @@ impl<'a> FieldController<'a> {
         let mut batch = std::mem::take(&mut self.batch);
         // (`max(1)`: a chunk size must be positive; with no generator the batch is empty.)
         let columns = batch.chunks_exact_mut(g.max(1));
-        for (input, column) in self.scn.config.policy.inputs.iter().zip(columns) {
+        let scn = Arc::clone(&self.scn);
+        for (input, column) in scn.config.policy.inputs.iter().zip(columns) {
             self.input_column(*input, view, column);
         }
         self.batch = batch;
@@ -292,10 +335,14 @@ impl FieldController<'_> {
                 self.rule = rule;
                 true
             }
-            Rule::Coverage { covered, uncovered } => {
+            Rule::Coverage { covered, uncovered, scaled } => {
                 for i in 0..self.generators.interior {
-                    let whole = self.covered(i, view) == 1.0;
-                    self.generators.weights[i] = if whole { covered } else { uncovered };
+                    let done = self.covered(i, view);
+                    self.generators.weights[i] = match (done == 1.0, scaled) {
+                        (true, _) => covered,
+                        (false, true) => uncovered * (1.0 - done),
+                        (false, false) => uncovered,
+                    };
                 }
                 true
             }
@@ -321,11 +368,15 @@ impl FieldController<'_> {
         }
     }
 
-    /// F at `p`, by the config's solver (after `refresh_split`).
-    fn force(&self, p: [f64; 2]) -> [f64; 2] {
+    /// F at `p` on `map`, by the config's distance and solver (after `refresh_split`).
+    fn force(&mut self, p: [f64; 2], map: &Map) -> [f64; 2] {
+        let k = self.scn.config.field.k;
+        if self.path_kernel {
+            return path_field(map).force(p, &self.generators, k, &mut self.scratch);
+        }
         match (&self.scn.split, &self.split) {
             (Some(plan), Some(field)) => plan.force(field, &self.generators, p),
-            _ => self.generators.force(p, self.scn.config.field.k),
+            _ => self.generators.force(p, k),
         }
     }
 }
@@ -356,8 +407,8 @@ impl Controller for FieldController<'_> {
     /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed.
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], noise: &mut ChaCha8Rng) {
         self.refresh_split();
-        let cfg = &self.scn.config;
-        let a = &cfg.agents;
+        let scn = Arc::clone(&self.scn);
+        let a = &scn.config.agents;
         let positions = view.positions;
         self.repulsion.prepare(positions, view.working, a.repulsion_radius);
         let g = self.generators.interior;
@@ -365,7 +416,7 @@ impl Controller for FieldController<'_> {
             if let Some(own) = &self.own {
                 self.generators.weights[..g].copy_from_slice(&own.weights[i]);
             }
-            let f = self.force(*p);
+            let f = self.force(*p, view.map);
             let repulsion =
                 self.repulsion.at(positions, view.working, i, a.repulsion_radius, a.repulsion_gain);
             let mut v = add(scale(f, a.velocity_scale), repulsion);
@@ -381,6 +432,11 @@ impl Controller for FieldController<'_> {
             None => Some(self.generators.interior_weights()),
         }
     }
+}
+
+/// The map's path field: built whenever the config reads path distances.
+fn path_field(map: &Map) -> &PathField {
+    map.paths().expect("a map of a config that reads path distances holds its path field")
 }
 
 #[cfg(test)]

@@ -1,0 +1,788 @@
+//! Path distance (`field.distance = "path"`, docs/model.md#path-distance): the length of the
+//! shortest path between two points that keeps to a map's free cells, for the field's
+//! kernel and its inputs; and the grid search that the path inputs and the planners share.
+//!
+//! A map's free cells are its coverable cells (centres outside every obstacle). In a plane
+//! with obstacles the shortest path between two points is straight where they see each
+//! other, and otherwise bends only at convex corners of the obstacles (the visibility
+//! graph: Lozano-Pérez and Wesley, 1979). So a `PathField` keeps, once per map:
+//! - which generators each cell sees: a sweep of light outward from every generator;
+//! - the corners (free cells diagonal to a blocked cell's convex corner) and which cells
+//!   see each of them, from a sweep from every corner;
+//! - every corner's path distance to every generator (Dijkstra over the corners).
+//!
+//! An agent at `p`, in cell `c`, is `|p − g|` from a generator `g` that `c` sees (the
+//! straight-line kernel, bit for bit), and otherwise `min |p − k| + D(k, g)` over the
+//! corners `k` that `c` sees, the path's first leg running from `p` to that corner. A
+//! generator in a blocked cell, or one no path reaches, has no influence.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use rayon::prelude::*;
+
+use crate::coverage::CoverageGrid;
+use crate::field::{force as straight_force, Generators};
+
+/// A cell is seen from a source when at least this much of the sweep's light reaches it.
+const SEEN: f32 = 0.5;
+/// Light dimmer than this is dark: it can no longer add up to a seen cell's half.
+const DARK: f32 = 1.0 / 64.0;
+/// "No corner": the sentinel of `via`.
+const NONE: u32 = u32::MAX;
+
+/// The free cells of a grid and their neighbours: what both the sweeps and the grid search
+/// walk over. Cells outside the grid are blocked.
+#[derive(Clone, Debug)]
+pub(crate) struct Cells {
+    pub(crate) nx: usize,
+    pub(crate) ny: usize,
+    pub(crate) cell: f64,
+    pub(crate) free: Vec<bool>,
+}
+
+impl Cells {
+    /// The coverable cells of `grid`.
+    pub(crate) fn of(grid: &CoverageGrid) -> Self {
+        Self {
+            nx: grid.cells_x,
+            ny: grid.cells_y,
+            cell: grid.cell(),
+            free: (0..grid.cells_x * grid.cells_y).map(|i| grid.is_coverable(i)).collect(),
+        }
+    }
+
+    fn is_free(&self, ix: i64, iy: i64) -> bool {
+        ix >= 0
+            && iy >= 0
+            && (ix as usize) < self.nx
+            && (iy as usize) < self.ny
+            && self.free[ix as usize * self.ny + iy as usize]
+    }
+
+    /// The cell holding `p`, clamped into the grid.
+    pub(crate) fn index_of(&self, p: [f64; 2]) -> usize {
+        let at = |v: f64, n: usize| ((v / self.cell).max(0.0) as usize).min(n - 1);
+        at(p[0], self.nx) * self.ny + at(p[1], self.ny)
+    }
+
+    /// The free cell an agent at `p` stands in: its own, or, when that one's centre lies in
+    /// an obstacle, the free neighbour whose centre is nearest `p` (`None` if none is free).
+    pub(crate) fn free_at(&self, p: [f64; 2], centre: impl Fn(usize) -> [f64; 2]) -> Option<usize> {
+        let i = self.index_of(p);
+        if self.free[i] {
+            return Some(i);
+        }
+        let (ix, iy) = ((i / self.ny) as i64, (i % self.ny) as i64);
+        let d2 = |j: usize| {
+            let c = centre(j);
+            (c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)
+        };
+        EIGHT
+            .iter()
+            .filter(|&&(dx, dy)| self.is_free(ix + dx, iy + dy))
+            .map(|&(dx, dy)| ((ix + dx) * self.ny as i64 + iy + dy) as usize)
+            .min_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)))
+    }
+
+    /// The cells seen from the centre of free cell `source`, `source` first, into `seen`: a
+    /// sweep outward ring by ring (Chebyshev rings), each cell lit by interpolating the two
+    /// cells of the ring before that its ray back to the source crosses, dark where blocked
+    /// or where a diagonal ray would squeeze between two blocked cells. A cell is seen when
+    /// at least half lit. Light only dims outward, so each side of a ring is swept only
+    /// where the side before it was lit, one cell wider, and the sweep stops at the first
+    /// ring with no cell half lit.
+    fn sweep(&self, source: usize, light: &mut Vec<f32>, seen: &mut Vec<u32>) {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        light.clear();
+        light.resize(self.free.len(), 0.0);
+        seen.clear();
+        if !self.free[source] {
+            return;
+        }
+        light[source] = 1.0;
+        seen.push(source as u32);
+        let (si, sj) = ((source / self.ny) as i64, (source % self.ny) as i64);
+        let last = si.max(nx - 1 - si).max(sj).max(ny - 1 - sj);
+        // Cell `i` lit from `a` (its neighbour one step back along the ray's major axis)
+        // and `b` (one step back diagonally), `t` the ray's slope toward `b`; whether lit.
+        let mut light_up = |i: i64, a: i64, b: i64, t: f32, brightest: &mut f32| {
+            let v = (1.0 - t) * light[a as usize] + t * light[b as usize];
+            if v < DARK {
+                return false;
+            }
+            light[i as usize] = v;
+            *brightest = brightest.max(v);
+            if v >= SEEN {
+                seen.push(i as u32);
+            }
+            true
+        };
+        // The lit part of each side of the ring before: rows (bottom, top) by x, corners
+        // included; columns (left, right) by y, corners excluded.
+        let mut rows = [Span::at(si); 2];
+        let mut columns = [Span::EMPTY; 2];
+        // [row][column side]: whether the ring before's corner there is lit (the source is
+        // every corner of ring 0).
+        let mut corners = [[true; 2]; 2];
+        for r in 1..=last {
+            let inv = 1.0 / r as f32;
+            let mut brightest = 0.0f32;
+            let before = std::mem::take(&mut corners);
+            for (side, (iy, sy)) in [(sj - r, -1), (sj + r, 1)].into_iter().enumerate() {
+                let wide = rows[side].widened();
+                rows[side] = Span::EMPTY;
+                if iy < 0 || iy >= ny {
+                    continue;
+                }
+                for ix in wide.lo.max(si - r).max(0)..=wide.hi.min(si + r).min(nx - 1) {
+                    let i = ix * ny + iy;
+                    if !self.free[i as usize] {
+                        continue;
+                    }
+                    let (sx, ax) = ((ix - si).signum(), (ix - si).abs());
+                    // A diagonal ray does not squeeze between two blocked cells.
+                    if ax == r && !self.is_free(ix - sx, iy) && !self.is_free(ix, iy - sy) {
+                        continue;
+                    }
+                    if light_up(i, i - sy, i - sx * ny - sy, ax as f32 * inv, &mut brightest) {
+                        rows[side].include(ix);
+                        if ax == r {
+                            corners[side][usize::from(sx > 0)] = true;
+                        }
+                    }
+                }
+            }
+            for (side, (ix, sx)) in [(si - r, -1), (si + r, 1)].into_iter().enumerate() {
+                let mut wide = columns[side].widened();
+                // Fed by the ring before's corners on this side, too.
+                if before[0][side] {
+                    wide.include(sj - (r - 1));
+                }
+                if before[1][side] {
+                    wide.include(sj + (r - 1));
+                }
+                columns[side] = Span::EMPTY;
+                if ix < 0 || ix >= nx {
+                    continue;
+                }
+                for iy in wide.lo.max(sj - r + 1).max(0)..=wide.hi.min(sj + r - 1).min(ny - 1) {
+                    let i = ix * ny + iy;
+                    if !self.free[i as usize] {
+                        continue;
+                    }
+                    let (sy, ay) = ((iy - sj).signum(), (iy - sj).abs());
+                    if light_up(i, i - sx * ny, i - sx * ny - sy, ay as f32 * inv, &mut brightest) {
+                        columns[side].include(iy);
+                    }
+                }
+            }
+            if brightest < SEEN {
+                break;
+            }
+        }
+    }
+
+    /// Free cells diagonal to a convex corner of the blocked region: a blocked diagonal
+    /// neighbour whose two sides (shared with this cell) are free. Ascending.
+    fn corners(&self) -> Vec<usize> {
+        (0..self.free.len())
+            .filter(|&i| {
+                let (ix, iy) = ((i / self.ny) as i64, (i % self.ny) as i64);
+                self.free[i]
+                    && EIGHT[4..].iter().any(|&(dx, dy)| {
+                        !self.is_free(ix + dx, iy + dy)
+                            && self.is_free(ix + dx, iy)
+                            && self.is_free(ix, iy + dy)
+                    })
+            })
+            .collect()
+    }
+}
+
+/// A range of positions along one side of a sweep's ring (empty when `lo > hi`).
+#[derive(Clone, Copy, Debug)]
+struct Span {
+    lo: i64,
+    hi: i64,
+}
+
+impl Span {
+    const EMPTY: Span = Span { lo: i64::MAX, hi: i64::MIN };
+
+    fn at(v: i64) -> Self {
+        Span { lo: v, hi: v }
+    }
+
+    fn include(&mut self, v: i64) {
+        self.lo = self.lo.min(v);
+        self.hi = self.hi.max(v);
+    }
+
+    /// One position wider each way (still empty if empty).
+    fn widened(self) -> Self {
+        if self.lo > self.hi {
+            self
+        } else {
+            Span { lo: self.lo - 1, hi: self.hi + 1 }
+        }
+    }
+}
+
+/// The eight neighbours: the four sides, then the four diagonals.
+const EIGHT: [(i64, i64); 8] =
+    [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)];
+
+/// One map's path distances to every generator (interior, border ring and polygon rings,
+/// in the layout's order).
+#[derive(Clone, Debug)]
+pub struct PathField {
+    pub(crate) cells: Cells,
+    centres: Vec<[f64; 2]>,
+    generators: usize,
+    /// The cell each generator is seen from (`NONE`: blocked, no influence).
+    generator_cells: Vec<u32>,
+    /// Words of one cell's bitset over the generators.
+    words: usize,
+    /// Cell-major: bit `g` of cell `c`'s words is set when `c` sees generator `g`.
+    sees: Vec<u64>,
+    corners: Vec<[f64; 2]>,
+    /// Per cell, the corners it sees: `seen_corners[seen_offsets[c]..seen_offsets[c + 1]]`.
+    seen_offsets: Vec<u32>,
+    seen_corners: Vec<u32>,
+    /// Corner-major: the path distance from each corner to each generator (∞: none).
+    corner_paths: Vec<f64>,
+}
+
+/// What one query leaves behind, kept by its caller so that no call allocates.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PathScratch {
+    /// Per generator, the shortest path through a corner, and that corner (`NONE`).
+    best: Vec<f64>,
+    via: Vec<u32>,
+    masked: Vec<f64>,
+}
+
+impl PathField {
+    /// The path field of `grid`'s free cells for `generators` (each seen from the cell
+    /// holding it, clamped into the grid: the border ring from the edge cells).
+    pub fn new(grid: &CoverageGrid, generators: &Generators) -> Self {
+        let cells = Cells::of(grid);
+        let centres: Vec<[f64; 2]> = (0..cells.free.len()).map(|i| grid.centre_of(i)).collect();
+        let corner_cells = cells.corners();
+        let g = generators.len();
+        let sources: Vec<usize> = (0..g)
+            .map(|i| cells.index_of([generators.xs[i], generators.ys[i]]))
+            .chain(corner_cells.iter().copied())
+            .collect();
+        // One sweep per source, in parallel; each gives the same cells on any thread.
+        let seen: Vec<Vec<u32>> = sources
+            .par_iter()
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(light, seen), &s| {
+                    cells.sweep(s, light, seen);
+                    seen.clone()
+                },
+            )
+            .collect();
+        let n = cells.free.len();
+        let words = g.div_ceil(64);
+        // Each block of 64 generators is one word of every cell's bitset.
+        let blocks: Vec<Vec<u64>> = seen[..g]
+            .par_chunks(64)
+            .map(|block| {
+                let mut bits = vec![0u64; n];
+                for (j, list) in block.iter().enumerate() {
+                    for &c in list {
+                        bits[c as usize] |= 1 << j;
+                    }
+                }
+                bits
+            })
+            .collect();
+        let mut sees = vec![0u64; n * words];
+        for (w, bits) in blocks.iter().enumerate() {
+            for (c, &b) in bits.iter().enumerate() {
+                sees[c * words + w] = b;
+            }
+        }
+        let corners: Vec<[f64; 2]> = corner_cells.iter().map(|&c| centres[c]).collect();
+        let (seen_offsets, seen_corners) = transpose(n, &seen[g..]);
+        let between = corner_distances(&corners, &corner_cells, &seen[g..]);
+        let k = corners.len();
+        // Per generator: through each corner it sees, on to every corner.
+        let rows: Vec<Vec<f64>> = (0..g)
+            .into_par_iter()
+            .map(|j| {
+                let at = [generators.xs[j], generators.ys[j]];
+                let mut row = vec![f64::INFINITY; k];
+                for (first, &c) in corner_cells.iter().enumerate() {
+                    if sees[c * words + j / 64] >> (j % 64) & 1 == 0 {
+                        continue;
+                    }
+                    let leg = distance(at, corners[first]);
+                    for (r, &d) in row.iter_mut().zip(&between[first * k..(first + 1) * k]) {
+                        *r = r.min(leg + d);
+                    }
+                }
+                row
+            })
+            .collect();
+        let mut corner_paths = vec![f64::INFINITY; k * g];
+        for (j, row) in rows.iter().enumerate() {
+            for (c, &d) in row.iter().enumerate() {
+                corner_paths[c * g + j] = d;
+            }
+        }
+        let generator_cells =
+            sources[..g].iter().map(|&c| if cells.free[c] { c as u32 } else { NONE }).collect();
+        Self {
+            cells,
+            centres,
+            generators: g,
+            generator_cells,
+            words,
+            sees,
+            corners,
+            seen_offsets,
+            seen_corners,
+            corner_paths,
+        }
+    }
+
+    /// Corners found in the map.
+    pub fn corners(&self) -> usize {
+        self.corners.len()
+    }
+
+    /// Bytes held.
+    pub fn memory(&self) -> usize {
+        8 * (self.sees.len() + self.corner_paths.len() + 2 * self.centres.len())
+            + 4 * (self.seen_offsets.len() + self.seen_corners.len())
+            + self.cells.free.len()
+    }
+
+    /// The free cell generator `g` is seen from (`None`: it has no influence).
+    pub(crate) fn generator_cell(&self, g: usize) -> Option<usize> {
+        let c = self.generator_cells[g];
+        (c != NONE).then_some(c as usize)
+    }
+
+    fn seen(&self, cell: usize, g: usize) -> bool {
+        self.sees[cell * self.words + g / 64] >> (g % 64) & 1 == 1
+    }
+
+    /// The free cell of an agent at `p` (see `Cells::free_at`).
+    fn cell_at(&self, p: [f64; 2]) -> Option<usize> {
+        self.cells.free_at(p, |i| self.centres[i])
+    }
+
+    /// Fills `s` with each generator's shortest path from `p` through a corner that `p`'s
+    /// cell sees; returns that cell.
+    fn through_corners(&self, p: [f64; 2], s: &mut PathScratch) -> Option<usize> {
+        let cell = self.cell_at(p)?;
+        s.best.clear();
+        s.best.resize(self.generators, f64::INFINITY);
+        s.via.clear();
+        s.via.resize(self.generators, NONE);
+        let g = self.generators;
+        let (from, to) = (self.seen_offsets[cell] as usize, self.seen_offsets[cell + 1] as usize);
+        for &k in &self.seen_corners[from..to] {
+            let leg = distance(p, self.corners[k as usize]);
+            let row = &self.corner_paths[k as usize * g..(k as usize + 1) * g];
+            for ((best, via), &rest) in s.best.iter_mut().zip(s.via.iter_mut()).zip(row) {
+                let d = leg + rest;
+                if d < *best {
+                    *best = d;
+                    *via = k;
+                }
+            }
+        }
+        Some(cell)
+    }
+
+    /// The path distance from `p` to each of the first `out.len()` generators (∞ where no
+    /// path reaches).
+    pub(crate) fn distances(
+        &self,
+        p: [f64; 2],
+        gens: &Generators,
+        s: &mut PathScratch,
+        out: &mut [f64],
+    ) {
+        let Some(cell) = self.through_corners(p, s) else {
+            out.fill(f64::INFINITY);
+            return;
+        };
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = if self.seen(cell, j) { distance(p, [gens.xs[j], gens.ys[j]]) } else { s.best[j] };
+        }
+    }
+
+    /// F(p) with path distances: the straight-line kernel over the generators `p`'s cell
+    /// sees, plus, for every other generator a path reaches, 2·k·w·d/(d² + 1)² along the
+    /// path's first leg, away from its corner.
+    pub(crate) fn force(
+        &self,
+        p: [f64; 2],
+        gens: &Generators,
+        k: f64,
+        s: &mut PathScratch,
+    ) -> [f64; 2] {
+        let Some(cell) = self.through_corners(p, s) else {
+            return [0.0, 0.0];
+        };
+        let mut masked = std::mem::take(&mut s.masked);
+        masked.clear();
+        masked.extend(gens.weights.iter().enumerate().map(|(j, &w)| {
+            if self.seen(cell, j) {
+                w
+            } else {
+                0.0
+            }
+        }));
+        let mut f = straight_force(p, &gens.xs, &gens.ys, &masked, k);
+        s.masked = masked;
+        for (j, (&d, &via)) in s.best.iter().zip(&s.via).enumerate() {
+            if via == NONE || self.seen(cell, j) {
+                continue;
+            }
+            let q = self.corners[via as usize];
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            let leg = (dx * dx + dy * dy).sqrt();
+            if leg == 0.0 {
+                continue; // on the corner itself: no direction
+            }
+            let q2 = d * d + 1.0;
+            let scale = 2.0 * k * gens.weights[j] * d / (q2 * q2 * leg);
+            f[0] += scale * dx;
+            f[1] += scale * dy;
+        }
+        f
+    }
+}
+
+/// Grid-search steps, in fifths of a cell: a side step and a diagonal one (7/5 for √2:
+/// a path at most 8% longer than the straight line).
+pub(crate) const SIDE_STEP: u32 = 5;
+pub(crate) const DIAGONAL_STEP: u32 = 7;
+
+/// Shortest paths over a grid's free cells, 8-connected without cutting corners, in whole
+/// steps (`SIDE_STEP`, `DIAGONAL_STEP`), by Dial's buckets: every cell settles once, in
+/// order of cost, at a constant cost each.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct GridSearch {
+    /// Each cell's cost from the nearest source (`u32::MAX`: unreached).
+    pub(crate) cost: Vec<u32>,
+    buckets: Vec<Vec<u32>>,
+}
+
+impl GridSearch {
+    /// Costs from the nearest of `sources` (free cells) to every free cell of `cells`.
+    pub(crate) fn run(&mut self, cells: &Cells, sources: impl IntoIterator<Item = usize>) {
+        let ny = cells.ny as i64;
+        self.cost.clear();
+        self.cost.resize(cells.free.len(), u32::MAX);
+        let width = DIAGONAL_STEP as usize + 1;
+        self.buckets.resize_with(width, Vec::new);
+        self.buckets.iter_mut().for_each(Vec::clear);
+        let mut pending = 0usize;
+        for s in sources {
+            if cells.free[s] && self.cost[s] != 0 {
+                self.cost[s] = 0;
+                self.buckets[0].push(s as u32);
+                pending += 1;
+            }
+        }
+        let mut d = 0u32;
+        while pending > 0 {
+            let slot = d as usize % width;
+            let mut bucket = std::mem::take(&mut self.buckets[slot]);
+            pending -= bucket.len();
+            for &i in &bucket {
+                if self.cost[i as usize] != d {
+                    continue; // reached more cheaply since it was queued
+                }
+                let (ix, iy) = (i as i64 / ny, i as i64 % ny);
+                for (k, &(dx, dy)) in EIGHT.iter().enumerate() {
+                    if !cells.is_free(ix + dx, iy + dy)
+                        || (k >= 4 && !(cells.is_free(ix + dx, iy) && cells.is_free(ix, iy + dy)))
+                    {
+                        continue;
+                    }
+                    let j = ((ix + dx) * ny + iy + dy) as usize;
+                    let step = if k < 4 { SIDE_STEP } else { DIAGONAL_STEP };
+                    if d + step < self.cost[j] {
+                        self.cost[j] = d + step;
+                        self.buckets[(d + step) as usize % width].push(j as u32);
+                        pending += 1;
+                    }
+                }
+            }
+            bucket.clear();
+            self.buckets[slot] = bucket;
+            d += 1;
+        }
+    }
+
+    /// The cost of cell `c` in metres of a grid of `cell`-metre cells (∞: unreached).
+    pub(crate) fn metres(&self, c: usize, cell: f64) -> f64 {
+        match self.cost[c] {
+            u32::MAX => f64::INFINITY,
+            steps => steps as f64 * cell / SIDE_STEP as f64,
+        }
+    }
+}
+
+/// Euclidean distance (plain sqrt: no overflow care needed at area scales).
+#[inline]
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Per cell, the sources (by index) whose lists hold it, ascending: flat, with offsets.
+fn transpose(cells: usize, lists: &[Vec<u32>]) -> (Vec<u32>, Vec<u32>) {
+    let mut counts = vec![0u32; cells + 1];
+    for list in lists {
+        for &c in list {
+            counts[c as usize + 1] += 1;
+        }
+    }
+    for i in 0..cells {
+        counts[i + 1] += counts[i];
+    }
+    let offsets = counts.clone();
+    let mut next = counts;
+    let mut flat = vec![0u32; *offsets.last().unwrap_or(&0) as usize];
+    for (k, list) in lists.iter().enumerate() {
+        for &c in list {
+            flat[next[c as usize] as usize] = k as u32;
+            next[c as usize] += 1;
+        }
+    }
+    (offsets, flat)
+}
+
+#[derive(PartialEq)]
+struct Open(f64, usize);
+
+impl Eq for Open {}
+
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Open {
+    /// Nearest first (a max-heap reversed); ties by index, for a fixed order.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
+    }
+}
+
+/// All-pairs path distances between the corners (corner-major, ∞: none), over the
+/// straight legs between corners that see each other both ways.
+fn corner_distances(corners: &[[f64; 2]], cells: &[usize], seen: &[Vec<u32>]) -> Vec<f64> {
+    let k = corners.len();
+    let mut index = std::collections::HashMap::with_capacity(k);
+    for (i, &c) in cells.iter().enumerate() {
+        index.insert(c as u32, i);
+    }
+    let mut sees = vec![false; k * k];
+    for (a, list) in seen.iter().enumerate() {
+        for c in list {
+            if let Some(&b) = index.get(c) {
+                sees[a * k + b] = true;
+            }
+        }
+    }
+    let legs: Vec<Vec<(usize, f64)>> = (0..k)
+        .map(|a| {
+            (0..k)
+                .filter(|&b| b != a && sees[a * k + b] && sees[b * k + a])
+                .map(|b| (b, distance(corners[a], corners[b])))
+                .collect()
+        })
+        .collect();
+    let rows: Vec<Vec<f64>> = (0..k)
+        .into_par_iter()
+        .map(|from| {
+            let mut dist = vec![f64::INFINITY; k];
+            let mut heap = BinaryHeap::new();
+            dist[from] = 0.0;
+            heap.push(Open(0.0, from));
+            while let Some(Open(d, a)) = heap.pop() {
+                if d > dist[a] {
+                    continue;
+                }
+                for &(b, leg) in &legs[a] {
+                    if d + leg < dist[b] {
+                        dist[b] = d + leg;
+                        heap.push(Open(dist[b], b));
+                    }
+                }
+            }
+            dist
+        })
+        .collect();
+    rows.concat()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Config, Obstacle};
+
+    /// A 20 m square of 0.2 m cells with a wall across x = 10 from y = 0 to y = 16, whose
+    /// only way round is the 4 m gap at the top.
+    fn walled() -> (Config, CoverageGrid, Generators) {
+        let mut cfg = Config::default();
+        cfg.coverage.cell = 0.2;
+        cfg.area.obstacles = vec![Obstacle::Box { center: [10.0, 8.0], size: [0.4, 16.0] }];
+        let grid = CoverageGrid::new(&cfg);
+        (cfg.clone(), grid, Generators::layout(&cfg))
+    }
+
+    fn generator(g: &Generators, at: [f64; 2]) -> usize {
+        (0..g.len()).find(|&i| g.xs[i] == at[0] && g.ys[i] == at[1]).unwrap()
+    }
+
+    #[test]
+    fn an_empty_area_is_straight_lines_everywhere() {
+        let mut cfg = Config::default();
+        cfg.coverage.cell = 0.5;
+        let grid = CoverageGrid::new(&cfg);
+        let gens = Generators::layout(&cfg);
+        let field = PathField::new(&grid, &gens);
+        assert_eq!(field.corners(), 0);
+        let mut s = PathScratch::default();
+        let mut out = vec![0.0; gens.len()];
+        for p in [[0.3, 0.3], [7.7, 12.1], [19.9, 0.1]] {
+            field.distances(p, &gens, &mut s, &mut out);
+            for (j, &d) in out.iter().enumerate() {
+                assert_eq!(d, distance(p, [gens.xs[j], gens.ys[j]]), "{p:?} to {j}");
+            }
+            let f = field.force(p, &gens, 1.0, &mut s);
+            assert_eq!(f, gens.force(p, 1.0), "the straight kernel, bit for bit");
+        }
+    }
+
+    #[test]
+    fn a_wall_makes_the_path_go_round_it() {
+        let (_, grid, gens) = walled();
+        let field = PathField::new(&grid, &gens);
+        assert!(field.corners() >= 2, "{}", field.corners());
+        let mut s = PathScratch::default();
+        let mut out = vec![0.0; gens.interior];
+        let p = [8.0, 4.0];
+        field.distances(p, &gens, &mut s, &mut out);
+        // Straight on this side of the wall.
+        let same = generator(&gens, [6.5, 10.5]);
+        assert_eq!(out[same], distance(p, [6.5, 10.5]));
+        // Across the wall: up to its top end (10, 16), then down.
+        let across = generator(&gens, [12.5, 4.5]);
+        let round = distance(p, [9.8, 16.0]) + distance([10.2, 16.0], [12.5, 4.5]) + 0.4;
+        assert!((out[across] - round).abs() < 0.5, "{} against {round}", out[across]);
+        assert!(out[across] > distance(p, [12.5, 4.5]) + 10.0);
+        // The force of that generator alone points along the first leg: up, toward the gap.
+        let mut only = gens.clone();
+        only.weights.iter_mut().for_each(|w| *w = 0.0);
+        only.weights[across] = -100.0;
+        let f = field.force(p, &only, 1.0, &mut s);
+        assert!(f[1] > 0.0 && f[1] > 3.0 * f[0].abs(), "{f:?}");
+    }
+
+    #[test]
+    fn paths_never_shorter_than_straight_and_within_a_cell_where_seen() {
+        let (_, grid, gens) = walled();
+        let field = PathField::new(&grid, &gens);
+        let mut s = PathScratch::default();
+        let mut out = vec![0.0; gens.interior];
+        for p in [[3.1, 3.3], [9.5, 17.0], [15.0, 2.0], [10.0, 19.0]] {
+            field.distances(p, &gens, &mut s, &mut out);
+            for (j, &d) in out.iter().enumerate() {
+                let straight = distance(p, [gens.xs[j], gens.ys[j]]);
+                assert!(d >= straight - 1e-9, "{p:?} to {j}: {d} < {straight}");
+                let blocked = (p[0] - 10.0) * (gens.xs[j] - 10.0) < 0.0 && gens.ys[j] < 16.0;
+                if !blocked && p[1] > 16.5 && gens.ys[j] > 16.5 {
+                    assert!(d - straight <= 0.2, "{p:?} to {j}: {d} against {straight}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_search_goes_round_walls_within_8_percent() {
+        let (_, grid, _) = walled();
+        let cells = Cells::of(&grid);
+        let mut search = GridSearch::default();
+        let from = cells.index_of([8.0, 4.0]);
+        search.run(&cells, [from]);
+        // Straight, in the open.
+        let open = search.metres(cells.index_of([3.0, 12.0]), 0.2);
+        let straight = distance(grid.centre_of(from), grid.centre_of(cells.index_of([3.0, 12.0])));
+        assert!(open >= straight - 1e-9 && open <= 1.09 * straight, "{open} against {straight}");
+        // Round the wall's top end.
+        let across = search.metres(cells.index_of([12.0, 4.0]), 0.2);
+        assert!(across > 24.0 && across < 1.09 * 24.3, "{across}");
+        // A cell inside the wall is never reached.
+        assert_eq!(search.metres(cells.index_of([10.0, 4.0]), 0.2), f64::INFINITY);
+    }
+
+    #[test]
+    fn a_generator_in_a_wall_has_no_influence() {
+        let mut cfg = Config::default();
+        cfg.area.obstacles = vec![Obstacle::Box { center: [10.5, 10.5], size: [3.0, 3.0] }];
+        let grid = CoverageGrid::new(&cfg);
+        let gens = Generators::layout(&cfg);
+        let field = PathField::new(&grid, &gens);
+        let inside = generator(&gens, [10.5, 10.5]);
+        let mut s = PathScratch::default();
+        let mut out = vec![0.0; gens.interior];
+        field.distances([2.0, 2.0], &gens, &mut s, &mut out);
+        assert_eq!(out[inside], f64::INFINITY);
+        let mut only = gens.clone();
+        only.weights.iter_mut().for_each(|w| *w = 0.0);
+        only.weights[inside] = 100.0;
+        assert_eq!(field.force([2.0, 2.0], &only, 1.0, &mut s), [0.0, 0.0]);
+    }
+
+    /// Whether the segment from `a` to `b` keeps `margin` from every obstacle (sampled every
+    /// 2 cm; a negative margin lets it cut that deep into them).
+    fn clear(obstacles: &[Obstacle], a: [f64; 2], b: [f64; 2], margin: f64) -> bool {
+        let n = (distance(a, b) / 0.02).ceil().max(1.0) as usize;
+        (0..=n).all(|i| {
+            let t = i as f64 / n as f64;
+            let p = [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t];
+            obstacles.iter().all(|o| o.distance(p) >= margin)
+        })
+    }
+
+    #[test]
+    fn sweeps_agree_with_segment_tests_away_from_shadow_edges() {
+        let (cfg, grid, _) = walled();
+        let cells = Cells::of(&grid);
+        let (mut light, mut seen) = (Vec::new(), Vec::new());
+        for at in [[6.1, 6.1], [11.3, 15.5], [9.5, 18.3]] {
+            let source = cells.index_of(at);
+            cells.sweep(source, &mut light, &mut seen);
+            let lit: std::collections::HashSet<u32> = seen.iter().copied().collect();
+            let from = grid.centre_of(source);
+            let obstacles = &cfg.area.obstacles;
+            let mut wrong = 0;
+            for c in (0..cells.free.len()).filter(|&c| cells.free[c]) {
+                let to = grid.centre_of(c);
+                let sight = clear(obstacles, from, to, 0.0);
+                // A ray that grazes the wall's end within a cell may go either way.
+                let grazes = clear(obstacles, from, to, -0.2) != sight
+                    || clear(obstacles, from, to, 0.2) != sight;
+                if !grazes && sight != lit.contains(&(c as u32)) {
+                    wrong += 1;
+                }
+            }
+            assert_eq!(wrong, 0, "from {at:?}");
+        }
+    }
+}
