@@ -34,6 +34,7 @@ __all__ = [
     "PolicyInput",
     "PolygonObstacle",
     "RandomObstaclesConfig",
+    "RandomRoomsConfig",
     "RepulsiveConfig",
     "Section",
     "SticoConfig",
@@ -86,6 +87,18 @@ class RandomObstaclesConfig(Section):
     clearance: float = 1.0
 
 
+class RandomRoomsConfig(Section):
+    """A floor plan drawn anew for every episode from its seed (docs/maps.md#floor-plans):
+    ``rooms`` by recursive division of the area, doors ``door`` metres wide on a spanning
+    tree of the rooms and on ``loops`` of the other walls between two rooms, walls
+    ``wall`` metres thick."""
+
+    rooms: tuple[int, int] = (4, 8)
+    door: float = 1.2
+    wall: float = 0.2
+    loops: float = 0.0
+
+
 #: Metres per area unit: positive, at most 10 km.
 Scale = Annotated[float, Field(gt=0, le=1e4)]
 _SCALE: TypeAdapter[float] = TypeAdapter(Scale)
@@ -95,12 +108,14 @@ class AreaConfig(Section):
     """The search area, origin at its lower-left corner: a rectangle, or a real area read
     from a file (``shape``: a GeoJSON outline; ``occupancy``: a ROS map), whose bounding
     box then sets ``width`` and ``height``; fixed obstacles, and random ones
-    (``random_obstacles``) that give each episode its own map."""
+    (``random_obstacles``) and random floor plans (``random_rooms``) that give each episode
+    its own map."""
 
     width: float = 20.0
     height: float = 20.0
     obstacles: tuple[Obstacle, ...] = ()
     random_obstacles: RandomObstaclesConfig | None = None
+    random_rooms: RandomRoomsConfig | None = None
     shape: str | None = None
     crs: Literal["metres", "lonlat"] = "metres"
     occupancy: str | None = None

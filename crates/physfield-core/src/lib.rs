@@ -28,6 +28,7 @@ mod neighbours;
 pub mod paths;
 pub mod pilot;
 pub mod policy;
+pub mod rooms;
 pub mod scenario;
 pub mod sigmoid;
 pub mod stepping;

@@ -1,7 +1,10 @@
-//! One episode's map: its obstacles (the config's fixed ones, plus those drawn from the
-//! episode's seed under `area.random_obstacles`) and what follows from them: the coverage
+//! One episode's map: its obstacles (the config's fixed ones, plus the walls of a floor
+//! plan under `area.random_rooms` and the obstacles under `area.random_obstacles`, drawn
+//! from the episode's seed) and what follows from them: the coverage
 //! grid's coverable cells, which cells each generator's inputs read, and the generators'
 //! obstacle-aware inputs. A config without random obstacles has one map for every episode.
+
+use std::sync::OnceLock;
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -9,13 +12,14 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::{
     ring_segments, Config, Obstacle, ObstacleKind,
     PolicyInput::{self, Coverable, Covered, ObstacleDistance, TimeSinceVisit, UncoveredNearby},
-    RandomObstacles,
+    RandomObstacles, RandomRooms,
 };
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
 use crate::field::Generators;
 use crate::paths::PathField;
-use crate::streams::{stream, STREAM_MAP};
+use crate::rooms;
+use crate::streams::{stream, STREAM_MAP, STREAM_ROOMS};
 
 /// Whole maps drawn before a config's random obstacles are declared impossible.
 pub const MAP_ATTEMPTS: usize = 100;
@@ -99,8 +103,10 @@ pub struct Map {
     pub(crate) obstacle_distance: Vec<f64>,
     /// Per interior generator, the `coverable` input (empty unless asked for).
     pub(crate) coverable: Vec<f64>,
-    /// Path distances to the generators, when the kernel or an input reads them.
-    pub(crate) paths: Option<PathField>,
+    /// Whether the config reads path distances, and the path field, built on first use
+    /// (a config that draws maps never uses the one of its fixed obstacles alone).
+    uses_paths: bool,
+    paths: OnceLock<PathField>,
 }
 
 impl Map {
@@ -157,8 +163,16 @@ impl Map {
         } else {
             Vec::new()
         };
-        let paths = cfg.uses_paths().then(|| PathField::new(&grid, generators));
-        Self { obstacles, grid, own_cells, nearby_cells, obstacle_distance, coverable, paths }
+        Self {
+            obstacles,
+            grid,
+            own_cells,
+            nearby_cells,
+            obstacle_distance,
+            coverable,
+            uses_paths: cfg.uses_paths(),
+            paths: OnceLock::new(),
+        }
     }
 
     /// The coverage grid of this map, nothing sensed yet.
@@ -166,9 +180,10 @@ impl Map {
         &self.grid
     }
 
-    /// The map's path field, if its config reads path distances.
-    pub fn paths(&self) -> Option<&PathField> {
-        self.paths.as_ref()
+    /// The map's path field to `generators` (the scenario's layout), if its config reads
+    /// path distances: built the first time it is asked for.
+    pub fn paths(&self, generators: &Generators) -> Option<&PathField> {
+        self.uses_paths.then(|| self.paths.get_or_init(|| PathField::new(&self.grid, generators)))
     }
 }
 
@@ -179,16 +194,21 @@ pub fn clearance_at(cfg: &Config, obstacles: &[Obstacle], p: [f64; 2]) -> f64 {
     obstacles.iter().fold(walls, |d, o| d.min(o.distance(p).max(0.0)))
 }
 
-/// The obstacles of episode `seed`: the config's fixed ones, then, under
-/// `area.random_obstacles`, a map drawn from the seed's own stream until every coverable
-/// cell connects to every other (a flood fill on the coverage grid).
+/// The obstacles of episode `seed`: the config's fixed ones; then, under
+/// `area.random_rooms`, the walls of a floor plan drawn from the seed's own stream; then,
+/// under `area.random_obstacles`, obstacles drawn from another, until every coverable cell
+/// connects to every other (a flood fill on the coverage grid).
 pub fn draw_obstacles(cfg: &Config, seed: u64) -> Result<Vec<Obstacle>> {
+    let mut fixed = cfg.area.obstacles.clone();
+    if let Some(r) = &cfg.area.random_rooms {
+        fixed.extend(draw_rooms(cfg, r, seed)?);
+    }
     let Some(r) = &cfg.area.random_obstacles else {
-        return Ok(cfg.area.obstacles.clone());
+        return Ok(fixed);
     };
     let mut rng = stream(seed, STREAM_MAP);
     for _ in 0..MAP_ATTEMPTS {
-        if let Some(obstacles) = try_map(cfg, r, &mut rng) {
+        if let Some(obstacles) = try_map(cfg, &fixed, r, &mut rng) {
             if CoverageGrid::with_obstacles(cfg, &obstacles).coverable_connected() {
                 return Ok(obstacles);
             }
@@ -205,10 +225,37 @@ pub fn draw_obstacles(cfg: &Config, seed: u64) -> Result<Vec<Obstacle>> {
     ))
 }
 
-/// One try at a map: the fixed obstacles and a drawn count of random ones, each placed
+/// A floor plan's walls for episode `seed`, drawn until every room is reachable with the
+/// config's fixed obstacles in place.
+fn draw_rooms(cfg: &Config, r: &RandomRooms, seed: u64) -> Result<Vec<Obstacle>> {
+    let mut rng = stream(seed, STREAM_ROOMS);
+    for _ in 0..MAP_ATTEMPTS {
+        if let Some(walls) = rooms::draw_plan(cfg, r, &mut rng) {
+            let all: Vec<Obstacle> = cfg.area.obstacles.iter().chain(&walls).cloned().collect();
+            if CoverageGrid::with_obstacles(cfg, &all).coverable_connected() {
+                return Ok(walls);
+            }
+        }
+    }
+    Err(Error::config(
+        "area.random_rooms",
+        format!(
+            "no plan of {} to {} rooms with {} m doors and every room reachable in \
+             {MAP_ATTEMPTS} tries",
+            r.rooms[0], r.rooms[1], r.door
+        ),
+    ))
+}
+
+/// One try at a map: the `fixed` obstacles and a drawn count of random ones, each placed
 /// within `PLACE_ATTEMPTS` tries or the map is given up.
-fn try_map(cfg: &Config, r: &RandomObstacles, rng: &mut ChaCha8Rng) -> Option<Vec<Obstacle>> {
-    let mut obstacles = cfg.area.obstacles.clone();
+fn try_map(
+    cfg: &Config,
+    fixed: &[Obstacle],
+    r: &RandomObstacles,
+    rng: &mut ChaCha8Rng,
+) -> Option<Vec<Obstacle>> {
+    let mut obstacles = fixed.to_vec();
     let count = rng.random_range(r.count[0]..=r.count[1]);
     for _ in 0..count {
         let placed = (0..PLACE_ATTEMPTS).find_map(|_| {

@@ -12,12 +12,14 @@
 //! - every corner's path distance to every generator (Dijkstra over the corners).
 //!
 //! An agent at `p`, in cell `c`, is `|p − g|` from a generator `g` that `c` sees (the
-//! straight-line kernel, bit for bit), and otherwise `min |p − k| + D(k, g)` over the
-//! corners `k` that `c` sees, the path's first leg running from `p` to that corner. A
-//! generator in a blocked cell, or one no path reaches, has no influence.
+//! straight-line kernel, bit for bit), and otherwise `|p − k| + D(k, g)` through the corner
+//! `k` that `c` sees and that minimises the path from `c`'s centre (kept per cell once
+//! asked for), the path's first leg running from `p` to that corner. A generator in a
+//! blocked cell, or one no path reaches, has no influence.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
@@ -28,8 +30,10 @@ use crate::field::{force as straight_force, Generators};
 const SEEN: f32 = 0.5;
 /// Light dimmer than this is dark: it can no longer add up to a seen cell's half.
 const DARK: f32 = 1.0 / 64.0;
-/// "No corner": the sentinel of `via`.
+/// "Blocked": the sentinel of a generator's cell.
 const NONE: u32 = u32::MAX;
+/// "No path (or seen)": the sentinel of a generator's first corner from a cell.
+const NO_SLOT: u8 = u8::MAX;
 
 /// The free cells of a grid and their neighbours: what both the sweeps and the grid search
 /// walk over. Cells outside the grid are blocked.
@@ -85,36 +89,35 @@ impl Cells {
             .min_by(|&a, &b| d2(a).total_cmp(&d2(b)).then(a.cmp(&b)))
     }
 
-    /// The cells seen from the centre of free cell `source`, `source` first, into `seen`: a
-    /// sweep outward ring by ring (Chebyshev rings), each cell lit by interpolating the two
-    /// cells of the ring before that its ray back to the source crosses, dark where blocked
-    /// or where a diagonal ray would squeeze between two blocked cells. A cell is seen when
-    /// at least half lit. Light only dims outward, so each side of a ring is swept only
-    /// where the side before it was lit, one cell wider, and the sweep stops at the first
-    /// ring with no cell half lit.
-    fn sweep(&self, source: usize, light: &mut Vec<f32>, seen: &mut Vec<u32>) {
+    /// Calls `seen(cell)` for the cells seen from the centre of free cell `source`, `source`
+    /// first: a sweep outward ring by ring (Chebyshev rings), each cell lit by
+    /// interpolating the two cells of the ring before that its ray back to the source
+    /// crosses, dark where blocked or where a diagonal ray would squeeze between two
+    /// blocked cells. A cell is seen when at least half lit. Light only dims outward, so
+    /// each side of a ring is swept only where the side before it was lit, one cell wider,
+    /// and the sweep stops at the first ring with no cell half lit. `light` is all dark
+    /// before and after.
+    fn sweep(&self, source: usize, light: &mut Light, mut seen: impl FnMut(usize)) {
         let (nx, ny) = (self.nx as i64, self.ny as i64);
-        light.clear();
-        light.resize(self.free.len(), 0.0);
-        seen.clear();
+        light.level.resize(self.free.len(), 0.0);
         if !self.free[source] {
             return;
         }
-        light[source] = 1.0;
-        seen.push(source as u32);
+        light.set(source, 1.0);
+        seen(source);
         let (si, sj) = ((source / self.ny) as i64, (source % self.ny) as i64);
         let last = si.max(nx - 1 - si).max(sj).max(ny - 1 - sj);
         // Cell `i` lit from `a` (its neighbour one step back along the ray's major axis)
         // and `b` (one step back diagonally), `t` the ray's slope toward `b`; whether lit.
         let mut light_up = |i: i64, a: i64, b: i64, t: f32, brightest: &mut f32| {
-            let v = (1.0 - t) * light[a as usize] + t * light[b as usize];
+            let v = (1.0 - t) * light.level[a as usize] + t * light.level[b as usize];
             if v < DARK {
                 return false;
             }
-            light[i as usize] = v;
+            light.set(i as usize, v);
             *brightest = brightest.max(v);
             if v >= SEEN {
-                seen.push(i as u32);
+                seen(i as usize);
             }
             true
         };
@@ -181,6 +184,7 @@ impl Cells {
                 break;
             }
         }
+        light.clear();
     }
 
     /// Free cells diagonal to a convex corner of the blocked region: a blocked diagonal
@@ -197,6 +201,28 @@ impl Cells {
                     })
             })
             .collect()
+    }
+}
+
+/// A sweep's light per cell, and the cells it lit, to put out after (cheaper than clearing
+/// the whole grid for every source).
+#[derive(Default)]
+struct Light {
+    level: Vec<f32>,
+    lit: Vec<u32>,
+}
+
+impl Light {
+    fn set(&mut self, i: usize, v: f32) {
+        self.level[i] = v;
+        self.lit.push(i as u32);
+    }
+
+    fn clear(&mut self) {
+        for &i in &self.lit {
+            self.level[i as usize] = 0.0;
+        }
+        self.lit.clear();
     }
 }
 
@@ -252,14 +278,20 @@ pub struct PathField {
     seen_corners: Vec<u32>,
     /// Corner-major: the path distance from each corner to each generator (∞: none).
     corner_paths: Vec<f64>,
+    /// Per cell, once an agent has stood in it: for each generator the cell does not
+    /// see, the place in the cell's corner list of the corner its shortest path leaves
+    /// the cell's centre by (`NO_SLOT`: no path).
+    first_corners: Vec<OnceLock<Box<[u8]>>>,
 }
 
 /// What one query leaves behind, kept by its caller so that no call allocates.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct PathScratch {
-    /// Per generator, the shortest path through a corner, and that corner (`NONE`).
-    best: Vec<f64>,
-    via: Vec<u32>,
+    /// Per corner of the cell: the first leg from the agent (dx, dy, length), and the sum
+    /// of the kernel's magnitudes of the generators reached through it.
+    legs: Vec<[f64; 3]>,
+    along: Vec<f64>,
+    /// The weights of the generators the cell sees (0 for the rest).
     masked: Vec<f64>,
 }
 
@@ -275,28 +307,16 @@ impl PathField {
             .map(|i| cells.index_of([generators.xs[i], generators.ys[i]]))
             .chain(corner_cells.iter().copied())
             .collect();
-        // One sweep per source, in parallel; each gives the same cells on any thread.
-        let seen: Vec<Vec<u32>> = sources
-            .par_iter()
-            .map_init(
-                || (Vec::new(), Vec::new()),
-                |(light, seen), &s| {
-                    cells.sweep(s, light, seen);
-                    seen.clone()
-                },
-            )
-            .collect();
         let n = cells.free.len();
         let words = g.div_ceil(64);
-        // Each block of 64 generators is one word of every cell's bitset.
-        let blocks: Vec<Vec<u64>> = seen[..g]
+        // One sweep per source, in parallel (each gives the same cells on any thread): a
+        // block of 64 generators is one word of every cell's bitset; a corner keeps its list.
+        let blocks: Vec<Vec<u64>> = sources[..g]
             .par_chunks(64)
-            .map(|block| {
+            .map_init(Light::default, |light, block| {
                 let mut bits = vec![0u64; n];
-                for (j, list) in block.iter().enumerate() {
-                    for &c in list {
-                        bits[c as usize] |= 1 << j;
-                    }
+                for (j, &s) in block.iter().enumerate() {
+                    cells.sweep(s, light, |c| bits[c] |= 1 << j);
                 }
                 bits
             })
@@ -307,9 +327,17 @@ impl PathField {
                 sees[c * words + w] = b;
             }
         }
+        let seen: Vec<Vec<u32>> = corner_cells
+            .par_iter()
+            .map_init(Light::default, |light, &s| {
+                let mut list = Vec::new();
+                cells.sweep(s, light, |c| list.push(c as u32));
+                list
+            })
+            .collect();
         let corners: Vec<[f64; 2]> = corner_cells.iter().map(|&c| centres[c]).collect();
-        let (seen_offsets, seen_corners) = transpose(n, &seen[g..]);
-        let between = corner_distances(&corners, &corner_cells, &seen[g..]);
+        let (seen_offsets, seen_corners) = transpose(n, &seen);
+        let between = corner_distances(&corners, &corner_cells, &seen);
         let k = corners.len();
         // Per generator: through each corner it sees, on to every corner.
         let rows: Vec<Vec<f64>> = (0..g)
@@ -348,6 +376,7 @@ impl PathField {
             seen_offsets,
             seen_corners,
             corner_paths,
+            first_corners: (0..n).map(|_| OnceLock::new()).collect(),
         }
     }
 
@@ -356,11 +385,14 @@ impl PathField {
         self.corners.len()
     }
 
-    /// Bytes held.
+    /// Bytes held, the rows of first corners found so far included.
     pub fn memory(&self) -> usize {
+        let rows: usize = self.first_corners.iter().filter_map(|r| r.get()).map(|r| r.len()).sum();
         8 * (self.sees.len() + self.corner_paths.len() + 2 * self.centres.len())
             + 4 * (self.seen_offsets.len() + self.seen_corners.len())
             + self.cells.free.len()
+            + std::mem::size_of::<OnceLock<Box<[u8]>>>() * self.first_corners.len()
+            + rows
     }
 
     /// The free cell generator `g` is seen from (`None`: it has no influence).
@@ -378,26 +410,49 @@ impl PathField {
         self.cells.free_at(p, |i| self.centres[i])
     }
 
-    /// Fills `s` with each generator's shortest path from `p` through a corner that `p`'s
-    /// cell sees; returns that cell.
-    fn through_corners(&self, p: [f64; 2], s: &mut PathScratch) -> Option<usize> {
-        let cell = self.cell_at(p)?;
-        s.best.clear();
-        s.best.resize(self.generators, f64::INFINITY);
-        s.via.clear();
-        s.via.resize(self.generators, NONE);
-        let g = self.generators;
+    /// The corners cell `cell` sees, by place in its list.
+    fn corners_of(&self, cell: usize) -> &[u32] {
         let (from, to) = (self.seen_offsets[cell] as usize, self.seen_offsets[cell + 1] as usize);
-        for &k in &self.seen_corners[from..to] {
-            let leg = distance(p, self.corners[k as usize]);
-            let row = &self.corner_paths[k as usize * g..(k as usize + 1) * g];
-            for ((best, via), &rest) in s.best.iter_mut().zip(s.via.iter_mut()).zip(row) {
-                let d = leg + rest;
-                if d < *best {
-                    *best = d;
-                    *via = k;
+        &self.seen_corners[from..to]
+    }
+
+    /// For each generator `cell` does not see, the place in `corners_of(cell)` of the corner
+    /// its shortest path from the cell's centre leaves by: found the first time it is
+    /// asked for, kept after (the same row whoever asks first).
+    fn first_corners(&self, cell: usize) -> &[u8] {
+        self.first_corners[cell].get_or_init(|| {
+            let g = self.generators;
+            let mut best = vec![f64::INFINITY; g];
+            let mut via = vec![NO_SLOT; g];
+            let centre = self.centres[cell];
+            // A cell seeing more corners than a slot can name keeps the first 255.
+            for (slot, &k) in self.corners_of(cell).iter().enumerate().take(NO_SLOT as usize) {
+                let leg = distance(centre, self.corners[k as usize]);
+                let row = &self.corner_paths[k as usize * g..(k as usize + 1) * g];
+                for ((best, via), &rest) in best.iter_mut().zip(via.iter_mut()).zip(row) {
+                    if leg + rest < *best {
+                        *best = leg + rest;
+                        *via = slot as u8;
+                    }
                 }
             }
+            for (j, v) in via.iter_mut().enumerate() {
+                if self.seen(cell, j) {
+                    *v = NO_SLOT;
+                }
+            }
+            via.into_boxed_slice()
+        })
+    }
+
+    /// The first legs from `p` to the corners of its cell, into `s.legs`; the cell.
+    fn legs(&self, p: [f64; 2], s: &mut PathScratch) -> Option<usize> {
+        let cell = self.cell_at(p)?;
+        s.legs.clear();
+        for &k in self.corners_of(cell).iter().take(NO_SLOT as usize) {
+            let q = self.corners[k as usize];
+            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
+            s.legs.push([dx, dy, (dx * dx + dy * dy).sqrt()]);
         }
         Some(cell)
     }
@@ -411,18 +466,27 @@ impl PathField {
         s: &mut PathScratch,
         out: &mut [f64],
     ) {
-        let Some(cell) = self.through_corners(p, s) else {
+        let Some(cell) = self.legs(p, s) else {
             out.fill(f64::INFINITY);
             return;
         };
+        let (corners, first) = (self.corners_of(cell), self.first_corners(cell));
+        let g = self.generators;
         for (j, o) in out.iter_mut().enumerate() {
-            *o = if self.seen(cell, j) { distance(p, [gens.xs[j], gens.ys[j]]) } else { s.best[j] };
+            *o = if self.seen(cell, j) {
+                distance(p, [gens.xs[j], gens.ys[j]])
+            } else if first[j] == NO_SLOT {
+                f64::INFINITY
+            } else {
+                let slot = first[j] as usize;
+                s.legs[slot][2] + self.corner_paths[corners[slot] as usize * g + j]
+            };
         }
     }
 
     /// F(p) with path distances: the straight-line kernel over the generators `p`'s cell
     /// sees, plus, for every other generator a path reaches, 2·k·w·d/(d² + 1)² along the
-    /// path's first leg, away from its corner.
+    /// path's first leg, away from its corner (summed per corner, then turned along it).
     pub(crate) fn force(
         &self,
         p: [f64; 2],
@@ -430,34 +494,34 @@ impl PathField {
         k: f64,
         s: &mut PathScratch,
     ) -> [f64; 2] {
-        let Some(cell) = self.through_corners(p, s) else {
+        let Some(cell) = self.legs(p, s) else {
             return [0.0, 0.0];
         };
-        let mut masked = std::mem::take(&mut s.masked);
-        masked.clear();
-        masked.extend(gens.weights.iter().enumerate().map(|(j, &w)| {
-            if self.seen(cell, j) {
-                w
-            } else {
-                0.0
+        let (corners, first) = (self.corners_of(cell), self.first_corners(cell));
+        let g = self.generators;
+        s.masked.clear();
+        s.masked.resize(g, 0.0);
+        s.along.clear();
+        s.along.resize(s.legs.len(), 0.0);
+        let words = &self.sees[cell * self.words..(cell + 1) * self.words];
+        for (j, &w) in gens.weights.iter().enumerate() {
+            if words[j / 64] >> (j % 64) & 1 == 1 {
+                s.masked[j] = w;
+            } else if first[j] != NO_SLOT {
+                let slot = first[j] as usize;
+                let d = s.legs[slot][2] + self.corner_paths[corners[slot] as usize * g + j];
+                let q = d * d + 1.0;
+                s.along[slot] += w * d / (q * q);
             }
-        }));
-        let mut f = straight_force(p, &gens.xs, &gens.ys, &masked, k);
-        s.masked = masked;
-        for (j, (&d, &via)) in s.best.iter().zip(&s.via).enumerate() {
-            if via == NONE || self.seen(cell, j) {
-                continue;
+        }
+        let mut f = straight_force(p, &gens.xs, &gens.ys, &s.masked, k);
+        for (&[dx, dy, leg], &sum) in s.legs.iter().zip(&s.along) {
+            if leg > 0.0 {
+                // (On the corner itself the leg has no direction.)
+                let scale = 2.0 * k * sum / leg;
+                f[0] += scale * dx;
+                f[1] += scale * dy;
             }
-            let q = self.corners[via as usize];
-            let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
-            let leg = (dx * dx + dy * dy).sqrt();
-            if leg == 0.0 {
-                continue; // on the corner itself: no direction
-            }
-            let q2 = d * d + 1.0;
-            let scale = 2.0 * k * gens.weights[j] * d / (q2 * q2 * leg);
-            f[0] += scale * dx;
-            f[1] += scale * dy;
         }
         f
     }
@@ -764,10 +828,12 @@ mod tests {
     fn sweeps_agree_with_segment_tests_away_from_shadow_edges() {
         let (cfg, grid, _) = walled();
         let cells = Cells::of(&grid);
-        let (mut light, mut seen) = (Vec::new(), Vec::new());
+        let mut light = Light::default();
         for at in [[6.1, 6.1], [11.3, 15.5], [9.5, 18.3]] {
             let source = cells.index_of(at);
-            cells.sweep(source, &mut light, &mut seen);
+            let mut seen = Vec::new();
+            cells.sweep(source, &mut light, |c| seen.push(c as u32));
+            assert!(light.level.iter().all(|&v| v == 0.0), "dark again after");
             let lit: std::collections::HashSet<u32> = seen.iter().copied().collect();
             let from = grid.centre_of(source);
             let obstacles = &cfg.area.obstacles;

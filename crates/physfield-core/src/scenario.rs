@@ -71,7 +71,7 @@ impl Scenario {
 
     /// The map of episode `seed`: the shared one, or one drawn from the seed.
     pub fn map(&self, seed: u64) -> Result<Arc<Map>> {
-        if self.config.area.random_obstacles.is_none() {
+        if !self.config.draws_maps() {
             return Ok(Arc::clone(&self.fixed_map));
         }
         let obstacles = draw_obstacles(&self.config, seed)?;
@@ -103,7 +103,13 @@ impl Scenario {
         g.interior_weights_mut().copy_from_slice(weights);
         let k = self.config.field.k;
         if self.config.field.distance == FieldDistance::Path {
-            let paths = self.fixed_map.paths().expect("built for path distance");
+            if self.config.draws_maps() {
+                return Err(Error::input(
+                    "config",
+                    "draws a map per seed: its path distances belong to an episode's map",
+                ));
+            }
+            let paths = self.fixed_map.paths(&self.generators).expect("built for path distance");
             let mut scratch = Default::default();
             return Ok(agents.iter().map(|&p| paths.force(p, &g, k, &mut scratch)).collect());
         }

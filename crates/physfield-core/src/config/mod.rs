@@ -321,6 +321,47 @@ pub struct AreaConfig {
     pub obstacles: Vec<Obstacle>,
     /// Obstacles drawn anew for every episode from its seed, added to the fixed ones.
     pub random_obstacles: Option<RandomObstacles>,
+    /// A floor plan drawn anew for every episode from its seed: its walls join the fixed
+    /// obstacles, before any random ones (furniture).
+    pub random_rooms: Option<RandomRooms>,
+}
+
+/// How each episode draws its own floor plan (`[area.random_rooms]`, docs/maps.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomRooms {
+    /// How many rooms, uniform in [min, max].
+    pub rooms: [usize; 2],
+    /// Width of a door, metres.
+    pub door: f64,
+    /// Thickness of a wall, metres.
+    pub wall: f64,
+    /// Of the walls between two rooms left without a door by the spanning tree, the
+    /// fraction that get one (0: one way between any two rooms; 1: a door in every wall).
+    pub loops: f64,
+}
+
+/// A room of a random floor plan is at least a door and twice this across, metres; a door
+/// keeps half of it from the walls that end its stretch.
+pub const DOOR_MARGIN: f64 = 1.0;
+
+impl RandomRooms {
+    /// The least side of a room of these plans, metres.
+    pub fn min_side(&self) -> f64 {
+        self.door + 2.0 * DOOR_MARGIN
+    }
+
+    /// The most rooms of `min_side` that fit in a `width` × `height` area.
+    pub fn most_rooms(&self, width: f64, height: f64) -> usize {
+        let s = self.min_side();
+        ((width / s).floor() * (height / s).floor()) as usize
+    }
+}
+
+impl Default for RandomRooms {
+    fn default() -> Self {
+        Self { rooms: [4, 8], door: 1.2, wall: 0.2, loops: 0.0 }
+    }
 }
 
 /// The shape of a random obstacle.
@@ -473,7 +514,13 @@ pub struct EpisodeConfig {
 
 impl Default for AreaConfig {
     fn default() -> Self {
-        Self { width: 20.0, height: 20.0, obstacles: Vec::new(), random_obstacles: None }
+        Self {
+            width: 20.0,
+            height: 20.0,
+            obstacles: Vec::new(),
+            random_obstacles: None,
+            random_rooms: None,
+        }
     }
 }
 
@@ -543,6 +590,11 @@ pub const MAX_GRID_CELLS: f64 = 1.0e6;
 pub const MAX_PHYSICS_STEPS: f64 = 1.0e8;
 
 impl Config {
+    /// Whether each episode draws its own map (random obstacles or a floor plan).
+    pub fn draws_maps(&self) -> bool {
+        self.area.random_obstacles.is_some() || self.area.random_rooms.is_some()
+    }
+
     /// Whether a map of this config needs its path field: the kernel or an input reads
     /// path distances.
     pub fn uses_paths(&self) -> bool {

@@ -33,6 +33,9 @@ impl Config {
         if let Some(r) = &a.random_obstacles {
             self.validate_random_obstacles(r)?;
         }
+        if let Some(r) = &a.random_rooms {
+            self.validate_random_rooms(r)?;
+        }
 
         let f = &self.field;
         positive_up_to("field.generator_spacing", f.generator_spacing, 1.0e3)?;
@@ -254,6 +257,37 @@ impl Config {
         Ok(())
     }
 
+    fn validate_random_rooms(&self, r: &RandomRooms) -> Result<()> {
+        let field = "area.random_rooms";
+        let (w, h) = (self.area.width, self.area.height);
+        in_range(&format!("{field}.wall"), r.wall, 0.01, 1.0)?;
+        let least = 2.0 * self.agents.radius;
+        let widest = w.min(h) - 2.0 * DOOR_MARGIN;
+        if !(r.door.is_finite() && r.door >= least && r.door <= widest) {
+            return Err(Error::config(
+                format!("{field}.door"),
+                format!(
+                    "must be in [{least}, {widest}] (two agent radii to a room's width less \
+                     {} m of wall each side), got {}",
+                    DOOR_MARGIN, r.door
+                ),
+            ));
+        }
+        let [lo, hi] = r.rooms;
+        let most = r.most_rooms(w, h);
+        if lo < 1 || lo > hi || hi > most {
+            return Err(Error::config(
+                format!("{field}.rooms"),
+                format!(
+                    "must be [min, max] with 1 <= min <= max <= {most} (rooms at least {} m \
+                     across in {w} × {h} m), got [{lo}, {hi}]",
+                    r.min_side()
+                ),
+            ));
+        }
+        in_range(&format!("{field}.loops"), r.loops, 0.0, 1.0)
+    }
+
     fn validate_random_obstacles(&self, r: &RandomObstacles) -> Result<()> {
         let field = "area.random_obstacles";
         let [lo, hi] = r.count;
@@ -339,6 +373,39 @@ mod tests {
     fn out_of_range_names_field_and_range() {
         let err = Config::from_json(r#"{"agents": {"max_speed": -1.0}}"#).unwrap_err();
         assert_eq!(err.to_string(), "config agents.max_speed: must be in (0, 1000], got -1");
+    }
+
+    #[test]
+    fn random_rooms_and_path_distance_are_checked_by_name() {
+        let refused = |edit: fn(&mut RandomRooms)| {
+            let mut c = Config::default();
+            (c.area.width, c.area.height) = (24.0, 16.0);
+            let mut r = RandomRooms::default();
+            edit(&mut r);
+            c.area.random_rooms = Some(r);
+            c.validate().unwrap_err().to_string()
+        };
+        let err = refused(|r| r.door = 0.4);
+        assert!(err.starts_with("config area.random_rooms.door: must be in [0.5, 14]"), "{err}");
+        let err = refused(|r| r.door = 15.0);
+        assert!(err.starts_with("config area.random_rooms.door: must be in [0.5, 14]"), "{err}");
+        let err = refused(|r| r.wall = 0.005);
+        assert!(err.starts_with("config area.random_rooms.wall: must be in [0.01, 1]"), "{err}");
+        // 3.2 m rooms: 7 × 5 of them fit.
+        let err = refused(|r| r.rooms = [4, 36]);
+        assert!(err.starts_with("config area.random_rooms.rooms: must be [min, max]"), "{err}");
+        assert!(err.contains("<= 35 (rooms at least 3.2 m across in 24 × 16 m)"), "{err}");
+        let err = refused(|r| r.rooms = [0, 3]);
+        assert!(err.starts_with("config area.random_rooms.rooms"), "{err}");
+        let err = refused(|r| r.loops = 1.5);
+        assert!(err.starts_with("config area.random_rooms.loops: must be in [0, 1]"), "{err}");
+        let mut c = Config::default();
+        c.field.distance = FieldDistance::Path;
+        c.field.solver = FieldSolver::Split;
+        let err = c.validate().unwrap_err().to_string();
+        assert!(err.starts_with("config field.distance: \"path\" needs field.solver"), "{err}");
+        let unknown = Config::from_json(r#"{"field": {"distance": "geodesic"}}"#).unwrap_err();
+        assert!(unknown.to_string().starts_with("config field.distance: unknown variant"));
     }
 
     #[test]

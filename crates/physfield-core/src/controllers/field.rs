@@ -221,7 +221,7 @@ impl<'a> FieldController<'a> {
             PolicyInput::ObstacleDistance => out.copy_from_slice(&view.map.obstacle_distance),
             PolicyInput::Coverable => out.copy_from_slice(&view.map.coverable),
             PolicyInput::PathNearestDistance => {
-                let paths = path_field(view.map);
+                let paths = path_field(view.map, &self.scn.generators);
                 out.fill(f64::INFINITY);
                 let mut d = std::mem::take(&mut self.distances);
                 d.resize(g, 0.0);
@@ -233,7 +233,7 @@ impl<'a> FieldController<'a> {
                 out.iter_mut().for_each(|o| *o = (*o / self.diagonal).min(1.0));
             }
             PolicyInput::PathUncovered => {
-                let paths = path_field(view.map);
+                let paths = path_field(view.map, &self.scn.generators);
                 let grid = view.coverage;
                 let open = (0..grid.visits().len())
                     .filter(|&c| grid.visits()[c] == 0 && grid.is_coverable(c));
@@ -372,7 +372,8 @@ impl FieldController<'_> {
     fn force(&mut self, p: [f64; 2], map: &Map) -> [f64; 2] {
         let k = self.scn.config.field.k;
         if self.path_kernel {
-            return path_field(map).force(p, &self.generators, k, &mut self.scratch);
+            let paths = path_field(map, &self.scn.generators);
+            return paths.force(p, &self.generators, k, &mut self.scratch);
         }
         match (&self.scn.split, &self.split) {
             (Some(plan), Some(field)) => plan.force(field, &self.generators, p),
@@ -434,9 +435,9 @@ impl Controller for FieldController<'_> {
     }
 }
 
-/// The map's path field: built whenever the config reads path distances.
-fn path_field(map: &Map) -> &PathField {
-    map.paths().expect("a map of a config that reads path distances holds its path field")
+/// The map's path field to `generators`: there whenever the config reads path distances.
+fn path_field<'m>(map: &'m Map, generators: &Generators) -> &'m PathField {
+    map.paths(generators).expect("a config that reads path distances has a path field")
 }
 
 #[cfg(test)]
