@@ -88,6 +88,9 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("comms", "failure_timeout"): 5.0,
     ("field", "distance"): "euclidean",
     ("controller", "coverage_field", "scale_uncovered"): False,
+    ("controller", "frontier", "cost_weight"): 1.0,
+    ("controller", "frontier", "claim_radius"): 6.0,
+    ("controller", "frontier", "arrival_radius"): 0.2,
 }
 
 
@@ -228,6 +231,8 @@ class Config(Section):
                 del node[key]
         if data.get("comms") == {}:
             del data["comms"]
+        if data["controller"].get("frontier") == {}:
+            del data["controller"]["frontier"]
         return hashlib.sha256(tomli_w.dumps(data).encode()).hexdigest()[:16]
 
     def to_toml(self) -> str:

@@ -27,6 +27,7 @@ __all__ = [
     "EpisodeConfig",
     "EvolutionConfig",
     "FieldConfig",
+    "FrontierConfig",
     "LawnmowerConfig",
     "Obstacle",
     "PherphysConfig",
@@ -282,6 +283,7 @@ ControllerKind = Literal[
     "lawnmower",
     "correlated-walk",
     "coverage-field",
+    "frontier",
 ]
 CONTROLLERS: tuple[str, ...] = ControllerKind.__args__  # type: ignore[attr-defined]
 
@@ -295,6 +297,16 @@ class CoverageFieldConfig(Section):
     scale_uncovered: bool = False
 
 
+class FrontierConfig(Section):
+    """Frontier coverage (Burgard et al. 2005): a target's utility less ``cost_weight``
+    times its path length over the area's diagonal; a cell within ``claim_radius`` metres
+    of a teammate's target is worth less; waypoints reached within ``arrival_radius``."""
+
+    cost_weight: float = 1.0
+    claim_radius: float = 6.0
+    arrival_radius: float = 0.2
+
+
 class ControllerConfig(Section):
     """What drives the agents: the paper's field controller, or a baseline."""
 
@@ -305,6 +317,7 @@ class ControllerConfig(Section):
     lawnmower: LawnmowerConfig = Field(default_factory=LawnmowerConfig)
     correlated_walk: CorrelatedWalkConfig = Field(default_factory=CorrelatedWalkConfig)
     coverage_field: CoverageFieldConfig = Field(default_factory=CoverageFieldConfig)
+    frontier: FrontierConfig = Field(default_factory=FrontierConfig)
 
 
 class CommsConfig(Section):

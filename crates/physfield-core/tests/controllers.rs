@@ -206,3 +206,66 @@ fn the_lawnmower_plans_around_obstacles_and_covers_random_maps() {
         assert!(ep.coverage_fraction >= 0.97, "seed {seed}: {}", ep.coverage_fraction);
     }
 }
+
+#[test]
+fn frontier_goes_round_a_wall_to_the_nearest_uncovered_cell_by_path() {
+    use physfield_core::Obstacle;
+    // One agent in a 10 m × 6 m area split by a wall with a gap at its top; everything on
+    // its own side is already known covered (a lone agent's grid only knows what it sensed,
+    // so the side is swept first): it must cross through the gap, not press on the wall.
+    let scn = scenario(ControllerKind::Frontier, |c| {
+        (c.area.width, c.area.height) = (10.0, 6.0);
+        c.area.obstacles = vec![Obstacle::Box { center: [5.0, 2.0], size: [0.4, 4.0] }];
+        c.agents.count = 1;
+        c.agents.start_positions = Some(vec![[1.0, 1.0]]);
+        c.episode.duration = 60.0;
+    });
+    let ep = run_episode(&scn, None, 0, true).unwrap();
+    // (The cells beside the wall, their centres nearer it than the agent's radius and a
+    // slack, are never targets: with the paper's sensor they stay uncovered.)
+    assert!(ep.coverage_fraction > 0.85, "{}", ep.coverage_fraction);
+    let rec = ep.recording.unwrap();
+    let crossed = rec.trajectory.chunks(2).position(|p| p[0] > 5.5).unwrap();
+    // Over the wall's top end (y > 4), never through it.
+    assert!(rec.trajectory.chunks(2).all(|p| !(p[0] > 4.75 && p[0] < 5.25 && p[1] < 3.9)));
+    assert!(crossed > 0);
+}
+
+#[test]
+fn frontier_agents_claim_targets_apart() {
+    // On floor plans, claims keep teammates out of each other's way: a team with them
+    // covers more in its first minute than one whose claims reach next to nothing.
+    let covered = |radius: f64| {
+        let scn = scenario(ControllerKind::Frontier, |c| {
+            (c.area.width, c.area.height) = (24.0, 16.0);
+            c.area.random_rooms = Some(Default::default());
+            (c.coverage.cell, c.coverage.sensor_radius) = (0.2, 0.5);
+            c.controller.frontier.claim_radius = radius;
+            c.episode.duration = 60.0;
+        });
+        (0..4).map(|s| run_episode(&scn, None, s, false).unwrap().coverage_m2).sum::<f64>()
+    };
+    let (apart, together) = (covered(6.0), covered(1e-6));
+    assert!(apart > together, "claims {apart} against none {together}");
+}
+
+#[test]
+fn frontier_works_under_failures_and_on_local_beliefs() {
+    use physfield_core::config::CommsMode;
+    let run = |local: bool| {
+        let scn = scenario(ControllerKind::Frontier, |c| {
+            c.agents.failures = 2;
+            c.agents.failure_window = [5.0, 10.0];
+            c.episode.duration = 60.0;
+            if local {
+                c.comms.mode = CommsMode::Local;
+            }
+        });
+        run_episode(&scn, None, 2, false).unwrap()
+    };
+    let (global, local) = (run(false), run(true));
+    // Three survivors at 1 m/s cover most of 400 m² in a minute, whatever they know.
+    assert!(global.coverage_m2 > 150.0, "{}", global.coverage_m2);
+    assert!(local.coverage_m2 > 120.0, "{}", local.coverage_m2);
+    assert!(local.comms.bytes > 0 && local.comms.messages > 0);
+}

@@ -82,11 +82,14 @@ pub enum ControllerKind {
     CorrelatedWalk,
     /// The hand-set coverage field: covered generators repel, uncovered ones attract.
     CoverageField,
+    /// Frontier coverage (Yamauchi 1997, coordinated as Burgard et al. 2005): each agent
+    /// heads for an uncovered cell by path distance, teammates' targets discounted.
+    Frontier,
 }
 
 impl ControllerKind {
     /// Every kind, in declaration order (for tests and tools that try them all).
-    pub const ALL: [ControllerKind; 9] = [
+    pub const ALL: [ControllerKind; 10] = [
         ControllerKind::Physfield,
         ControllerKind::StaticField,
         ControllerKind::RandomWalk,
@@ -96,6 +99,7 @@ impl ControllerKind {
         ControllerKind::Lawnmower,
         ControllerKind::CorrelatedWalk,
         ControllerKind::CoverageField,
+        ControllerKind::Frontier,
     ];
 }
 
@@ -152,6 +156,24 @@ pub struct ControllerConfig {
     pub lawnmower: LawnmowerConfig,
     pub correlated_walk: CorrelatedWalkConfig,
     pub coverage_field: CoverageFieldConfig,
+    pub frontier: FrontierConfig,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrontierConfig {
+    /// β: a target's utility less β times its path length over the area's diagonal.
+    pub cost_weight: f64,
+    /// A cell this near a teammate's target is worth less, down to nothing at it, metres.
+    pub claim_radius: f64,
+    /// A waypoint is reached within this distance, metres.
+    pub arrival_radius: f64,
+}
+
+impl Default for FrontierConfig {
+    fn default() -> Self {
+        Self { cost_weight: 1.0, claim_radius: 6.0, arrival_radius: 0.2 }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -683,6 +705,7 @@ mod tests {
             ControllerKind::Lawnmower => 6,
             ControllerKind::CorrelatedWalk => 7,
             ControllerKind::CoverageField => 8,
+            ControllerKind::Frontier => 9,
         };
         for (i, &k) in ControllerKind::ALL.iter().enumerate() {
             assert_eq!(position(k), i);

@@ -174,6 +174,10 @@ impl Config {
         let lm = &self.controller.lawnmower;
         in_range("controller.lawnmower.lane_spacing", lm.lane_spacing, 0.0, 1.0e3)?;
         positive_up_to("controller.lawnmower.arrival_radius", lm.arrival_radius, 1.0e3)?;
+        let fr = &self.controller.frontier;
+        in_range("controller.frontier.cost_weight", fr.cost_weight, 0.0, 1.0e3)?;
+        positive_up_to("controller.frontier.claim_radius", fr.claim_radius, 1.0e4)?;
+        positive_up_to("controller.frontier.arrival_radius", fr.arrival_radius, 1.0e3)?;
         let cw = &self.controller.correlated_walk;
         in_range("controller.correlated_walk.turn_sigma", cw.turn_sigma, 0.0, 360.0)?;
         if !(cw.levy_mu.is_finite() && cw.levy_mu > 1.0 && cw.levy_mu <= 3.0) {

@@ -172,6 +172,7 @@ const MOVES: [(i64, i64); 8] =
 /// sight.
 pub struct PathFinder {
     cells_y: usize,
+    cell: f64,
     centres: Vec<[f64; 2]>,
     passable: Vec<bool>,
     moves: Vec<u8>,
@@ -180,6 +181,16 @@ pub struct PathFinder {
 
 #[derive(PartialEq)]
 struct Open(f64, usize);
+
+/// What `PathFinder::explore` keeps between calls: each cell's cost and predecessor (only
+/// the cells it touched are reset), and its queue.
+#[derive(Default)]
+pub struct Search {
+    cost: Vec<f64>,
+    came: Vec<u32>,
+    touched: Vec<u32>,
+    heap: BinaryHeap<Open>,
+}
 
 impl Eq for Open {}
 
@@ -228,7 +239,123 @@ impl PathFinder {
                 bits
             })
             .collect();
-        Self { cells_y: grid.cells_y, centres, passable, moves, margin }
+        Self { cells_y: grid.cells_y, cell: grid.cell(), centres, passable, moves, margin }
+    }
+
+    /// The passable cell nearest `p`: its own cell when passable, else the nearest of all.
+    pub fn cell_near(&self, p: [f64; 2]) -> Option<usize> {
+        let own = self.cell_of(p);
+        if self.passable[own] {
+            return Some(own);
+        }
+        self.nearest(p)
+    }
+
+    /// Centre of cell `i`.
+    pub fn centre(&self, i: usize) -> [f64; 2] {
+        self.centres[i]
+    }
+
+    /// Dijkstra from cell `from` over the passable cells (the moves of `astar`): calls
+    /// `visit(cell, cost)` for each cell as it settles, nearest first, until it returns
+    /// true or none is left. `search` keeps the predecessors for `route`.
+    pub fn explore(
+        &self,
+        from: usize,
+        search: &mut Search,
+        mut visit: impl FnMut(usize, f64) -> bool,
+    ) {
+        let n = self.centres.len();
+        if search.cost.len() != n {
+            search.cost = vec![f64::INFINITY; n];
+            search.came = vec![u32::MAX; n];
+        }
+        for &i in &search.touched {
+            search.cost[i as usize] = f64::INFINITY;
+            search.came[i as usize] = u32::MAX;
+        }
+        search.touched.clear();
+        search.heap.clear();
+        search.cost[from] = 0.0;
+        search.touched.push(from as u32);
+        search.heap.push(Open(0.0, from));
+        let ny = self.cells_y as i64;
+        while let Some(Open(d, i)) = search.heap.pop() {
+            if d > search.cost[i] {
+                continue;
+            }
+            if visit(i, d) {
+                return;
+            }
+            let (ix, iy) = ((i / self.cells_y) as i64, (i % self.cells_y) as i64);
+            for (k, &(dx, dy)) in MOVES.iter().enumerate() {
+                if self.moves[i] & (1 << k) == 0 {
+                    continue;
+                }
+                let side = |x: i64, y: i64| self.passable[(x * ny + y) as usize];
+                if dx != 0 && dy != 0 && !(side(ix + dx, iy) && side(ix, iy + dy)) {
+                    continue;
+                }
+                let j = ((ix + dx) * ny + iy + dy) as usize;
+                let step = libm::hypot(
+                    self.centres[j][0] - self.centres[i][0],
+                    self.centres[j][1] - self.centres[i][1],
+                );
+                if d + step < search.cost[j] {
+                    if search.cost[j] == f64::INFINITY {
+                        search.touched.push(j as u32);
+                    }
+                    search.cost[j] = d + step;
+                    search.came[j] = i as u32;
+                    search.heap.push(Open(d + step, j));
+                }
+            }
+        }
+    }
+
+    /// Waypoints from `from` to the centre of cell `to`, `to` last, along the cells of the
+    /// last `explore` (which reached `to`), shortened where the straight line between
+    /// two of them runs over passable cells alone.
+    pub fn route(&self, search: &Search, from: [f64; 2], to: usize) -> Vec<[f64; 2]> {
+        let mut cells = vec![to];
+        while let Some(&c) = cells.last() {
+            match search.came[c] {
+                u32::MAX => break,
+                before => cells.push(before as usize),
+            }
+        }
+        cells.reverse();
+        let mut points = vec![from];
+        points.extend(cells.iter().map(|&c| self.centres[c]));
+        let mut out = Vec::new();
+        let mut at = 0;
+        while at + 1 < points.len() {
+            let far = (at + 1..points.len())
+                .rev()
+                .find(|&j| self.passable_line(points[at], points[j]))
+                .unwrap_or(at + 1);
+            out.push(points[far]);
+            at = far;
+        }
+        out
+    }
+
+    /// Whether the segment from `a` to `b` runs over passable cells alone (looked at every
+    /// quarter cell).
+    fn passable_line(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let steps = (libm::hypot(b[0] - a[0], b[1] - a[1]) / (self.cell / 4.0)).ceil() as usize;
+        (0..=steps).all(|k| {
+            let t = if steps == 0 { 0.0 } else { k as f64 / steps as f64 };
+            self.passable[self.cell_of([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t])]
+        })
+    }
+
+    /// The cell holding `p`, clamped into the grid.
+    pub fn cell_of(&self, p: [f64; 2]) -> usize {
+        let ny = self.cells_y;
+        let nx = self.centres.len() / ny;
+        let at = |v: f64, n: usize| ((v / self.cell).max(0.0) as usize).min(n - 1);
+        at(p[0], nx) * ny + at(p[1], ny)
     }
 
     /// The passable cell nearest `p`.

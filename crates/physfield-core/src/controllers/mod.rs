@@ -6,6 +6,7 @@ mod boustrophedon;
 mod commanded;
 mod correlated_walk;
 mod field;
+mod frontier;
 mod lawnmower;
 mod marks;
 mod pherphys;
@@ -30,6 +31,7 @@ use crate::scenario::Scenario;
 pub use commanded::Commanded;
 pub use correlated_walk::CorrelatedWalk;
 pub use field::FieldController;
+pub use frontier::Frontier;
 pub use lawnmower::Lawnmower;
 pub use pherphys::Pherphys;
 pub use random_walk::RandomWalk;
@@ -143,6 +145,7 @@ pub fn build<'a>(
         ControllerKind::Lawnmower => Box::new(Lawnmower::new(&scn.config, starts, map)),
         ControllerKind::CorrelatedWalk => Box::new(CorrelatedWalk::new(scn, seed)),
         ControllerKind::CoverageField => Box::new(FieldController::coverage_field(scn, seed)),
+        ControllerKind::Frontier => Box::new(Frontier::new(&scn.config, map)),
     }
 }
 

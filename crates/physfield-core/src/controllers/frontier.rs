@@ -1,0 +1,249 @@
+//! Frontier coverage, the standard anchor of multi-robot exploration (Yamauchi 1997), with
+//! the coordination of Burgard et al. (2005): each agent heads for an uncovered cell by path
+//! distance, and a cell near a target a teammate has claimed is worth less to the others.
+//!
+//! A target is a cell an agent may stand in (its centre keeps the agent's radius and a
+//! slack from obstacles) holding an uncovered coverable cell within the sensor radius less
+//! the arrival radius (an agent that arrives senses all of them; with the paper's sensor,
+//! the cell itself). Agent
+//! `i` takes the target `t` with the most `U(t) − β·c(t)/D`: `c` its path length from the
+//! agent, `D` the area's diagonal, `β` = `cost_weight`, and `U(t) = 1 − max(0, 1 − r/R)`,
+//! `r` the distance to the nearest target a teammate holds and `R` = `claim_radius`. The
+//! search is Dijkstra over the coverage grid, stopped once no cell farther can do better;
+//! the agent flies its path, shortened where the line between two of its cells is clear.
+//! Agents choose in index order. An agent takes a new target when it arrives, when its
+//! target's footprint is covered (by anyone, as far as it knows), and when it has gained
+//! nothing on its next waypoint for a while. A failed agent's claim lapses.
+//!
+//! With local comms each agent judges coverage on its own belief, knows a teammate's claim
+//! as last heard (claims travel with the beliefs, one hop per exchange, the later one
+//! kept), and ignores the claims of teammates it believes failed.
+
+use rand_chacha::ChaCha8Rng;
+
+use super::boustrophedon::{PathFinder, Search};
+use super::{Controller, View};
+use crate::comms::{merge_one_hop, Delivery};
+use crate::config::{CommsMode, Config};
+use crate::coverage::CoverageGrid;
+use crate::map::Map;
+
+/// Room the paths keep from obstacles beyond the agent's radius, metres (as the lawnmower's).
+const PLAN_SLACK: f64 = 0.1;
+/// How long an agent may gain nothing on its next waypoint before it looks again, seconds.
+const STALL_SECONDS: f64 = 1.5;
+/// The least gain that counts as progress, metres.
+const STALL_GAIN: f64 = 0.05;
+/// With no target left, seconds before an agent looks again.
+const IDLE_SECONDS: f64 = 1.0;
+/// Bytes a message spends on one claim (id u16, cell u32, time f32).
+pub const CLAIM_BYTES: u64 = 10;
+
+/// A target an agent holds, and since when (`cell = NONE`: none).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Claim {
+    cell: u32,
+    t: f64,
+}
+
+const NONE: u32 = u32::MAX;
+const NO_CLAIM: Claim = Claim { cell: NONE, t: f64::NEG_INFINITY };
+
+/// Where one agent is going.
+#[derive(Clone, Debug, Default)]
+struct Plan {
+    target: Option<usize>,
+    points: Vec<[f64; 2]>,
+    next: usize,
+    /// The waypoint watched for progress, the nearest the agent came to it, and since when.
+    watched: usize,
+    best: f64,
+    since: f64,
+    /// With nothing to head for, when to look again.
+    idle_until: f64,
+}
+
+pub struct Frontier {
+    paths: PathFinder,
+    search: Search,
+    plans: Vec<Plan>,
+    /// claims[a][j]: the claim agent `a` knows teammate `j` holds (global comms: one row,
+    /// the team's); `sent` keeps the senders' rows during an exchange.
+    claims: Vec<Vec<Claim>>,
+    sent: Vec<Vec<Claim>>,
+    local: bool,
+    /// Cells (dx, dy) an agent arriving at a cell's centre is sure to sense.
+    footprint: Vec<(i64, i64)>,
+    cells: (i64, i64),
+    max_speed: f64,
+    arrival_radius: f64,
+    cost_weight: f64,
+    claim_radius: f64,
+    diagonal: f64,
+}
+
+impl Frontier {
+    pub fn new(cfg: &Config, map: &Map) -> Self {
+        let grid = map.grid();
+        let paths = PathFinder::new(cfg, grid, &map.obstacles, cfg.agents.radius + PLAN_SLACK);
+        let n = cfg.agents.count;
+        let local = cfg.comms.mode == CommsMode::Local;
+        let f = &cfg.controller.frontier;
+        let sure = (cfg.coverage.sensor_radius - f.arrival_radius).max(0.0);
+        let reach = (sure / grid.cell()).ceil() as i64;
+        let r2 = sure * sure;
+        let footprint = (-reach..=reach)
+            .flat_map(|dx| (-reach..=reach).map(move |dy| (dx, dy)))
+            .filter(|&(dx, dy)| ((dx * dx + dy * dy) as f64) * grid.cell().powi(2) <= r2)
+            .collect();
+        Self {
+            paths,
+            search: Search::default(),
+            plans: vec![Plan::default(); n],
+            claims: vec![vec![NO_CLAIM; n]; if local { n } else { 1 }],
+            sent: Vec::new(),
+            local,
+            footprint,
+            cells: (grid.cells_x as i64, grid.cells_y as i64),
+            max_speed: cfg.agents.max_speed,
+            arrival_radius: f.arrival_radius,
+            cost_weight: f.cost_weight,
+            claim_radius: f.claim_radius,
+            diagonal: libm::hypot(cfg.area.width, cfg.area.height),
+        }
+    }
+
+    /// Whether an agent arriving at passable cell `c` would sense an uncovered cell.
+    fn is_target(&self, c: usize, grid: &CoverageGrid) -> bool {
+        let (nx, ny) = self.cells;
+        let (ix, iy) = (c as i64 / ny, c as i64 % ny);
+        self.footprint.iter().any(|&(dx, dy)| {
+            let (x, y) = (ix + dx, iy + dy);
+            let j = (x * ny + y) as usize;
+            x >= 0 && y >= 0 && x < nx && y < ny && grid.is_coverable(j) && grid.visits()[j] == 0
+        })
+    }
+
+    /// The targets agent `a` knows its teammates hold (those it believes working).
+    fn held_by_others(&self, a: usize, view: &View) -> Vec<[f64; 2]> {
+        let row = &self.claims[if self.local { a } else { 0 }];
+        (0..row.len())
+            .filter(|&j| j != a && row[j].cell != NONE && view.working[j])
+            .filter(|&j| view.beliefs.is_none_or(|b| !b.believes_failed(a, j, view.t)))
+            .map(|j| self.paths.centre(row[j].cell as usize))
+            .collect()
+    }
+
+    /// A new target for agent `a`, and its path there.
+    fn retarget(&mut self, a: usize, view: &View, grid: &CoverageGrid) {
+        let p = view.positions[a];
+        let others = self.held_by_others(a, view);
+        let mut search = std::mem::take(&mut self.search);
+        let mut best: Option<(usize, f64)> = None;
+        if let Some(from) = self.paths.cell_near(p) {
+            let (beta, diagonal, radius) = (self.cost_weight, self.diagonal, self.claim_radius);
+            self.paths.explore(from, &mut search, |c, cost| {
+                let cost = beta * cost / diagonal;
+                if best.is_some_and(|(_, u)| 1.0 - cost <= u) {
+                    return true; // nothing farther can do better
+                }
+                if self.is_target(c, grid) {
+                    let at = self.paths.centre(c);
+                    let near = others
+                        .iter()
+                        .map(|q| libm::hypot(q[0] - at[0], q[1] - at[1]))
+                        .fold(f64::INFINITY, f64::min);
+                    let utility = 1.0 - (1.0 - near / radius).max(0.0) - cost;
+                    if best.is_none_or(|(_, u)| utility > u) {
+                        best = Some((c, utility));
+                    }
+                }
+                false
+            });
+        }
+        let plan = &mut self.plans[a];
+        *plan = Plan { idle_until: view.t + IDLE_SECONDS, ..Plan::default() };
+        let claim = match best {
+            Some((target, _)) => {
+                plan.target = Some(target);
+                plan.points = self.paths.route(&search, p, target);
+                (plan.watched, plan.best, plan.since) = (0, f64::INFINITY, view.t);
+                Claim { cell: target as u32, t: view.t }
+            }
+            None => Claim { cell: NONE, t: view.t },
+        };
+        self.search = search;
+        self.claims[if self.local { a } else { 0 }][a] = claim;
+    }
+
+    /// Whether agent `a` must look for a new target now.
+    fn must_retarget(&mut self, a: usize, view: &View, grid: &CoverageGrid) -> bool {
+        let plan = &mut self.plans[a];
+        let Some(target) = plan.target else {
+            return view.t >= plan.idle_until;
+        };
+        if plan.next >= plan.points.len() {
+            return true;
+        }
+        let p = view.positions[a];
+        let w = plan.points[plan.next];
+        let dist = libm::hypot(w[0] - p[0], w[1] - p[1]);
+        if plan.watched != plan.next || dist < plan.best - STALL_GAIN {
+            (plan.watched, plan.best, plan.since) = (plan.next, dist, view.t);
+        } else if view.t - plan.since > STALL_SECONDS {
+            return true;
+        }
+        !self.is_target(target, grid)
+    }
+}
+
+impl Controller for Frontier {
+    fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _noise: &mut ChaCha8Rng) {
+        for (a, command) in commands.iter_mut().enumerate() {
+            *command = [0.0, 0.0];
+            if !view.working[a] {
+                continue;
+            }
+            let grid = view.beliefs.map_or(view.coverage, |b| b.grid(a));
+            if self.must_retarget(a, view, grid) {
+                self.retarget(a, view, grid);
+            }
+            let p = view.positions[a];
+            let plan = &mut self.plans[a];
+            while let Some(&w) = plan.points.get(plan.next) {
+                let (dx, dy) = (w[0] - p[0], w[1] - p[1]);
+                let dist = libm::hypot(dx, dy);
+                if dist >= self.arrival_radius {
+                    // Full speed: a target reached is followed by the next at once, so
+                    // easing in to each would only slow the sweep.
+                    let speed = self.max_speed;
+                    *command = [speed * dx / dist, speed * dy / dist];
+                    break;
+                }
+                plan.next += 1;
+            }
+        }
+    }
+
+    fn on_failure(&mut self, agent: usize, _view: &View) {
+        if !self.local {
+            self.claims[0][agent] = NO_CLAIM;
+        }
+    }
+
+    fn exchange(&mut self, deliveries: &[Delivery]) {
+        merge_one_hop(&mut self.claims, &mut self.sent, deliveries, |mine, theirs| {
+            for (m, t) in mine.iter_mut().zip(theirs) {
+                if t.t > m.t {
+                    *m = *t;
+                }
+            }
+        });
+    }
+
+    fn message_bytes(&self, agent: usize) -> u64 {
+        let row = &self.claims[if self.local { agent } else { 0 }];
+        let known = row.iter().filter(|c| c.t > f64::NEG_INFINITY).count();
+        CLAIM_BYTES * known as u64
+    }
+}
