@@ -183,7 +183,17 @@ impl Map {
     /// The map's path field to `generators` (the scenario's layout), if its config reads
     /// path distances: built the first time it is asked for.
     pub fn paths(&self, generators: &Generators) -> Option<&PathField> {
-        self.uses_paths.then(|| self.paths.get_or_init(|| PathField::new(&self.grid, generators)))
+        self.uses_paths.then(|| {
+            self.paths.get_or_init(|| {
+                let inside: Vec<bool> = (0..generators.len())
+                    .map(|i| {
+                        let at = [generators.xs[i], generators.ys[i]];
+                        self.obstacles.iter().any(|o| o.distance(at) < 0.0)
+                    })
+                    .collect();
+                PathField::new(&self.grid, generators, &inside)
+            })
+        })
     }
 }
 

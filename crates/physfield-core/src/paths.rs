@@ -100,8 +100,8 @@ impl Cells {
     fn sweep(&self, source: usize, light: &mut Light, mut seen: impl FnMut(usize)) {
         let (nx, ny) = (self.nx as i64, self.ny as i64);
         light.level.resize(self.free.len(), 0.0);
-        if !self.free[source] {
-            return;
+        if source == usize::MAX || !self.free[source] {
+            return; // a generator in an obstacle, or in a blocked cell
         }
         light.set(source, 1.0);
         seen(source);
@@ -297,14 +297,18 @@ pub(crate) struct PathScratch {
 
 impl PathField {
     /// The path field of `grid`'s free cells for `generators` (each seen from the cell
-    /// holding it, clamped into the grid: the border ring from the edge cells).
-    pub fn new(grid: &CoverageGrid, generators: &Generators) -> Self {
+    /// holding it, clamped into the grid: the border ring from the edge cells), those that
+    /// lie in an obstacle (`inside`) without influence.
+    pub fn new(grid: &CoverageGrid, generators: &Generators, inside: &[bool]) -> Self {
         let cells = Cells::of(grid);
         let centres: Vec<[f64; 2]> = (0..cells.free.len()).map(|i| grid.centre_of(i)).collect();
         let corner_cells = cells.corners();
         let g = generators.len();
         let sources: Vec<usize> = (0..g)
-            .map(|i| cells.index_of([generators.xs[i], generators.ys[i]]))
+            .map(|i| match inside[i] {
+                true => usize::MAX,
+                false => cells.index_of([generators.xs[i], generators.ys[i]]),
+            })
             .chain(corner_cells.iter().copied())
             .collect();
         let n = cells.free.len();
@@ -363,8 +367,10 @@ impl PathField {
                 corner_paths[c * g + j] = d;
             }
         }
-        let generator_cells =
-            sources[..g].iter().map(|&c| if cells.free[c] { c as u32 } else { NONE }).collect();
+        let generator_cells = sources[..g]
+            .iter()
+            .map(|&c| if c != usize::MAX && cells.free[c] { c as u32 } else { NONE })
+            .collect();
         Self {
             cells,
             centres,
@@ -709,6 +715,13 @@ mod tests {
         (cfg.clone(), grid, Generators::layout(&cfg))
     }
 
+    /// Which generators lie in one of `cfg`'s obstacles.
+    fn inside(cfg: &Config, g: &Generators) -> Vec<bool> {
+        (0..g.len())
+            .map(|i| cfg.area.obstacles.iter().any(|o| o.distance([g.xs[i], g.ys[i]]) < 0.0))
+            .collect()
+    }
+
     fn generator(g: &Generators, at: [f64; 2]) -> usize {
         (0..g.len()).find(|&i| g.xs[i] == at[0] && g.ys[i] == at[1]).unwrap()
     }
@@ -719,7 +732,7 @@ mod tests {
         cfg.coverage.cell = 0.5;
         let grid = CoverageGrid::new(&cfg);
         let gens = Generators::layout(&cfg);
-        let field = PathField::new(&grid, &gens);
+        let field = PathField::new(&grid, &gens, &inside(&cfg, &gens));
         assert_eq!(field.corners(), 0);
         let mut s = PathScratch::default();
         let mut out = vec![0.0; gens.len()];
@@ -735,8 +748,8 @@ mod tests {
 
     #[test]
     fn a_wall_makes_the_path_go_round_it() {
-        let (_, grid, gens) = walled();
-        let field = PathField::new(&grid, &gens);
+        let (cfg, grid, gens) = walled();
+        let field = PathField::new(&grid, &gens, &inside(&cfg, &gens));
         assert!(field.corners() >= 2, "{}", field.corners());
         let mut s = PathScratch::default();
         let mut out = vec![0.0; gens.interior];
@@ -760,8 +773,8 @@ mod tests {
 
     #[test]
     fn paths_never_shorter_than_straight_and_within_a_cell_where_seen() {
-        let (_, grid, gens) = walled();
-        let field = PathField::new(&grid, &gens);
+        let (cfg, grid, gens) = walled();
+        let field = PathField::new(&grid, &gens, &inside(&cfg, &gens));
         let mut s = PathScratch::default();
         let mut out = vec![0.0; gens.interior];
         for p in [[3.1, 3.3], [9.5, 17.0], [15.0, 2.0], [10.0, 19.0]] {
@@ -801,7 +814,7 @@ mod tests {
         cfg.area.obstacles = vec![Obstacle::Box { center: [10.5, 10.5], size: [3.0, 3.0] }];
         let grid = CoverageGrid::new(&cfg);
         let gens = Generators::layout(&cfg);
-        let field = PathField::new(&grid, &gens);
+        let field = PathField::new(&grid, &gens, &inside(&cfg, &gens));
         let inside = generator(&gens, [10.5, 10.5]);
         let mut s = PathScratch::default();
         let mut out = vec![0.0; gens.interior];

@@ -5,7 +5,8 @@
 use rand::seq::index::sample;
 use rand::Rng;
 
-use std::sync::Arc;
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::config::{Config, FieldDistance, FieldSolver, Obstacle, ValidConfig};
 use crate::error::{Error, Result};
@@ -38,7 +39,17 @@ pub struct Scenario {
     pub(crate) fixed_map: Arc<Map>,
     /// The split solver's lattice and far kernel, when `field.solver = "split"`.
     pub(crate) split: Option<SplitPlan>,
+    /// The maps drawn last, by seed (for a config that draws maps): the episodes of one
+    /// generation share their seeds, so each map, and its path field, is built once for
+    /// all of them. Each slot is filled by whoever asks first; the others wait for it.
+    recent_maps: Mutex<VecDeque<(u64, MapSlot)>>,
 }
+
+/// A map being drawn or drawn, shared by the episodes of its seed.
+type MapSlot = Arc<OnceLock<Result<Arc<Map>>>>;
+
+/// How many drawn maps a scenario keeps (a generation's seeds, with room to spare).
+const RECENT_MAPS: usize = 8;
 
 /// When each agent fails: `None` for the agents that work to the end.
 pub type FailureTimes = Vec<Option<f64>>;
@@ -66,16 +77,35 @@ impl Scenario {
             steps_per_exchange: whole_steps(config.comms.interval, dt),
             fixed_map,
             config,
+            recent_maps: Mutex::new(VecDeque::with_capacity(RECENT_MAPS + 1)),
         })
     }
 
-    /// The map of episode `seed`: the shared one, or one drawn from the seed.
+    /// The map of episode `seed`: the shared one, or the one drawn from the seed (kept
+    /// for the next episodes of that seed while it is among the last `RECENT_MAPS`).
     pub fn map(&self, seed: u64) -> Result<Arc<Map>> {
         if !self.config.draws_maps() {
             return Ok(Arc::clone(&self.fixed_map));
         }
-        let obstacles = draw_obstacles(&self.config, seed)?;
-        Ok(Arc::new(Map::new(&self.config, &self.generators, obstacles)))
+        let slot = {
+            let mut recent = self.recent_maps.lock().unwrap_or_else(|e| e.into_inner());
+            match recent.iter().find(|(s, _)| *s == seed) {
+                Some((_, slot)) => Arc::clone(slot),
+                None => {
+                    let slot = MapSlot::default();
+                    recent.push_back((seed, Arc::clone(&slot)));
+                    if recent.len() > RECENT_MAPS {
+                        recent.pop_front();
+                    }
+                    slot
+                }
+            }
+        };
+        slot.get_or_init(|| {
+            let obstacles = draw_obstacles(&self.config, seed)?;
+            Ok(Arc::new(Map::new(&self.config, &self.generators, obstacles)))
+        })
+        .clone()
     }
 
     /// The policy network of `genome` for this config.

@@ -528,3 +528,64 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod path_tests {
+    use super::*;
+    use crate::config::{Config, Obstacle, PolicyInput::*};
+
+    /// One agent at (3.5, 4.5) in the default area with a 1.2 m wall across x = 10 (y < 16;
+    /// the generators at x = 9.5 and 10.5 inside it), the path inputs asked for, 0.5 m cells.
+    fn walled() -> (Arc<Scenario>, Map) {
+        let mut cfg = Config::default();
+        cfg.coverage.cell = 0.5;
+        cfg.area.obstacles = vec![Obstacle::Box { center: [10.0, 8.0], size: [1.2, 16.0] }];
+        cfg.policy.inputs = vec![PathNearestDistance, PathUncovered, NearestDistance];
+        let scn = Scenario::new(cfg.clone()).unwrap();
+        let map = Map::new(&cfg, &scn.generators, cfg.area.obstacles.clone());
+        (scn, map)
+    }
+
+    #[test]
+    fn path_inputs_go_round_walls() {
+        let (scn, map) = walled();
+        let mut field = FieldController::new(&scn, None, 0);
+        let mut grid = map.grid.clone();
+        let at = [[3.5, 4.5]];
+        // Everything left of the wall is covered: the nearest uncovered cell is across it.
+        for i in 0..grid.visits().len() {
+            if grid.centre_of(i)[0] < 10.0 {
+                grid.observe(grid.centre_of(i), None, 0.0);
+            }
+        }
+        let view = View {
+            step: 0,
+            t: 0.0,
+            positions: &at,
+            working: &[true],
+            coverage: &grid,
+            map: &map,
+            beliefs: None,
+        };
+        field.gather_inputs(&view);
+        let g = field.generators.interior;
+        let input = |k: usize, i: usize| field.batch[k * g + i];
+        let diagonal = 20f64.hypot(20.0);
+        let index = |x: f64, y: f64| ((x - 0.5) * 20.0 + (y - 0.5)) as usize;
+        // Across the wall at (12.5, 4.5): straight 9 m, by path over its top end near 25 m.
+        let across = index(12.5, 4.5);
+        assert!((input(2, across) * diagonal - 9.0).abs() < 1e-9);
+        let path = input(0, across) * diagonal;
+        assert!(path > 23.0 && path < 27.0, "{path}");
+        // On the agent's side: the straight line.
+        assert!((input(0, index(3.5, 9.5)) * diagonal - 5.0).abs() < 1e-9);
+        // Uncovered cells: none on this side, so the way to them goes round the wall too.
+        assert_eq!(input(1, across), 0.0, "its own cell is uncovered");
+        // From the cell (3.75, 4.75) over the wall's end to (10.75, 16.25): about 14.3 m.
+        let here = input(1, index(3.5, 4.5)) * diagonal;
+        assert!(here > 13.5 && here < 1.09 * 14.2, "{here}");
+        // A generator inside the wall has neither path: as far as can be.
+        assert_eq!(input(0, index(10.5, 4.5)), 1.0);
+        assert_eq!(input(1, index(10.5, 4.5)), 1.0);
+    }
+}
