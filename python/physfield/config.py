@@ -91,6 +91,7 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("controller", "frontier", "cost_weight"): 1.0,
     ("controller", "frontier", "claim_radius"): 6.0,
     ("controller", "frontier", "arrival_radius"): 0.2,
+    ("policy", "weight_range"): [-100.0, 100.0],
 }
 
 

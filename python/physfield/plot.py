@@ -318,6 +318,41 @@ def coverage_over_time(
     return save(fig, path)
 
 
+def grouped_fractions(
+    fractions: Mapping[str, Mapping[str, Mapping[str, Mapping[str, object]]]],
+    path: Path,
+    title: str = "",
+) -> Path:
+    """One panel per world: each controller's mean fraction covered with its 95% interval,
+    a bar per condition (world → condition → controller → ``describe``)."""
+    worlds = list(fractions)
+    labels = list(next(iter(next(iter(fractions.values())).values())))
+    fig, axes = plt.subplots(
+        1, len(worlds), figsize=(5.2 * len(worlds), 0.42 * len(labels) + 1.4), squeeze=False
+    )
+    for ax, world in zip(axes[0], worlds, strict=True):
+        conditions = list(fractions[world])
+        height = 0.8 / len(conditions)
+        for k, condition in enumerate(conditions):
+            stats = [fractions[world][condition][label] for label in labels]
+            means = np.array([float(st["mean"]) for st in stats])  # type: ignore[arg-type]
+            lo = np.array([st["ci95"][0] for st in stats])  # type: ignore[index]
+            hi = np.array([st["ci95"][1] for st in stats])  # type: ignore[index]
+            y = np.arange(len(labels)) - 0.4 + (k + 0.5) * height
+            ax.barh(y, means, height, xerr=[means - lo, hi - means], label=condition)
+        ax.set_yticks(np.arange(len(labels)), labels, fontsize=8)
+        ax.invert_yaxis()
+        ax.set_xlim(0, 1)
+        ax.set_xlabel("fraction of the coverable area covered")
+        ax.set_title(world)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0][0].legend(fontsize=8, loc="lower right")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return save(fig, path)
+
+
 def comms_figure(
     coverage: Mapping[str, Mapping[str, Mapping[str, Mapping[str, object]]]],
     ranges: Sequence[float],

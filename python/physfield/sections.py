@@ -200,12 +200,14 @@ PAPER_INPUTS = ("mean_distance", "previous_weight", "x", "y")
 
 
 class PolicyConfig(Section):
-    """The network inputs → hidden… → 1 and how often it reshapes the field."""
+    """The network inputs → hidden… → 1, how often it reshapes the field, and the weights
+    its output spans (``weight_range``, within ±100)."""
 
     inputs: tuple[PolicyInput, ...] = PAPER_INPUTS  # type: ignore[assignment]
     neighbourhood: float = 3.0
     hidden: tuple[int, ...] = (3,)
     field_update_interval: float = 2.0
+    weight_range: tuple[float, float] = (-100.0, 100.0)
 
 
 class CoverageConfig(Section):

@@ -14,6 +14,7 @@ __all__ = [
     "GENERATION",
     "MAPS",
     "RANDOM_GENOMES",
+    "ROOMS",
     "SHAPES",
     "TEST",
     "rng",
@@ -38,6 +39,8 @@ FAILURES = 6
 MAPS = 7
 #: The comms experiment's held-out seeds.
 COMMS = 8
+#: The rooms experiment's held-out floor plans.
+ROOMS = 9
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:

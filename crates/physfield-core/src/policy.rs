@@ -29,12 +29,15 @@ pub struct Policy {
     inputs: usize,
     layers: Vec<Layer>,
     widest: usize,
+    /// The weights σ(o) spans: [lo, hi] (`policy.weight_range`; the paper's ±100).
+    range: [f64; 2],
 }
 
 impl Policy {
     /// The network of `genome` for `cfg`'s `[policy]` (its inputs and hidden layers).
     pub fn for_config(cfg: &Config, genome: &[f64]) -> Result<Self> {
-        Self::from_genome(cfg.policy.inputs.len(), &cfg.policy.hidden, genome)
+        let policy = Self::from_genome(cfg.policy.inputs.len(), &cfg.policy.hidden, genome)?;
+        Ok(Self { range: cfg.policy.weight_range, ..policy })
     }
 
     pub fn from_genome(inputs: usize, hidden: &[usize], genome: &[f64]) -> Result<Self> {
@@ -65,7 +68,7 @@ impl Policy {
             rest = tail;
         }
         let widest = sizes.iter().copied().max().unwrap_or(1);
-        Ok(Self { inputs: n_inputs, layers, widest })
+        Ok(Self { inputs: n_inputs, layers, widest, range: [-WEIGHT_LIMIT, WEIGHT_LIMIT] })
     }
 
     /// Scratch space `forward` needs: two buffers as wide as the widest layer.
@@ -103,9 +106,15 @@ impl Policy {
         Ok(inputs.chunks_exact(self.inputs).map(|x| self.new_weight(x, &mut scratch)).collect())
     }
 
-    /// The new generator weight, −100 + 200·σ(o), always within ±100.
+    /// The new generator weight, lo + (hi − lo)·σ(o) (the paper's −100 + 200·σ(o)).
     pub fn new_weight(&self, x: &[f64], scratch: &mut [f64]) -> f64 {
-        -WEIGHT_LIMIT + 2.0 * WEIGHT_LIMIT * self.forward(x, scratch)
+        self.weight(self.forward(x, scratch))
+    }
+
+    #[inline]
+    fn weight(&self, y: f64) -> f64 {
+        let [lo, hi] = self.range;
+        lo + (hi - lo) * y
     }
 
     /// New weights of `m` generators at once from structure-of-arrays inputs
@@ -139,7 +148,7 @@ impl Policy {
             cur[..layer.outputs * m].copy_from_slice(&next[..layer.outputs * m]);
         }
         for (o, &y) in out.iter_mut().zip(&cur[..m]) {
-            *o = -WEIGHT_LIMIT + 2.0 * WEIGHT_LIMIT * y;
+            *o = self.weight(y);
         }
     }
 }

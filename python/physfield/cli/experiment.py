@@ -1,4 +1,4 @@
-"""``physfield experiment``: the shapes, failures, maps and comms experiments."""
+"""``physfield experiment``: the shapes, failures, maps, rooms and comms experiments."""
 
 from __future__ import annotations
 
@@ -155,6 +155,47 @@ def maps(
         run_maps(cfg, read_genome(genome), seeds, out, backend=backend, train=train, others=others)
     click.echo((out / "maps.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (maps.csv, maps.md, maps_gallery.png)")
+
+
+@group.command("rooms")
+@with_config_options
+@genome_option(f"The field evolved on floor plans (say of rooms-30s): {GENOME_HELP}")
+@click.option(
+    "--office/--no-office",
+    default=True,
+    show_default=True,
+    help="Run every controller on the shipped office too (the same world on its map).",
+)
+@seeds_option("Held-out plans per controller and condition, the same plans for all.")
+@out_option("runs/rooms", "Folder for rooms.csv, rooms.md, the figure and the gallery.")
+@with_cluster_options
+def rooms(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path,
+    office: bool,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Every controller (the genome's field, coverage-field with path and with straight
+    distance, frontier, PherPhys, StiCo, the correlated walk, the lawnmower with and without
+    replanning) on the same held-out floor plans and on the office, without and with agents
+    failing. Writes rooms.csv, rooms.md (with the field's comparisons), rooms.png and a
+    gallery of six test plans with the evolved team's paths."""
+    from physfield.rooms import run_rooms
+
+    cfg = load_config(preset, config_file, sets, run=genome)
+    if cfg.area.random_rooms is None:
+        raise click.ClickException(
+            "the rooms experiment needs floor plans: use --preset rooms, or set area.random_rooms"
+        )
+    with backend_for(scheduler, worker_wait) as backend:
+        run_rooms(cfg, read_genome(genome), seeds, out, backend=backend, office=office)
+    click.echo((out / "rooms.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (rooms.csv, rooms.md, rooms.png, rooms_gallery.png)")
 
 
 @group.command("comms")

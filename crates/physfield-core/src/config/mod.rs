@@ -511,6 +511,8 @@ pub struct PolicyConfig {
     pub hidden: Vec<usize>,
     /// Seconds between field updates (the first one is at t = 0).
     pub field_update_interval: f64,
+    /// The weights the network's output spans, [lo, hi] within ±100: lo + (hi − lo)·σ(o).
+    pub weight_range: [f64; 2],
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -587,6 +589,7 @@ impl Default for PolicyConfig {
             neighbourhood: 3.0,
             hidden: vec![3],
             field_update_interval: 2.0,
+            weight_range: [-WEIGHT_LIMIT, WEIGHT_LIMIT],
         }
     }
 }

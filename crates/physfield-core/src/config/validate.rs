@@ -128,6 +128,18 @@ impl Config {
             ));
         }
         positive_up_to("policy.neighbourhood", p.neighbourhood, 1.0e4)?;
+        let [lo, hi] = p.weight_range;
+        if !(lo.is_finite()
+            && hi.is_finite()
+            && -WEIGHT_LIMIT <= lo
+            && lo < hi
+            && hi <= WEIGHT_LIMIT)
+        {
+            return Err(Error::config(
+                "policy.weight_range",
+                format!("must be [lo, hi] with -100 <= lo < hi <= 100, got [{lo}, {hi}]"),
+            ));
+        }
         if g.failures > g.count {
             return Err(Error::config(
                 "agents.failures",

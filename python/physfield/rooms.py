@@ -1,0 +1,188 @@
+"""``physfield experiment rooms``: every controller on held-out floor plans and on the
+shipped office, without and with agent failures: the evolved field against the hand-set
+``coverage-field`` in both distance modes, ``frontier``, PherPhys, StiCo, the correlated
+walk and the lawnmower with and without replanning; and a gallery of test plans with the
+evolved team's paths.
+
+Episode seeds are plan seeds (``area.random_rooms``), so held-out seeds are held-out plans:
+they come from their own stream, never from the ones evolution used. The office is the
+same world (field, agents, policy, episode) on the office's map.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from physfield import streams
+from physfield.backend import Backend
+from physfield.compare import ControllerSpec, compare
+from physfield.config import Config
+from physfield.episode import Episode, atomic_write
+from physfield.experiment import failure_conditions
+from physfield.stats import describe
+
+__all__ = ["ROOM_CONTROLLERS", "RoomsReport", "office_world", "run_rooms"]
+
+GALLERY = 6
+
+# PherPhys at its own best on floor plans (a sweep on tuning seeds, docs/maps.md): the
+# border ring every metre at weight 100. At the rooms world's field settings (a ring every
+# 0.5 m at weight 0) it covers a third less.
+PHERPHYS_OWN = (("field.generator_spacing", 1.0), ("field.border_weight", 100.0))
+
+ROOM_CONTROLLERS = (
+    ("coverage-field (path)", "coverage-field", (("field.distance", "path"),)),
+    ("coverage-field (euclidean)", "coverage-field", (("field.distance", "euclidean"),)),
+    ("frontier", "frontier", ()),
+    ("pherphys", "pherphys", PHERPHYS_OWN),
+    ("correlated-walk", "correlated-walk", ()),
+    ("stico", "stico", ()),
+    ("lawnmower", "lawnmower", ()),
+    ("lawnmower (replan)", "lawnmower", (("controller.lawnmower.replan", True),)),
+)
+
+
+@dataclass(frozen=True)
+class RoomsReport:
+    """Coverage fractions (``describe``) per world, condition and controller."""
+
+    fractions: dict[str, dict[str, dict[str, dict[str, object]]]]
+
+
+def office_world(cfg: Config) -> Config:
+    """``cfg`` (its field, agents, policy, controllers and episode) on the shipped office."""
+    return cfg.model_copy(update={"area": Config.preset("office").area})
+
+
+def _verdict(a: dict[str, object], b: dict[str, object]) -> str:
+    """How mean ``a`` stands against ``b``: above or below with 95% intervals apart, or
+    overlapping."""
+    (alo, ahi), (blo, bhi) = a["ci95"], b["ci95"]  # type: ignore[misc]
+    if alo > bhi:
+        return "above, intervals apart"
+    if ahi < blo:
+        return "below, intervals apart"
+    return "intervals overlap"
+
+
+def _cell(s: dict[str, object]) -> str:
+    lo, hi = s["ci95"]  # type: ignore[misc]
+    return f"{s['mean']:.3f} [{lo:.3f}, {hi:.3f}]"
+
+
+def run_rooms(
+    cfg: Config,
+    genome: np.ndarray,
+    seeds: int,
+    out: Path,
+    seed: int = 0,
+    backend: Backend | None = None,
+    office: bool = True,
+) -> RoomsReport:
+    """The genome's field, then every controller of ``ROOM_CONTROLLERS``, on ``seeds``
+    held-out plans of ``cfg`` (which must draw floor plans) and, with ``office``, on the
+    office, each without and with failures (the config's, or 2 agents in [20, 60] s).
+    Writes ``rooms.csv`` (one row per episode), ``rooms.md``, ``rooms.png`` and
+    ``rooms_gallery.png``."""
+    if cfg.area.random_rooms is None:
+        raise ValueError("the rooms experiment needs a config with area.random_rooms")
+    worlds = {"floor plans": cfg} | ({"office": office_world(cfg)} if office else {})
+    specs = [ControllerSpec("evolved field", "physfield", genome)]
+    specs += [ControllerSpec(label, kind, None, extra) for label, kind, extra in ROOM_CONTROLLERS]
+    test = [int(s) for s in streams.seeds(seed, streams.ROOMS, seeds)]
+    results = {
+        world: {name: compare(c, specs, test, backend) for name, c in failure_conditions(w).items()}
+        for world, w in worlds.items()
+    }
+    fractions = {
+        world: {
+            name: {
+                label: describe(np.array([ep.coverage_fraction for ep in eps]))
+                for label, eps in by_label.items()
+            }
+            for name, by_label in by_condition.items()
+        }
+        for world, by_condition in results.items()
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    csv_bytes = _csv(results).encode()
+    md = _markdown(cfg, seeds, fractions).encode()
+    atomic_write(out / "rooms.csv", lambda f: f.write(csv_bytes))
+    atomic_write(out / "rooms.md", lambda f: f.write(md))
+    try:
+        from physfield import plot
+    except ImportError:
+        return RoomsReport(fractions)
+    plot.grouped_fractions(fractions, out / "rooms", f"{seeds} held-out seeds, mean and 95% CI")
+    plans = results["floor plans"]["no failures"]["evolved field"][:GALLERY]
+    plot.map_gallery(plans, out / "rooms_gallery")
+    return RoomsReport(fractions)
+
+
+def _csv(results: dict[str, dict[str, dict[str, list[Episode]]]]) -> str:
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(
+        [
+            "world",
+            "condition",
+            "controller",
+            "seed",
+            "coverage_m2",
+            "coverage_fraction",
+            "time_to_90",
+        ]
+    )
+    for world, by_condition in results.items():
+        for condition, by_label in by_condition.items():
+            for label, episodes in by_label.items():
+                for ep in episodes:
+                    row = [
+                        world,
+                        condition,
+                        label,
+                        ep.seed,
+                        ep.coverage_m2,
+                        ep.coverage_fraction,
+                        ep.time_to(0.9),
+                    ]
+                    writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
+    return text.getvalue()
+
+
+def _markdown(
+    cfg: Config, seeds: int, fractions: dict[str, dict[str, dict[str, dict[str, object]]]]
+) -> str:
+    lines = [
+        f"Fraction of the coverable area covered in {cfg.episode.duration:g} s (mean [95% CI], "
+        f"{seeds} held-out seeds: floor plans never seen in training, and the office).",
+        "",
+    ]
+    for world, by_condition in fractions.items():
+        names = list(by_condition)
+        lines += [
+            f"**{world}**",
+            "",
+            "| controller | " + " | ".join(names) + " |",
+            "|---|" + "---|" * len(names),
+        ]
+        for label in by_condition[names[0]]:
+            lines.append(
+                f"| {label} | " + " | ".join(_cell(by_condition[n][label]) for n in names) + " |"
+            )
+        lines.append("")
+        for name in names:
+            field = by_condition[name]["evolved field"]
+            against = [
+                f"{label}: {_verdict(field, s)}"
+                for label, s in by_condition[name].items()
+                if label != "evolved field"
+            ]
+            lines.append(f"Evolved field, {world}, {name}: " + "; ".join(against) + ".")
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
