@@ -110,6 +110,9 @@ def simulate(
     config: CoreConfig, genome: npt.NDArray[np.float64] | None, seed: int
 ) -> EpisodeRecord: ...
 def draw_maps(config: CoreConfig, seeds: npt.NDArray[np.uint64]) -> list[str]: ...
+def path_field_cost(
+    config: CoreConfig, seed: int, threads: int | None = None
+) -> tuple[float, int, int]: ...
 def evaluate(
     config: CoreConfig,
     genomes: npt.NDArray[np.float64] | None,

@@ -4,8 +4,9 @@ Prints medians of repeated runs: the field kernel per agent–generator pair (on
 one ``paper`` episode on one core and its real-time factor, the cost of a call with a
 tiny batch, drawing a random map against a ``maps-30s`` episode, a ``local-30s`` episode
 (local comms) against the same with global comms, ``evaluate`` throughput on one core
-versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, and with
-``--cluster`` a Dask cluster on this machine against local ``evaluate``.
+versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, with ``--cluster`` a
+Dask cluster on this machine against local ``evaluate``, and with ``--paths`` path
+distance against the straight line on the office.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 import physfield as pf
+from physfield import _core
 
 
 def median_seconds(fn: Callable[[], object], repeats: int) -> float:
@@ -165,6 +167,49 @@ def comms_cost_ratios(repeats: int = 9) -> dict[str, tuple[float, float]]:
     return out
 
 
+def path_figures(repeats: int = 5) -> None:
+    """Path distance against the straight line, side by side in one run: building the
+    office's path field (one core and all), what it can grow to, and a 4-minute office
+    episode of the field and of the hand-set field in each mode, on one core, interleaved;
+    then the path field of a floor plan of ``rooms``, built afresh for every plan."""
+    office = pf.Config.preset("office")
+    cores = os.cpu_count() or 1
+    for threads in sorted({1, cores}):
+        builds = [_core.path_field_cost(office.core(), 0, threads) for _ in range(repeats)]
+        seconds = statistics.median(b[0] for b in builds)
+        _, memory, corners = builds[0]
+        print(
+            f"path field (office, {len(office.area.file_obstacles)} boxes, {corners} corners): "
+            f"built in {seconds * 1e3:.1f} ms on {threads} thread(s), at most "
+            f"{memory / 2**20:.1f} MiB"
+        )
+    genome = np.random.default_rng(2).standard_normal((1, pf.genome_size(office)))
+    for kind in ("physfield", "coverage-field"):
+        path = office.with_overrides({"controller.kind": kind})
+        pair = (path, path.with_overrides({"field.distance": "euclidean"}))
+        genes = genome if kind == "physfield" else None
+        times: tuple[list[float], list[float]] = ([], [])
+        for cfg in pair:
+            pf.evaluate(cfg, genes, [1], threads=1)  # the office's path field, built once
+        for _ in range(repeats):
+            for cfg, spent in zip(pair, times, strict=True):
+                start = time.perf_counter()
+                pf.evaluate(cfg, genes, [1], threads=1)
+                spent.append(time.perf_counter() - start)
+        p, e = statistics.median(times[0]), statistics.median(times[1])
+        print(
+            f"office episode (240 s, {kind}), one core: path {p * 1e3:.0f} ms, "
+            f"euclidean {e * 1e3:.0f} ms ({p / e:.2f}x)"
+        )
+    rooms = pf.Config.preset("rooms")
+    builds = [_core.path_field_cost(rooms.core(), seed, 1) for seed in range(repeats)]
+    print(
+        f"path field (a rooms plan): built in {statistics.median(b[0] for b in builds) * 1e3:.1f}"
+        f" ms on one core, at most {max(b[1] for b in builds) / 2**20:.1f} MiB "
+        f"({statistics.median(b[2] for b in builds)} corners)"
+    )
+
+
 def occupancy_load_seconds(side: int = 4000, repeats: int = 3) -> float:
     """Median time to make a ``Config`` from a ``side`` × ``side`` ROS map (0.05 m: a
     200 m floor of 10 m rooms with 0.2 m walls and 1.5 m doors, some of it unknown): the
@@ -199,7 +244,11 @@ def main(
     evolve: bool = False,
     cluster: bool = False,
     envs: bool = False,
+    paths: bool = False,
 ) -> None:
+    if paths:
+        path_figures()
+        return
     if envs:
         # The environments build their own thread pools; the global one stays at 1.
         env_figures()
@@ -283,4 +332,9 @@ def main(
 
 
 if __name__ == "__main__":
-    main(evolve="--evolve" in sys.argv, cluster="--cluster" in sys.argv, envs="--envs" in sys.argv)
+    main(
+        evolve="--evolve" in sys.argv,
+        cluster="--cluster" in sys.argv,
+        envs="--envs" in sys.argv,
+        paths="--paths" in sys.argv,
+    )

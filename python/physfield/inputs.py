@@ -46,6 +46,12 @@ INPUTS: dict[str, InputInfo] = {
         1,
         0.2,
     ),
+    "visit_age": InputInfo(
+        "seconds since its square was last sensed / 30 s, clipped to 1 (1: never, or long ago)",
+        0,
+        1,
+        1.0,
+    ),
     "path_uncovered": InputInfo(
         "path distance to the nearest uncovered coverable cell / area diagonal, clipped to 1 "
         "(1: none left or reachable)",

@@ -194,6 +194,7 @@ PolicyInput = Literal[
     "coverable",
     "path_nearest_distance",
     "path_uncovered",
+    "visit_age",
 ]
 POLICY_INPUTS: tuple[str, ...] = PolicyInput.__args__  # type: ignore[attr-defined]
 PAPER_INPUTS = ("mean_distance", "previous_weight", "x", "y")

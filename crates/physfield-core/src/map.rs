@@ -11,7 +11,9 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::config::{
     ring_segments, Config, Obstacle, ObstacleKind,
-    PolicyInput::{self, Coverable, Covered, ObstacleDistance, TimeSinceVisit, UncoveredNearby},
+    PolicyInput::{
+        self, Coverable, Covered, ObstacleDistance, TimeSinceVisit, UncoveredNearby, VisitAge,
+    },
     RandomObstacles, RandomRooms,
 };
 use crate::coverage::CoverageGrid;
@@ -123,7 +125,7 @@ impl Map {
         let in_square = |[x, y]: [f64; 2], c: [f64; 2]| {
             (c[0] - x).abs() <= half + EDGE_SLACK && (c[1] - y).abs() <= half + EDGE_SLACK
         };
-        let own_cells = if uses(Covered) || uses(TimeSinceVisit) || field_kind {
+        let own_cells = if uses(Covered) || uses(TimeSinceVisit) || uses(VisitAge) || field_kind {
             CellLists::build(g, |i| {
                 grid.coverable_cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c))
             })

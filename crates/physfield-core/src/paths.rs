@@ -391,6 +391,14 @@ impl PathField {
         self.corners.len()
     }
 
+    /// Bytes held once an agent has stood in every free cell (each free cell's row of
+    /// first corners found): what the field can grow to.
+    pub fn memory_at_most(&self) -> usize {
+        let found: usize = self.first_corners.iter().filter_map(|r| r.get()).map(|r| r.len()).sum();
+        let free = self.cells.free.iter().filter(|&&f| f).count();
+        self.memory() - found + free * self.generators
+    }
+
     /// Bytes held, the rows of first corners found so far included.
     pub fn memory(&self) -> usize {
         let rows: usize = self.first_corners.iter().filter_map(|r| r.get()).map(|r| r.len()).sum();

@@ -152,6 +152,11 @@ impl Scenario {
         })
     }
 
+    /// Every generator: the interior grid, the border ring, the polygon rings.
+    pub fn generators(&self) -> &Generators {
+        &self.generators
+    }
+
     /// Interior generator positions, (x, y) per generator.
     pub fn generator_positions(&self) -> Vec<[f64; 2]> {
         let g = &self.generators;

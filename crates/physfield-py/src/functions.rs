@@ -109,6 +109,30 @@ pub fn simulate<'py>(
     EpisodeRecord::new(py, scn, ep)
 }
 
+/// What building the path field of episode `seed`'s map costs: seconds (on a pool of
+/// `threads`, or the global one), the bytes it can grow to, and its corners.
+#[pyfunction]
+#[pyo3(signature = (config, seed, threads=None))]
+pub fn path_field_cost(
+    py: Python<'_>,
+    config: &CoreConfig,
+    seed: u64,
+    threads: Option<usize>,
+) -> PyResult<(f64, usize, usize)> {
+    let scn = config.scenario();
+    let pool = threads.map(thread_pool).transpose()?;
+    let build = || {
+        let obstacles = core::map::draw_obstacles(&scn.config, seed)?;
+        let map = core::map::Map::new(&scn.config, scn.generators(), obstacles);
+        let start = std::time::Instant::now();
+        let paths = map.paths(scn.generators()).ok_or_else(|| {
+            core::Error::input("config", "reads no path distances (field.distance or an input)")
+        })?;
+        Ok((start.elapsed().as_secs_f64(), paths.memory_at_most(), paths.corners()))
+    };
+    detached(py, "path_field_cost", || on_pool(pool.as_deref(), build))
+}
+
 /// Coverage m² of every genome on every seed: (P, D) or None (static field), (E,) -> (P, E).
 /// `threads` runs on a pool of that size instead of the global one (all cores); `tile`
 /// fixes the episodes per Rapier world (1 to 32) instead of choosing.

@@ -23,6 +23,12 @@ from physfield.scale import SIDES
     help="Time the RL environments' batched steps instead (needs the rl extra).",
 )
 @click.option(
+    "--paths",
+    is_flag=True,
+    help="Time path distance against the straight line instead: the office's path field "
+    "(build time, memory) and its 4-minute episodes in both modes, and a floor plan's field.",
+)
+@click.option(
     "--scale",
     is_flag=True,
     help="Time 30 s episodes on squares of 20 to 320 m at the paper's density instead: "
@@ -46,6 +52,7 @@ def command(
     evolve: bool,
     cluster: bool,
     envs: bool,
+    paths: bool,
     scale: bool,
     sides: str,
     repeats: int,
@@ -71,4 +78,4 @@ def command(
         return
     from physfield import bench
 
-    bench.main(evolve=evolve, cluster=cluster, envs=envs)
+    bench.main(evolve=evolve, cluster=cluster, envs=envs, paths=paths)

@@ -133,7 +133,14 @@ pub enum PolicyInput {
     /// Path distance to the nearest uncovered coverable cell / area diagonal (1 when none
     /// is left or reachable).
     PathUncovered,
+    /// Seconds since any of the square's cells was last sensed / `VISIT_AGE_SCALE`, clipped
+    /// to 1 (1: never, or long ago): `time_since_visit` on a clock that does not stretch
+    /// with the episode, so a network evolved on short episodes reads long ones alike.
+    VisitAge,
 }
+
+/// Seconds of `visit_age`'s unit: a square last sensed this long ago or more reads 1.
+pub const VISIT_AGE_SCALE: f64 = 30.0;
 
 impl PolicyInput {
     /// Whether the input reads path distances (the map then builds its path field).

@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use super::{
     add, clip, scale, uniform_noise, Controller, Repulsion, Steering, View, NEIGHBOUR_GRID_FROM,
 };
-use crate::config::{CommsMode, FieldDistance, PolicyInput, WEIGHT_LIMIT};
+use crate::config::{CommsMode, FieldDistance, PolicyInput, VISIT_AGE_SCALE, WEIGHT_LIMIT};
 use crate::field::{Generators, SplitField};
 use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
@@ -193,12 +193,16 @@ impl<'a> FieldController<'a> {
             PolicyInput::Covered => {
                 out.iter_mut().enumerate().for_each(|(i, o)| *o = self.covered(i, view))
             }
-            PolicyInput::TimeSinceVisit => {
+            PolicyInput::TimeSinceVisit | PolicyInput::VisitAge => {
+                let scale = match input {
+                    PolicyInput::VisitAge => VISIT_AGE_SCALE,
+                    _ => cfg.episode.duration,
+                };
                 let seen = view.coverage.last_seen();
                 for (i, o) in out.iter_mut().enumerate() {
                     let cells = view.map.own_cells.of(i);
                     let last = cells.iter().map(|&c| seen[c]).fold(f64::NEG_INFINITY, f64::max);
-                    *o = ((view.t - last) / cfg.episode.duration).min(1.0);
+                    *o = ((view.t - last) / scale).min(1.0);
                 }
             }
             PolicyInput::UncoveredNearby => {
