@@ -126,3 +126,20 @@ def test_coverage_inputs_flow_through_torch_fit_export_and_json(tmp_path: Path) 
     module = torch.export.load(str(program)).module()
     got = module(torch.from_numpy(inputs)).detach().numpy()
     np.testing.assert_allclose(got, pf.policy_forward(cfg, genome, inputs), rtol=0, atol=1e-12)
+
+
+def test_a_rooms_genome_exports_with_its_weight_range(tmp_path: Path) -> None:
+    """The floor-plan presets' network spans [-100, 0]: torch, the JSON and the core agree."""
+    cfg = pf.Config.preset("rooms")
+    genome = np.random.default_rng(4).standard_normal(pf.genome_size(cfg)) * 2
+    inputs = np.random.default_rng(5).uniform(0, 1, (50, len(cfg.policy.inputs)))
+    expected = pf.policy_forward(cfg, genome, inputs)
+    assert expected.max() <= 0
+    with torch.no_grad():
+        ours = PolicyNet.from_genome(cfg, genome)(torch.from_numpy(inputs)).numpy()
+    np.testing.assert_allclose(ours, expected, rtol=0, atol=1e-12)
+    _, weights = export_policy(cfg, genome, tmp_path / "policy.pt2")
+    spec = json.loads(weights.read_text())
+    assert spec["output"] == "new_weight = -100 + 100 * y"
+    fitted, rmse = fit_genome(cfg, lambda x: -100 * (1 - x[:, 0]))
+    assert rmse < 5 and pf.policy_forward(cfg, fitted, inputs).max() <= 0

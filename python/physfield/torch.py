@@ -26,26 +26,33 @@ __all__ = ["PolicyNet", "export_policy", "fit_genome", "sample_inputs"]
 
 
 class PolicyNet(torch.nn.Module):
-    """inputs → hidden… → 1, sigmoid on every layer, output −100 + 200·σ (float64)."""
+    """inputs → hidden… → 1, sigmoid on every layer, output lo + (hi − lo)·σ (float64;
+    ``weight_range`` (lo, hi), the paper's −100 + 200·σ by default)."""
 
-    def __init__(self, hidden: Sequence[int] = (3,), inputs: int = 4) -> None:
+    def __init__(
+        self,
+        hidden: Sequence[int] = (3,),
+        inputs: int = 4,
+        weight_range: Sequence[float] = (-100.0, 100.0),
+    ) -> None:
         super().__init__()
         sizes = [inputs, *hidden, 1]
         self.layers = torch.nn.ModuleList(
             torch.nn.Linear(a, b, dtype=torch.float64) for a, b in itertools.pairwise(sizes)
         )
+        self.low, self.span = float(weight_range[0]), float(weight_range[1] - weight_range[0])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         for layer in self.layers:
             x = torch.sigmoid(layer(x))
-        return -100.0 + 200.0 * x[..., 0]
+        return self.low + self.span * x[..., 0]
 
     @classmethod
     def from_genome(cls, cfg: Config, genome: np.ndarray | Sequence[float]) -> PolicyNet:
         """The network of a genome in the layout of docs/model.md: per layer W (inputs × outputs,
         row-major), then b."""
         genes = np.asarray(genome, dtype=np.float64)
-        net = cls(cfg.policy.hidden, len(cfg.policy.inputs))
+        net = cls(cfg.policy.hidden, len(cfg.policy.inputs), cfg.policy.weight_range)
         expected = sum(layer.weight.numel() + layer.bias.numel() for layer in net.layers)
         if genes.shape != (expected,):
             raise ValueError(f"genome: has shape {genes.shape}, the network needs ({expected},)")
@@ -86,8 +93,9 @@ def fit_genome(
     learning_rate: float = 0.05,
     seed: int = 0,
 ) -> tuple[np.ndarray, float]:
-    """A genome whose network output approximates ``target(inputs)`` (new weights in
-    [-100, 100] for input rows (M, len(inputs))), fitted by Adam on the mean squared error.
+    """A genome whose network output approximates ``target(inputs)`` (new weights within
+    ``policy.weight_range`` for input rows (M, len(inputs))), fitted by Adam on the mean
+    squared error.
 
     Returns the genome and the root-mean-square error of the fit, in weight units.
     """
@@ -96,8 +104,8 @@ def fit_genome(
     if y_np.shape != (samples,):
         raise ValueError(f"target: must return shape ({samples},), got {y_np.shape}")
     torch.manual_seed(seed)
-    net = PolicyNet(cfg.policy.hidden, len(cfg.policy.inputs))
-    x, y = torch.from_numpy(x_np), torch.from_numpy(np.clip(y_np, -100, 100))
+    net = PolicyNet(cfg.policy.hidden, len(cfg.policy.inputs), cfg.policy.weight_range)
+    x, y = torch.from_numpy(x_np), torch.from_numpy(np.clip(y_np, *cfg.policy.weight_range))
     optimizer = torch.optim.Adam(net.parameters(), lr=learning_rate)
     for _ in range(steps):
         optimizer.zero_grad()
@@ -116,7 +124,7 @@ def policy_json(cfg: Config, genome: np.ndarray) -> dict[str, Any]:
         "format": POLICY_FORMAT,
         "inputs": [f"{name}: {INPUTS[name].description}" for name in cfg.policy.inputs],
         "activation": "sigmoid after every layer",
-        "output": "new_weight = -100 + 200 * y",
+        "output": f"new_weight = {net.low:g} + {net.span:g} * y",
         "layers": [
             {
                 "weight_out_by_in": layer.weight.detach().numpy().tolist(),
