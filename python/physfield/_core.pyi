@@ -20,6 +20,7 @@ __all__ = [
     "draw_maps",
     "evaluate",
     "field_force",
+    "path_field_cost",
     "policy_forward",
     "simulate",
 ]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,7 @@ __all__ = [
     "ControllerSpec",
     "compare",
     "compare_sensors",
+    "csv_bytes",
     "markdown_report",
     "markdown_table",
     "parse_controllers",
@@ -82,6 +84,16 @@ def parse_controllers(text: str) -> list[ControllerSpec]:
     if not specs:
         raise ArgumentError("controllers", repr(text), "name at least one controller")
     return specs
+
+
+def csv_bytes(header: list[str], rows: Iterable[list[object]]) -> bytes:
+    """A CSV table, one line per row, floats as ``repr`` (they read back exactly)."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
+    return text.getvalue().encode()
 
 
 def compare(

@@ -8,8 +8,6 @@ maps: the test seeds come from their own stream, never from the ones evolution u
 
 from __future__ import annotations
 
-import csv
-import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +15,7 @@ import numpy as np
 
 from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, compare
+from physfield.compare import ControllerSpec, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
 from physfield.experiment import FAILURE_CONTROLLERS, failure_conditions
@@ -122,32 +120,30 @@ def run_maps(
         )
 
     out.mkdir(parents=True, exist_ok=True)
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(
+    header = [
+        "condition",
+        "controller",
+        "seed",
+        "obstacles",
+        "coverage_m2",
+        "coverage_fraction",
+        "time_to_90",
+    ]
+    rows = (
         [
-            "condition",
-            "controller",
-            "seed",
-            "obstacles",
-            "coverage_m2",
-            "coverage_fraction",
-            "time_to_90",
+            condition,
+            label,
+            ep.seed,
+            _random_count(cfg, ep),
+            ep.coverage_m2,
+            ep.coverage_fraction,
+            ep.time_to(0.9),
         ]
+        for condition, by_label in results.items()
+        for label, episodes in by_label.items()
+        for ep in episodes
     )
-    for condition, by_label in results.items():
-        for label, episodes in by_label.items():
-            for ep in episodes:
-                row = [
-                    condition,
-                    label,
-                    ep.seed,
-                    _random_count(cfg, ep),
-                    ep.coverage_m2,
-                    ep.coverage_fraction,
-                    ep.time_to(0.9),
-                ]
-                writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
+    table = csv_bytes(header, rows)
     names = list(results)
     lines = [
         f"Fraction of the coverable area covered in {cfg.episode.duration:g} s on {seeds} held-out "
@@ -173,8 +169,7 @@ def run_maps(
             f"of its training maps, {_cell(test_s)} on the held-out maps."
         )
     md = ("\n".join(lines).rstrip() + "\n").encode()
-    csv_bytes = text.getvalue().encode()
-    atomic_write(out / "maps.csv", lambda f: f.write(csv_bytes))
+    atomic_write(out / "maps.csv", lambda f: f.write(table))
     atomic_write(out / "maps.md", lambda f: f.write(md))
     try:
         from physfield import plot

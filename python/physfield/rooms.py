@@ -11,8 +11,6 @@ same world (field, agents, policy, episode) on the office's map.
 
 from __future__ import annotations
 
-import csv
-import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +18,7 @@ import numpy as np
 
 from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, compare
+from physfield.compare import ControllerSpec, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
 from physfield.experiment import failure_conditions
@@ -110,9 +108,9 @@ def run_rooms(
         for world, by_condition in results.items()
     }
     out.mkdir(parents=True, exist_ok=True)
-    csv_bytes = _csv(results).encode()
+    table = _csv(results)
     md = _markdown(cfg, seeds, fractions).encode()
-    atomic_write(out / "rooms.csv", lambda f: f.write(csv_bytes))
+    atomic_write(out / "rooms.csv", lambda f: f.write(table))
     atomic_write(out / "rooms.md", lambda f: f.write(md))
     try:
         from physfield import plot
@@ -124,35 +122,16 @@ def run_rooms(
     return RoomsReport(fractions)
 
 
-def _csv(results: dict[str, dict[str, dict[str, list[Episode]]]]) -> str:
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(
-        [
-            "world",
-            "condition",
-            "controller",
-            "seed",
-            "coverage_m2",
-            "coverage_fraction",
-            "time_to_90",
-        ]
+def _csv(results: dict[str, dict[str, dict[str, list[Episode]]]]) -> bytes:
+    header = ["world", "condition", "controller", "seed", "coverage_m2", "coverage_fraction"]
+    rows = (
+        [world, condition, label, ep.seed, ep.coverage_m2, ep.coverage_fraction, ep.time_to(0.9)]
+        for world, by_condition in results.items()
+        for condition, by_label in by_condition.items()
+        for label, episodes in by_label.items()
+        for ep in episodes
     )
-    for world, by_condition in results.items():
-        for condition, by_label in by_condition.items():
-            for label, episodes in by_label.items():
-                for ep in episodes:
-                    row = [
-                        world,
-                        condition,
-                        label,
-                        ep.seed,
-                        ep.coverage_m2,
-                        ep.coverage_fraction,
-                        ep.time_to(0.9),
-                    ]
-                    writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
-    return text.getvalue()
+    return csv_bytes([*header, "time_to_90"], rows)
 
 
 def _markdown(

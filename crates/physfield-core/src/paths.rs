@@ -642,8 +642,9 @@ fn transpose(cells: usize, lists: &[Vec<u32>]) -> (Vec<u32>, Vec<u32>) {
     (offsets, flat)
 }
 
+/// A queue entry of a Dijkstra search: a cost and a cell (or corner).
 #[derive(PartialEq)]
-struct Open(f64, usize);
+pub(crate) struct Open(pub(crate) f64, pub(crate) usize);
 
 impl Eq for Open {}
 

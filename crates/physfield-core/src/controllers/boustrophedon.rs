@@ -9,12 +9,12 @@
 //! cell is a stack of consecutive columns with one run each, sweepable by vertical lanes,
 //! and the cells tile the free grid exactly.
 
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use crate::config::{Config, Obstacle};
 use crate::coverage::CoverageGrid;
 use crate::map::clearance_at;
+use crate::paths::Open;
 
 /// One column's run of free grid cells: column `ix`, rows `iy0..=iy1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -179,9 +179,6 @@ pub struct PathFinder {
     margin: f64,
 }
 
-#[derive(PartialEq)]
-struct Open(f64, usize);
-
 /// What `PathFinder::explore` keeps between calls: each cell's cost and predecessor (only
 /// the cells it touched are reset), and its queue.
 #[derive(Default)]
@@ -190,21 +187,6 @@ pub struct Search {
     came: Vec<u32>,
     touched: Vec<u32>,
     heap: BinaryHeap<Open>,
-}
-
-impl Eq for Open {}
-
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Open {
-    /// Smallest estimate first (a max-heap reversed); ties by cell for a fixed order.
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
-    }
 }
 
 impl PathFinder {
