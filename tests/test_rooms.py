@@ -162,3 +162,17 @@ def test_the_rooms_experiment_writes_its_table_figure_and_gallery(tmp_path: Path
     for label in ("frontier", "coverage-field (path)", "coverage-field (euclidean)", "office"):
         assert label in md
     assert "Evolved field, floor plans, no failures: " in md
+
+
+def test_the_floor_plan_presets_are_pinned() -> None:
+    # Their results change only on purpose, with the reason in docs/maps.md.
+    cfg = pf.Config.preset("rooms-30s")
+    genomes = np.random.default_rng(5).standard_normal((2, pf.genome_size(cfg)))
+    pinned = [[25.24, 37.92, 35.52, 22.48], [28.68, 38.48, 45.24, 25.8]]
+    np.testing.assert_allclose(pf.evaluate(cfg, genomes, [0, 1, 2, 3]), pinned, atol=1e-9)
+    failing = pf.Config.preset("rooms-failures").with_overrides(
+        {"controller.kind": "frontier", "episode.duration": 60.0}
+    )
+    ep = pf.simulate(failing, None, 3)
+    assert ep.coverage_m2 == pytest.approx(146.44, abs=1e-9)
+    np.testing.assert_allclose(ep.failure_times[[1, 4]], [50.53333333, 36.71666667], atol=1e-6)

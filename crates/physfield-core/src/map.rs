@@ -187,13 +187,16 @@ impl Map {
     pub fn paths(&self, generators: &Generators) -> Option<&PathField> {
         self.uses_paths.then(|| {
             self.paths.get_or_init(|| {
-                let inside: Vec<bool> = (0..generators.len())
+                // Without influence: a generator inside an obstacle, and one of the fixed
+                // rings at weight 0 (whose sweep would be spent for nothing).
+                let silent: Vec<bool> = (0..generators.len())
                     .map(|i| {
                         let at = [generators.xs[i], generators.ys[i]];
-                        self.obstacles.iter().any(|o| o.distance(at) < 0.0)
+                        let fixed_zero = i >= generators.interior && generators.weights[i] == 0.0;
+                        fixed_zero || self.obstacles.iter().any(|o| o.distance(at) < 0.0)
                     })
                     .collect();
-                PathField::new(&self.grid, generators, &inside)
+                PathField::new(&self.grid, generators, &silent)
             })
         })
     }

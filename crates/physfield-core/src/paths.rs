@@ -103,7 +103,7 @@ impl Cells {
         if source == usize::MAX || !self.free[source] {
             return; // a generator in an obstacle, or in a blocked cell
         }
-        light.set(source, 1.0);
+        light.level[source] = 1.0;
         seen(source);
         let (si, sj) = ((source / self.ny) as i64, (source % self.ny) as i64);
         let last = si.max(nx - 1 - si).max(sj).max(ny - 1 - sj);
@@ -114,7 +114,7 @@ impl Cells {
             if v < DARK {
                 return false;
             }
-            light.set(i as usize, v);
+            light.level[i as usize] = v;
             *brightest = brightest.max(v);
             if v >= SEEN {
                 seen(i as usize);
@@ -128,7 +128,9 @@ impl Cells {
         // [row][column side]: whether the ring before's corner there is lit (the source is
         // every corner of ring 0).
         let mut corners = [[true; 2]; 2];
+        let mut reached = 0;
         for r in 1..=last {
+            reached = r;
             let inv = 1.0 / r as f32;
             let mut brightest = 0.0f32;
             let before = std::mem::take(&mut corners);
@@ -184,7 +186,11 @@ impl Cells {
                 break;
             }
         }
-        light.clear();
+        // Dark again: every cell lit lies within the last ring reached (a row at a time).
+        let (y0, y1) = ((sj - reached).max(0), (sj + reached).min(ny - 1));
+        for ix in (si - reached).max(0)..=(si + reached).min(nx - 1) {
+            light.level[(ix * ny + y0) as usize..=(ix * ny + y1) as usize].fill(0.0);
+        }
     }
 
     /// Free cells diagonal to a convex corner of the blocked region: a blocked diagonal
@@ -204,26 +210,10 @@ impl Cells {
     }
 }
 
-/// A sweep's light per cell, and the cells it lit, to put out after (cheaper than clearing
-/// the whole grid for every source).
+/// A sweep's light per cell: dark everywhere between sweeps.
 #[derive(Default)]
 struct Light {
     level: Vec<f32>,
-    lit: Vec<u32>,
-}
-
-impl Light {
-    fn set(&mut self, i: usize, v: f32) {
-        self.level[i] = v;
-        self.lit.push(i as u32);
-    }
-
-    fn clear(&mut self) {
-        for &i in &self.lit {
-            self.level[i as usize] = 0.0;
-        }
-        self.lit.clear();
-    }
 }
 
 /// A range of positions along one side of a sweep's ring (empty when `lo > hi`).
@@ -297,15 +287,15 @@ pub(crate) struct PathScratch {
 
 impl PathField {
     /// The path field of `grid`'s free cells for `generators` (each seen from the cell
-    /// holding it, clamped into the grid: the border ring from the edge cells), those that
-    /// lie in an obstacle (`inside`) without influence.
-    pub fn new(grid: &CoverageGrid, generators: &Generators, inside: &[bool]) -> Self {
+    /// holding it, clamped into the grid: the border ring from the edge cells), those
+    /// marked `silent` (inside an obstacle, say) without influence.
+    pub fn new(grid: &CoverageGrid, generators: &Generators, silent: &[bool]) -> Self {
         let cells = Cells::of(grid);
         let centres: Vec<[f64; 2]> = (0..cells.free.len()).map(|i| grid.centre_of(i)).collect();
         let corner_cells = cells.corners();
         let g = generators.len();
         let sources: Vec<usize> = (0..g)
-            .map(|i| match inside[i] {
+            .map(|i| match silent[i] {
                 true => usize::MAX,
                 false => cells.index_of([generators.xs[i], generators.ys[i]]),
             })
