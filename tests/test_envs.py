@@ -43,8 +43,9 @@ def test_field_env_is_registered_and_vectorized() -> None:
     np.testing.assert_array_equal(obs[0], env.reset(seed=2)[0])
 
 
-def test_field_env_fed_a_genomes_decisions_is_simulate() -> None:
-    cfg = short(12.0)
+@pytest.mark.parametrize("preset", ["paper", "rooms-30s"])  # straight lines and paths
+def test_field_env_fed_a_genomes_decisions_is_simulate(preset: str) -> None:
+    cfg = pf.Config.preset(preset).with_overrides({"episode.duration": 12.0})
     genome = np.random.default_rng(4).standard_normal(pf.genome_size(cfg))
     episode = pf.simulate(cfg, genome, seed=9)
     env = FieldEnv(cfg)
@@ -61,6 +62,8 @@ def test_field_env_fed_a_genomes_decisions_is_simulate() -> None:
     assert k == 6
     assert info["covered_m2"] == episode.coverage_m2
     assert start + sum(rewards) == pytest.approx(episode.coverage_m2, abs=1e-9)
+    if preset != "paper":
+        return
     # The observation's coverage channel is the episode's visit grid.
     obs = env._stepper.field_observation()[0]
     np.testing.assert_array_equal(obs[0], (episode.visits > 0).astype(np.float32))

@@ -145,7 +145,9 @@ impl<'a> Pilot<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{CommsMode, Config, ControllerKind, PolicyInput::*};
+    use crate::config::{
+        CommsMode, Config, ControllerKind, FieldDistance, Obstacle, PolicyInput::*,
+    };
 
     /// An episode run as `run_episode` runs it, with the positions after every physics step,
     /// the agents working then, and the commands of every step.
@@ -167,14 +169,17 @@ mod tests {
     #[test]
     fn a_pilot_fed_an_episodes_positions_commands_what_the_episode_commanded() {
         use ControllerKind::*;
-        for (kind, local) in [
-            (Physfield, false),
-            (Physfield, true),
-            (CoverageField, false),
-            (Pherphys, false),
-            (Stico, true),
-            (Lawnmower, false),
-            (CorrelatedWalk, false),
+        for (kind, local, path) in [
+            (Physfield, false, false),
+            (Physfield, true, false),
+            (Physfield, true, true),
+            (CoverageField, false, false),
+            (CoverageField, false, true),
+            (Frontier, true, false),
+            (Pherphys, false, false),
+            (Stico, true, false),
+            (Lawnmower, false, false),
+            (CorrelatedWalk, false, false),
         ] {
             let mut cfg = Config::default();
             cfg.controller.kind = kind;
@@ -185,6 +190,15 @@ mod tests {
             cfg.policy.inputs = vec![Covered, TimeSinceVisit, NearestDistance, PreviousWeight];
             if local {
                 cfg.comms.mode = CommsMode::Local;
+            }
+            if path {
+                // A wall with a door across the square, and the field's distances round it.
+                cfg.area.obstacles = vec![
+                    Obstacle::Box { center: [10.0, 6.0], size: [0.4, 12.0] },
+                    Obstacle::Box { center: [10.0, 17.5], size: [0.4, 5.0] },
+                ];
+                cfg.field.distance = FieldDistance::Path;
+                cfg.policy.inputs = vec![Covered, PathUncovered, PathNearestDistance, VisitAge];
             }
             let scn = Scenario::new(cfg).unwrap();
             let genome: Vec<f64> =
@@ -202,7 +216,7 @@ mod tests {
                     assert_eq!(
                         g.map(f64::to_bits),
                         want.map(f64::to_bits),
-                        "{kind:?} {local} step {step}"
+                        "{kind:?} {local} {path} step {step}"
                     );
                 }
                 let failed: Vec<bool> = working[step].iter().map(|w| !w).collect();
