@@ -223,6 +223,13 @@ def bad_files(tmp: Path) -> dict[str, tuple[Path, str, str]]:
     )
     bowtie = [[[0, 0], [10, 10], [10, 0], [0, 10], [0, 0]]]
     files["self-intersecting"] = (geojson(tmp, bowtie, name="bowtie"), "shape", "Self-intersection")
+    # PyYAML's own message quotes the line with a caret under the column: one line instead.
+    broken = tmp / "broken.yaml"
+    broken.write_text("image: map.pgm\nresolution: 0.05\norigin: [0, 0, 0\n")
+    files["malformed YAML"] = (broken, "occupancy", "not YAML: expected ',' or ']'")
+    tabbed = tmp / "tabbed.yaml"
+    tabbed.write_text("image: map.pgm\n\tresolution: 0.05\n")
+    files["YAML with a tab"] = (tabbed, "occupancy", "at line 2, column 1")
     no_image = tmp / "no_image.yaml"
     no_image.write_text("resolution: 0.05\norigin: [0, 0, 0]\n")
     files["YAML without image"] = (no_image, "occupancy", "'image'")

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import click
 import numpy as np
 
 import physfield as pf
@@ -49,7 +50,29 @@ def test_bad_config_value_is_one_line_and_writes_nothing(tmp_path: Path) -> None
     assert not out.exists()
 
 
-def test_help_documents_every_option() -> None:
+def _commands(group: click.Group, path: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+    out = []
+    for name, command in group.commands.items():
+        if isinstance(command, click.Group):
+            out += _commands(command, (*path, name))
+        else:
+            out.append((*path, name))
+    return out
+
+
+def test_every_option_of_every_command_says_what_it_does() -> None:
+    from physfield.cli import cli
+
+    commands = _commands(cli)
+    assert ("simulate",) in commands and ("experiment", "rooms") in commands
+    for path in commands:
+        command = cli
+        for name in path:
+            command = command.commands[name]  # type: ignore[attr-defined]
+        for param in command.params:
+            if isinstance(param, click.Option):
+                assert (param.help or "").strip(), f"physfield {' '.join(path)} {param.opts[0]}"
+    # And --help prints them, here for the command a newcomer runs first.
     result = run("simulate", "--help")
     assert result.returncode == 0
     for option in ("--preset", "--config", "--set", "--genome", "--random", "--seed", "--out"):

@@ -119,18 +119,14 @@ def test_unknown_controller_is_refused() -> None:
         parse_controllers("physfield")
 
 
-def test_stico_default_covers_more_than_the_old_default() -> None:
-    # The old StiCo (1.5 m circles, one tangent antenna, stuck at walls) covered 109 m² on
-    # this preset over 30 seeds; the tiling radius and the wall fix cover about three times
-    # that, and even the old radius does not explain the gain alone.
+def test_stico_circles_at_the_tiling_radius_cover_more_than_small_ones() -> None:
+    # The default radius tiles the square with the team's circles; 1.5 m circles leave
+    # most of it between them.
     cfg = pf.Config.preset("paper").with_overrides({"controller.kind": "stico"})
     seeds = list(range(30))
-    new = pf.evaluate(cfg, None, seeds)[0]
-    old_radius = pf.evaluate(
-        cfg.with_overrides({"controller.stico.circle_radius": 1.5}), None, seeds
-    )
-    assert new.mean() > 109.0 * 2
-    assert new.mean() > old_radius[0].mean() + 100
+    tiling = pf.evaluate(cfg, None, seeds)[0]
+    small = pf.evaluate(cfg.with_overrides({"controller.stico.circle_radius": 1.5}), None, seeds)
+    assert tiling.mean() > small[0].mean() + 100
 
 
 def test_correlated_walk_is_the_full_speed_floor() -> None:

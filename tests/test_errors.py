@@ -34,8 +34,12 @@ def test_bad_input_is_a_clear_error(call, message: str) -> None:  # type: ignore
         call()
 
 
-def test_errors_are_value_errors() -> None:
-    assert issubclass(pf.ConfigError, ValueError) and issubclass(pf.InputError, ValueError)
+def test_bad_configs_and_inputs_are_caught_as_value_errors() -> None:
+    # Code that guards a call with ``except ValueError`` catches PhysField's bad input too.
+    with pytest.raises(ValueError, match=r"agents\.count"):
+        CFG.with_overrides({"agents.count": 0})
+    with pytest.raises(ValueError, match="genomes"):
+        pf.evaluate(CFG, np.zeros((1, 5)), [1])
 
 
 def test_nan_genome_in_population_is_named_by_row() -> None:

@@ -343,3 +343,18 @@ def test_ctrl_c_stops_cleanly_and_resumes_identically(tmp_path: Path, presses: i
     whole = _start_long_run(tmp_path / "whole")
     whole.communicate(timeout=300)
     assert reproducible(tmp_path / "cut") == reproducible(tmp_path / "whole")
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_a_runs_files_get_the_mode_open_would_give(tmp_path: Path, umask: int, mode: int) -> None:
+    # A collaborator or a cluster job in the same group must be able to read the results.
+    old = os.umask(umask)
+    try:
+        run = tmp_path / "run"
+        evolve(small_cfg(**{"evolution.generations": 1}), run)
+        pf.simulate(small_cfg(), None, 0).save(tmp_path / "episode.npz")
+    finally:
+        os.umask(old)
+    files = [*run.iterdir(), tmp_path / "episode.npz"]
+    assert {"best.npz", "config.toml", "history.csv", "checkpoint.npz"} <= {f.name for f in files}
+    assert {f.name: f.stat().st_mode & 0o777 for f in files} == {f.name: mode for f in files}

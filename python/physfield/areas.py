@@ -202,6 +202,15 @@ def _occupancy_values(yaml_path: Path, meta: dict[str, Any]) -> np.ndarray:
     return ~free
 
 
+def _yaml_problem(err: Exception) -> str:
+    """PyYAML's complaint in one line: what, and where (line and column, from 1), without
+    the quoted source and caret it prints below."""
+    problem = getattr(err, "problem", None) or getattr(err, "context", None) or "unreadable"
+    mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return " ".join(f"{problem}{where}".split())
+
+
 def load_occupancy(path: str | Path, scale: float = 1.0) -> Area:
     """The area of a ROS ``map_server`` map (YAML, with its PGM or PNG image): the map's
     extent, its occupied and unknown cells as boxes (neither entered nor covered), in units
@@ -212,7 +221,7 @@ def load_occupancy(path: str | Path, scale: float = 1.0) -> Area:
     try:
         meta = yaml.safe_load(read_text(path, "occupancy map"))
     except yaml.YAMLError as err:
-        raise FileFormatError(f"occupancy map {path}: is not YAML ({err})") from None
+        raise FileFormatError(f"occupancy map {path}: is not YAML: {_yaml_problem(err)}") from None
     if not isinstance(meta, dict):
         raise FileFormatError(f"occupancy map {path}: is not a YAML mapping")
     for key in ("image", "resolution", "origin"):

@@ -162,8 +162,10 @@ class Config(Section):
         return {**state, "__pydantic_private__": {"_core_config": None}}
 
     def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False) -> Config:
-        """A copy with top-level sections replaced by ``update``, validated again (a copy
-        that skipped validation could carry a stale core config)."""
+        """A new config with top-level sections replaced by ``update``, validated again (a
+        copy that skipped validation could carry a stale core config). Without ``update``
+        it is ``self``: a config is frozen, so a copy would be the same value; ``deep`` is
+        accepted for pydantic's signature and changes nothing."""
         if not update:
             return self
         return Config.model_validate({**dict(self), **update})

@@ -44,9 +44,18 @@ def atomic_write(path: Path, write: Any) -> None:
         _write_then_rename(path, write)
 
 
+def new_file_mode() -> int:
+    """The mode ``open()`` gives a new file: 0o666 less the process's umask (``mkstemp``
+    makes 0o600, which would hide results from a collaborator in the same group)."""
+    mask = os.umask(0o077)  # read it the only portable way: set, then restore
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def _write_then_rename(path: Path, write: Any) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, new_file_mode())
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()

@@ -80,7 +80,8 @@ class RunDir:
     def lock(self) -> Iterator[None]:
         """An exclusive ``flock`` on ``.lock`` for as long as the run writes; the OS drops
         it when the holder dies, so a killed run never leaves the directory locked."""
-        fd = os.open(self / self.LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        # 0o666 less the umask, as open() makes a file.
+        fd = os.open(self / self.LOCK, os.O_RDWR | os.O_CREAT, 0o666)
         try:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -93,7 +93,8 @@ def config_force(cfg: Config, agents: ArrayLike, weights: ArrayLike) -> np.ndarr
 
 
 def policy_forward(cfg: Config, genome: ArrayLike, inputs: ArrayLike) -> np.ndarray:
-    """New generator weights in [-100, 100] for input rows (M, 4), for one genome (D,)."""
+    """New generator weights, in ``policy.weight_range``, for input rows (M, len(inputs)),
+    one column per ``policy.inputs``, for one genome (D,)."""
     return _core.policy_forward(
         core_config(cfg), checked_floats("genome", genome, 1), checked_floats("inputs", inputs, 2)
     )

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from physfield.config import Config
-from physfield.episode import Episode
+from physfield.episode import Episode, new_file_mode
 
 __all__ = ["CHANNELS", "LiveServer", "export_mcap", "replay"]
 
@@ -248,6 +248,7 @@ def export_mcap(ep: Episode, path: Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.fchmod(fd, new_file_mode())
     os.close(fd)
     try:
         context = foxglove.Context()

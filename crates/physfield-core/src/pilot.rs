@@ -90,7 +90,7 @@ impl<'a> Pilot<'a> {
         &self.run.map.obstacles
     }
 
-    /// Where the agents start.
+    /// The agents' positions as last sensed (at first, where they start).
     pub fn positions(&self) -> &[[f64; 2]] {
         &self.run.positions
     }

@@ -45,7 +45,8 @@ fn local_comms_that_reach_everyone_at_once_fly_the_global_episode() {
         let local = episode(&scenario(kind, true, 1.0e6, 0.0), 4);
         assert_eq!(flown(&local), flown(&global), "{kind:?}");
         assert_eq!(global.comms.messages, 0);
-        // 5 agents × 201 exchanges, each heard by the 4 others.
+        // 5 agents × 200 exchanges (one per control step of the 20 s), each heard by the 4
+        // others.
         assert_eq!(local.comms.messages, 5 * 200);
         assert_eq!(local.comms.delivered, 4 * local.comms.messages);
         // Sampled just before the next exchange: a control step of news not yet shared.

@@ -119,7 +119,13 @@ def open_team(
     help="Record what was flown as OUT/episode.npz (plot, animate and export --mcap read it).",
 )
 @click.option("--live", is_flag=True, help="Serve the flight on a Foxglove WebSocket (127.0.0.1).")
-@click.option("--live-port", type=click.IntRange(0, 65535), default=8765, show_default=True)
+@click.option(
+    "--live-port",
+    type=click.IntRange(0, 65535),
+    default=8765,
+    show_default=True,
+    help="The WebSocket's port for --live (0: any free one).",
+)
 def fly_command(
     preset: str | None,
     config_file: Path | None,

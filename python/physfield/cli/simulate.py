@@ -41,8 +41,20 @@ from physfield.simulation import genome_size, simulate
     help="Then play the episode over and over on a Foxglove WebSocket (127.0.0.1) until "
     "Ctrl-C. Needs the viz extra.",
 )
-@click.option("--live-port", type=click.IntRange(0, 65535), default=8765, show_default=True)
-@click.option("--live-speed", type=click.FloatRange(0.01, 1000.0), default=1.0, show_default=True)
+@click.option(
+    "--live-port",
+    type=click.IntRange(0, 65535),
+    default=8765,
+    show_default=True,
+    help="The WebSocket's port for --live (0: any free one).",
+)
+@click.option(
+    "--live-speed",
+    type=click.FloatRange(0.01, 1000.0),
+    default=1.0,
+    show_default=True,
+    help="Playback speed for --live, times real time.",
+)
 def command(
     preset: str | None,
     config_file: Path | None,
