@@ -13,7 +13,7 @@ nav:
   - The model and our choices: model.md
   - Configuration: configuration.md
   - Command line: cli.md
-  - The paper's experiments: experiments.md
+  - The paper's experiments, and yours: experiments.md
   - Baselines: baselines.md
   - Beyond the paper: beyond.md
   - Maps: maps.md

@@ -20,6 +20,7 @@ from physfield.config import CONTROLLERS, Config
 from physfield.episode import Episode, atomic_write
 from physfield.errors import ArgumentError
 from physfield.files import read_genome
+from physfield.rundir import RunDir
 from physfield.stats import describe
 
 __all__ = [
@@ -29,6 +30,7 @@ __all__ = [
     "compare",
     "compare_sensors",
     "csv_bytes",
+    "field_spec",
     "markdown_report",
     "markdown_table",
     "parse_controllers",
@@ -84,6 +86,16 @@ def parse_controllers(text: str) -> list[ControllerSpec]:
     if not specs:
         raise ArgumentError("controllers", repr(text), "name at least one controller")
     return specs
+
+
+def field_spec(label: str, source: Path, cfg: Config) -> ControllerSpec:
+    """The field of the genome at ``source``, run beside other controllers: a run
+    directory brings its own network (inputs, hidden layers) as overrides; a file runs on
+    ``cfg``'s."""
+    run = RunDir(source)
+    own = run.config() if run.has_config else cfg
+    policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
+    return ControllerSpec(label, "physfield", read_genome(source), policy)
 
 
 def csv_bytes(header: list[str], rows: Iterable[list[object]]) -> bytes:

@@ -6,6 +6,7 @@ Every function draws one figure, writes it as PNG and SVG, and returns the PNG's
 from __future__ import annotations
 
 import csv
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -322,9 +323,12 @@ def grouped_fractions(
     fractions: Mapping[str, Mapping[str, Mapping[str, Mapping[str, object]]]],
     path: Path,
     title: str = "",
+    xlabel: str = "fraction of the coverable area covered",
+    bounded: bool = True,
 ) -> Path:
     """One panel per world: each controller's mean fraction covered with its 95% interval,
-    a bar per condition (world → condition → controller → ``describe``)."""
+    a bar per condition (world → condition → controller → ``describe``); ``bounded``: the
+    axis runs from 0 to 1."""
     worlds = list(fractions)
     labels = list(next(iter(next(iter(fractions.values())).values())))
     fig, axes = plt.subplots(
@@ -342,15 +346,19 @@ def grouped_fractions(
             ax.barh(y, means, height, xerr=[means - lo, hi - means], label=condition)
         ax.set_yticks(np.arange(len(labels)), labels, fontsize=8)
         ax.invert_yaxis()
-        ax.set_xlim(0, 1)
-        ax.set_xlabel("fraction of the coverable area covered")
+        if bounded:
+            ax.set_xlim(0, 1)
+        ax.set_xlabel(xlabel)
         ax.set_title(world)
         ax.grid(axis="x", alpha=0.3)
     handles, names = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, names, fontsize=8, loc="lower center", ncol=len(names))
+    # Two conditions a row, or one when a name is long: the legend stays on the page.
+    columns = min(len(names), 2 if max(map(len, names)) <= 25 else 1)
+    rows = math.ceil(len(names) / columns)
+    fig.legend(handles, names, fontsize=8, loc="lower center", ncol=columns)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.tight_layout(rect=(0, 0.06 * rows, 1, 1))
     return save(fig, path)
 
 

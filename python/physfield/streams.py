@@ -9,6 +9,7 @@ import numpy as np
 __all__ = [
     "COMMS",
     "COMPARE",
+    "EXPERIMENT_FILE",
     "FAILURES",
     "GA",
     "GENERATION",
@@ -41,6 +42,8 @@ MAPS = 7
 COMMS = 8
 #: The rooms experiment's held-out floor plans.
 ROOMS = 9
+#: An experiment file's held-out seeds: ``[the file's stream, EXPERIMENT_FILE]``.
+EXPERIMENT_FILE = 10
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:

@@ -15,7 +15,7 @@ fn with_view<R>(positions: &[[f64; 2]], step: usize, f: impl FnOnce(&View) -> R)
     let map = Map::new(&cfg, &Generators::layout(&cfg), Vec::new());
     let working = vec![true; positions.len()];
     let t = step as f64 / 60.0;
-    f(&View { step, t, positions, working: &working, coverage: &grid, map: &map, beliefs: None })
+    f(&View::of_team(step, t, positions, &working, &grid, &map))
 }
 
 fn scenario(kind: ControllerKind, edit: impl FnOnce(&mut Config)) -> Arc<Scenario> {

@@ -37,14 +37,10 @@ def seeds_option(what: str) -> Callable[[Any], Any]:
 
 
 def field_with_own_network(label: str, source: Path, cfg: Config) -> ControllerSpec:
-    """The field of the genome at ``source``, run beside another: a run directory brings
-    its own network (inputs, hidden layers) as overrides; a file runs on ``cfg``'s."""
-    from physfield.compare import ControllerSpec
+    """The field of the genome at ``source`` with its run's own network (``field_spec``)."""
+    from physfield.compare import field_spec
 
-    run = RunDir(source)
-    own = run.config() if run.has_config else cfg
-    policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
-    return ControllerSpec(label, "physfield", read_genome(source), policy)
+    return field_spec(label, source, cfg)
 
 
 GENOME_HELP = (
@@ -238,3 +234,22 @@ def comms(
         run_comms(cfg, fields, seeds, out, backend=backend)
     click.echo((out / "comms.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (comms.csv, comms.md, comms.png, comms.svg)")
+
+
+@group.command("run")
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@out_option(None, "Folder for results.csv, episodes.csv, results.md and results.png.")
+@with_cluster_options
+def run_file(file: Path, out: Path | None, scheduler: str | None, worker_wait: float) -> None:
+    """An experiment file: a base (preset or config file), conditions and/or a sweep,
+    controllers, seeds and measures (docs: Experiments). Every condition × controller runs
+    on the same held-out seeds; the files are rewritten after each condition, so Ctrl-C
+    keeps the conditions done. OUT defaults to runs/FILE's name."""
+    from physfield.experiment_files import load_experiment, run_experiment
+
+    exp = load_experiment(file)
+    out = out or Path("runs") / file.stem
+    with backend_for(scheduler, worker_wait) as backend:
+        run_experiment(exp, out, backend, progress=lambda line: click.echo(line, err=True))
+    click.echo((out / "results.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (results.csv, episodes.csv, results.md, results.png)")

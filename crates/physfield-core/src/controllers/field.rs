@@ -308,15 +308,7 @@ impl FieldController<'_> {
         } else {
             for a in (0..own.weights.len()).filter(|&a| view.working[a]) {
                 beliefs.team_of(a, view.t, view.positions[a], &mut own.positions, &mut own.working);
-                let believed = View {
-                    step: view.step,
-                    t: view.t,
-                    positions: &own.positions,
-                    working: &own.working,
-                    coverage: beliefs.grid(a),
-                    map: view.map,
-                    beliefs: view.beliefs,
-                };
+                let believed = view.believed(&own.positions, &own.working, beliefs.grid(a));
                 self.generators.weights[..g].copy_from_slice(&own.weights[a]);
                 changed |= self.reshape_with(&believed);
                 own.weights[a].copy_from_slice(&self.generators.weights[..g]);
@@ -474,15 +466,7 @@ mod tests {
         let neighbour = 3 * 20 + 5; // the generator just above, never sensed
         let mut out = [0.0; 4];
         for t in [0.0, 6.0, 30.0] {
-            let view = View {
-                step: 0,
-                t,
-                positions: &at,
-                working: &[true],
-                coverage: &grid,
-                map: &scn.fixed_map,
-                beliefs: None,
-            };
+            let view = View::of_team(0, t, &at, &[true], &grid, &scn.fixed_map);
             inputs_for(under, &view, &mut out);
             assert_eq!(out[0], 1.0, "covered");
             assert_eq!(out[1], t / 120.0, "time_since_visit grows with the elapsed time");
@@ -494,15 +478,7 @@ mod tests {
             assert_eq!(out[2], 1.0 / 20f64.hypot(20.0), "one metre from the agent");
         }
         // A failed agent is nobody's nearest.
-        let view = View {
-            step: 0,
-            t: 1.0,
-            positions: &at,
-            working: &[false],
-            coverage: &grid,
-            map: &scn.fixed_map,
-            beliefs: None,
-        };
+        let view = View::of_team(0, 1.0, &at, &[false], &grid, &scn.fixed_map);
         inputs_for(under, &view, &mut out);
         assert_eq!(out[2], 1.0);
     }
@@ -516,15 +492,7 @@ mod tests {
         let mut grid = scn.fixed_map.grid.clone();
         grid.observe([3.5, 4.5], None, 0.0);
         let at = [[3.5, 4.5]; 5];
-        let view = View {
-            step: 0,
-            t: 0.0,
-            positions: &at,
-            working: &[true; 5],
-            coverage: &grid,
-            map: &scn.fixed_map,
-            beliefs: None,
-        };
+        let view = View::of_team(0, 0.0, &at, &[true; 5], &grid, &scn.fixed_map);
         assert!(field.before_step(&view));
         let w = field.field_weights().unwrap();
         for (i, &weight) in w.iter().enumerate() {
@@ -562,15 +530,7 @@ mod path_tests {
                 grid.observe(grid.centre_of(i), None, 0.0);
             }
         }
-        let view = View {
-            step: 0,
-            t: 0.0,
-            positions: &at,
-            working: &[true],
-            coverage: &grid,
-            map: &map,
-            beliefs: None,
-        };
+        let view = View::of_team(0, 0.0, &at, &[true], &grid, &map);
         field.gather_inputs(&view);
         let g = field.generators.interior;
         let input = |k: usize, i: usize| field.batch[k * g + i];

@@ -48,6 +48,7 @@ pub struct ControllerStats {
 }
 
 /// What a controller sees of its episode at one moment.
+#[derive(Clone, Copy)]
 pub struct View<'a> {
     /// The physics step about to run, and its time, seconds.
     pub step: usize,
@@ -63,6 +64,32 @@ pub struct View<'a> {
     /// Each agent's own belief, when `comms.mode = "local"`: controllers then act on it
     /// instead of `coverage` and the true positions.
     pub beliefs: Option<&'a Beliefs>,
+}
+
+impl<'a> View<'a> {
+    /// The team as it is before physics step `step` (at `t` seconds), with no beliefs:
+    /// global comms, or a controller tried on its own.
+    pub fn of_team(
+        step: usize,
+        t: f64,
+        positions: &'a [[f64; 2]],
+        working: &'a [bool],
+        coverage: &'a CoverageGrid,
+        map: &'a Map,
+    ) -> Self {
+        View { step, t, positions, working, coverage, map, beliefs: None }
+    }
+
+    /// The same moment as one agent believes it: its teammates where and as it last heard
+    /// of them, and its own coverage grid.
+    pub fn believed<'b>(
+        &'b self,
+        positions: &'b [[f64; 2]],
+        working: &'b [bool],
+        coverage: &'b CoverageGrid,
+    ) -> View<'b> {
+        View { positions, working, coverage, ..*self }
+    }
 }
 
 /// What an outside caller (an RL environment) decides for a steered episode.

@@ -227,15 +227,7 @@ mod tests {
             let grid = scn.fixed_map.grid.clone();
             for step in 0..whole_steps(5.0, dt) {
                 let t = step as f64 * dt;
-                let view = View {
-                    step,
-                    t,
-                    positions: &p,
-                    working: &[true],
-                    coverage: &grid,
-                    map: &scn.fixed_map,
-                    beliefs: None,
-                };
+                let view = View::of_team(step, t, &p, &[true], &grid, &scn.fixed_map);
                 stico.before_step(&view);
                 if step % steps_per_control == 0 {
                     stico.command(&view, &mut cmd, &mut noise);

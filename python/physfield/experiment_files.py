@@ -1,0 +1,297 @@
+"""Experiments as data (``physfield experiment run FILE.toml``, docs/experiments.md): a TOML
+file names a base world, conditions (named override sets) and a sweep (a grid of keys ×
+values), the controllers, the seed count and stream, the duration and the measures. One
+runner runs every condition × controller on the same held-out seeds and writes
+``results.csv`` (a row per condition × controller), ``episodes.csv`` (a row per episode),
+``results.md`` and ``results.png``, each atomically, after every condition, so Ctrl-C keeps
+the conditions done.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from physfield import streams
+from physfield.backend import Backend
+from physfield.compare import METRICS, ControllerSpec, compare, csv_bytes, field_spec
+from physfield.config import CONTROLLERS, Config, presets
+from physfield.episode import Episode, atomic_write
+from physfield.errors import PhysFieldError
+from physfield.files import FileFormatError, read_text
+from physfield.stats import describe
+
+__all__ = ["Experiment", "load_experiment", "run_experiment"]
+
+KEYS = ("base", "seeds", "stream", "duration", "controllers", "conditions", "sweep")
+MORE_KEYS = ("measures", "against")
+DEFAULT_MEASURES = ("coverage_fraction", "time_to_90")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """An experiment file, read and checked: every condition's config already valid."""
+
+    path: Path
+    text: str
+    base: Config
+    seeds: list[int]
+    controllers: list[ControllerSpec]
+    #: Condition name → its overrides, in the file's order (the sweep's grid last).
+    conditions: dict[str, dict[str, Any]]
+    measures: tuple[str, ...]
+    #: The controller every other one is compared with, per condition and measure.
+    against: str | None
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    """Reads and checks an experiment file: a bad one is a ``FileFormatError`` of one
+    line naming the file and the key, before any episode runs."""
+    path = Path(path)
+    text = read_text(path, "experiment file")
+
+    def bad(problem: str) -> FileFormatError:
+        return FileFormatError(f"experiment file {path}: {problem}")
+
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise bad(f"is not TOML ({err})") from None
+    unknown = sorted(set(data) - set(KEYS) - set(MORE_KEYS))
+    if unknown:
+        raise bad(f"unknown key {unknown[0]!r}, choose from {[*KEYS, *MORE_KEYS]}")
+    base = _base(data.get("base"), path.parent, bad)
+    seeds = data.get("seeds", 10)
+    if not isinstance(seeds, int) or isinstance(seeds, bool) or not 2 <= seeds <= 10_000:
+        raise bad(f"seeds: must be an integer in [2, 10000], got {seeds!r}")
+    stream = data.get("stream", 0)
+    if not isinstance(stream, int) or isinstance(stream, bool) or stream < 0:
+        raise bad(f"stream: must be an integer >= 0, got {stream!r}")
+    if "duration" in data:
+        duration = data["duration"]
+        if not isinstance(duration, int | float) or isinstance(duration, bool):
+            raise bad(f"duration: must be a number of seconds, got {duration!r}")
+        base = _overridden(base, {"episode.duration": float(duration)}, "duration", bad)
+    controllers = _controllers(data.get("controllers"), base, path.parent, bad)
+    conditions = _conditions(data.get("conditions", {}), data.get("sweep", {}), bad)
+    for name, overrides in conditions.items():
+        _overridden(base, overrides, f"condition {name!r}", bad)
+    measures = data.get("measures", list(DEFAULT_MEASURES))
+    if not isinstance(measures, list) or not measures or not set(measures) <= set(METRICS):
+        raise bad(f"measures: must be a list from {list(METRICS)}, got {measures!r}")
+    against = data.get("against")
+    labels = [spec.label for spec in controllers]
+    if against is not None and against not in labels:
+        raise bad(f"against: {against!r} is not one of the controllers {labels}")
+    test = [int(s) for s in streams.seeds(stream, streams.EXPERIMENT_FILE, seeds)]
+    return Experiment(path, text, base, test, controllers, conditions, tuple(measures), against)
+
+
+def _base(value: object, folder: Path, bad: Callable[[str], FileFormatError]) -> Config:
+    if not isinstance(value, str):
+        raise bad(f"base: must name a preset {presets()} or a config file, got {value!r}")
+    if value in presets():
+        return Config.preset(value)
+    file = folder / value
+    if not file.is_file():
+        raise bad(f"base: {value!r} is neither a preset {presets()} nor a config file")
+    return Config.from_toml(file)
+
+
+def _overridden(
+    cfg: Config, overrides: dict[str, Any], what: str, bad: Callable[[str], FileFormatError]
+) -> Config:
+    try:
+        return cfg.with_overrides(overrides)
+    except PhysFieldError as err:
+        raise bad(f"{what}: {err}") from None
+
+
+def _controllers(
+    value: object, base: Config, folder: Path, bad: Callable[[str], FileFormatError]
+) -> list[ControllerSpec]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise bad("controllers: must be a list of kinds, or physfield:RUN for a genome")
+    specs = []
+    for item in value:
+        kind, _, source = item.partition(":")
+        if kind not in CONTROLLERS:
+            raise bad(f"controllers: {kind!r} is unknown, choose from {list(CONTROLLERS)}")
+        if kind == "physfield" and not source:
+            raise bad("controllers: physfield needs a genome: physfield:RUN_OR_FILE")
+        if source:
+            specs.append(field_spec(item, folder / source, base))
+        else:
+            specs.append(ControllerSpec(item, kind))
+    labels = [spec.label for spec in specs]
+    if len(set(labels)) < len(labels):
+        raise bad(f"controllers: each may appear once, got {labels}")
+    return specs
+
+
+def _conditions(
+    named: object, sweep: object, bad: Callable[[str], FileFormatError]
+) -> dict[str, dict[str, Any]]:
+    """Each named condition × each point of the sweep's grid (either may be absent)."""
+    if not isinstance(named, dict) or not all(isinstance(v, dict) for v in named.values()):
+        raise bad("conditions: must be tables of overrides, [conditions.NAME]")
+    if not isinstance(sweep, dict) or not all(isinstance(v, list) and v for v in sweep.values()):
+        raise bad('sweep: must map each key to a list of values, "comms.range" = [1.0, 5.0]')
+    points = [
+        dict(zip(sweep, values, strict=True)) for values in itertools.product(*sweep.values())
+    ]
+    grid = {", ".join(f"{k}={_shown(v)}" for k, v in point.items()): point for point in points}
+    if not named:
+        return grid if sweep else {"base": {}}
+    if not sweep:
+        return {name: dict(o) for name, o in named.items()}
+    return {
+        f"{name}, {point}": {**named[name], **overrides}
+        for name in named
+        for point, overrides in grid.items()
+    }
+
+
+def _shown(value: object) -> str:
+    return value if isinstance(value, str) else json.dumps(value)
+
+
+def run_experiment(
+    exp: Experiment,
+    out: Path,
+    backend: Backend | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, dict[str, list[Episode]]]:
+    """Every condition × controller on the experiment's seeds; the files are written again
+    after each condition, so an interrupted run keeps what it finished."""
+    results: dict[str, dict[str, list[Episode]]] = {}
+    out.mkdir(parents=True, exist_ok=True)
+    for k, (name, overrides) in enumerate(exp.conditions.items()):
+        cfg = exp.base.with_overrides(overrides)
+        results[name] = compare(cfg, exp.controllers, exp.seeds, backend)
+        write_results(exp, results, out)
+        if progress is not None:
+            done = (k + 1) * len(exp.controllers) * len(exp.seeds)
+            total = len(exp.conditions) * len(exp.controllers) * len(exp.seeds)
+            progress(f"condition {k + 1}/{len(exp.conditions)} ({name}): {done}/{total} episodes")
+    return results
+
+
+def summaries(
+    exp: Experiment, results: dict[str, dict[str, list[Episode]]]
+) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
+    """Measure → condition → controller → ``describe`` of the episodes that reached it
+    (a time to 90% is NaN where never reached)."""
+    out: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
+    for measure in exp.measures:
+        out[measure] = {}
+        for name, by_label in results.items():
+            out[measure][name] = {}
+            for label, episodes in by_label.items():
+                values = np.array([ep.metrics()[measure] for ep in episodes])
+                finite = values[np.isfinite(values)]
+                stats = describe(finite) if len(finite) else {"n": 0, "mean": math.nan}
+                stats.setdefault("ci95", [math.nan, math.nan])
+                out[measure][name][label] = {**stats, "of": len(values)}
+    return out
+
+
+def write_results(
+    exp: Experiment, results: dict[str, dict[str, list[Episode]]], out: Path
+) -> list[Path]:
+    """results.csv, episodes.csv, results.md and (with the plot extra) results.png."""
+    stats = summaries(exp, results)
+    header = ["condition", "overrides", "controller", "n"]
+    for m in exp.measures:
+        header += [f"{m}_mean", f"{m}_ci_lo", f"{m}_ci_hi", f"{m}_reached"]
+    rows = []
+    for name, by_label in results.items():
+        for label in by_label:
+            row: list[object] = [name, json.dumps(exp.conditions[name]), label, len(exp.seeds)]
+            for m in exp.measures:
+                s = stats[m][name][label]
+                row += [float(s["mean"]), float(s["ci95"][0]), float(s["ci95"][1]), s["n"]]
+            rows.append(row)
+    episodes = (
+        [name, label, ep.seed, *(ep.metrics()[m] for m in METRICS)]
+        for name, by_label in results.items()
+        for label, eps in by_label.items()
+        for ep in eps
+    )
+    files = {
+        "results.csv": csv_bytes(header, rows),
+        "episodes.csv": csv_bytes(["condition", "controller", "seed", *METRICS], episodes),
+        "results.md": markdown(exp, stats).encode(),
+    }
+    for file, content in files.items():
+        atomic_write(out / file, lambda f, content=content: f.write(content))
+    written = [out / file for file in files]
+    try:
+        from physfield import plot
+    except ImportError:
+        return written
+    first = exp.measures[0]
+    bounded = first == "coverage_fraction"
+    written.append(
+        plot.grouped_fractions(
+            {first: stats[first]},
+            out / "results",
+            f"{len(exp.seeds)} held-out seeds, mean and 95% CI",
+            xlabel=first.replace("_", " "),
+            bounded=bounded,
+        )
+    )
+    return written
+
+
+def _cell(s: dict[str, Any]) -> str:
+    if s["n"] == 0:
+        return "never"
+    lo, hi = s["ci95"]
+    text = f"{s['mean']:.3g} [{lo:.3g}, {hi:.3g}]"
+    return text if s["n"] == s["of"] else f"{text} ({s['n']}/{s['of']})"
+
+
+def _verdict(a: dict[str, Any], b: dict[str, Any]) -> str:
+    (alo, ahi), (blo, bhi) = a["ci95"], b["ci95"]
+    if alo > bhi:
+        return "above, intervals apart"
+    if ahi < blo:
+        return "below, intervals apart"
+    return "intervals overlap"
+
+
+def markdown(exp: Experiment, stats: dict[str, dict[str, dict[str, dict[str, Any]]]]) -> str:
+    """A table per condition (controllers × measures, mean [95% CI]), then each controller
+    against ``against`` where the file names one."""
+    lines = [
+        f"{exp.path.name}: {len(exp.seeds)} held-out seeds per controller and condition, "
+        "mean [95% CI]; (k/n) where only k of n episodes reached a time.",
+        "",
+    ]
+    for name in next(iter(stats.values())):
+        lines += [f"**{name}**", "", "| controller | " + " | ".join(exp.measures) + " |"]
+        lines.append("|" + "---|" * (len(exp.measures) + 1))
+        for label in stats[exp.measures[0]][name]:
+            cells = [_cell(stats[m][name][label]) for m in exp.measures]
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
+        if exp.against is not None:
+            for m in exp.measures:
+                ref = stats[m][name][exp.against]
+                verdicts = [
+                    f"{label}: {_verdict(s, ref)}"
+                    for label, s in stats[m][name].items()
+                    if label != exp.against and s["n"] > 1 and ref["n"] > 1
+                ]
+                if verdicts:
+                    lines += [f"Against {exp.against}, {m}: " + "; ".join(verdicts) + ".", ""]
+    return "\n".join(lines)
