@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 
-.PHONY: build evolve demo test lint docs wheel fmt bench fuzz crash-trials clean
+.PHONY: build evolve demo test lint docs wheel chromium fmt bench fuzz crash-trials clean
 
 # pyproject.toml is the one list of dependencies: this prints the runtime ones and those of
 # the extras named in $(1).
@@ -26,6 +26,13 @@ $(VENV)/.torch: $(VENV)/.deps
 	$(call requirements,torch ppo) > $(VENV)/requirements-torch.txt
 	$(PY) -m pip install --quiet -r $(VENV)/requirements-torch.txt
 	touch $@
+
+# Headless Chromium from Debian's packages, where it is missing: the report pages' tests
+# render them in a real browser.
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+chromium:
+	command -v chromium >/dev/null || { $(SUDO) apt-get update -qq && \
+		DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq chromium; }
 
 # Builds the Rust extension in release mode and installs physfield into .venv.
 build: $(VENV)/.deps
@@ -55,7 +62,7 @@ wheel: $(VENV)/.deps
 	rm -rf dist
 	maturin build --release --quiet --out dist
 
-test: build lint docs wheel $(VENV)/.torch
+test: build lint docs wheel chromium $(VENV)/.torch
 	cargo test -p physfield-core
 	python -m mypy.stubtest physfield._core
 	pytest -q

@@ -3,12 +3,13 @@ file names a base world, conditions (named override sets) and a sweep (a grid of
 values), the controllers, the seed count and stream, the duration and the measures. One
 runner runs every condition × controller on the same held-out seeds and writes
 ``results.csv`` (a row per condition × controller), ``episodes.csv`` (a row per episode),
-``results.md`` and ``results.png``, each atomically, after every condition, so Ctrl-C keeps
-the conditions done.
+``results.md``, ``results.png`` and ``report.html``, each atomically, after every condition,
+so Ctrl-C keeps the conditions done.
 """
 
 from __future__ import annotations
 
+import html
 import itertools
 import json
 import math
@@ -20,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from physfield import streams
+from physfield import report, streams
 from physfield.backend import Backend
 from physfield.compare import METRICS, ControllerSpec, compare, csv_bytes, field_spec
 from physfield.config import CONTROLLERS, Config, presets
@@ -207,7 +208,8 @@ def summaries(
 def write_results(
     exp: Experiment, results: dict[str, dict[str, list[Episode]]], out: Path
 ) -> list[Path]:
-    """results.csv, episodes.csv, results.md and (with the plot extra) results.png."""
+    """results.csv, episodes.csv, results.md, results.png (with the plot extra) and
+    report.html."""
     stats = summaries(exp, results)
     header = ["condition", "overrides", "controller", "n"]
     for m in exp.measures:
@@ -234,22 +236,49 @@ def write_results(
     for file, content in files.items():
         atomic_write(out / file, lambda f, content=content: f.write(content))
     written = [out / file for file in files]
+    png = None
     try:
         from physfield import plot
     except ImportError:
-        return written
-    first = exp.measures[0]
-    bounded = first == "coverage_fraction"
-    written.append(
-        plot.grouped_fractions(
+        pass
+    else:
+        first = exp.measures[0]
+        png = plot.grouped_fractions(
             {first: stats[first]},
             out / "results",
             f"{len(exp.seeds)} held-out seeds, mean and 95% CI",
             xlabel=first.replace("_", " "),
-            bounded=bounded,
+            bounded=first == "coverage_fraction",
         )
-    )
+        written.append(png)
+    written.append(write_report(exp, stats, png, out / "report.html"))
     return written
+
+
+def write_report(
+    exp: Experiment,
+    stats: dict[str, dict[str, dict[str, dict[str, Any]]]],
+    png: Path | None,
+    path: Path,
+) -> Path:
+    """report.html: the tables and comparisons of results.md, the figure, the experiment
+    file, the base config and the command, in one page."""
+    parts: list[report.Part] = []
+    for name in next(iter(stats.values())):
+        rows = [
+            [label, *(_cell(stats[m][name][label]) for m in exp.measures)]
+            for label in stats[exp.measures[0]][name]
+        ]
+        body = report.table(["controller", *exp.measures], rows)
+        body += "".join(f"<p>{html.escape(line)}</p>" for line in _verdicts(exp, stats, name))
+        parts.append((name, body))
+    if png is not None:
+        parts.append(("Figure", report.figure(png, f"{exp.measures[0]} per controller")))
+    parts.append((f"The experiment file, {exp.path.name}", report.preformatted(exp.text)))
+    parts.append(("Its base config", report.preformatted(exp.base.to_toml())))
+    parts.append(("Command", report.preformatted(f"physfield experiment run {exp.path}")))
+    title = f"{exp.path.name}: {len(exp.seeds)} held-out seeds, mean [95% CI]"
+    return report.write_page(path, title, parts)
 
 
 def _cell(s: dict[str, Any]) -> str:
@@ -284,14 +313,25 @@ def markdown(exp: Experiment, stats: dict[str, dict[str, dict[str, dict[str, Any
             cells = [_cell(stats[m][name][label]) for m in exp.measures]
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
-        if exp.against is not None:
-            for m in exp.measures:
-                ref = stats[m][name][exp.against]
-                verdicts = [
-                    f"{label}: {_verdict(s, ref)}"
-                    for label, s in stats[m][name].items()
-                    if label != exp.against and s["n"] > 1 and ref["n"] > 1
-                ]
-                if verdicts:
-                    lines += [f"Against {exp.against}, {m}: " + "; ".join(verdicts) + ".", ""]
+        for line in _verdicts(exp, stats, name):
+            lines += [line, ""]
     return "\n".join(lines)
+
+
+def _verdicts(
+    exp: Experiment, stats: dict[str, dict[str, dict[str, dict[str, Any]]]], name: str
+) -> list[str]:
+    """Each controller against ``against`` in condition ``name``, a line per measure."""
+    if exp.against is None:
+        return []
+    lines = []
+    for m in exp.measures:
+        ref = stats[m][name][exp.against]
+        verdicts = [
+            f"{label}: {_verdict(s, ref)}"
+            for label, s in stats[m][name].items()
+            if label != exp.against and s["n"] > 1 and ref["n"] > 1
+        ]
+        if verdicts:
+            lines.append(f"Against {exp.against}, {m}: " + "; ".join(verdicts) + ".")
+    return lines

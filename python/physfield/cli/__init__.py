@@ -5,7 +5,17 @@ from __future__ import annotations
 
 import click
 
-from physfield.cli import bench, compare, evolve, experiment, export, figures, fly, simulate
+from physfield.cli import (
+    bench,
+    compare,
+    evolve,
+    experiment,
+    export,
+    figures,
+    fly,
+    report,
+    simulate,
+)
 from physfield.errors import ArgumentError, ClusterError, Interrupted, PhysFieldError, RunError
 
 __all__ = ["cli", "main", "worded"]
@@ -27,6 +37,7 @@ for verb in (
     export.command,
     fly.fly_command,
     fly.robots_command,
+    report.command,
 ):
     cli.add_command(verb)
 

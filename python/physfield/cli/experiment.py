@@ -252,4 +252,4 @@ def run_file(file: Path, out: Path | None, scheduler: str | None, worker_wait: f
     with backend_for(scheduler, worker_wait) as backend:
         run_experiment(exp, out, backend, progress=lambda line: click.echo(line, err=True))
     click.echo((out / "results.md").read_text(), nl=False)
-    click.echo(f"wrote {out}/ (results.csv, episodes.csv, results.md, results.png)")
+    click.echo(f"wrote {out}/ (results.csv, episodes.csv, results.md, results.png, report.html)")
