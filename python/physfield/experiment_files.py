@@ -28,7 +28,7 @@ from physfield.config import CONTROLLERS, Config, presets
 from physfield.episode import Episode, atomic_write
 from physfield.errors import PhysFieldError
 from physfield.files import FileFormatError, read_text
-from physfield.stats import describe
+from physfield.stats import describe, verdict
 
 __all__ = ["Experiment", "load_experiment", "run_experiment"]
 
@@ -289,15 +289,6 @@ def _cell(s: dict[str, Any]) -> str:
     return text if s["n"] == s["of"] else f"{text} ({s['n']}/{s['of']})"
 
 
-def _verdict(a: dict[str, Any], b: dict[str, Any]) -> str:
-    (alo, ahi), (blo, bhi) = a["ci95"], b["ci95"]
-    if alo > bhi:
-        return "above, intervals apart"
-    if ahi < blo:
-        return "below, intervals apart"
-    return "intervals overlap"
-
-
 def markdown(exp: Experiment, stats: dict[str, dict[str, dict[str, dict[str, Any]]]]) -> str:
     """A table per condition (controllers × measures, mean [95% CI]), then each controller
     against ``against`` where the file names one."""
@@ -328,7 +319,7 @@ def _verdicts(
     for m in exp.measures:
         ref = stats[m][name][exp.against]
         verdicts = [
-            f"{label}: {_verdict(s, ref)}"
+            f"{label}: {verdict(s, ref)}"
             for label, s in stats[m][name].items()
             if label != exp.against and s["n"] > 1 and ref["n"] > 1
         ]

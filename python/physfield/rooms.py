@@ -22,7 +22,7 @@ from physfield.compare import ControllerSpec, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
 from physfield.experiment import failure_conditions
-from physfield.stats import describe
+from physfield.stats import describe, verdict
 
 __all__ = ["ROOM_CONTROLLERS", "RoomsReport", "office_world", "run_rooms"]
 
@@ -55,17 +55,6 @@ class RoomsReport:
 def office_world(cfg: Config) -> Config:
     """``cfg`` (its field, agents, policy, controllers and episode) on the shipped office."""
     return cfg.model_copy(update={"area": Config.preset("office").area})
-
-
-def _verdict(a: dict[str, object], b: dict[str, object]) -> str:
-    """How mean ``a`` stands against ``b``: above or below with 95% intervals apart, or
-    overlapping."""
-    (alo, ahi), (blo, bhi) = a["ci95"], b["ci95"]  # type: ignore[misc]
-    if alo > bhi:
-        return "above, intervals apart"
-    if ahi < blo:
-        return "below, intervals apart"
-    return "intervals overlap"
 
 
 def _cell(s: dict[str, object]) -> str:
@@ -158,7 +147,7 @@ def _markdown(
         for name in names:
             field = by_condition[name]["evolved field"]
             against = [
-                f"{label}: {_verdict(field, s)}"
+                f"{label}: {verdict(field, s)}"
                 for label, s in by_condition[name].items()
                 if label != "evolved field"
             ]

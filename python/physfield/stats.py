@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["describe", "t_critical_95"]
+__all__ = ["describe", "t_critical_95", "verdict"]
 
 # Two-sided 95% critical values of Student's t for 1..30 degrees of freedom.
 _T95 = (
@@ -34,3 +34,14 @@ def describe(values: np.ndarray) -> dict[str, Any]:
     std = float(v.std(ddof=1)) if n > 1 else math.nan
     half = t_critical_95(n - 1) * std / math.sqrt(n) if n > 1 else math.nan
     return {"n": n, "mean": mean, "std": std, "ci95": [mean - half, mean + half]}
+
+
+def verdict(a: dict[str, Any], b: dict[str, Any]) -> str:
+    """How mean ``a`` stands against ``b`` (two ``describe`` summaries): above or below
+    with the 95% intervals apart, or overlapping."""
+    (alo, ahi), (blo, bhi) = a["ci95"], b["ci95"]
+    if alo > bhi:
+        return "above, intervals apart"
+    if ahi < blo:
+        return "below, intervals apart"
+    return "intervals overlap"

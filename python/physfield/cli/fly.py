@@ -12,6 +12,7 @@ import numpy as np
 
 from physfield.cli.options import (
     genome_option,
+    live_port_option,
     load_config,
     require_extra,
     seed_option,
@@ -119,13 +120,7 @@ def open_team(
     help="Record what was flown as OUT/episode.npz (plot, animate and export --mcap read it).",
 )
 @click.option("--live", is_flag=True, help="Serve the flight on a Foxglove WebSocket (127.0.0.1).")
-@click.option(
-    "--live-port",
-    type=click.IntRange(0, 65535),
-    default=8765,
-    show_default=True,
-    help="The WebSocket's port for --live (0: any free one).",
-)
+@live_port_option()
 def fly_command(
     preset: str | None,
     config_file: Path | None,

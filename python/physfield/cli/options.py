@@ -145,6 +145,17 @@ with_cluster_options = stacked(
 )
 
 
+def live_port_option() -> Callable[[Any], Any]:
+    """``--live-port``: the Foxglove WebSocket's port for ``--live``."""
+    return click.option(
+        "--live-port",
+        type=click.IntRange(0, 65535),
+        default=8765,
+        show_default=True,
+        help="The WebSocket's port for --live (0: any free one).",
+    )
+
+
 def out_option(default: str | None, what: str, *, file: bool = False) -> Callable[[Any], Any]:
     """``--out``: a folder (or, with ``file``, a file) the verb writes; required when there is
     no ``default``."""

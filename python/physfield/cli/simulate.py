@@ -10,6 +10,7 @@ import numpy as np
 from physfield.cli.figures import try_figures
 from physfield.cli.options import (
     genome_option,
+    live_port_option,
     load_config,
     out_option,
     require_extra,
@@ -41,13 +42,7 @@ from physfield.simulation import genome_size, simulate
     help="Then play the episode over and over on a Foxglove WebSocket (127.0.0.1) until "
     "Ctrl-C. Needs the viz extra.",
 )
-@click.option(
-    "--live-port",
-    type=click.IntRange(0, 65535),
-    default=8765,
-    show_default=True,
-    help="The WebSocket's port for --live (0: any free one).",
-)
+@live_port_option()
 @click.option(
     "--live-speed",
     type=click.FloatRange(0.01, 1000.0),
