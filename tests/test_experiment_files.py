@@ -53,7 +53,9 @@ def test_a_sweep_runs_every_condition_and_controller_on_the_same_seeds(tmp_path:
         text=True,
     )
     assert result.returncode == 0, result.stderr
-    assert "condition 2/2" in result.stderr and "18/18 episodes" in result.stderr
+    # Progress per episode, a line each away from a terminal.
+    assert "1/18 episodes" in result.stderr and "18/18 episodes" in result.stderr
+    assert "condition 2/2" in result.stderr
     table = rows(out / "results.csv")
     assert [(r["condition"], r["controller"]) for r in table] == [
         (f"comms.mode=local, comms.range={r}", c)
@@ -136,11 +138,11 @@ class StopsAtSecondCondition(LocalBackend):
         super().__init__()
         self.calls = 0
 
-    def simulate_many(self, jobs: Sequence[object]) -> list[pf.Episode]:
+    def simulate_many(self, jobs: Sequence[object], progress: object = None) -> list[pf.Episode]:
         self.calls += 1
         if self.calls > 1:  # one call a condition
             raise KeyboardInterrupt
-        return super().simulate_many(jobs)  # type: ignore[arg-type]
+        return super().simulate_many(jobs, progress)  # type: ignore[arg-type]
 
 
 def test_an_interrupted_run_keeps_the_conditions_done(tmp_path: Path) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from typing import Protocol
 
 import numpy as np
@@ -39,8 +39,11 @@ class Backend(Protocol):
         """``physfield.evaluate``: coverage of every genome on every seed, (P, E)."""
         ...
 
-    def simulate_many(self, jobs: Sequence[SimulateJob]) -> list[Episode]:
-        """``physfield.simulate`` for every job, results in the jobs' order."""
+    def simulate_many(
+        self, jobs: Sequence[SimulateJob], progress: Progress | None = None
+    ) -> list[Episode]:
+        """``physfield.simulate`` for every job, results in the jobs' order; ``progress``
+        counts the episodes finished."""
         ...
 
     def close(self) -> None:
@@ -64,10 +67,16 @@ class LocalBackend:
     ) -> np.ndarray:
         return evaluate(cfg, genomes, seeds, threads=self.threads, progress=progress)
 
-    def simulate_many(self, jobs: Sequence[SimulateJob]) -> list[Episode]:
+    def simulate_many(
+        self, jobs: Sequence[SimulateJob], progress: Progress | None = None
+    ) -> list[Episode]:
         workers = self.threads or os.cpu_count() or 1
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            return list(pool.map(lambda job: simulate(*job), jobs))
+            futures = [pool.submit(simulate, *job) for job in jobs]
+            if progress is not None:
+                for done, _ in enumerate(as_completed(futures), start=1):
+                    progress(done)
+            return [f.result() for f in futures]
 
     def close(self) -> None:
         pass

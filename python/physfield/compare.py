@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from physfield.backend import Backend, LocalBackend
+from physfield.backend import Backend, LocalBackend, Progress
 from physfield.config import CONTROLLERS, Config
 from physfield.episode import Episode, atomic_write
 from physfield.errors import ArgumentError
@@ -113,13 +113,15 @@ def compare(
     specs: list[ControllerSpec],
     seeds: list[int],
     backend: Backend | None = None,
+    progress: Progress | None = None,
 ) -> dict[str, list[Episode]]:
-    """Every controller on every seed, in parallel; episodes per controller in seed order."""
+    """Every controller on every seed, in parallel; episodes per controller in seed order.
+    ``progress`` counts the episodes finished."""
     jobs = []
     for spec in specs:
         own = cfg.with_overrides({"controller.kind": spec.kind, **dict(spec.overrides)})
         jobs += [(own, spec.genome, seed) for seed in seeds]
-    episodes = (backend or LocalBackend()).simulate_many(jobs)
+    episodes = (backend or LocalBackend()).simulate_many(jobs, progress)
     n = len(seeds)
     return {spec.label: episodes[i * n : (i + 1) * n] for i, spec in enumerate(specs)}
 

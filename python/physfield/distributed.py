@@ -265,7 +265,9 @@ class DaskBackend:
             out[r[0] : r[1], c[0] : c[1]] = block
         return out
 
-    def simulate_many(self, jobs: Sequence[SimulateJob]) -> list[Episode]:
+    def simulate_many(
+        self, jobs: Sequence[SimulateJob], progress: Progress | None = None
+    ) -> list[Episode]:
         # Jobs of one config and genome in a row go out together, a task's worth at a time.
         groups: list[tuple[Config, np.ndarray | None, list[int]]] = []
         for cfg, genome, seed in jobs:
@@ -288,7 +290,7 @@ class DaskBackend:
                     _simulate_jobs, self._identity, text, fingerprint, genome, seeds, pure=False
                 )
             )
-        results = self._gather(futures, [len(g[2]) for g in groups], None)
+        results = self._gather(futures, [len(g[2]) for g in groups], progress)
         return [ep for episodes in results for ep in episodes]
 
     def _broadcast(self, genes: np.ndarray) -> Any:

@@ -30,7 +30,7 @@ from physfield.errors import PhysFieldError
 from physfield.files import FileFormatError, read_text
 from physfield.stats import describe, verdict
 
-__all__ = ["Experiment", "load_experiment", "run_experiment"]
+__all__ = ["Experiment", "ExperimentProgress", "load_experiment", "run_experiment"]
 
 KEYS = ("base", "seeds", "stream", "duration", "controllers", "conditions", "sweep")
 MORE_KEYS = ("measures", "against")
@@ -165,24 +165,31 @@ def _shown(value: object) -> str:
     return value if isinstance(value, str) else json.dumps(value)
 
 
+#: Told, after every episode, the condition's place and name, the episodes done, and all.
+ExperimentProgress = Callable[[int, str, int, int], None]
+
+
 def run_experiment(
     exp: Experiment,
     out: Path,
     backend: Backend | None = None,
-    progress: Callable[[str], None] | None = None,
+    progress: ExperimentProgress | None = None,
 ) -> dict[str, dict[str, list[Episode]]]:
     """Every condition × controller on the experiment's seeds; the files are written again
     after each condition, so an interrupted run keeps what it finished."""
     results: dict[str, dict[str, list[Episode]]] = {}
     out.mkdir(parents=True, exist_ok=True)
+    per_condition = len(exp.controllers) * len(exp.seeds)
+    total = len(exp.conditions) * per_condition
     for k, (name, overrides) in enumerate(exp.conditions.items()):
         cfg = exp.base.with_overrides(overrides)
-        results[name] = compare(cfg, exp.controllers, exp.seeds, backend)
+
+        def episodes(done: int, k: int = k, name: str = name) -> None:
+            if progress is not None:
+                progress(k, name, k * per_condition + done, total)
+
+        results[name] = compare(cfg, exp.controllers, exp.seeds, backend, episodes)
         write_results(exp, results, out)
-        if progress is not None:
-            done = (k + 1) * len(exp.controllers) * len(exp.seeds)
-            total = len(exp.conditions) * len(exp.controllers) * len(exp.seeds)
-            progress(f"condition {k + 1}/{len(exp.conditions)} ({name}): {done}/{total} episodes")
     return results
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -236,6 +237,27 @@ def comms(
     click.echo(f"wrote {out}/ (comms.csv, comms.md, comms.png, comms.svg)")
 
 
+class ExperimentBar:
+    """Progress per episode: one line rewritten in place on a terminal, a line each
+    elsewhere (a log file, CI)."""
+
+    def __init__(self) -> None:
+        self.on_terminal = sys.stderr.isatty()
+
+    def __enter__(self) -> ExperimentBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.on_terminal:
+            click.echo(err=True)
+
+    def show(self, line: str) -> None:
+        if self.on_terminal:
+            click.echo(f"\r{line}\x1b[K", err=True, nl=False)
+        else:
+            click.echo(line, err=True)
+
+
 @group.command("run")
 @click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
 @out_option(None, "Folder for results.csv, episodes.csv, results.md and results.png.")
@@ -243,13 +265,19 @@ def comms(
 def run_file(file: Path, out: Path | None, scheduler: str | None, worker_wait: float) -> None:
     """An experiment file: a base (preset or config file), conditions and/or a sweep,
     controllers, seeds and measures (docs: Experiments). Every condition × controller runs
-    on the same held-out seeds; the files are rewritten after each condition, so Ctrl-C
-    keeps the conditions done. OUT defaults to runs/FILE's name."""
+    on the same held-out seeds, progress shown per episode; the files are rewritten after
+    each condition, so Ctrl-C keeps the conditions done. OUT defaults to runs/FILE's
+    name."""
     from physfield.experiment_files import load_experiment, run_experiment
 
     exp = load_experiment(file)
     out = out or Path("runs") / file.stem
-    with backend_for(scheduler, worker_wait) as backend:
-        run_experiment(exp, out, backend, progress=lambda line: click.echo(line, err=True))
+    conditions = len(exp.conditions)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+
+        def progress(k: int, name: str, done: int, total: int) -> None:
+            bar.show(f"condition {k + 1}/{conditions} ({name}): {done}/{total} episodes")
+
+        run_experiment(exp, out, backend, progress)
     click.echo((out / "results.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (results.csv, episodes.csv, results.md, results.png, report.html)")
