@@ -16,7 +16,7 @@ from pathlib import Path
 
 import physfield as pf
 from physfield import plot
-from physfield.rooms import PHERPHYS_OWN
+from physfield.experiments.rooms import PHERPHYS_OWN
 from physfield.rundir import RunDir
 
 RUNS = {"office": "rooms-30s", "field": "field-30s", "search": "search-30s"}

@@ -120,7 +120,7 @@ def test_coverage_presets() -> None:
 
 
 def test_failures_experiment_writes_its_table(tmp_path: Path) -> None:
-    from physfield.experiment import run_failures
+    from physfield.experiments.failures import run_failures
 
     cfg = pf.Config.preset("coverage").with_overrides({"episode.duration": 30.0})
     genome = np.zeros(pf.genome_size(cfg))

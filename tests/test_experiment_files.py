@@ -15,7 +15,7 @@ import pytest
 
 import physfield as pf
 from physfield.backend import LocalBackend
-from physfield.experiment_files import load_experiment, run_experiment
+from physfield.experiments.runner import load_experiment, run_experiment
 from physfield.files import FileFormatError
 
 # The issue's own example, shortened: a sweep of two radio ranges, three controllers.

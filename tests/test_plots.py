@@ -151,7 +151,7 @@ def test_a_baseline_on_a_real_area_animates(tmp_path: Path) -> None:
 
 def test_shapes_experiment_writes_its_table(tmp_path: Path) -> None:
     pytest.importorskip("torch")
-    from physfield.experiment import SHAPES, run_shapes
+    from physfield.experiments.shapes import SHAPES, run_shapes
 
     cfg = pf.Config.preset("paper").with_overrides({"episode.duration": 4.0})
     results = run_shapes(cfg, seeds=3, out=tmp_path)

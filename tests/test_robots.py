@@ -25,8 +25,8 @@ zenoh = pytest.importorskip("zenoh")
 
 from loopback import assert_loopback  # noqa: E402
 
-from physfield import ros  # noqa: E402
-from physfield.link import Link  # noqa: E402
+from physfield.robots import ros  # noqa: E402
+from physfield.robots.link import Link  # noqa: E402
 
 STRING_HASH = "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18"
 ROOT = Path(__file__).resolve().parents[1]

@@ -68,7 +68,7 @@ def shapes(
     the same seeds, and write shapes.csv, shapes.md and a figure. Needs torch and matplotlib."""
     require_extra("plot", "the shapes experiment")
     require_extra("torch", "the shapes experiment")
-    from physfield.experiment import run_shapes
+    from physfield.experiments.shapes import run_shapes
 
     cfg = load_config(preset, config_file, sets)
     with backend_for(scheduler, worker_wait) as backend:
@@ -97,7 +97,7 @@ def failures(
     repulsive, static field, lawnmower with and without replanning) on the same seeds,
     without and with agents failing mid-run (the config's failures, or 2 agents in
     [20, 60] s). Writes failures.csv, failures.md and coverage over time."""
-    from physfield.experiment import run_failures
+    from physfield.experiments.failures import run_failures
 
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = read_genome(genome)
@@ -136,7 +136,7 @@ def maps(
     StiCo, the lawnmower with and without replanning) on the same held-out random maps,
     sparse and dense, without and with agents failing. Writes maps.csv, maps.md (with the
     field's generalization gap) and a gallery of six test maps."""
-    from physfield.maps import run_maps, training_seeds
+    from physfield.experiments.maps import run_maps, training_seeds
 
     cfg = load_config(preset, config_file, sets, run=genome)
     if cfg.area.random_obstacles is None:
@@ -182,7 +182,7 @@ def rooms(
     replanning) on the same held-out floor plans and on the office, without and with agents
     failing. Writes rooms.csv, rooms.md (with the field's comparisons), rooms.png and a
     gallery of six test plans with the evolved team's paths."""
-    from physfield.rooms import run_rooms
+    from physfield.experiments.rooms import run_rooms
 
     cfg = load_config(preset, config_file, sets, run=genome)
     if cfg.area.random_rooms is None:
@@ -224,8 +224,8 @@ def comms(
     0.3, 0.7, and the config's own), without and with agents failing: the evolved fields,
     PherPhys, StiCo, the correlated walk and the lawnmower with and without replanning, on
     the same held-out seeds. Writes comms.csv, comms.md and comms.png."""
-    from physfield.comms import run_comms
     from physfield.compare import ControllerSpec
+    from physfield.experiments.comms import run_comms
 
     cfg = load_config(preset, config_file, sets, run=genome)
     fields = [ControllerSpec("field (trained local)", "physfield", read_genome(genome))]
@@ -268,7 +268,7 @@ def run_file(file: Path, out: Path | None, scheduler: str | None, worker_wait: f
     on the same held-out seeds, progress shown per episode; the files are rewritten after
     each condition, so Ctrl-C keeps the conditions done. OUT defaults to runs/FILE's
     name."""
-    from physfield.experiment_files import load_experiment, run_experiment
+    from physfield.experiments.runner import load_experiment, run_experiment
 
     exp = load_experiment(file)
     out = out or Path("runs") / file.stem

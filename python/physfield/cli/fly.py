@@ -82,8 +82,8 @@ def open_team(
     domain: int,
 ) -> tuple[list[str], list[str], Any]:
     """Every robot's pose and command topic from the templates, and the node's link."""
-    from physfield import ros
-    from physfield.link import Link
+    from physfield.robots import ros
+    from physfield.robots.link import Link
 
     poses = ros.topic_names(pose_topic, robots, "pose_topic")
     commands = ros.topic_names(cmd_topic, robots, "cmd_topic")
@@ -145,7 +145,7 @@ def fly_command(
     require_extra("ros", "physfield fly")
     if live:
         require_extra("viz", "--live")
-    from physfield.fly import fly
+    from physfield.robots.fly import fly
 
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = read_genome(genome) if genome else None
@@ -222,7 +222,7 @@ def robots_command(
     """A stand-in team for fly: PhysField's physics plays the robots, publishing their
     poses and obeying their commands over Zenoh, in real time or in lockstep."""
     require_extra("ros", "physfield robots")
-    from physfield.robots import play_robots
+    from physfield.robots.team import play_robots
 
     cfg = load_config(preset, config_file, sets)
     n = cfg.agents.count

@@ -28,10 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from physfield import _core, ros
+from physfield import _core
 from physfield.config import Config
 from physfield.episode import Episode, parse_obstacles
-from physfield.link import Link, Publisher, wait_matched
+from physfield.robots import ros
+from physfield.robots.link import Link, Publisher, wait_matched
 
 __all__ = ["FlyResult", "LinkLost", "fly"]
 

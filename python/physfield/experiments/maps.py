@@ -18,7 +18,7 @@ from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
-from physfield.experiment import FAILURE_CONTROLLERS, failure_conditions
+from physfield.experiments.failures import FAILURE_CONTROLLERS, failure_conditions
 from physfield.stats import describe
 
 __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]

@@ -19,9 +19,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from physfield import _core, ros
+from physfield import _core
 from physfield.config import Config
-from physfield.link import Link, wait_matched
+from physfield.robots import ros
+from physfield.robots.link import Link, wait_matched
 
 __all__ = ["play_robots"]
 

@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from physfield import ros
+from physfield.robots import ros
 
 __all__ = ["Link", "Publisher", "wait_matched"]
 

@@ -19,7 +19,7 @@ from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare
 from physfield.config import Config
 from physfield.episode import NO_COMMS, Episode, atomic_write
-from physfield.experiment import failure_conditions
+from physfield.experiments.failures import failure_conditions
 from physfield.stats import describe
 
 __all__ = [

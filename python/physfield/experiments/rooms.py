@@ -21,7 +21,7 @@ from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
-from physfield.experiment import failure_conditions
+from physfield.experiments.failures import failure_conditions
 from physfield.stats import describe, verdict
 
 __all__ = ["ROOM_CONTROLLERS", "RoomsReport", "office_world", "run_rooms"]
