@@ -178,19 +178,17 @@ def markdown_report(by_sensor: dict[float, dict[str, list[Episode]]]) -> str:
 def write_results(by_sensor: dict[float, dict[str, list[Episode]]], out: Path) -> list[Path]:
     """compare.csv (one row per episode and sensor radius), compare.md (a table per sensor
     radius), and the coverage-over-time figure of the first sensor radius."""
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["controller", "sensor_radius", "seed", *METRICS])
-    for radius, results in by_sensor.items():
-        for label, episodes in results.items():
-            for ep in episodes:
-                metrics = ep.metrics()
-                writer.writerow([label, radius, ep.seed, *(repr(metrics[m]) for m in METRICS)])
+    rows = (
+        [label, radius, ep.seed, *(ep.metrics()[m] for m in METRICS)]
+        for radius, results in by_sensor.items()
+        for label, episodes in results.items()
+        for ep in episodes
+    )
+    table = csv_bytes(["controller", "sensor_radius", "seed", *METRICS], rows)
     out.mkdir(parents=True, exist_ok=True)
-    csv_bytes = text.getvalue().encode()
     md = markdown_report(by_sensor).encode()
     results = next(iter(by_sensor.values()))
-    atomic_write(out / "compare.csv", lambda f: f.write(csv_bytes))
+    atomic_write(out / "compare.csv", lambda f: f.write(table))
     atomic_write(out / "compare.md", lambda f: f.write(md))
     files = [out / "compare.csv", out / "compare.md"]
     try:

@@ -83,7 +83,6 @@ def run_report(run: Path, out: Path | None = None) -> Path:
     """``report.html`` of an evolution run: its learning curve, its best genome's figures,
     its summary against random genomes and the static field, and its config. Written into
     the run directory unless ``out`` names another file."""
-    from physfield import plot  # noqa: F401  (the figures need the plot extra)
     from physfield.figures import run_figures
     from physfield.rundir import RunDir
 
