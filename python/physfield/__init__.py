@@ -21,6 +21,7 @@ from physfield.errors import (
     PhysFieldError,
     RunError,
 )
+from physfield.registry import ControllerInfo, controllers
 from physfield.rundir import RunDir
 from physfield.simulation import (
     config_force,
@@ -39,6 +40,7 @@ __all__ = [
     "ClusterError",
     "Config",
     "ConfigError",
+    "ControllerInfo",
     "Episode",
     "InputError",
     "Interrupted",
@@ -47,6 +49,7 @@ __all__ = [
     "RunDir",
     "RunError",
     "config_force",
+    "controllers",
     "draw_maps",
     "evaluate",
     "field_force",

@@ -16,6 +16,7 @@ __all__ = [
     "Pilot",
     "Stepper",
     "config_force",
+    "controller_registry",
     "default_config",
     "draw_maps",
     "evaluate",
@@ -95,6 +96,7 @@ class EpisodeRecord:
     def obstacles(self) -> str: ...
 
 def default_config() -> str: ...
+def controller_registry() -> str: ...
 def field_force(
     agents: npt.NDArray[np.float64],
     generators: npt.NDArray[np.float64],

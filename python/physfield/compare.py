@@ -20,6 +20,7 @@ from physfield.config import CONTROLLERS, Config
 from physfield.episode import Episode, atomic_write
 from physfield.errors import ArgumentError
 from physfield.files import read_genome
+from physfield.registry import controller, controllers
 from physfield.rundir import RunDir
 from physfield.stats import describe
 
@@ -27,6 +28,7 @@ __all__ = [
     "CONTROLLER_NOTES",
     "METRICS",
     "ControllerSpec",
+    "baseline_specs",
     "compare",
     "compare_sensors",
     "csv_bytes",
@@ -51,12 +53,9 @@ METRICS = (
     "stale_redundant_m2",
 )
 
-# What a reader must know to read a row fairly: these are not sweeping methods.
-CONTROLLER_NOTES = {
-    "repulsive": "static deployment",
-    "random-walk": "noise only",
-    "static-field": "never updated",
-}
+# What a reader must know to read a row fairly: the registry's notes on the methods that
+# do not sweep.
+CONTROLLER_NOTES = {c.kind: c.note for c in controllers() if c.note}
 
 
 @dataclass(frozen=True)
@@ -79,12 +78,26 @@ def parse_controllers(text: str) -> list[ControllerSpec]:
             raise ArgumentError(
                 "controllers", repr(kind), f"unknown, choose from {list(CONTROLLERS)}"
             )
-        if kind == "physfield" and not source:
-            raise ArgumentError("controllers", kind, "needs a genome: physfield:FILE_OR_RUN")
+        if controller(kind).needs_genome and not source:
+            raise ArgumentError("controllers", kind, f"needs a genome: {kind}:FILE_OR_RUN")
         genome = read_genome(Path(source)) if source else None
         specs.append(ControllerSpec(label=item if source else kind, kind=kind, genome=genome))
     if not specs:
         raise ArgumentError("controllers", repr(text), "name at least one controller")
+    return specs
+
+
+def baseline_specs(kinds: Iterable[str]) -> list[ControllerSpec]:
+    """A spec per kind (none may need a genome), labelled by its kind; a controller that
+    replans is followed by its replanning twin, labelled ``"<kind> (replan)"``."""
+    specs = []
+    for kind in kinds:
+        info = controller(kind)
+        if info.needs_genome:
+            raise ArgumentError("controllers", kind, "needs a genome: use field_spec")
+        specs.append(ControllerSpec(kind, kind))
+        if info.replan_key:
+            specs.append(ControllerSpec(f"{kind} (replan)", kind, None, ((info.replan_key, True),)))
     return specs
 
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from physfield.errors import ConfigError
+from physfield.registry import kinds
 
 __all__ = [
     "CONTROLLERS",
@@ -276,19 +277,13 @@ class CorrelatedWalkConfig(Section):
     levy_min_flight: float = 1.0
 
 
-ControllerKind = Literal[
-    "physfield",
-    "static-field",
-    "random-walk",
-    "repulsive",
-    "pherphys",
-    "stico",
-    "lawnmower",
-    "correlated-walk",
-    "coverage-field",
-    "frontier",
-]
-CONTROLLERS: tuple[str, ...] = ControllerKind.__args__  # type: ignore[attr-defined]
+# The kinds the core registers (`physfield.controllers()`), checked as a Literal so that a
+# misspelt kind gets pydantic's own message listing them.
+CONTROLLERS: tuple[str, ...] = kinds()
+if TYPE_CHECKING:
+    ControllerKind = str
+else:
+    ControllerKind = Literal[CONTROLLERS]
 
 
 class CoverageFieldConfig(Section):

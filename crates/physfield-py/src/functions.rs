@@ -20,6 +20,12 @@ pub fn default_config() -> String {
     core::Config::default().to_json()
 }
 
+/// The controller registry as JSON: one record per kind, in declaration order.
+#[pyfunction]
+pub fn controller_registry() -> String {
+    core::config::registry_json()
+}
+
 /// F(p) at each agent: (N, 2), (G, 2), (G,) -> (N, 2).
 #[pyfunction]
 #[pyo3(signature = (agents, generators, weights, k=1.0))]

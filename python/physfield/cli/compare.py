@@ -15,8 +15,11 @@ from physfield.cli.options import (
     with_cluster_options,
     with_config_options,
 )
+from physfield.registry import controllers
 
-ALL_CONTROLLERS = "static-field,random-walk,correlated-walk,repulsive,pherphys,stico,lawnmower"
+# Every registered controller that runs without a genome.
+ALL_CONTROLLERS = ",".join(c.kind for c in controllers() if not c.needs_genome)
+GENOME_KINDS = ", ".join(f"{c.kind}:FILE_OR_RUN" for c in controllers() if c.needs_genome)
 
 
 @click.command("compare")
@@ -25,7 +28,7 @@ ALL_CONTROLLERS = "static-field,random-walk,correlated-walk,repulsive,pherphys,s
     "--controllers",
     default=ALL_CONTROLLERS,
     show_default=True,
-    help="Comma-separated; physfield:FILE_OR_RUN runs a genome (e.g. runs/demo/best.npz).",
+    help=f"Comma-separated kinds; {GENOME_KINDS} runs a genome (e.g. runs/demo/best.npz).",
 )
 @click.option(
     "--seeds",

@@ -16,14 +16,14 @@ import numpy as np
 
 from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, compare
+from physfield.compare import ControllerSpec, baseline_specs, compare
 from physfield.config import Config
 from physfield.episode import NO_COMMS, Episode, atomic_write
 from physfield.experiments.failures import failure_conditions
 from physfield.stats import describe
 
 __all__ = [
-    "COMMS_CONTROLLERS",
+    "COMMS_KINDS",
     "LOSSES",
     "RANGES",
     "CommsReport",
@@ -37,13 +37,7 @@ LOSSES = (0.0, 0.3, 0.7)
 
 # The baselines beside the evolved fields: those that share what they know (pheromones,
 # trails, a plan) and the walk, which shares nothing.
-COMMS_CONTROLLERS = (
-    ("pherphys", "pherphys", ()),
-    ("stico", "stico", ()),
-    ("correlated-walk", "correlated-walk", ()),
-    ("lawnmower", "lawnmower", ()),
-    ("lawnmower (replan)", "lawnmower", (("controller.lawnmower.replan", True),)),
-)
+COMMS_KINDS = ("pherphys", "stico", "correlated-walk", "lawnmower")
 
 
 @dataclass(frozen=True)
@@ -106,7 +100,7 @@ def run_comms(
     overrides) on ``seeds`` held-out seeds at every comms setting, without and with
     failures (the config's, or 2 agents in [20, 60] s). Writes ``comms.csv`` (one row per
     episode), ``comms.md`` and ``comms.png``."""
-    specs = fields + [ControllerSpec(label, kind, None, x) for label, kind, x in COMMS_CONTROLLERS]
+    specs = fields + baseline_specs(COMMS_KINDS)
     test = [int(s) for s in streams.seeds(seed, streams.COMMS, seeds)]
     chosen = settings(cfg)
     results: dict[str, dict[str, dict[str, list[Episode]]]] = {}

@@ -15,19 +15,19 @@ from physfield.config import Config
 from physfield.episode import atomic_write
 from physfield.stats import describe
 
-__all__ = ["FAILURE_CONTROLLERS", "failure_conditions", "run_failures"]
+__all__ = ["FAILURE_KINDS", "failure_conditions", "run_failures"]
 
-
-FAILURE_CONTROLLERS = (
-    ("coverage-field", "coverage-field", ()),
-    ("correlated-walk", "correlated-walk", ()),
-    ("pherphys", "pherphys", ()),
-    ("stico", "stico", ()),
-    ("repulsive", "repulsive", ()),
-    ("random-walk", "random-walk", ()),
-    ("static-field", "static-field", ()),
-    ("lawnmower", "lawnmower", ()),
-    ("lawnmower (replan)", "lawnmower", (("controller.lawnmower.replan", True),)),
+# The baselines beside the evolved field, in the table's order (a controller that replans
+# runs with and without replanning: `compare.baseline_specs`).
+FAILURE_KINDS = (
+    "coverage-field",
+    "correlated-walk",
+    "pherphys",
+    "stico",
+    "repulsive",
+    "random-walk",
+    "static-field",
+    "lawnmower",
 )
 
 
@@ -57,14 +57,12 @@ def run_failures(
     with agent failures (the config's, or 2 agents in [20, 60] s when it has none).
     Writes ``failures.csv`` (one row per episode), ``failures.md`` (mean coverage, 95% CI,
     t50, t90) and ``failures_coverage.png``/``.svg`` (with failures, failure times ticked)."""
-    from physfield.compare import ControllerSpec, compare
+    from physfield.compare import ControllerSpec, baseline_specs, compare
 
     conditions = failure_conditions(cfg)
     with_failures = list(conditions.values())[1]
     specs = [ControllerSpec("evolved field", "physfield", genome)]
-    specs += [
-        ControllerSpec(label, kind, None, extra) for label, kind, extra in FAILURE_CONTROLLERS
-    ]
+    specs += baseline_specs(FAILURE_KINDS)
     test = [int(s) for s in streams.seeds(seed, streams.FAILURES, seeds)]
     results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}
 

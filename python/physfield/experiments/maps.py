@@ -15,10 +15,11 @@ import numpy as np
 
 from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, compare, csv_bytes
+from physfield.compare import ControllerSpec, baseline_specs, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
-from physfield.experiments.failures import FAILURE_CONTROLLERS, failure_conditions
+from physfield.experiments.failures import FAILURE_KINDS, failure_conditions
+from physfield.registry import controller
 from physfield.stats import describe
 
 __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]
@@ -29,9 +30,7 @@ GALLERY = 6
 
 # The failures experiment's controllers less those that do not sweep (deployment, noise,
 # the static field): they cover little in an empty square and less behind obstacles.
-MAP_CONTROLLERS = tuple(
-    c for c in FAILURE_CONTROLLERS if c[0] not in ("repulsive", "random-walk", "static-field")
-)
+MAP_KINDS = tuple(kind for kind in FAILURE_KINDS if controller(kind).sweeps)
 
 
 @dataclass(frozen=True)
@@ -103,7 +102,7 @@ def run_maps(
     conditions = failure_conditions(cfg)
     specs = [ControllerSpec("evolved field", "physfield", genome)]
     specs += others or []
-    specs += [ControllerSpec(label, kind, None, extra) for label, kind, extra in MAP_CONTROLLERS]
+    specs += baseline_specs(MAP_KINDS)
     test = [int(s) for s in streams.seeds(seed, streams.MAPS, seeds)]
     results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}
     fractions = {

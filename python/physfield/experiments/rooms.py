@@ -18,7 +18,7 @@ import numpy as np
 
 from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, compare, csv_bytes
+from physfield.compare import ControllerSpec, baseline_specs, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
 from physfield.experiments.failures import failure_conditions
@@ -33,15 +33,16 @@ GALLERY = 6
 # 0.5 m at weight 0) it covers a third less.
 PHERPHYS_OWN = (("field.generator_spacing", 1.0), ("field.border_weight", 100.0))
 
+# The hand rule in both distance modes and PherPhys at its own best, then the baselines
+# as they come (`compare.baseline_specs`).
 ROOM_CONTROLLERS = (
-    ("coverage-field (path)", "coverage-field", (("field.distance", "path"),)),
-    ("coverage-field (euclidean)", "coverage-field", (("field.distance", "euclidean"),)),
-    ("frontier", "frontier", ()),
-    ("pherphys", "pherphys", PHERPHYS_OWN),
-    ("correlated-walk", "correlated-walk", ()),
-    ("stico", "stico", ()),
-    ("lawnmower", "lawnmower", ()),
-    ("lawnmower (replan)", "lawnmower", (("controller.lawnmower.replan", True),)),
+    ControllerSpec("coverage-field (path)", "coverage-field", None, (("field.distance", "path"),)),
+    ControllerSpec(
+        "coverage-field (euclidean)", "coverage-field", None, (("field.distance", "euclidean"),)
+    ),
+    *baseline_specs(["frontier"]),
+    ControllerSpec("pherphys", "pherphys", None, PHERPHYS_OWN),
+    *baseline_specs(["correlated-walk", "stico", "lawnmower"]),
 )
 
 
@@ -80,7 +81,7 @@ def run_rooms(
         raise ValueError("the rooms experiment needs a config with area.random_rooms")
     worlds = {"floor plans": cfg} | ({"office": office_world(cfg)} if office else {})
     specs = [ControllerSpec("evolved field", "physfield", genome)]
-    specs += [ControllerSpec(label, kind, None, extra) for label, kind, extra in ROOM_CONTROLLERS]
+    specs += ROOM_CONTROLLERS
     test = [int(s) for s in streams.seeds(seed, streams.ROOMS, seeds)]
     results = {
         world: {name: compare(c, specs, test, backend) for name, c in failure_conditions(w).items()}

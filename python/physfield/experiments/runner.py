@@ -24,10 +24,11 @@ import numpy as np
 from physfield import report, streams
 from physfield.backend import Backend
 from physfield.compare import METRICS, ControllerSpec, compare, csv_bytes, field_spec
-from physfield.config import CONTROLLERS, Config, presets
+from physfield.config import Config, presets
 from physfield.episode import Episode, atomic_write
 from physfield.errors import PhysFieldError
 from physfield.files import FileFormatError, read_text
+from physfield.registry import controller, kinds
 from physfield.stats import describe, verdict
 
 __all__ = ["Experiment", "ExperimentProgress", "load_experiment", "run_experiment"]
@@ -124,10 +125,10 @@ def _controllers(
     specs = []
     for item in value:
         kind, _, source = item.partition(":")
-        if kind not in CONTROLLERS:
-            raise bad(f"controllers: {kind!r} is unknown, choose from {list(CONTROLLERS)}")
-        if kind == "physfield" and not source:
-            raise bad("controllers: physfield needs a genome: physfield:RUN_OR_FILE")
+        if kind not in kinds():
+            raise bad(f"controllers: {kind!r} is unknown, choose from {list(kinds())}")
+        if controller(kind).needs_genome and not source:
+            raise bad(f"controllers: {kind} needs a genome: {kind}:RUN_OR_FILE")
         if source:
             specs.append(field_spec(item, folder / source, base))
         else:

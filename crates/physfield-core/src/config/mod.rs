@@ -2,9 +2,11 @@
 //! docs' model page), JSON in and out, and `ValidConfig`, a config that passed `validate`
 //! (in `validate.rs`).
 
+mod kinds;
 mod obstacle;
 mod validate;
 
+pub use kinds::{registry_json, ControllerInfo, ControllerKind, REGISTRY};
 pub use obstacle::{obstacles_json, ring_area, ring_segments, Obstacle};
 
 use serde::{Deserialize, Serialize};
@@ -57,50 +59,6 @@ impl Default for CommsConfig {
     fn default() -> Self {
         Self { mode: CommsMode::Global, range: 5.0, interval: 1.0, loss: 0.2, failure_timeout: 5.0 }
     }
-}
-
-/// Which method drives the agents; `physfield` is the paper's, the rest are baselines.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ControllerKind {
-    /// The policy reshapes the field every `field_update_interval` (static without a genome).
-    #[default]
-    Physfield,
-    /// The random initial field, never updated, whatever genome is given.
-    StaticField,
-    /// The agents' noise term alone.
-    RandomWalk,
-    /// Howard, Matarić & Sukhatme (2002): agents repel each other, the walls and obstacles.
-    Repulsive,
-    /// Virtual pheromones with physics (the paper's reference [4]).
-    Pherphys,
-    /// StiCo (Ranjbar-Sahraei et al. 2012): circling agents reverse on sensing a trail.
-    Stico,
-    /// Boustrophedon sweeps, one strip per agent.
-    Lawnmower,
-    /// Full speed with a jittered heading, reflecting off walls: the honest floor.
-    CorrelatedWalk,
-    /// The hand-set coverage field: covered generators repel, uncovered ones attract.
-    CoverageField,
-    /// Frontier coverage (Yamauchi 1997, coordinated as Burgard et al. 2005): each agent
-    /// heads for an uncovered cell by path distance, teammates' targets discounted.
-    Frontier,
-}
-
-impl ControllerKind {
-    /// Every kind, in declaration order (for tests and tools that try them all).
-    pub const ALL: [ControllerKind; 10] = [
-        ControllerKind::Physfield,
-        ControllerKind::StaticField,
-        ControllerKind::RandomWalk,
-        ControllerKind::Repulsive,
-        ControllerKind::Pherphys,
-        ControllerKind::Stico,
-        ControllerKind::Lawnmower,
-        ControllerKind::CorrelatedWalk,
-        ControllerKind::CoverageField,
-        ControllerKind::Frontier,
-    ];
 }
 
 /// One named per-generator input of the policy network (`[policy] inputs`).
@@ -700,26 +658,6 @@ mod tests {
         assert_eq!(c.genome_size(), 19);
         assert_eq!(c.agents.count, 5);
         assert_eq!(c.episode.duration, 120.0);
-    }
-
-    #[test]
-    fn controller_kinds_all_lists_every_kind() {
-        // An exhaustive match: a new kind fails to compile here until ALL has it too.
-        let position = |k: ControllerKind| match k {
-            ControllerKind::Physfield => 0,
-            ControllerKind::StaticField => 1,
-            ControllerKind::RandomWalk => 2,
-            ControllerKind::Repulsive => 3,
-            ControllerKind::Pherphys => 4,
-            ControllerKind::Stico => 5,
-            ControllerKind::Lawnmower => 6,
-            ControllerKind::CorrelatedWalk => 7,
-            ControllerKind::CoverageField => 8,
-            ControllerKind::Frontier => 9,
-        };
-        for (i, &k) in ControllerKind::ALL.iter().enumerate() {
-            assert_eq!(position(k), i);
-        }
     }
 
     #[test]
