@@ -136,6 +136,27 @@ impl<'a> Pilot<'a> {
         Ok(())
     }
 
+    /// `steps` physics steps have passed with the agents held at `positions` (a real-time
+    /// loop that fell behind, or one step in lockstep): each is sensed, and the commands for
+    /// the next step decided, until the episode is flown. The last commands.
+    pub fn advance(
+        &mut self,
+        positions: &[[f64; 2]],
+        failed: &[bool],
+        steps: usize,
+    ) -> Result<&[[f64; 2]]> {
+        for _ in 0..steps {
+            if self.finished() {
+                break;
+            }
+            self.sense(positions, failed)?;
+            if !self.finished() {
+                self.decide();
+            }
+        }
+        Ok(&self.commands)
+    }
+
     /// What was flown, as `run_episode` reports it (contacts are not known: zero).
     pub fn finish(self) -> EpisodeResult {
         self.run.finish(&self.world)

@@ -121,6 +121,25 @@ impl Pilot {
         self.with(|p| detached(py, "sense", || p.sense(&positions, &failed)))
     }
 
+    /// `steps` physics steps have passed with the agents at `positions` (agents, 2) and
+    /// `failed` (agents,) those failed: each sensed and the next commands decided, in one
+    /// call. The commands for the coming physics step, (agents, 2).
+    fn advance<'py>(
+        &self,
+        py: Python<'py>,
+        positions: PyReadonlyArrayDyn<'_, f64>,
+        failed: PyReadonlyArray1<'_, bool>,
+        steps: usize,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.scn.config.agents.count;
+        let positions = pairs(as_flat("positions", &positions, &[n, 2])?);
+        let failed = contiguous("failed", &failed)?.to_vec();
+        let commands = self.with(|p| {
+            detached(py, "advance", || Ok(p.advance(&positions, &failed, steps)?.to_vec()))
+        })?;
+        array2(py, &commands)
+    }
+
     /// What was flown, as `simulate` records it (contacts unknown: zero). Ends the pilot.
     fn finish(&self, py: Python<'_>) -> PyResult<EpisodeRecord> {
         let pilot = self.pilot().take();

@@ -3,9 +3,10 @@ and a stand-in team to fly (the ``ros`` extra)."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 import numpy as np
@@ -20,9 +21,25 @@ from physfield.cli.options import (
 )
 from physfield.files import read_genome
 
+if TYPE_CHECKING:
+    from physfield.robots.link import LinkOptions
+
+
+LINK_KEYS = (
+    "connect",
+    "listen",
+    "scout",
+    "domain",
+    "pose_topic",
+    "cmd_topic",
+    "sim_time",
+    "stale_after",
+)
+
 
 def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
-    """Where the Zenoh session goes, and the topics, as both verbs take them."""
+    """Where the Zenoh session goes, the topics and the clock, as both verbs take them:
+    handed to the verb as one ``link`` (a ``LinkOptions``)."""
     options = [
         click.option(
             "--connect",
@@ -66,35 +83,26 @@ def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
             help="Seconds after which a silent robot (or command) counts as stale.",
         ),
     ]
+
+    @functools.wraps(f)
+    def verb(**kwargs: Any) -> Any:
+        values = {key: kwargs.pop(key) for key in LINK_KEYS}
+        if not values["connect"] and not values["listen"] and not values["scout"]:
+            raise click.UsageError(
+                "give --connect or --listen (or --scout) so the robots can be reached"
+            )
+        values["lockstep"] = values.pop("sim_time")
+        return f(link=_link_options(**values), **kwargs)
+
     for option in reversed(options):
-        f = option(f)
-    return f
+        verb = option(verb)
+    return verb
 
 
-def open_team(
-    node: str,
-    robots: int,
-    pose_topic: str,
-    cmd_topic: str,
-    connect: tuple[str, ...],
-    listen: tuple[str, ...],
-    scout: bool,
-    domain: int,
-) -> tuple[list[str], list[str], Any]:
-    """Every robot's pose and command topic from the templates, and the node's link."""
-    from physfield.robots import ros
-    from physfield.robots.link import Link
+def _link_options(**values: Any) -> Any:
+    from physfield.robots.link import LinkOptions
 
-    poses = ros.topic_names(pose_topic, robots, "pose_topic")
-    commands = ros.topic_names(cmd_topic, robots, "cmd_topic")
-    if not connect and not listen and not scout:
-        raise click.UsageError(
-            "give --connect or --listen (or --scout) so the robots can be reached"
-        )
-    link = Link(
-        node, ros.endpoints(connect, "connect"), ros.endpoints(listen, "listen"), scout, domain
-    )
-    return poses, commands, link
+    return LinkOptions(**values)
 
 
 @click.command("fly")
@@ -127,14 +135,7 @@ def fly_command(
     sets: tuple[str, ...],
     genome: Path | None,
     seed: int,
-    connect: tuple[str, ...],
-    listen: tuple[str, ...],
-    scout: bool,
-    domain: int,
-    pose_topic: str,
-    cmd_topic: str,
-    sim_time: bool,
-    stale_after: float,
+    link: LinkOptions,
     fail_after: float,
     out: Path | None,
     live: bool,
@@ -146,13 +147,11 @@ def fly_command(
     if live:
         require_extra("viz", "--live")
     from physfield.robots.fly import fly
+    from physfield.robots.ros_team import RosTeam
 
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = read_genome(genome) if genome else None
-    n = cfg.agents.count
-    poses, commands, link = open_team(
-        "physfield_fly", n, pose_topic, cmd_topic, connect, listen, scout, domain
-    )
+    team = RosTeam(link, cfg.agents.count, cfg.episode.physics_dt, "physfield_fly")
     server = None
     try:
         on_sample = on_map = None
@@ -166,19 +165,17 @@ def fly_command(
             cfg,
             genes,
             seed,
-            link,
-            poses,
-            commands,
-            stale_after,
-            fail_after,
-            sim_time,
+            team,
+            lockstep=link.lockstep,
+            stale_after=link.stale_after,
+            fail_after=fail_after,
             on_sample=on_sample,
             on_map=on_map,
         )
     finally:
         if server is not None:
             server.stop()
-        link.close()
+        team.close()
     ep = result.episode
     click.echo(
         f"flew {cfg.episode.duration:g} s: coverage {ep.coverage_m2:.1f} m² "
@@ -210,36 +207,17 @@ def robots_command(
     config_file: Path | None,
     sets: tuple[str, ...],
     seed: int,
-    connect: tuple[str, ...],
-    listen: tuple[str, ...],
-    scout: bool,
-    domain: int,
-    pose_topic: str,
-    cmd_topic: str,
-    sim_time: bool,
-    stale_after: float,
+    link: LinkOptions,
 ) -> None:
     """A stand-in team for fly: PhysField's physics plays the robots, publishing their
     poses and obeying their commands over Zenoh, in real time or in lockstep."""
     require_extra("ros", "physfield robots")
-    from physfield.robots.team import play_robots
+    from physfield.robots.standin import play_robots
 
     cfg = load_config(preset, config_file, sets)
-    n = cfg.agents.count
-    poses, commands, link = open_team(
-        "physfield_robots", n, pose_topic, cmd_topic, connect, listen, scout, domain
+    log = functools.partial(click.echo, err=True)
+    trajectory = play_robots(cfg, seed, link, log=log)
+    click.echo(
+        f"played {cfg.agents.count} robots for {cfg.episode.duration:g} s "
+        f"({len(trajectory)} samples)"
     )
-    try:
-        trajectory = play_robots(
-            cfg,
-            seed,
-            link,
-            poses,
-            commands,
-            sim_time,
-            stale_after,
-            log=lambda line: click.echo(line, err=True),
-        )
-    finally:
-        link.close()
-    click.echo(f"played {n} robots for {cfg.episode.duration:g} s ({len(trajectory)} samples)")

@@ -9,11 +9,42 @@ import secrets
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from physfield.robots import ros
 
-__all__ = ["Link", "Publisher", "wait_matched"]
+__all__ = ["Link", "LinkOptions", "Publisher", "wait_matched"]
+
+
+@dataclass(frozen=True)
+class LinkOptions:
+    """How ``fly`` and ``robots`` reach a team over Zenoh, and keep time with it: the
+    session's endpoints (listening makes a peer, only connecting a client), the ROS domain,
+    the topic templates (``{i}``: the robot), lockstep (poses carry simulated time and every
+    step waits for every robot) and how old a pose or command may be before it is stale."""
+
+    connect: tuple[str, ...] = ()
+    listen: tuple[str, ...] = ()
+    scout: bool = False
+    domain: int = 0
+    pose_topic: str = "/uav{i}/pose"
+    cmd_topic: str = "/uav{i}/cmd_vel"
+    lockstep: bool = False
+    stale_after: float = 0.5
+
+    def topics(self, robots: int) -> tuple[list[str], list[str]]:
+        """Every robot's pose topic and command topic, checked (one-line errors)."""
+        return (
+            ros.topic_names(self.pose_topic, robots, "pose_topic"),
+            ros.topic_names(self.cmd_topic, robots, "cmd_topic"),
+        )
+
+    def open(self, node: str) -> Link:
+        """A session as the ROS 2 node ``node``, its endpoints checked first."""
+        connect = ros.endpoints(self.connect, "connect")
+        listen = ros.endpoints(self.listen, "listen")
+        return Link(node, connect, listen, self.scout, self.domain)
 
 
 class Publisher:

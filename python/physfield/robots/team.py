@@ -1,121 +1,113 @@
-"""``physfield robots``: a stand-in team for trying ``fly`` without hardware. PhysField's
-own physics plays the robots (an episode's map, start positions and failures,
-``_core.Bodies``); each publishes its ``PoseStamped`` and obeys its ``Twist`` topic in
-rmw_zenoh's wire format.
-
-In real time the bodies step at the physics rate on the wall clock, poses go out every
-control interval stamped with the wall clock, and a robot whose last command is older
-than ``stale_after`` stops (a robot's own fail-safe). In lockstep every physics step's
-poses go out stamped with simulated time, and each control step waits for one new command
-per working robot: with ``fly --sim-time`` this is ``simulate``, bit for bit.
-"""
+"""What ``fly`` needs of a team of robots, whatever carries their messages: the ``Team``
+protocol (poses in, commands out, matched, connected, close) and ``Mailbox``, every
+robot's latest message, which a transport fills from its own threads. Zenoh/ROS 2
+(``ros_team.RosTeam``) is the first transport."""
 
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
-from physfield import _core
-from physfield.config import Config
-from physfield.robots import ros
-from physfield.robots.link import Link, wait_matched
-
-__all__ = ["play_robots"]
+__all__ = ["Mailbox", "Team"]
 
 
-class Commands:
-    """Every robot's latest command, when it came, and how many have come."""
+class Mailbox:
+    """Every robot's latest message, a pair (a pose's x, y or a command's vx, vy): ``xy``,
+    its ``stamp`` (ns; 0 for a message without one), when it was ``received`` (monotonic
+    seconds, −∞ for never) and how many came (``count``). With ``physics_dt`` each message
+    is also kept by the physics steps done at its stamp (``by_step``), for lockstep.
 
-    def __init__(self, robots: int) -> None:
+    ``notify``: wake ``wait_for`` on every message. A real-time loop polls instead, so
+    that hundreds of robots do not wake it hundreds of times a step."""
+
+    def __init__(
+        self, robots: int, what: str, physics_dt: float | None = None, notify: bool = True
+    ) -> None:
         self.changed = threading.Condition()
-        self.latest = np.zeros((robots, 2))
-        self.at = np.full(robots, -math.inf)
+        self.xy = np.zeros((robots, 2))
+        self.stamp = np.zeros(robots, dtype=np.int64)
+        self.received = np.full(robots, -math.inf)
         self.count = np.zeros(robots, dtype=np.int64)
+        self.by_step: list[dict[int, tuple[float, float]]] = [{} for _ in range(robots)]
+        self.what, self.dt, self.notify = what, physics_dt, notify
 
-    def receiver(self, robot: int) -> Callable[[tuple[float, float], float], None]:
-        def receive(twist: tuple[float, float], received: float) -> None:
-            if not all(math.isfinite(v) for v in twist):
-                return
-            with self.changed:
-                self.latest[robot] = twist
-                self.at[robot] = received
-                self.count[robot] += 1
+    def put(self, robot: int, x: float, y: float, stamp: int, received: float) -> None:
+        """Robot ``robot``'s message; one that is not finite is dropped with a line."""
+        if not (math.isfinite(x) and math.isfinite(y)):
+            print(
+                f"physfield: robot {robot}: {self.what} not finite; sample dropped", file=sys.stderr
+            )
+            return
+        with self.changed:
+            self.xy[robot] = x, y
+            self.stamp[robot], self.received[robot] = stamp, received
+            self.count[robot] += 1
+            if self.dt is not None:
+                self.by_step[robot][round(stamp / 1e9 / self.dt)] = (x, y)
+            if self.notify:
                 self.changed.notify_all()
+
+    def receiver(self, robot: int) -> Callable[[tuple[float, ...], float], None]:
+        """A transport's callback for robot ``robot``: ``(x, y[, stamp]), received``."""
+
+        def receive(message: tuple[float, ...], received: float) -> None:
+            stamp = int(message[2]) if len(message) > 2 else 0
+            self.put(robot, message[0], message[1], stamp, received)
 
         return receive
 
+    def wait_for(self, ready: Callable[[], bool], timeout: float) -> bool:
+        """Until ``ready()`` (checked on every message, with ``notify``), or ``timeout`` s."""
+        with self.changed:
+            return self.changed.wait_for(ready, timeout)
 
-def play_robots(
-    cfg: Config,
-    seed: int,
-    link: Link,
-    pose_topics: list[str],
-    cmd_topics: list[str],
-    lockstep: bool = False,
-    stale_after: float = 0.5,
-    command_timeout: float = 10.0,
-    log: Callable[[str], None] = print,
-) -> np.ndarray:
-    """Plays episode ``seed`` of ``cfg`` for its duration; returns the trajectory flown,
-    (T, robots, 2), one row per control interval and the start."""
-    n = cfg.agents.count
-    dt = cfg.episode.physics_dt
-    per_control = max(1, round(cfg.episode.control_interval / dt))
-    steps = round(cfg.episode.duration / dt)
-    bodies = _core.Bodies(cfg.core(), seed)
-    failure_times = np.nan_to_num(bodies.failure_times, nan=math.inf)
-    working = np.ones(n, dtype=bool)
-    commands = Commands(n)
-    for i, topic in enumerate(cmd_topics):
-        link.subscribe(topic, ros.TWIST, ros.decode_twist, commands.receiver(i))
-    publishers = [link.publisher(topic, ros.POSE) for topic in pose_topics]
-    wait_matched(publishers, command_timeout)
+    def poll(self, ready: Callable[[], bool], timeout: float) -> bool:
+        """Until ``ready()`` (checked every 0.2 ms), or ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while not ready():
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.0002)
+        return True
 
-    def publish(positions: np.ndarray, stamp_ns: int) -> None:
-        for i in np.nonzero(working)[0]:
-            publishers[i].put(ros.encode_pose(positions[i, 0], positions[i, 1], stamp_ns))
 
-    def stamp(done: int) -> int:
-        return round(done * dt * 1e9) if lockstep else time.time_ns()
+class Team(Protocol):
+    """A team of robots as ``fly`` flies it: their poses come into ``poses`` (a ``Mailbox``
+    made with the team), commands go out by ``send``."""
 
-    # The exact starts, as the episode's controller sees them (the bodies hold floats).
-    positions = bodies.starts
-    trajectory = [positions.copy()]
-    publish(positions, stamp(0))
-    next_at = time.monotonic()
-    for step in range(steps):
-        if lockstep and step % per_control == 0:
-            wanted = step // per_control + 1
+    @property
+    def robots(self) -> int:
+        """How many robots."""
+        ...
 
-            def answered(wanted: int = wanted) -> bool:
-                return bool(np.all(commands.count[working] >= wanted))
+    @property
+    def poses(self) -> Mailbox:
+        """Every robot's latest measured pose, stamped."""
+        ...
 
-            with commands.changed:
-                if not commands.changed.wait_for(answered, command_timeout):
-                    raise TimeoutError(f"no command in {command_timeout:g} s at step {step}")
-        with commands.changed:
-            now = time.monotonic()
-            current = commands.latest.copy()
-            if not lockstep:
-                current[now - commands.at > stale_after] = 0.0
-        bodies.step(current)
-        done = step + 1
-        for i in np.nonzero(working & (done * dt >= failure_times))[0]:
-            bodies.fail(int(i))
-            working[i] = False
-            log(f"physfield robots: robot {i} fails at {done * dt:.2f} s")
-        positions = bodies.positions()
-        if lockstep or done % per_control == 0:
-            publish(positions, stamp(done))
-        if done % per_control == 0:
-            trajectory.append(np.where(working[:, None], positions, np.nan))
-        if not lockstep:
-            next_at += dt
-            delay = next_at - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-    return np.array(trajectory)
+    def name(self, robot: int) -> str:
+        """How a message names robot ``robot`` (its pose topic), for errors and logs."""
+        ...
+
+    def send(self, commands: np.ndarray) -> None:
+        """Every robot's velocity command, (robots, 2), m/s in the area's frame."""
+        ...
+
+    def matched(self, timeout: float) -> bool:
+        """Waits at most ``timeout`` s until every robot can hear its commands (one sent
+        before is lost); whether they all can."""
+        ...
+
+    def connected(self) -> bool:
+        """Whether the transport still reaches the robots (a lost router: false)."""
+        ...
+
+    def close(self) -> None:
+        """Lets go of the transport."""
+        ...

@@ -1,0 +1,111 @@
+"""The robot-bridge protocol without a network: ``fly`` flies any ``Team``. A team of
+PhysField's own bodies in this process, in lockstep, is flown exactly as ``simulate`` flies
+the episode; a silent robot is failed and commanded zero."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import physfield as pf
+from physfield import _core
+from physfield.robots.fly import fly
+from physfield.robots.team import Mailbox, Team
+
+
+class BodiesTeam:
+    """Episode ``seed``'s bodies as a team: each command steps them one control interval,
+    every physics step's pose posted, stamped with simulated time (as ``robots`` does)."""
+
+    def __init__(self, cfg: pf.Config, seed: int, silent: int | None = None) -> None:
+        self.dt = cfg.episode.physics_dt
+        self.per_control = round(cfg.episode.control_interval / self.dt)
+        self.steps = round(cfg.episode.duration / self.dt)
+        self.bodies = _core.Bodies(cfg.core(), seed)
+        self.silent = silent
+        self._poses = Mailbox(cfg.agents.count, "pose", self.dt)
+        self.done = 0
+        self.sent: list[np.ndarray] = []
+        self._post(self.bodies.starts)
+
+    def _post(self, positions: np.ndarray) -> None:
+        for i, (x, y) in enumerate(positions):
+            if i != self.silent or self.done == 0:
+                self._poses.put(i, x, y, round(self.done * self.dt * 1e9), time.monotonic())
+
+    @property
+    def robots(self) -> int:
+        return len(self.bodies.starts)
+
+    @property
+    def poses(self) -> Mailbox:
+        return self._poses
+
+    def name(self, robot: int) -> str:
+        return f"robot {robot}"
+
+    def send(self, commands: np.ndarray) -> None:
+        self.sent.append(commands.copy())
+        for _ in range(self.per_control):
+            if self.done == self.steps:
+                return
+            self.bodies.step(commands)
+            self.done += 1
+            self._post(self.bodies.positions())
+
+    def matched(self, timeout: float) -> bool:
+        return True
+
+    def connected(self) -> bool:
+        return True
+
+    def close(self) -> None:
+        pass
+
+
+def test_fly_on_any_team_in_lockstep_is_simulate_bit_for_bit() -> None:
+    cfg = pf.Config.preset("paper-30s").with_overrides({"episode.duration": 4.0})
+    genome = np.random.default_rng(3).standard_normal(pf.genome_size(cfg))
+    team: Team = BodiesTeam(cfg, seed=5)
+    flown = fly(cfg, genome, 5, team, lockstep=True, log=lambda _: None).episode
+    ep = pf.simulate(cfg, genome, seed=5)
+    bits = np.testing.assert_array_equal
+    bits(flown.trajectory.view(np.uint64), ep.trajectory.view(np.uint64))
+    bits(flown.field_weights.view(np.uint64), ep.field_weights.view(np.uint64))
+    assert flown.coverage_m2 == ep.coverage_m2
+
+
+def test_a_silent_robot_is_failed_and_commanded_zero() -> None:
+    cfg = pf.Config.preset("coverage-30s").with_overrides(
+        {"episode.duration": 1.0, "controller.kind": "coverage-field"}
+    )
+    team = BodiesTeam(cfg, seed=2, silent=1)
+    lines: list[str] = []
+    result = fly(cfg, None, 2, team, lockstep=True, stale_after=0.05, log=lines.append)
+    assert [robot for _, robot in result.stale] == [1]
+    assert any("robot 1 silent" in line for line in lines)
+    assert all(np.all(sent[1] == 0.0) for sent in team.sent[1:])
+    assert np.any(np.hypot(*team.sent[1][0].T) > 0.0)  # the others fly on
+    assert np.all(team.sent[-1] == 0.0)  # and stop at the end
+
+
+def test_advance_is_sense_then_decide_for_each_step() -> None:
+    cfg = pf.Config.preset("coverage-30s").with_overrides(
+        {"episode.duration": 2.0, "controller.kind": "coverage-field"}
+    )
+    one, many = (_core.Pilot(cfg.core(), None, 4) for _ in range(2))
+    positions = one.positions() + 0.3
+    failed = np.zeros(cfg.agents.count, dtype=bool)
+    failed[2] = True
+    one.decide()
+    many.decide()
+    for _ in range(7):
+        one.sense(positions, failed)
+        expected = one.decide()
+    got = many.advance(positions, failed, 7)
+    np.testing.assert_array_equal(got.view(np.uint64), expected.view(np.uint64))
+    assert many.step == one.step == 7
+    # Past the end it stops: the episode is flown and the last commands stand.
+    many.advance(positions, failed, 10_000)
+    assert many.finished and many.step == round(2.0 / cfg.episode.physics_dt)
