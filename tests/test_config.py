@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -87,3 +88,73 @@ def test_the_config_reference_page_is_generated_from_the_core() -> None:
 
     page = Path(__file__).resolve().parent.parent / "docs" / "configuration.md"
     assert reference_markdown() in page.read_text()
+
+
+def _field(key: str):  # type: ignore[no-untyped-def]
+    """The pydantic field behind a dotted config key."""
+    import typing
+
+    from pydantic import BaseModel
+
+    model: type[BaseModel] = pf.Config
+    *sections, name = key.split(".")
+    for section in sections:
+        annotation = model.model_fields[section].annotation
+        candidates = [annotation, *typing.get_args(annotation)]
+        model = next(c for c in candidates if isinstance(c, type) and issubclass(c, BaseModel))
+    return model.model_fields[name]
+
+
+def _literals(annotation: object) -> set[object]:
+    import typing
+
+    if typing.get_origin(annotation) is typing.Literal:
+        return set(typing.get_args(annotation))
+    return set().union(*(_literals(a) for a in typing.get_args(annotation)))
+
+
+def test_pydantic_enums_are_the_cores_and_it_repeats_no_range() -> None:
+    from physfield.schema import schema
+
+    core = schema()
+    for key, variants in core.enums.items():
+        assert _literals(_field(key).annotation) == set(variants), key
+    # Every range is the core's alone: pydantic bounds only what Python alone reads.
+    python_only = {"area.scale"}
+
+    def bounded(model: type, prefix: str) -> list[str]:
+        from pydantic import BaseModel
+
+        found = []
+        for name, field in model.model_fields.items():  # type: ignore[attr-defined]
+            key = f"{prefix}{name}"
+            nested = [a for a in (field.annotation, *getattr(field.annotation, "__args__", ()))]
+            for sub in nested:
+                if isinstance(sub, type) and issubclass(sub, BaseModel):
+                    found += bounded(sub, f"{key}.")
+            scalar = getattr(field.annotation, "__metadata__", ())
+            if any(
+                type(m).__name__ in {"Ge", "Gt", "Le", "Lt"} for m in (*field.metadata, *scalar)
+            ):
+                found.append(key)
+        return found
+
+    core_sections = [s for s in pf.Config.model_fields if s != "evolution"]
+    keys = [k for s in core_sections for k in bounded(_field(s).annotation, f"{s}.")]
+    assert set(keys) == python_only, keys
+    # And the core's ranges are what it enforces, named in its error.
+    for key in core.ranges:
+        if "[" not in key:  # (every range tops out below 1e12)
+            too_big = 10**12 if isinstance(_field(key).default, int) else 1.0e12
+            with pytest.raises(pf.ConfigError, match=re.escape(f"config {key}: must be in")):
+                pf.Config.from_dict(_nested(key, too_big))
+    assert core.ranges["agents.max_speed"][0] == "(0, 1000]"
+
+
+def _nested(key: str, value: object) -> dict[str, object]:
+    """``{"a": {"b": value}}`` for ``a.b``."""
+    *sections, name = key.split(".")
+    tree: dict[str, object] = {name: value}
+    for section in reversed(sections):
+        tree = {section: tree}
+    return tree

@@ -16,6 +16,7 @@ __all__ = [
     "Pilot",
     "Stepper",
     "config_force",
+    "config_schema",
     "controller_registry",
     "default_config",
     "draw_maps",
@@ -97,6 +98,7 @@ class EpisodeRecord:
 
 def default_config() -> str: ...
 def controller_registry() -> str: ...
+def config_schema() -> str: ...
 def field_force(
     agents: npt.NDArray[np.float64],
     generators: npt.NDArray[np.float64],

@@ -17,9 +17,11 @@ from typing import Any
 
 import tomli_w
 from pydantic import Field, PrivateAttr, ValidationError
+from pydantic.fields import FieldInfo
 
 from physfield import _core
 from physfield.errors import ConfigError, PhysFieldError
+from physfield.schema import schema
 from physfield.sections import (
     CONTROLLERS,
     POLICY_INPUTS,
@@ -95,13 +97,52 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
 }
 
 
+def _allowed(key: str) -> str:
+    """What ``key`` may hold, from the core's schema (or, for ``evolution``, pydantic's)."""
+    core = schema()
+    if key in core.ranges:
+        span, reason = core.ranges[key]
+        return f"{span}: {reason}"
+    if key in core.enums:
+        return ", ".join(f"`{v}`" for v in core.enums[key])
+    if key in core.rules:
+        return core.rules[key]
+    elements = [(k, *v) for k, v in core.ranges.items() if k.startswith(f"{key}[")]
+    if elements:
+        return "; ".join(f"`{k[len(key) :]}` {span}: {reason}" for k, span, reason in elements)
+    section, _, name = key.partition(".")
+    if section == "evolution":
+        return _pydantic_range(EvolutionConfig.model_fields[name])
+    return ""
+
+
+def _pydantic_range(field: FieldInfo) -> str:
+    """A pydantic field's bounds, as the core writes ranges."""
+    bounds = {type(m).__name__: m for m in field.metadata}
+    low = bounds.get("Ge") or bounds.get("Gt")
+    high = bounds.get("Le") or bounds.get("Lt")
+    if field.annotation is not None and hasattr(field.annotation, "__args__"):
+        return ", ".join(f"`{v}`" for v in field.annotation.__args__)
+    if low is None or high is None:
+        return ""
+    left = "[" if "Ge" in bounds else "("
+    right = "]" if "Le" in bounds else ")"
+    lo = getattr(low, "ge", getattr(low, "gt", None))
+    hi = getattr(high, "le", getattr(high, "lt", None))
+    return f"{left}{_number(lo)}, {_number(hi)}{right}"
+
+
+def _number(v: object) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
 def reference_markdown() -> str:
     """The config reference (docs/configuration.md): every key of every section with its
     default, from the core's defaults (the one source; a test checks Python's agree and the
     page holds exactly this)."""
     defaults = json.loads(_core.default_config())
     defaults["evolution"] = EvolutionConfig().model_dump(mode="json")
-    lines = ["| key | default |", "|---|---|"]
+    lines = ["| key | default | allowed |", "|---|---|---|"]
 
     def walk(node: dict[str, Any], prefix: str) -> None:
         for key, value in node.items():
@@ -110,7 +151,8 @@ def reference_markdown() -> str:
                 walk(value, f"{path}.")
             else:
                 shown = "none" if value is None else json.dumps(value, ensure_ascii=False)
-                lines.append(f"| `{path}` | `{shown}` |")
+                allowed = "`true`, `false`" if isinstance(value, bool) else _allowed(path)
+                lines.append(f"| `{path}` | `{shown}` | {allowed} |")
 
     walk(defaults, "")
     return "\n".join(lines) + "\n"

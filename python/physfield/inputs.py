@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from physfield.config import Config
+from physfield.schema import schema
 
 __all__ = ["INPUTS", "InputInfo", "held_inputs", "sample_inputs"]
 
@@ -20,45 +21,26 @@ class InputInfo:
     held: float
 
 
+# The span each input takes in an episode and the value a response figure holds it at; its
+# meaning is the core's (`schema().inputs`), written once.
+_SPANS: dict[str, tuple[float, float, float]] = {
+    "mean_distance": (0, 0.8, 0.35),
+    "previous_weight": (-1, 1, 0.0),
+    "x": (0, 1, 0.5),
+    "y": (0, 1, 0.5),
+    "covered": (0, 1, 0.0),
+    "time_since_visit": (0, 1, 1.0),
+    "nearest_distance": (0, 0.8, 0.2),
+    "uncovered_nearby": (0, 1, 0.5),
+    "obstacle_distance": (0, 0.5, 0.1),
+    "coverable": (0, 1, 1.0),
+    "path_nearest_distance": (0, 1, 0.2),
+    "visit_age": (0, 1, 1.0),
+    "path_uncovered": (0, 1, 0.05),
+}
+
 INPUTS: dict[str, InputInfo] = {
-    "mean_distance": InputInfo("mean distance to the working agents / area diagonal", 0, 0.8, 0.35),
-    "previous_weight": InputInfo("previous weight / 100", -1, 1, 0.0),
-    "x": InputInfo("generator x / width", 0, 1, 0.5),
-    "y": InputInfo("generator y / height", 0, 1, 0.5),
-    "covered": InputInfo("covered fraction of the generator's own square", 0, 1, 0.0),
-    "time_since_visit": InputInfo(
-        "seconds since its square was last sensed / duration, clipped to 1 (1: never)", 0, 1, 1.0
-    ),
-    "nearest_distance": InputInfo(
-        "distance to the nearest working agent / area diagonal", 0, 0.8, 0.2
-    ),
-    "uncovered_nearby": InputInfo(
-        "uncovered fraction of the cells within policy.neighbourhood", 0, 1, 0.5
-    ),
-    "obstacle_distance": InputInfo(
-        "distance to the nearest obstacle or wall / area diagonal (0 inside one)", 0, 0.5, 0.1
-    ),
-    "coverable": InputInfo("coverable fraction of the generator's own square", 0, 1, 1.0),
-    "path_nearest_distance": InputInfo(
-        "path distance to the nearest working agent / area diagonal, clipped to 1 (1: none "
-        "reaches)",
-        0,
-        1,
-        0.2,
-    ),
-    "visit_age": InputInfo(
-        "seconds since its square was last sensed / 30 s, clipped to 1 (1: never, or long ago)",
-        0,
-        1,
-        1.0,
-    ),
-    "path_uncovered": InputInfo(
-        "path distance to the nearest uncovered coverable cell / area diagonal, clipped to 1 "
-        "(1: none left or reachable)",
-        0,
-        1,
-        0.05,
-    ),
+    name: InputInfo(meaning, *_SPANS[name]) for name, meaning in schema().inputs.items()
 }
 
 

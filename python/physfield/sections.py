@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
 
 from physfield.errors import ConfigError
 from physfield.registry import kinds
+from physfield.schema import schema
 
 __all__ = [
     "CONTROLLERS",
@@ -182,22 +183,12 @@ class AgentsConfig(Section):
     failure_window: tuple[float, float] = (20.0, 60.0)
 
 
-PolicyInput = Literal[
-    "mean_distance",
-    "previous_weight",
-    "x",
-    "y",
-    "covered",
-    "time_since_visit",
-    "nearest_distance",
-    "uncovered_nearby",
-    "obstacle_distance",
-    "coverable",
-    "path_nearest_distance",
-    "path_uncovered",
-    "visit_age",
-]
-POLICY_INPUTS: tuple[str, ...] = PolicyInput.__args__  # type: ignore[attr-defined]
+# The inputs the core knows (its schema), checked as a Literal like the controller kinds.
+POLICY_INPUTS: tuple[str, ...] = schema().enums["policy.inputs"]
+if TYPE_CHECKING:
+    PolicyInput = str
+else:
+    PolicyInput = Literal[POLICY_INPUTS]
 PAPER_INPUTS = ("mean_distance", "previous_weight", "x", "y")
 
 

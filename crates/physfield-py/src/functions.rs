@@ -26,6 +26,13 @@ pub fn controller_registry() -> String {
     core::config::registry_json()
 }
 
+/// The config's schema as JSON: every number's range and why, the rules between keys,
+/// every enumerated key's variants, and each policy input's meaning.
+#[pyfunction]
+pub fn config_schema() -> String {
+    core::config::schema_json()
+}
+
 /// F(p) at each agent: (N, 2), (G, 2), (G,) -> (N, 2).
 #[pyfunction]
 #[pyo3(signature = (agents, generators, weights, k=1.0))]

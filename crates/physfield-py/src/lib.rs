@@ -26,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<pilot::Bodies>()?;
     m.add_function(wrap_pyfunction!(functions::default_config, m)?)?;
     m.add_function(wrap_pyfunction!(functions::controller_registry, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::config_schema, m)?)?;
     m.add_function(wrap_pyfunction!(functions::field_force, m)?)?;
     m.add_function(wrap_pyfunction!(functions::config_force, m)?)?;
     m.add_function(wrap_pyfunction!(functions::policy_forward, m)?)?;

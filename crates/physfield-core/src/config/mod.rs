@@ -4,10 +4,12 @@
 
 mod kinds;
 mod obstacle;
+mod schema;
 mod validate;
 
 pub use kinds::{registry_json, ControllerInfo, ControllerKind, REGISTRY};
 pub use obstacle::{obstacles_json, ring_area, ring_segments, Obstacle};
+pub use schema::{schema_json, variants, End, Range, RANGES, RULES};
 
 use serde::{Deserialize, Serialize};
 
@@ -61,40 +63,62 @@ impl Default for CommsConfig {
     }
 }
 
-/// One named per-generator input of the policy network (`[policy] inputs`).
+/// One named per-generator input of the policy network (`[policy] inputs`); what each
+/// reads is `meaning`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PolicyInput {
-    /// Mean distance from the generator to the working agents / area diagonal.
     MeanDistance,
-    /// The generator's previous weight / 100.
     PreviousWeight,
-    /// Generator x / width.
     X,
-    /// Generator y / height.
     Y,
-    /// Covered fraction of the coverable cells in the generator's own square.
     Covered,
-    /// Seconds since any of those cells was last sensed / duration, clipped to 1 (1: never).
     TimeSinceVisit,
-    /// Distance to the nearest working agent / area diagonal (1 when none works).
     NearestDistance,
-    /// Uncovered fraction of the coverable cells within `policy.neighbourhood` metres.
     UncoveredNearby,
-    /// Distance from the generator to the nearest obstacle or wall / area diagonal (0
-    /// inside an obstacle).
     ObstacleDistance,
-    /// Coverable fraction of the cells in the generator's own square.
     Coverable,
-    /// Path distance to the nearest working agent / area diagonal (1 when none reaches).
     PathNearestDistance,
-    /// Path distance to the nearest uncovered coverable cell / area diagonal (1 when none
-    /// is left or reachable).
     PathUncovered,
-    /// Seconds since any of the square's cells was last sensed / `VISIT_AGE_SCALE`, clipped
-    /// to 1 (1: never, or long ago): `time_since_visit` on a clock that does not stretch
-    /// with the episode, so a network evolved on short episodes reads long ones alike.
     VisitAge,
+}
+
+impl PolicyInput {
+    /// What the input reads, as the docs, the figures and an exported policy say it (the
+    /// one place it is written).
+    pub fn meaning(self) -> &'static str {
+        use PolicyInput::*;
+        match self {
+            MeanDistance => "mean distance to the working agents / area diagonal",
+            PreviousWeight => "previous weight / 100",
+            X => "generator x / width",
+            Y => "generator y / height",
+            Covered => "covered fraction of the generator's own square",
+            TimeSinceVisit => {
+                "seconds since its square was last sensed / duration, clipped to 1 (1: never)"
+            }
+            NearestDistance => "distance to the nearest working agent / area diagonal",
+            UncoveredNearby => "uncovered fraction of the cells within policy.neighbourhood",
+            ObstacleDistance => {
+                "distance to the nearest obstacle or wall / area diagonal (0 inside one)"
+            }
+            Coverable => "coverable fraction of the generator's own square",
+            PathNearestDistance => {
+                "path distance to the nearest working agent / area diagonal, clipped to 1 \
+                 (1: none reaches)"
+            }
+            PathUncovered => {
+                "path distance to the nearest uncovered coverable cell / area diagonal, \
+                 clipped to 1 (1: none left or reachable)"
+            }
+            // On a clock that does not stretch with the episode (`VISIT_AGE_SCALE`), so a
+            // network evolved on short episodes reads long ones alike.
+            VisitAge => {
+                "seconds since its square was last sensed / 30 s, clipped to 1 (1: never, or \
+                 long ago)"
+            }
+        }
+    }
 }
 
 /// Seconds of `visit_age`'s unit: a square last sensed this long ago or more reads 1.

@@ -1,5 +1,5 @@
-//! `Config::validate`: every value against its allowed range, one error that names the
-//! offending key and the range.
+//! `Config::validate`: every value against its allowed range (the schema's table), then
+//! the rules between keys; one error that names the offending key and the range.
 
 use super::*;
 
@@ -22,11 +22,13 @@ fn positive_up_to(field: &str, value: f64, hi: f64) -> Result<()> {
 }
 
 impl Config {
-    /// Checks every value against its allowed range.
+    /// Checks every value against its allowed range: the table of ranges (`RANGES`), then
+    /// the rules between keys (`RULES`).
     pub fn validate(&self) -> Result<()> {
+        for range in RANGES {
+            range.check(self)?;
+        }
         let a = &self.area;
-        positive_up_to("area.width", a.width, 1.0e4)?;
-        positive_up_to("area.height", a.height, 1.0e4)?;
         for (i, o) in a.obstacles.iter().enumerate() {
             self.validate_obstacle(i, o)?;
         }
@@ -38,7 +40,6 @@ impl Config {
         }
 
         let f = &self.field;
-        positive_up_to("field.generator_spacing", f.generator_spacing, 1.0e3)?;
         let generators =
             (a.width / f.generator_spacing).ceil() * (a.height / f.generator_spacing).ceil();
         if generators > MAX_GRID_CELLS {
@@ -47,8 +48,6 @@ impl Config {
                 format!("gives {generators} generators, at most {MAX_GRID_CELLS} allowed"),
             ));
         }
-        in_range("field.border_weight", f.border_weight, -1.0e6, 1.0e6)?;
-        in_range("field.k", f.k, 0.0, 1.0e6)?;
         if f.solver == FieldSolver::Split {
             let side = a.width.min(a.height);
             if !(f.split_radius.is_finite()
@@ -80,21 +79,6 @@ impl Config {
         }
 
         let g = &self.agents;
-        if !(1..=10_000).contains(&g.count) {
-            return Err(Error::config(
-                "agents.count",
-                format!("must be in [1, 10000], got {}", g.count),
-            ));
-        }
-        positive_up_to("agents.radius", g.radius, 100.0)?;
-        positive_up_to("agents.mass", g.mass, 1.0e6)?;
-        in_range("agents.velocity_scale", g.velocity_scale, 0.0, 1.0e6)?;
-        in_range("agents.repulsion_radius", g.repulsion_radius, 0.0, 1.0e4)?;
-        in_range("agents.repulsion_gain", g.repulsion_gain, 0.0, 1.0e6)?;
-        in_range("agents.noise", g.noise, 0.0, 1.0e3)?;
-        positive_up_to("agents.max_speed", g.max_speed, 1.0e3)?;
-        positive_up_to("agents.velocity_tau", g.velocity_tau, 1.0e3)?;
-        positive_up_to("agents.max_accel", g.max_accel, 1.0e5)?;
         if 2.0 * g.radius >= a.width.min(a.height) {
             return Err(Error::config(
                 "agents.radius",
@@ -120,14 +104,12 @@ impl Config {
                 ));
             }
         }
-        positive_up_to("policy.field_update_interval", p.field_update_interval, 1.0e6)?;
         if p.inputs.is_empty() || p.inputs.len() > 16 {
             return Err(Error::config(
                 "policy.inputs",
                 format!("must name 1 to 16 inputs, got {}", p.inputs.len()),
             ));
         }
-        positive_up_to("policy.neighbourhood", p.neighbourhood, 1.0e4)?;
         let [lo, hi] = p.weight_range;
         if !(lo.is_finite()
             && hi.is_finite()
@@ -146,15 +128,8 @@ impl Config {
                 format!("must be in [0, agents.count = {}], got {}", g.count, g.failures),
             ));
         }
-        let [t0, t1] = g.failure_window;
-        in_range("agents.failure_window[0]", t0, 0.0, 1.0e6)?;
-        in_range("agents.failure_window[1]", t1, t0, 1.0e6)?;
-        let cf = &self.controller.coverage_field;
-        in_range("controller.coverage_field.covered_weight", cf.covered_weight, -100.0, 100.0)?;
-        in_range("controller.coverage_field.uncovered_weight", cf.uncovered_weight, -100.0, 100.0)?;
 
         let c = &self.coverage;
-        positive_up_to("coverage.cell", c.cell, 1.0e3)?;
         let cells = (a.width / c.cell).ceil() * (a.height / c.cell).ceil();
         if cells > MAX_GRID_CELLS {
             return Err(Error::config(
@@ -162,48 +137,8 @@ impl Config {
                 format!("gives {cells} cells, at most {MAX_GRID_CELLS} allowed"),
             ));
         }
-        in_range("coverage.sensor_radius", c.sensor_radius, 0.0, 1.0e3)?;
-
-        let r = &self.controller.repulsive;
-        in_range("controller.repulsive.agent_gain", r.agent_gain, 0.0, 1.0e6)?;
-        in_range("controller.repulsive.wall_gain", r.wall_gain, 0.0, 1.0e6)?;
-        positive_up_to("controller.repulsive.range", r.range, 1.0e4)?;
-        in_range("controller.repulsive.velocity_scale", r.velocity_scale, 0.0, 1.0e6)?;
-        let ph = &self.controller.pherphys;
-        positive_up_to("controller.pherphys.drop_interval", ph.drop_interval, 1.0e4)?;
-        in_range("controller.pherphys.initial_weight", ph.initial_weight, 0.0, 1.0e6)?;
-        positive_up_to("controller.pherphys.half_life", ph.half_life, 1.0e6)?;
-        positive_up_to("controller.pherphys.min_weight", ph.min_weight, 1.0e6)?;
-        in_range("controller.pherphys.sense_range", ph.sense_range, 0.0, 1.0e4)?;
-        let st = &self.controller.stico;
-        in_range("controller.stico.circle_radius", st.circle_radius, 0.0, 1.0e3)?;
-        positive_up_to("controller.stico.drop_interval", st.drop_interval, 1.0e4)?;
-        positive_up_to("controller.stico.trail_lifetime", st.trail_lifetime, 1.0e6)?;
-        in_range("controller.stico.sense_distance", st.sense_distance, 0.0, 1.0e3)?;
-        in_range("controller.stico.antenna_angle", st.antenna_angle, 0.0, 90.0)?;
-        positive_up_to("controller.stico.sense_radius", st.sense_radius, 1.0e3)?;
-        in_range("controller.stico.cooldown", st.cooldown, 0.0, 1.0e4)?;
-        let lm = &self.controller.lawnmower;
-        in_range("controller.lawnmower.lane_spacing", lm.lane_spacing, 0.0, 1.0e3)?;
-        positive_up_to("controller.lawnmower.arrival_radius", lm.arrival_radius, 1.0e3)?;
-        let fr = &self.controller.frontier;
-        in_range("controller.frontier.cost_weight", fr.cost_weight, 0.0, 1.0e3)?;
-        positive_up_to("controller.frontier.claim_radius", fr.claim_radius, 1.0e4)?;
-        positive_up_to("controller.frontier.arrival_radius", fr.arrival_radius, 1.0e3)?;
-        let cw = &self.controller.correlated_walk;
-        in_range("controller.correlated_walk.turn_sigma", cw.turn_sigma, 0.0, 360.0)?;
-        if !(cw.levy_mu.is_finite() && cw.levy_mu > 1.0 && cw.levy_mu <= 3.0) {
-            return Err(Error::config(
-                "controller.correlated_walk.levy_mu",
-                format!("must be in (1, 3], got {}", cw.levy_mu),
-            ));
-        }
-        positive_up_to("controller.correlated_walk.levy_min_flight", cw.levy_min_flight, 1.0e4)?;
 
         let e = &self.episode;
-        positive_up_to("episode.duration", e.duration, 1.0e6)?;
-        in_range("episode.physics_dt", e.physics_dt, 1.0e-4, 0.1)?;
-        in_range("episode.control_interval", e.control_interval, e.physics_dt, 1.0e3)?;
         if e.duration / e.physics_dt > MAX_PHYSICS_STEPS {
             return Err(Error::config(
                 "episode.duration",
@@ -217,9 +152,6 @@ impl Config {
 
     fn validate_comms(&self) -> Result<()> {
         let c = &self.comms;
-        // Finite, as JSON and TOML configs carry it: a range past the area's is unlimited.
-        in_range("comms.range", c.range, 0.0, 1.0e6)?;
-        in_range("comms.loss", c.loss, 0.0, 1.0)?;
         if c.mode == CommsMode::Local {
             let dt = self.episode.control_interval;
             in_range("comms.interval", c.interval, dt, 1.0e3)?;
