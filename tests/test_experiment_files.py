@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 import physfield as pf
+from physfield import streams
 from physfield.backend import LocalBackend
+from physfield.compare import ControllerSpec
 from physfield.experiments.runner import load_experiment, run_experiment
 from physfield.files import FileFormatError
 
@@ -74,6 +76,67 @@ def test_a_sweep_runs_every_condition_and_controller_on_the_same_seeds(tmp_path:
     assert (out / "results.png").stat().st_size > 0
 
 
+def test_worlds_replanning_twins_tuned_baselines_and_failures_in_a_file(tmp_path: Path) -> None:
+    text = """
+base = "rooms-30s"
+seeds = 2
+duration = 4.0
+with_failures = true
+controllers = [
+    "lawnmower",
+    "lawnmower (replan)",
+    { label = "pherphys (ring)", kind = "pherphys", set = { "field.border_weight" = 100.0 } },
+]
+[conditions."floor plans"]
+[conditions.office]
+area = "office"
+"""
+    exp = load_experiment(write(tmp_path, text))
+    assert list(exp.conditions) == [
+        "floor plans, no failures",
+        "floor plans, 2 of 5 agents fail",
+        "office, no failures",
+        "office, 2 of 5 agents fail",
+    ]
+    assert exp.configs["office, no failures"].area == pf.Config.preset("office").area
+    assert exp.configs["floor plans, 2 of 5 agents fail"].agents.failures == 2
+    specs = {s.label: s.overrides for s in exp.controllers}
+    assert specs["lawnmower (replan)"] == (("controller.lawnmower.replan", True),)
+    assert specs["pherphys (ring)"] == (("field.border_weight", 100.0),)
+    results = run_experiment(exp, tmp_path / "out", figure=False)
+    office = results["office, 2 of 5 agents fail"]["lawnmower"]
+    again = pf.simulate(
+        exp.configs["office, 2 of 5 agents fail"].with_overrides({"controller.kind": "lawnmower"}),
+        None,
+        office[0].seed,
+    )
+    assert office[0].coverage_m2 == again.coverage_m2
+
+
+def test_the_shipped_experiments_are_files_the_runner_reads() -> None:
+    from physfield.experiments import comms
+    from physfield.experiments.runner import shipped
+    from physfield.registry import controller
+
+    cfg = pf.Config.preset("maps-30s")
+    field = ControllerSpec("evolved field", "physfield", np.zeros(pf.genome_size(cfg)))
+    failures = shipped("failures", cfg, [field], seeds=3)
+    maps = shipped("maps", cfg, [field], seeds=3)
+    labels = [s.label for s in failures.controllers]
+    assert labels[:2] == ["evolved field", "coverage-field"] and labels[-1] == "lawnmower (replan)"
+    # The maps experiment runs the failures experiment's baselines that sweep.
+    sweeping = [s.label for s in failures.controllers if controller(s.kind).sweeps]
+    assert [s.label for s in maps.controllers] == sweeping
+    assert list(failures.conditions) == ["no failures", "2 of 5 agents fail"]
+    assert failures.seeds == [int(s) for s in streams.seeds(0, streams.FAILURES, 3)]
+    # The comms file's conditions are its settings, global first; the base's own is added.
+    local = pf.Config.preset("local-30s").with_overrides({"comms.range": 3.0})
+    assert comms.settings(local)[0] == comms.Setting() and len(comms.GRID) == 16
+    assert comms.settings(local)[-1] == comms.Setting(3.0, local.comms.loss)
+    rooms = shipped("rooms", pf.Config.preset("rooms-30s"), [field], 2, drop=("office",))
+    assert {p[0] for p in rooms.parts.values()} == {"floor plans"}
+
+
 def test_conditions_and_a_sweep_combine(tmp_path: Path) -> None:
     exp = load_experiment(
         write(
@@ -113,6 +176,16 @@ controllers = ["lawnmower"]
         ),
         ('base = "paper"\ncontrollers = ["lawnmower"]\nmeasures = ["speed"]\n', "measures"),
         ('base = "paper"\ncontrollers = [\n', "is not TOML"),
+        ('base = "paper"\ncontrollers = ["stico (replan)"]\n', "stico does not replan"),
+        ('base = "paper"\ncontrollers = ["stico"]\nseed_stream = "mine"\n', "seed_stream"),
+        (
+            'base = "paper"\ncontrollers = ["stico"]\n[conditions.x]\narea = "attic"\n',
+            "area must name a preset",
+        ),
+        (
+            'base = "paper"\ncontrollers = [{ label = "x", kind = "physfield" }]\n',
+            "x: kind must be a baseline",
+        ),
     ],
 )
 def test_a_bad_file_is_one_line_and_runs_nothing(tmp_path: Path, text: str, words: str) -> None:

@@ -64,6 +64,9 @@ def test_the_wheel_installs_and_runs_without_rust(tmp_path: Path) -> None:
     evolve = run(str(bin_dir / "physfield"), "evolve", "--preset", "paper-30s", "--out", "run")
     assert "best genome 54.2 m²" in evolve.stdout, evolve.stdout
     assert (tmp_path / "run" / "summary.json").exists()
+    # The shipped experiment files travel in the wheel (comms and rooms read theirs).
+    shipped = "from physfield.experiments import comms, rooms; print(len(comms.GRID))"
+    assert run(str(bin_dir / "python"), "-c", shipped).stdout.strip() == "16"
     (tmp_path / "tour.py").write_text(_tour())
     run(str(bin_dir / "python"), "tour.py")
     assert (tmp_path / "runs" / "ep" / "episode.npz").exists()

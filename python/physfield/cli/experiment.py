@@ -101,10 +101,10 @@ def failures(
 
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = read_genome(genome)
-    with backend_for(scheduler, worker_wait) as backend:
-        run_failures(cfg, genes, seeds, out, backend=backend)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+        run_failures(cfg, genes, seeds, out, backend=backend, progress=bar.progress)
     click.echo((out / "failures.md").read_text(), nl=False)
-    click.echo(f"wrote {out}/ (failures.csv, failures.md, failures_coverage.png)")
+    click.echo(f"wrote {out}/ (failures.csv, failures.md, failures_coverage.png, report.html)")
 
 
 @group.command("maps")
@@ -148,10 +148,20 @@ def maps(
     others = None
     if without_maps:
         others = [field_with_own_network("evolved without maps", without_maps, cfg)]
-    with backend_for(scheduler, worker_wait) as backend:
-        run_maps(cfg, read_genome(genome), seeds, out, backend=backend, train=train, others=others)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+        genes = read_genome(genome)
+        run_maps(
+            cfg,
+            genes,
+            seeds,
+            out,
+            backend=backend,
+            train=train,
+            others=others,
+            progress=bar.progress,
+        )
     click.echo((out / "maps.md").read_text(), nl=False)
-    click.echo(f"wrote {out}/ (maps.csv, maps.md, maps_gallery.png)")
+    click.echo(f"wrote {out}/ (maps.csv, maps.md, maps_gallery.png, report.html)")
 
 
 @group.command("rooms")
@@ -189,10 +199,11 @@ def rooms(
         raise click.ClickException(
             "the rooms experiment needs floor plans: use --preset rooms, or set area.random_rooms"
         )
-    with backend_for(scheduler, worker_wait) as backend:
-        run_rooms(cfg, read_genome(genome), seeds, out, backend=backend, office=office)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+        genes = read_genome(genome)
+        run_rooms(cfg, genes, seeds, out, backend=backend, office=office, progress=bar.progress)
     click.echo((out / "rooms.md").read_text(), nl=False)
-    click.echo(f"wrote {out}/ (rooms.csv, rooms.md, rooms.png, rooms_gallery.png)")
+    click.echo(f"wrote {out}/ (rooms.csv, rooms.md, rooms.png, rooms_gallery.png, report.html)")
 
 
 @group.command("comms")
@@ -231,10 +242,10 @@ def comms(
     fields = [ControllerSpec("field (trained local)", "physfield", read_genome(genome))]
     if global_genome:
         fields.append(field_with_own_network("field (trained global)", global_genome, cfg))
-    with backend_for(scheduler, worker_wait) as backend:
-        run_comms(cfg, fields, seeds, out, backend=backend)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+        run_comms(cfg, fields, seeds, out, backend=backend, progress=bar.progress)
     click.echo((out / "comms.md").read_text(), nl=False)
-    click.echo(f"wrote {out}/ (comms.csv, comms.md, comms.png, comms.svg)")
+    click.echo(f"wrote {out}/ (comms.csv, comms.md, comms.png, comms.svg, report.html)")
 
 
 class ExperimentBar:
@@ -250,6 +261,10 @@ class ExperimentBar:
     def __exit__(self, *exc: object) -> None:
         if self.on_terminal:
             click.echo(err=True)
+
+    def progress(self, k: int, name: str, done: int, total: int) -> None:
+        """An experiment's progress (``ExperimentProgress``) as a line."""
+        self.show(f"condition {k + 1} ({name}): {done}/{total} episodes")
 
     def show(self, line: str) -> None:
         if self.on_terminal:

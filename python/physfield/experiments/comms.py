@@ -2,28 +2,36 @@
 (docs/comms.md). Every controller runs on the same held-out seeds with global comms and
 with local comms at each range and loss, without and with agent failures: the evolved
 field (trained with local comms, and with global knowledge), PherPhys, StiCo, the
-correlated walk and the lawnmower with and without replanning.
+correlated walk and the lawnmower with and without replanning. The experiment is a file in
+the package (``files/comms.toml``: its settings are its conditions), run by the runner;
+this module writes its tables and figure.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, baseline_specs, compare
+from physfield.compare import ControllerSpec
 from physfield.config import Config
 from physfield.episode import NO_COMMS, Episode, atomic_write
-from physfield.experiments.failures import failure_conditions
+from physfield.experiments.runner import (
+    ExperimentProgress,
+    nested,
+    run_experiment,
+    shipped,
+    shipped_text,
+    write_results,
+)
 from physfield.stats import describe
 
 __all__ = [
-    "COMMS_KINDS",
     "LOSSES",
     "RANGES",
     "CommsReport",
@@ -31,13 +39,6 @@ __all__ = [
     "run_comms",
     "settings",
 ]
-
-RANGES = (1.0, 2.0, 5.0, 10.0, 20.0)
-LOSSES = (0.0, 0.3, 0.7)
-
-# The baselines beside the evolved fields: those that share what they know (pheromones,
-# trails, a plan) and the walk, which shares nothing.
-COMMS_KINDS = ("pherphys", "stico", "correlated-walk", "lawnmower")
 
 
 @dataclass(frozen=True)
@@ -53,19 +54,33 @@ class Setting:
             return "global"
         return f"{self.range:g} m, loss {self.loss:g}"
 
-    def apply(self, cfg: Config) -> Config:
+    @property
+    def overrides(self) -> dict[str, object]:
         if self.range is None:
-            return cfg.with_overrides({"comms.mode": "global"})
-        return cfg.with_overrides(
-            {"comms.mode": "local", "comms.range": self.range, "comms.loss": self.loss}
-        )
+            return {"comms.mode": "global"}
+        return {"comms.mode": "local", "comms.range": self.range, "comms.loss": self.loss}
+
+    def apply(self, cfg: Config) -> Config:
+        return cfg.with_overrides(self.overrides)
+
+    @classmethod
+    def of(cls, overrides: dict[str, object]) -> Setting:
+        """The setting a condition of the experiment file sets."""
+        if overrides["comms.mode"] == "global":
+            return cls()
+        return cls(float(overrides["comms.range"]), float(overrides["comms.loss"]))  # type: ignore[arg-type]
+
+
+# The file's settings: global, then every range × loss.
+GRID = [Setting.of(o) for o in tomllib.loads(shipped_text("comms"))["conditions"].values()]
+RANGES = tuple(sorted({s.range for s in GRID if s.range is not None}))
+LOSSES = tuple(sorted({s.loss for s in GRID if s.loss is not None}))
 
 
 def settings(cfg: Config) -> list[Setting]:
     """Global, every range × loss, and the config's own range and loss if not among them."""
-    grid = [Setting(r, loss) for loss in LOSSES for r in RANGES]
     own = Setting(cfg.comms.range, cfg.comms.loss)
-    return [Setting(), *grid, *([own] if own not in grid else [])]
+    return [*GRID, *([own] if own not in GRID else [])]
 
 
 @dataclass(frozen=True)
@@ -95,17 +110,17 @@ def run_comms(
     out: Path,
     seed: int = 0,
     backend: Backend | None = None,
+    progress: ExperimentProgress | None = None,
 ) -> CommsReport:
     """Every controller (the evolved ``fields`` first, each with its own policy section as
     overrides) on ``seeds`` held-out seeds at every comms setting, without and with
     failures (the config's, or 2 agents in [20, 60] s). Writes ``comms.csv`` (one row per
     episode), ``comms.md`` and ``comms.png``."""
-    specs = fields + baseline_specs(COMMS_KINDS)
-    test = [int(s) for s in streams.seeds(seed, streams.COMMS, seeds)]
     chosen = settings(cfg)
-    results: dict[str, dict[str, dict[str, list[Episode]]]] = {}
-    for condition, ccfg in failure_conditions(cfg).items():
-        results[condition] = {s.label: compare(s.apply(ccfg), specs, test, backend) for s in chosen}
+    more = {s.label: s.overrides for s in chosen if s not in GRID}
+    exp = shipped("comms", cfg, fields, seeds, seed, more=more)
+    flat = run_experiment(exp, out, backend, progress, figure=False)
+    results = nested(exp, flat, failures_first=True)
     coverage = {
         c: {
             s: {
@@ -127,7 +142,6 @@ def run_comms(
         for c, by_setting in results.items()
     }
     report = CommsReport(coverage, costs, Setting(cfg.comms.range, cfg.comms.loss))
-    out.mkdir(parents=True, exist_ok=True)
     csv_bytes = _csv(results, {s.label: s for s in chosen}).encode()
     md = markdown(report, cfg, seeds, [f.label for f in fields]).encode()
     atomic_write(out / "comms.csv", lambda f: f.write(csv_bytes))
@@ -136,9 +150,10 @@ def run_comms(
         from physfield import plot
     except ImportError:
         return report
-    plot.comms_figure(
+    png = plot.comms_figure(
         report.coverage, RANGES, LOSSES, lambda r, loss: Setting(r, loss).label, out / "comms"
     )
+    write_results(exp, flat, out, figure=False, figures=(png,))
     return report
 
 

@@ -1,48 +1,27 @@
 """``physfield experiment failures``: every controller with and without agents failing
-mid-episode, on the same held-out seeds."""
+mid-episode, on the same held-out seeds. The experiment is a file in the package
+(``files/failures.toml``), run by the runner; this module writes its tables and figure."""
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
-from physfield import streams
 from physfield.backend import Backend
+from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
 from physfield.episode import atomic_write
+from physfield.experiments.runner import (
+    ExperimentProgress,
+    nested,
+    run_experiment,
+    shipped,
+    write_results,
+)
 from physfield.stats import describe
 
-__all__ = ["FAILURE_KINDS", "failure_conditions", "run_failures"]
-
-# The baselines beside the evolved field, in the table's order (a controller that replans
-# runs with and without replanning: `compare.baseline_specs`).
-FAILURE_KINDS = (
-    "coverage-field",
-    "correlated-walk",
-    "pherphys",
-    "stico",
-    "repulsive",
-    "random-walk",
-    "static-field",
-    "lawnmower",
-)
-
-
-def failure_conditions(cfg: Config) -> dict[str, Config]:
-    """``cfg`` without failures, and with them: its own, or 2 agents in [20, 60] s when it
-    has none; keyed by how they read in a report."""
-    with_failures = cfg
-    if cfg.agents.failures == 0:
-        with_failures = cfg.with_overrides(
-            {"agents.failures": 2, "agents.failure_window": [20, 60]}
-        )
-    return {
-        "no failures": with_failures.with_overrides({"agents.failures": 0}),
-        f"{with_failures.agents.failures} of {cfg.agents.count} agents fail": with_failures,
-    }
+__all__ = ["run_failures"]
 
 
 def run_failures(
@@ -52,51 +31,40 @@ def run_failures(
     out: Path,
     seed: int = 0,
     backend: Backend | None = None,
+    progress: ExperimentProgress | None = None,
 ) -> dict[str, dict[str, dict[str, object]]]:
     """Every controller (the genome's field first) on the same fresh seeds, without and
     with agent failures (the config's, or 2 agents in [20, 60] s when it has none).
     Writes ``failures.csv`` (one row per episode), ``failures.md`` (mean coverage, 95% CI,
-    t50, t90) and ``failures_coverage.png``/``.svg`` (with failures, failure times ticked)."""
-    from physfield.compare import ControllerSpec, baseline_specs, compare
+    t50, t90) and ``failures_coverage.png``/``.svg`` (with failures, failure times ticked),
+    beside the runner's files and ``report.html``."""
+    field = ControllerSpec("evolved field", "physfield", genome)
+    exp = shipped("failures", cfg, [field], seeds, seed)
+    flat = run_experiment(exp, out, backend, progress, figure=False)
+    results = nested(exp, flat)["base"]
+    with_failures = list(exp.configs.values())[1]
 
-    conditions = failure_conditions(cfg)
-    with_failures = list(conditions.values())[1]
-    specs = [ControllerSpec("evolved field", "physfield", genome)]
-    specs += baseline_specs(FAILURE_KINDS)
-    test = [int(s) for s in streams.seeds(seed, streams.FAILURES, seeds)]
-    results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}
-
-    out.mkdir(parents=True, exist_ok=True)
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["condition", "controller", "seed", "coverage_m2", "time_to_50", "time_to_90"])
+    header = ["condition", "controller", "seed", "coverage_m2", "time_to_50", "time_to_90"]
+    rows = []
     summary: dict[str, dict[str, dict[str, object]]] = {}
     for condition, by_label in results.items():
         summary[condition] = {}
         for label, episodes in by_label.items():
             for ep in episodes:
                 m = ep.metrics()
-                row = [
-                    condition,
-                    label,
-                    ep.seed,
-                    m["coverage_m2"],
-                    m["time_to_50"],
-                    m["time_to_90"],
-                ]
-                writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
+                rows.append([condition, label, ep.seed, *(m[k] for k in header[3:])])
             summary[condition][label] = {
                 **describe(np.array([ep.coverage_m2 for ep in episodes])),
                 "time_to_50": _mean_reached([ep.time_to(0.5) for ep in episodes]),
                 "time_to_90": _mean_reached([ep.time_to(0.9) for ep in episodes]),
             }
     names = list(results)
-    header = (
+    header_md = (
         "| controller | "
         + " | ".join(f"{c}: coverage m² [95% CI] | t50 | t90" for c in names)
         + " |"
     )
-    lines = [header, "|---|" + "---|---|---|" * len(names)]
+    lines = [header_md, "|---|" + "---|---|---|" * len(names)]
     for label in results[names[0]]:
         cells = []
         for c in names:
@@ -109,8 +77,8 @@ def run_failures(
             ]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     md = ("\n".join(lines) + "\n").encode()
-    csv_bytes = text.getvalue().encode()
-    atomic_write(out / "failures.csv", lambda f: f.write(csv_bytes))
+    table = csv_bytes(header, rows)
+    atomic_write(out / "failures.csv", lambda f: f.write(table))
     atomic_write(out / "failures.md", lambda f: f.write(md))
     try:
         from physfield import plot
@@ -122,13 +90,14 @@ def run_failures(
         for label, eps in failing.items()
     }
     times = np.concatenate([e.failure_times for e in failing["evolved field"]])
-    plot.coverage_over_time(
+    png = plot.coverage_over_time(
         curves,
         out / "failures_coverage",
         f"{names[1]}, {seeds} seeds, mean and 95% CI",
         failures=times,
         window=tuple(with_failures.agents.failure_window),  # type: ignore[arg-type]
     )
+    write_results(exp, flat, out, figure=False, figures=(png,))
     return summary
 
 

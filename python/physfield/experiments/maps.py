@@ -3,7 +3,9 @@ dense, without and with agent failures; the evolved field's generalization gap (
 training maps against maps it never saw); and a gallery of test maps.
 
 Episode seeds are map seeds (``area.random_obstacles``), so held-out seeds are held-out
-maps: the test seeds come from their own stream, never from the ones evolution used.
+maps: the test seeds come from their own stream, never from the ones evolution used. The
+experiment is a file in the package (``files/maps.toml``), run by the runner; this module
+adds the gap and writes its tables and gallery.
 """
 
 from __future__ import annotations
@@ -13,13 +15,17 @@ from pathlib import Path
 
 import numpy as np
 
-from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, baseline_specs, compare, csv_bytes
+from physfield.compare import ControllerSpec, compare, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
-from physfield.experiments.failures import FAILURE_KINDS, failure_conditions
-from physfield.registry import controller
+from physfield.experiments.runner import (
+    ExperimentProgress,
+    nested,
+    run_experiment,
+    shipped,
+    write_results,
+)
 from physfield.stats import describe
 
 __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]
@@ -27,10 +33,6 @@ __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]
 # A map with this many random obstacles or more is dense (1–2 sparse, 3–4 dense).
 DENSE = 3
 GALLERY = 6
-
-# The failures experiment's controllers less those that do not sweep (deployment, noise,
-# the static field): they cover little in an empty square and less behind obstacles.
-MAP_KINDS = tuple(kind for kind in FAILURE_KINDS if controller(kind).sweeps)
 
 
 @dataclass(frozen=True)
@@ -90,6 +92,7 @@ def run_maps(
     backend: Backend | None = None,
     train: list[int] | None = None,
     others: list[ControllerSpec] | None = None,
+    progress: ExperimentProgress | None = None,
 ) -> MapsReport:
     """Every controller (the genome's field first, then ``others``, say the field of a
     genome evolved without maps, with its own policy section as overrides) on ``seeds``
@@ -99,26 +102,23 @@ def run_maps(
     (one row per episode), ``maps.md`` and ``maps_gallery.png``."""
     if cfg.area.random_obstacles is None:
         raise ValueError("the maps experiment needs a config with area.random_obstacles")
-    conditions = failure_conditions(cfg)
-    specs = [ControllerSpec("evolved field", "physfield", genome)]
-    specs += others or []
-    specs += baseline_specs(MAP_KINDS)
-    test = [int(s) for s in streams.seeds(seed, streams.MAPS, seeds)]
-    results = {name: compare(c, specs, test, backend) for name, c in conditions.items()}
+    fields = [ControllerSpec("evolved field", "physfield", genome), *(others or [])]
+    exp = shipped("maps", cfg, fields, seeds, seed)
+    flat = run_experiment(exp, out, backend, progress, figure=False)
+    results = nested(exp, flat)["base"]
     fractions = {
         name: {label: _summaries(cfg, eps) for label, eps in by_label.items()}
         for name, by_label in results.items()
     }
     gap = None
     if train:
-        plain = conditions["no failures"]
-        trained = compare(plain, specs[:1], train, backend)["evolved field"]
+        plain = next(iter(exp.configs.values()))
+        trained = compare(plain, fields[:1], train, backend)["evolved field"]
         held_out = results["no failures"]["evolved field"]
         gap = tuple(
             describe(np.array([ep.coverage_fraction for ep in eps])) for eps in (trained, held_out)
         )
 
-    out.mkdir(parents=True, exist_ok=True)
     header = [
         "condition",
         "controller",
@@ -174,5 +174,6 @@ def run_maps(
         from physfield import plot
     except ImportError:
         return MapsReport(fractions, gap)  # type: ignore[arg-type]
-    plot.map_gallery(results["no failures"]["evolved field"][:GALLERY], out / "maps_gallery")
+    png = plot.map_gallery(results["no failures"]["evolved field"][:GALLERY], out / "maps_gallery")
+    write_results(exp, flat, out, figure=False, figures=(png,))
     return MapsReport(fractions, gap)  # type: ignore[arg-type]

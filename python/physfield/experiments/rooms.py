@@ -6,43 +6,44 @@ evolved team's paths.
 
 Episode seeds are plan seeds (``area.random_rooms``), so held-out seeds are held-out plans:
 they come from their own stream, never from the ones evolution used. The office is the
-same world (field, agents, policy, episode) on the office's map.
+same world (field, agents, policy, episode) on the office's map. The experiment is a file
+in the package (``files/rooms.toml``), run by the runner; this module writes its tables,
+figure and gallery.
 """
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from physfield import streams
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec, baseline_specs, compare, csv_bytes
+from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
-from physfield.experiments.failures import failure_conditions
+from physfield.experiments.runner import (
+    ExperimentProgress,
+    nested,
+    run_experiment,
+    shipped,
+    shipped_text,
+    write_results,
+)
 from physfield.stats import describe, verdict
 
-__all__ = ["ROOM_CONTROLLERS", "RoomsReport", "office_world", "run_rooms"]
+__all__ = ["PHERPHYS_OWN", "RoomsReport", "run_rooms"]
 
 GALLERY = 6
 
 # PherPhys at its own best on floor plans (a sweep on tuning seeds, docs/maps.md): the
-# border ring every metre at weight 100. At the rooms world's field settings (a ring every
-# 0.5 m at weight 0) it covers a third less.
-PHERPHYS_OWN = (("field.generator_spacing", 1.0), ("field.border_weight", 100.0))
-
-# The hand rule in both distance modes and PherPhys at its own best, then the baselines
-# as they come (`compare.baseline_specs`).
-ROOM_CONTROLLERS = (
-    ControllerSpec("coverage-field (path)", "coverage-field", None, (("field.distance", "path"),)),
-    ControllerSpec(
-        "coverage-field (euclidean)", "coverage-field", None, (("field.distance", "euclidean"),)
-    ),
-    *baseline_specs(["frontier"]),
-    ControllerSpec("pherphys", "pherphys", None, PHERPHYS_OWN),
-    *baseline_specs(["correlated-walk", "stico", "lawnmower"]),
+# border ring every metre at weight 100, as the experiment file runs it. At the rooms
+# world's field settings (a ring every 0.5 m at weight 0) it covers a third less.
+PHERPHYS_OWN = next(
+    tuple(c["set"].items())
+    for c in tomllib.loads(shipped_text("rooms"))["controllers"]
+    if isinstance(c, dict) and c["label"] == "pherphys"
 )
 
 
@@ -51,11 +52,6 @@ class RoomsReport:
     """Coverage fractions (``describe``) per world, condition and controller."""
 
     fractions: dict[str, dict[str, dict[str, dict[str, object]]]]
-
-
-def office_world(cfg: Config) -> Config:
-    """``cfg`` (its field, agents, policy, controllers and episode) on the shipped office."""
-    return cfg.model_copy(update={"area": Config.preset("office").area})
 
 
 def _cell(s: dict[str, object]) -> str:
@@ -71,22 +67,19 @@ def run_rooms(
     seed: int = 0,
     backend: Backend | None = None,
     office: bool = True,
+    progress: ExperimentProgress | None = None,
 ) -> RoomsReport:
-    """The genome's field, then every controller of ``ROOM_CONTROLLERS``, on ``seeds``
+    """The genome's field, then every controller of the experiment file, on ``seeds``
     held-out plans of ``cfg`` (which must draw floor plans) and, with ``office``, on the
     office, each without and with failures (the config's, or 2 agents in [20, 60] s).
     Writes ``rooms.csv`` (one row per episode), ``rooms.md``, ``rooms.png`` and
     ``rooms_gallery.png``."""
     if cfg.area.random_rooms is None:
         raise ValueError("the rooms experiment needs a config with area.random_rooms")
-    worlds = {"floor plans": cfg} | ({"office": office_world(cfg)} if office else {})
-    specs = [ControllerSpec("evolved field", "physfield", genome)]
-    specs += ROOM_CONTROLLERS
-    test = [int(s) for s in streams.seeds(seed, streams.ROOMS, seeds)]
-    results = {
-        world: {name: compare(c, specs, test, backend) for name, c in failure_conditions(w).items()}
-        for world, w in worlds.items()
-    }
+    field = ControllerSpec("evolved field", "physfield", genome)
+    exp = shipped("rooms", cfg, [field], seeds, seed, drop=() if office else ("office",))
+    flat = run_experiment(exp, out, backend, progress, figure=False)
+    results = nested(exp, flat)
     fractions = {
         world: {
             name: {
@@ -97,7 +90,6 @@ def run_rooms(
         }
         for world, by_condition in results.items()
     }
-    out.mkdir(parents=True, exist_ok=True)
     table = _csv(results)
     md = _markdown(cfg, seeds, fractions).encode()
     atomic_write(out / "rooms.csv", lambda f: f.write(table))
@@ -106,9 +98,12 @@ def run_rooms(
         from physfield import plot
     except ImportError:
         return RoomsReport(fractions)
-    plot.grouped_fractions(fractions, out / "rooms", f"{seeds} held-out seeds, mean and 95% CI")
+    figure = plot.grouped_fractions(
+        fractions, out / "rooms", f"{seeds} held-out seeds, mean and 95% CI"
+    )
     plans = results["floor plans"]["no failures"]["evolved field"][:GALLERY]
-    plot.map_gallery(plans, out / "rooms_gallery")
+    gallery = plot.map_gallery(plans, out / "rooms_gallery")
+    write_results(exp, flat, out, figure=False, figures=(figure, gallery))
     return RoomsReport(fractions)
 
 

@@ -5,10 +5,15 @@ runner runs every condition × controller on the same held-out seeds and writes
 ``results.csv`` (a row per condition × controller), ``episodes.csv`` (a row per episode),
 ``results.md``, ``results.png`` and ``report.html``, each atomically, after every condition,
 so Ctrl-C keeps the conditions done.
+
+The shipped experiments (failures, maps, rooms, comms) are experiment files in the package
+(``experiments/files/``), read by ``shipped`` on the caller's base and genomes and run here;
+each then writes its own tables and figures from the results.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import itertools
 import json
@@ -16,10 +21,12 @@ import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomli_w
 
 from physfield import report, streams
 from physfield.backend import Backend
@@ -31,11 +38,28 @@ from physfield.files import FileFormatError, read_text
 from physfield.registry import controller, kinds
 from physfield.stats import describe, verdict
 
-__all__ = ["Experiment", "ExperimentProgress", "load_experiment", "run_experiment"]
+__all__ = [
+    "Experiment",
+    "ExperimentProgress",
+    "failure_conditions",
+    "load_experiment",
+    "nested",
+    "run_experiment",
+    "shipped",
+    "shipped_text",
+]
 
 KEYS = ("base", "seeds", "stream", "duration", "controllers", "conditions", "sweep")
-MORE_KEYS = ("measures", "against")
+MORE_KEYS = ("measures", "against", "with_failures", "seed_stream")
 DEFAULT_MEASURES = ("coverage_fraction", "time_to_90")
+#: The seed streams a file may draw its held-out seeds from (``seed_stream``).
+SEED_STREAMS = {
+    "experiment-file": streams.EXPERIMENT_FILE,
+    "failures": streams.FAILURES,
+    "maps": streams.MAPS,
+    "comms": streams.COMMS,
+    "rooms": streams.ROOMS,
+}
 
 
 @dataclass(frozen=True)
@@ -47,18 +71,35 @@ class Experiment:
     base: Config
     seeds: list[int]
     controllers: list[ControllerSpec]
-    #: Condition name → its overrides, in the file's order (the sweep's grid last).
+    #: Condition name → its overrides, in the file's order (the sweep's grid last; with
+    #: ``with_failures``, each without and with failures).
     conditions: dict[str, dict[str, Any]]
     measures: tuple[str, ...]
     #: The controller every other one is compared with, per condition and measure.
     against: str | None
+    #: Condition name → its config, ready to run.
+    configs: dict[str, Config]
+    #: Condition name → its parts: the file's condition, then (``with_failures``) the
+    #: failure condition's name.
+    parts: dict[str, tuple[str, ...]]
+    #: How it was run, for the report page.
+    command: str = ""
 
 
-def load_experiment(path: str | Path) -> Experiment:
+def load_experiment(
+    path: str | Path,
+    base: Config | None = None,
+    fields: list[ControllerSpec] | None = None,
+    seeds: int | None = None,
+    stream: int | None = None,
+    text: str | None = None,
+) -> Experiment:
     """Reads and checks an experiment file: a bad one is a ``FileFormatError`` of one
-    line naming the file and the key, before any episode runs."""
+    line naming the file and the key, before any episode runs. ``base`` stands in for the
+    file's own, ``fields`` (evolved fields) run first, ``seeds`` and ``stream`` replace the
+    file's, and ``text`` is the file's text when it is not on disk (a shipped file)."""
     path = Path(path)
-    text = read_text(path, "experiment file")
+    text = read_text(path, "experiment file") if text is None else text
 
     def bad(problem: str) -> FileFormatError:
         return FileFormatError(f"experiment file {path}: {problem}")
@@ -70,31 +111,113 @@ def load_experiment(path: str | Path) -> Experiment:
     unknown = sorted(set(data) - set(KEYS) - set(MORE_KEYS))
     if unknown:
         raise bad(f"unknown key {unknown[0]!r}, choose from {[*KEYS, *MORE_KEYS]}")
-    base = _base(data.get("base"), path.parent, bad)
-    seeds = data.get("seeds", 10)
+    base = base if base is not None else _base(data.get("base"), path.parent, bad)
+    seeds = data.get("seeds", 10) if seeds is None else seeds
     if not isinstance(seeds, int) or isinstance(seeds, bool) or not 2 <= seeds <= 10_000:
         raise bad(f"seeds: must be an integer in [2, 10000], got {seeds!r}")
-    stream = data.get("stream", 0)
+    stream = data.get("stream", 0) if stream is None else stream
     if not isinstance(stream, int) or isinstance(stream, bool) or stream < 0:
         raise bad(f"stream: must be an integer >= 0, got {stream!r}")
+    tag = SEED_STREAMS.get(data.get("seed_stream", "experiment-file"))
+    if tag is None:
+        raise bad(f"seed_stream: must be one of {list(SEED_STREAMS)}, got {data['seed_stream']!r}")
     if "duration" in data:
         duration = data["duration"]
         if not isinstance(duration, int | float) or isinstance(duration, bool):
             raise bad(f"duration: must be a number of seconds, got {duration!r}")
         base = _overridden(base, {"episode.duration": float(duration)}, "duration", bad)
-    controllers = _controllers(data.get("controllers"), base, path.parent, bad)
-    conditions = _conditions(data.get("conditions", {}), data.get("sweep", {}), bad)
-    for name, overrides in conditions.items():
-        _overridden(base, overrides, f"condition {name!r}", bad)
+    controllers = [*(fields or []), *_controllers(data.get("controllers"), base, path.parent, bad)]
+    labels = [spec.label for spec in controllers]
+    if len(set(labels)) < len(labels):
+        raise bad(f"controllers: each may appear once, got {labels}")
+    named = _conditions(data.get("conditions", {}), data.get("sweep", {}), bad)
+    with_failures = data.get("with_failures", False)
+    if not isinstance(with_failures, bool):
+        raise bad(f"with_failures: must be true or false, got {with_failures!r}")
+    conditions: dict[str, dict[str, Any]] = {}
+    configs: dict[str, Config] = {}
+    parts: dict[str, tuple[str, ...]] = {}
+    for name, overrides in named.items():
+        cfg = _condition(base, overrides, f"condition {name!r}", bad)
+        crossed = failure_conditions(cfg) if with_failures else {"": cfg}
+        for failing, ccfg in crossed.items():
+            key = ", ".join(filter(None, [name if len(named) > 1 or not failing else "", failing]))
+            extra = _failure_overrides(ccfg) if failing else {}
+            conditions[key] = {**overrides, **extra}
+            configs[key] = ccfg
+            parts[key] = (name, failing) if with_failures else (name,)
     measures = data.get("measures", list(DEFAULT_MEASURES))
     if not isinstance(measures, list) or not measures or not set(measures) <= set(METRICS):
         raise bad(f"measures: must be a list from {list(METRICS)}, got {measures!r}")
     against = data.get("against")
-    labels = [spec.label for spec in controllers]
     if against is not None and against not in labels:
         raise bad(f"against: {against!r} is not one of the controllers {labels}")
-    test = [int(s) for s in streams.seeds(stream, streams.EXPERIMENT_FILE, seeds)]
-    return Experiment(path, text, base, test, controllers, conditions, tuple(measures), against)
+    test = [int(s) for s in streams.seeds(stream, tag, seeds)]
+    return Experiment(
+        path, text, base, test, controllers, conditions, tuple(measures), against, configs, parts
+    )
+
+
+def shipped(
+    name: str,
+    base: Config,
+    fields: list[ControllerSpec],
+    seeds: int,
+    stream: int = 0,
+    drop: tuple[str, ...] = (),
+    more: dict[str, dict[str, Any]] | None = None,
+) -> Experiment:
+    """The shipped experiment ``name`` (``experiments/files/NAME.toml``) on ``base``, the
+    evolved ``fields`` first, ``seeds`` held-out seeds of ``stream``; without the
+    conditions named in ``drop``, with ``more`` conditions after the file's."""
+    text = shipped_text(name)
+    if drop or more:
+        data = tomllib.loads(text)
+        conditions = {k: v for k, v in data.get("conditions", {}).items() if k not in drop}
+        data["conditions"] = conditions | (more or {})
+        text = tomli_w.dumps(data)
+    exp = load_experiment(f"{name}.toml", base, fields, seeds, stream, text)
+    command = f"physfield experiment {name} --seeds {seeds} (its base config below)"
+    return dataclasses.replace(exp, command=command)
+
+
+def failure_conditions(cfg: Config) -> dict[str, Config]:
+    """``cfg`` without failures, and with them: its own, or 2 agents in [20, 60] s when it
+    has none; keyed by how they read in a report."""
+    with_failures = cfg
+    if cfg.agents.failures == 0:
+        with_failures = cfg.with_overrides(
+            {"agents.failures": 2, "agents.failure_window": [20, 60]}
+        )
+    return {
+        "no failures": with_failures.with_overrides({"agents.failures": 0}),
+        f"{with_failures.agents.failures} of {cfg.agents.count} agents fail": with_failures,
+    }
+
+
+def shipped_text(name: str) -> str:
+    """The text of the shipped experiment file ``name``."""
+    file = resources.files("physfield").joinpath("experiments", "files", f"{name}.toml")
+    return file.read_text()
+
+
+def _failure_overrides(cfg: Config) -> dict[str, Any]:
+    a = cfg.agents
+    return {"agents.failures": a.failures, "agents.failure_window": list(a.failure_window)}
+
+
+def _condition(
+    base: Config, overrides: dict[str, Any], what: str, bad: Callable[[str], FileFormatError]
+) -> Config:
+    """``base`` with a condition's overrides; ``area = "PRESET"`` puts the world on that
+    preset's area (its map), keeping everything else."""
+    overrides = dict(overrides)
+    area = overrides.pop("area", None)
+    if area is not None:
+        if area not in presets():
+            raise bad(f"{what}: area must name a preset {presets()}, got {area!r}")
+        base = base.model_copy(update={"area": Config.preset(area).area})
+    return _overridden(base, overrides, what, bad)
 
 
 def _base(value: object, folder: Path, bad: Callable[[str], FileFormatError]) -> Config:
@@ -120,23 +243,47 @@ def _overridden(
 def _controllers(
     value: object, base: Config, folder: Path, bad: Callable[[str], FileFormatError]
 ) -> list[ControllerSpec]:
-    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+    """Each entry: a kind; ``KIND (replan)``, for a controller that replans; ``KIND:RUN``,
+    a genome; or a table ``{label, kind, set = {key = value}}``."""
+    if not isinstance(value, list) or not value:
         raise bad("controllers: must be a list of kinds, or physfield:RUN for a genome")
     specs = []
     for item in value:
+        if isinstance(item, dict):
+            specs.append(_controller_table(item, bad))
+            continue
+        if not isinstance(item, str):
+            raise bad(f"controllers: {item!r} is neither a kind nor a table")
         kind, _, source = item.partition(":")
+        replan = kind.endswith(" (replan)")
+        kind = kind.removesuffix(" (replan)")
         if kind not in kinds():
             raise bad(f"controllers: {kind!r} is unknown, choose from {list(kinds())}")
-        if controller(kind).needs_genome and not source:
+        info = controller(kind)
+        if info.needs_genome and not source:
             raise bad(f"controllers: {kind} needs a genome: {kind}:RUN_OR_FILE")
+        if replan and info.replan_key is None:
+            raise bad(f"controllers: {kind} does not replan")
         if source:
             specs.append(field_spec(item, folder / source, base))
+        elif info.replan_key is not None and replan:
+            specs.append(ControllerSpec(item, kind, None, ((info.replan_key, True),)))
         else:
             specs.append(ControllerSpec(item, kind))
-    labels = [spec.label for spec in specs]
-    if len(set(labels)) < len(labels):
-        raise bad(f"controllers: each may appear once, got {labels}")
     return specs
+
+
+def _controller_table(
+    item: dict[str, Any], bad: Callable[[str], FileFormatError]
+) -> ControllerSpec:
+    label, kind, overrides = item.get("label"), item.get("kind"), item.get("set", {})
+    if set(item) - {"label", "kind", "set"} or not isinstance(label, str):
+        raise bad(f"controllers: a table holds label, kind and set, got {item!r}")
+    if kind not in kinds() or controller(kind).needs_genome:
+        raise bad(f"controllers: {label}: kind must be a baseline, got {kind!r}")
+    if not isinstance(overrides, dict):
+        raise bad(f"controllers: {label}: set must be a table of overrides")
+    return ControllerSpec(label, kind, None, tuple(overrides.items()))
 
 
 def _conditions(
@@ -175,23 +322,37 @@ def run_experiment(
     out: Path,
     backend: Backend | None = None,
     progress: ExperimentProgress | None = None,
+    figure: bool = True,
 ) -> dict[str, dict[str, list[Episode]]]:
     """Every condition × controller on the experiment's seeds; the files are written again
-    after each condition, so an interrupted run keeps what it finished."""
+    after each condition, so an interrupted run keeps what it finished (the figure, with
+    ``figure``, once all are done)."""
     results: dict[str, dict[str, list[Episode]]] = {}
     out.mkdir(parents=True, exist_ok=True)
     per_condition = len(exp.controllers) * len(exp.seeds)
     total = len(exp.conditions) * per_condition
-    for k, (name, overrides) in enumerate(exp.conditions.items()):
-        cfg = exp.base.with_overrides(overrides)
+    for k, (name, cfg) in enumerate(exp.configs.items()):
 
         def episodes(done: int, k: int = k, name: str = name) -> None:
             if progress is not None:
                 progress(k, name, k * per_condition + done, total)
 
         results[name] = compare(cfg, exp.controllers, exp.seeds, backend, episodes)
-        write_results(exp, results, out)
+        write_results(exp, results, out, figure=figure and len(results) == len(exp.configs))
     return results
+
+
+def nested(
+    exp: Experiment, results: dict[str, dict[str, list[Episode]]], failures_first: bool = False
+) -> dict[str, dict[str, dict[str, list[Episode]]]]:
+    """A ``with_failures`` experiment's results by the file's condition, then the failure
+    condition (or the other way round, ``failures_first``), in the order they ran."""
+    out: dict[str, dict[str, dict[str, list[Episode]]]] = {}
+    for name, by_label in results.items():
+        condition, failing = exp.parts[name]
+        outer, inner = (failing, condition) if failures_first else (condition, failing)
+        out.setdefault(outer, {})[inner] = by_label
+    return out
 
 
 def summaries(
@@ -214,10 +375,14 @@ def summaries(
 
 
 def write_results(
-    exp: Experiment, results: dict[str, dict[str, list[Episode]]], out: Path
+    exp: Experiment,
+    results: dict[str, dict[str, list[Episode]]],
+    out: Path,
+    figure: bool = True,
+    figures: tuple[Path, ...] = (),
 ) -> list[Path]:
-    """results.csv, episodes.csv, results.md, results.png (with the plot extra) and
-    report.html."""
+    """results.csv, episodes.csv, results.md, results.png (with ``figure`` and the plot
+    extra) and report.html, which shows that figure or ``figures``."""
     stats = summaries(exp, results)
     header = ["condition", "overrides", "controller", "n"]
     for m in exp.measures:
@@ -248,8 +413,8 @@ def write_results(
     try:
         from physfield import plot
     except ImportError:
-        pass
-    else:
+        figure = False
+    if figure:
         first = exp.measures[0]
         png = plot.grouped_fractions(
             {first: stats[first]},
@@ -259,14 +424,15 @@ def write_results(
             bounded=first == "coverage_fraction",
         )
         written.append(png)
-    written.append(write_report(exp, stats, png, out / "report.html"))
+    pngs = (png,) if png is not None else figures
+    written.append(write_report(exp, stats, pngs, out / "report.html"))
     return written
 
 
 def write_report(
     exp: Experiment,
     stats: dict[str, dict[str, dict[str, dict[str, Any]]]],
-    png: Path | None,
+    pngs: tuple[Path, ...],
     path: Path,
 ) -> Path:
     """report.html: the tables and comparisons of results.md, the figure, the experiment
@@ -280,11 +446,13 @@ def write_report(
         body = report.table(["controller", *exp.measures], rows)
         body += "".join(f"<p>{html.escape(line)}</p>" for line in _verdicts(exp, stats, name))
         parts.append((name, body))
-    if png is not None:
-        parts.append(("Figure", report.figure(png, f"{exp.measures[0]} per controller")))
+    for png in pngs:
+        title = "Figure" if len(pngs) == 1 else f"Figure: {png.stem.replace('_', ' ')}"
+        parts.append((title, report.figure(png, png.stem.replace("_", " "))))
     parts.append((f"The experiment file, {exp.path.name}", report.preformatted(exp.text)))
     parts.append(("Its base config", report.preformatted(exp.base.to_toml())))
-    parts.append(("Command", report.preformatted(f"physfield experiment run {exp.path}")))
+    command = exp.command or f"physfield experiment run {exp.path}"
+    parts.append(("Command", report.preformatted(command)))
     title = f"{exp.path.name}: {len(exp.seeds)} held-out seeds, mean [95% CI]"
     return report.write_page(path, title, parts)
 
