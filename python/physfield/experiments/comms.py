@@ -9,8 +9,6 @@ this module writes its tables and figure.
 
 from __future__ import annotations
 
-import csv
-import io
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from physfield.backend import Backend
-from physfield.compare import ControllerSpec
+from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
 from physfield.episode import NO_COMMS, Episode, atomic_write
 from physfield.experiments.runner import (
@@ -142,9 +140,9 @@ def run_comms(
         for c, by_setting in results.items()
     }
     report = CommsReport(coverage, costs, Setting(cfg.comms.range, cfg.comms.loss))
-    csv_bytes = _csv(results, {s.label: s for s in chosen}).encode()
+    table = _csv(results, {s.label: s for s in chosen})
     md = markdown(report, cfg, seeds, [f.label for f in fields]).encode()
-    atomic_write(out / "comms.csv", lambda f: f.write(csv_bytes))
+    atomic_write(out / "comms.csv", lambda f: f.write(table))
     atomic_write(out / "comms.md", lambda f: f.write(md))
     try:
         from physfield import plot
@@ -159,22 +157,26 @@ def run_comms(
 
 def _csv(
     results: dict[str, dict[str, dict[str, list[Episode]]]], by_label: dict[str, Setting]
-) -> str:
-    text = io.StringIO()
-    writer = csv.writer(text, lineterminator="\n")
+) -> bytes:
     keys = list(NO_COMMS)
-    writer.writerow(
-        ["condition", "comms", "range", "loss", "controller", "seed", "coverage_m2", *keys]
+    header = ["condition", "comms", "range", "loss", "controller", "seed", "coverage_m2", *keys]
+    rows = (
+        [
+            condition,
+            label,
+            by_label[label].range or "",
+            by_label[label].loss if by_label[label].loss is not None else "",
+            controller,
+            ep.seed,
+            ep.coverage_m2,
+            *(ep.comms[k] for k in keys),
+        ]
+        for condition, by_setting in results.items()
+        for label, by in by_setting.items()
+        for controller, episodes in by.items()
+        for ep in episodes
     )
-    for condition, by_setting in results.items():
-        for label, by in by_setting.items():
-            s = by_label[label]
-            for controller, episodes in by.items():
-                for ep in episodes:
-                    row = [condition, label, s.range or "", s.loss if s.loss is not None else ""]
-                    row += [controller, ep.seed, ep.coverage_m2, *(ep.comms[k] for k in keys)]
-                    writer.writerow([repr(v) if isinstance(v, float) else v for v in row])
-    return text.getvalue()
+    return csv_bytes(header, rows)
 
 
 def markdown(report: CommsReport, cfg: Config, seeds: int, fields: list[str]) -> str:
