@@ -17,7 +17,7 @@ requirements = $(PY) -c "import sys, tomllib; p = tomllib.load(open('pyproject.t
 $(VENV)/.deps: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip "maturin>=1.9,<2"
-	$(call requirements,dev docs plot distributed rl ros viz) > $(VENV)/requirements.txt
+	$(call requirements,dev docs plot distributed rl ros viz mavlink) > $(VENV)/requirements.txt
 	$(PY) -m pip install --quiet -r $(VENV)/requirements.txt
 	touch $@
 

@@ -163,16 +163,16 @@ def test_robots_and_fly_in_lockstep_are_simulate_bit_for_bit(tmp_path: Path) -> 
 
 
 class FakeTeam:
-    """Five robots in this process: poses published at 20 Hz, commands recorded."""
+    """``robots`` robots in this process: poses published at 20 Hz, commands recorded."""
 
-    def __init__(self, endpoint: str, mode: str = "listen") -> None:
+    def __init__(self, endpoint: str, mode: str = "listen", robots: int = 5) -> None:
         ends = {"connect": [], "listen": []}
         ends[mode] = [endpoint]
         self.link = Link("test_team", ends["connect"], ends["listen"])
-        self.commands: list[list[tuple[float, float]]] = [[] for _ in range(5)]
+        self.commands: list[list[tuple[float, float]]] = [[] for _ in range(robots)]
         self.silent: set[int] = set()
-        self.pubs = [self.link.publisher(f"/uav{i}/pose", ros.POSE) for i in range(5)]
-        for i in range(5):
+        self.pubs = [self.link.publisher(f"/uav{i}/pose", ros.POSE) for i in range(robots)]
+        for i in range(robots):
             self.link.subscribe(f"/uav{i}/cmd_vel", ros.TWIST, ros.decode_twist, self._got(i))
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._publish, daemon=True)
@@ -202,8 +202,8 @@ class FakeTeam:
 
 
 @contextmanager
-def team(endpoint: str, mode: str = "listen") -> Iterator[FakeTeam]:
-    t = FakeTeam(endpoint, mode)
+def team(endpoint: str, mode: str = "listen", robots: int = 5) -> Iterator[FakeTeam]:
+    t = FakeTeam(endpoint, mode, robots)
     try:
         yield t
     finally:
@@ -223,7 +223,7 @@ def test_a_stale_pose_gets_zero_and_a_malformed_one_a_logged_line() -> None:
             robots.pubs[0].put(b"\x00\x01\x00\x00not a pose")
             code, out, err = finished(flyer)
         assert code == 0, err
-        assert "robot 2 pose" in err and "zero command" in err
+        assert "robot 2 silent" in err and "zero commands" in err
         assert err.count("malformed geometry_msgs/msg/PoseStamped") == 1
         assert "loop latency" in out
         late = robots.commands[2][-10:]
@@ -264,10 +264,50 @@ def test_a_killed_router_stops_the_flight_with_zero_commands() -> None:
         assert code == 1, err
         assert "lost the Zenoh router or peer" in err
         assert "sent zero commands to 5 robots" in err
+        assert len(err.splitlines()) <= 3, err  # the cause first, one line per event
     finally:
         if router.poll() is None:
             router.kill()
         router.communicate(timeout=30)
+
+
+def test_a_stale_storm_is_a_line_per_event() -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    world = ["--set", "agents.count=50", "--set", "episode.duration=4"]
+    with team(endpoint, robots=50) as robots:
+        args = ["fly", *REALTIME, *world, "--connect", endpoint, "--fail-after", "1"]
+        with started(*args) as flyer:
+            robots.wait_commands(3)
+            robots.silent.update(range(50))
+            code, _out, err = finished(flyer)
+    assert code == 0, err
+    assert len(err.splitlines()) <= 3, err
+    assert "50 robots (0–49) silent" in err and "zero commands" in err
+
+
+def test_no_robot_matched_stops_before_anything_is_sent() -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    args = ["fly", *REALTIME, "--listen", endpoint, "--match-timeout", "0.5"]
+    with started(*args) as flyer:
+        code, _out, err = finished(flyer, 60)
+    assert code == 1, err
+    assert len(err.splitlines()) == 1, err
+    assert "no robot hears its commands after 0.5 s (/uav0/cmd_vel" in err, err
+
+
+def test_humble_keys_reach_a_humble_subscriber() -> None:
+    """A subscriber on Humble's exact key (no type hash) hears fly --distro humble."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with team(endpoint) as robots:
+        key = ros.topic_key(0, "/uav0/cmd_vel", ros.TWIST, distro="humble")
+        heard: list[bytes] = []
+        sub = robots.link.session.declare_subscriber(key, lambda s: heard.append(s))
+        args = ["fly", *REALTIME, "--set", "episode.duration=2", "--connect", endpoint]
+        with started(*args, "--distro", "humble") as flyer:
+            code, _out, err = finished(flyer)
+        sub.undeclare()
+    assert code == 0, err
+    assert heard and all(s.attachment is not None for s in heard)
 
 
 ROUTER = """

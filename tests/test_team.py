@@ -42,8 +42,8 @@ class BodiesTeam:
     def poses(self) -> Mailbox:
         return self._poses
 
-    def name(self, robot: int) -> str:
-        return f"robot {robot}"
+    def channels(self, robot: int) -> tuple[str, str]:
+        return f"robot {robot} poses", f"robot {robot} commands"
 
     def send(self, commands: np.ndarray) -> None:
         self.sent.append(commands.copy())
@@ -54,8 +54,8 @@ class BodiesTeam:
             self.done += 1
             self._post(self.bodies.positions())
 
-    def matched(self, timeout: float) -> bool:
-        return True
+    def unmatched(self, timeout: float) -> list[int]:
+        return []
 
     def connected(self) -> bool:
         return True

@@ -34,6 +34,8 @@ LINK_KEYS = (
     "cmd_topic",
     "sim_time",
     "stale_after",
+    "distro",
+    "match_timeout",
 )
 
 
@@ -81,6 +83,20 @@ def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
             default=0.5,
             show_default=True,
             help="Seconds after which a silent robot (or command) counts as stale.",
+        ),
+        click.option(
+            "--distro",
+            type=click.Choice(["humble", "jazzy", "rolling"]),
+            default="jazzy",
+            show_default=True,
+            help="The ROS 2 distribution whose rmw_zenoh keys and tokens to write.",
+        ),
+        click.option(
+            "--match-timeout",
+            type=click.FloatRange(0.1, 600.0),
+            default=10.0,
+            show_default=True,
+            help="Seconds to wait for the robots' command subscriptions; none matched: stop.",
         ),
     ]
 
@@ -168,6 +184,7 @@ def fly_command(
             team,
             lockstep=link.lockstep,
             stale_after=link.stale_after,
+            match_timeout=link.match_timeout,
             fail_after=fail_after,
             on_sample=on_sample,
             on_map=on_map,

@@ -4,11 +4,13 @@ The team is any ``Team`` (``team.py``): ROS 2 robots over Zenoh (``ros_team.RosT
 begin with. The controller is the one ``simulate`` runs, fed the measured poses
 (``_core.Pilot``), once per control step.
 
-Safety: a robot whose pose is older than ``stale_after`` gets a zero command and is
-reported; one unheard for ``fail_after`` is failed for the controller (its teammates
-replan around it as around any failure); commands are clipped to ``agents.max_speed``;
-Ctrl-C, a lost router or peer, and any error send zero commands to every robot before the
-call returns or raises.
+Safety: no robot hearing its commands within ``match_timeout`` stops the flight before
+anything is sent (some not hearing is reported, and the flight goes on); a robot whose pose
+is older than ``stale_after`` gets a zero command; one unheard for ``fail_after`` is failed
+for the controller (its teammates replan around it as around any failure); commands are
+clipped to ``agents.max_speed``; Ctrl-C, a lost router or peer, and any error send zero
+commands to every robot before the call returns or raises. Reports are one line per event
+(``5 robots (0–4) silent 0.57 s: zero commands``), at most one a second, the cause first.
 
 In lockstep (``lockstep=True``) the robots' poses carry simulated time, one per physics
 step, and each step waits for every working robot's pose before it goes on: a robot
@@ -18,6 +20,7 @@ lockstep this reproduces ``simulate`` bit for bit.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -29,13 +32,13 @@ import numpy as np
 from physfield import _core
 from physfield.config import Config
 from physfield.episode import Episode, parse_obstacles
-from physfield.robots.team import Team
+from physfield.robots.team import Team, robots_text
 
 __all__ = ["FlyResult", "LinkLost", "fly"]
 
 
-# Seconds the first commands wait for every robot's command subscription to be matched.
-MATCH_TIMEOUT = 2.0
+# Reports of robots going stale or failing: at most one line a second.
+REPORT_EVERY = 1.0
 
 
 class LinkLost(ConnectionError):
@@ -83,6 +86,7 @@ def fly(
     stale_after: float = 0.5,
     fail_after: float = 5.0,
     first_pose_timeout: float = 10.0,
+    match_timeout: float = 10.0,
     on_sample: Callable[[float, np.ndarray], None] | None = None,
     log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
     on_map: Callable[[tuple[Any, ...]], None] | None = None,
@@ -90,10 +94,24 @@ def fly(
     """Flies one episode of ``cfg`` (its duration) on ``team``, whose mailbox keeps poses
     by step when ``lockstep``. ``on_map(obstacles)`` is called once with the episode's
     map, ``on_sample(t, positions)`` every control step (the live view). Raises
-    ``LinkLost`` or ``TimeoutError`` after sending zero commands."""
+    ``LinkLost`` or ``TimeoutError`` after sending zero commands, and ``ConnectionError``
+    before sending anything when no robot hears its commands."""
     n = cfg.agents.count
     poses = team.poses
     zero = np.zeros((n, 2))
+    # A command sent before a robot's subscription is matched is lost: wait for them, and
+    # fly no team that hears nothing.
+    unheard = team.unmatched(match_timeout)
+    if len(unheard) == n:
+        raise ConnectionError(
+            f"no robot hears its commands after {match_timeout:g} s ({team.channels(0)[1]} … "
+            f"unmatched): is the team up, on the same --domain and --distro?"
+        )
+    if unheard:
+        log(
+            f"physfield fly: {robots_text(unheard)} hear no commands after {match_timeout:g} s "
+            f"({team.channels(unheard[0])[1]} …): flying the others"
+        )
     started = time.monotonic()
     try:
 
@@ -103,21 +121,19 @@ def fly(
             return bool(np.isfinite(poses.received).all())
 
         if not poses.poll(first, first_pose_timeout):
-            silent = [team.name(int(i)) for i in np.nonzero(~np.isfinite(poses.received))[0]]
+            silent = [team.channels(int(i))[0] for i in np.nonzero(~np.isfinite(poses.received))[0]]
             raise TimeoutError(f"no pose in {first_pose_timeout:g} s from {', '.join(silent)}")
         with poses.changed:
             starts = np.array([s[0] for s in poses.by_step]) if lockstep else poses.xy.copy()
         pilot = _core.Pilot(cfg.core(), genome, seed, starts)
         if on_map is not None:
             on_map(parse_obstacles(pilot.obstacles()))
-        # A command sent before a robot's subscription is matched is lost (a lockstep team
-        # would wait for it): give them a moment, not forever.
-        team.matched(MATCH_TIMEOUT)
         flight = _Flight(cfg, pilot, team, stale_after, fail_after, on_sample, log)
         result = _lockstep(flight) if lockstep else _realtime(flight)
-    except BaseException:
+    except BaseException as err:
         team.send(zero)
-        log(f"physfield fly: sent zero commands to {n} robots")
+        cause = str(err) or type(err).__name__
+        log(f"physfield fly: {cause}; sent zero commands to {n} robots")
         raise
     team.send(zero)
     wall = time.monotonic() - started
@@ -147,14 +163,14 @@ def _lockstep(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         if not poses.wait_for(arrived, f.stale_after):
             if not f.team.connected():
                 raise LinkLost("lost the Zenoh router or peer")
-            for i in range(n):
-                if not failed[i] and done not in poses.by_step[i]:
-                    failed[i] = True
-                    stale.append((done * dt, i))
-                    f.log(
-                        f"physfield fly: robot {i} silent for {f.stale_after:g} s: "
-                        "failed, zero commands"
-                    )
+            silent = [i for i in range(n) if not failed[i] and done not in poses.by_step[i]]
+            for i in silent:
+                failed[i] = True
+                stale.append((done * dt, i))
+            f.log(
+                f"physfield fly: {robots_text(silent)} silent {f.stale_after:g} s: "
+                "failed, zero commands"
+            )
         with poses.changed:
             for i in range(n):
                 if not failed[i]:
@@ -176,6 +192,7 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
     missed = taken = 0
     lost_since: float | None = None
     started = time.monotonic()
+    reports = _Reports(f.log, f.fail_after)
     commands = pilot.decide()
     team.send(commands)
     while not pilot.finished:
@@ -206,11 +223,11 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         is_stale = age > f.stale_after
         for i in np.nonzero(is_stale & ~was_stale)[0]:
             stale.append((now - started, int(i)))
-            f.log(f"physfield fly: robot {i} pose {age[i]:.2f} s old: zero command")
+            reports.add("stale", int(i), float(age[i]))
         was_stale = is_stale
         newly_failed = (age > f.fail_after) & ~failed
         for i in np.nonzero(newly_failed)[0]:
-            f.log(f"physfield fly: robot {i} unheard for {f.fail_after:g} s: failed")
+            reports.add("failed", int(i), float(age[i]))
         failed |= newly_failed
         commands = pilot.advance(positions, failed, steps * f.per_control)
         team.send(np.where(is_stale[:, None], 0.0, commands))
@@ -221,8 +238,39 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
             f.on_sample(now - started, positions)
         if team.connected():
             lost_since = None
+            reports.flush(now)
         elif lost_since is None:
             lost_since = now
         elif now - lost_since > f.stale_after:
             raise LinkLost("lost the Zenoh router or peer")
+    reports.flush(math.inf)
     return np.array(latencies), stale, missed
+
+
+class _Reports:
+    """Robots going stale or failing, gathered into a line per event, at most one line
+    every ``REPORT_EVERY`` seconds; held back while the link is down (its loss is the
+    cause, and is reported instead)."""
+
+    def __init__(self, log: Callable[[str], None], fail_after: float) -> None:
+        self.log, self.fail_after = log, fail_after
+        self.pending: dict[str, dict[int, float]] = {"stale": {}, "failed": {}}
+        self.last = -math.inf
+
+    def add(self, event: str, robot: int, age: float) -> None:
+        self.pending[event][robot] = age
+
+    def flush(self, now: float) -> None:
+        if now - self.last < REPORT_EVERY or not any(self.pending.values()):
+            return
+        parts = []
+        stale, failed = self.pending["stale"], self.pending["failed"]
+        if stale:
+            parts.append(
+                f"{robots_text(list(stale))} silent {max(stale.values()):.2f} s: zero commands"
+            )
+        if failed:
+            parts.append(f"{robots_text(list(failed))} unheard {self.fail_after:g} s: failed")
+        self.log("physfield fly: " + "; ".join(parts))
+        self.pending = {"stale": {}, "failed": {}}
+        self.last = now

@@ -1,11 +1,11 @@
-"""A Zenoh session speaking rmw_zenoh's wire format (the ``ros`` extra): a ROS 2 node's
-liveliness token, publishers that attach sequence number, timestamp and GID to every
+"""A Zenoh session speaking rmw_zenoh's wire format (the ``ros`` extra) as a distro's
+rmw_zenoh writes it: a ROS 2 node's liveliness token, publishers that attach sequence
+number, timestamp and GID (the hash of their token, as rmw_zenoh derives it) to every
 sample, and subscriptions that match any type hash. ``fly`` and ``robots`` both use it.
 """
 
 from __future__ import annotations
 
-import secrets
 import sys
 import time
 from collections.abc import Callable
@@ -32,6 +32,10 @@ class LinkOptions:
     cmd_topic: str = "/uav{i}/cmd_vel"
     lockstep: bool = False
     stale_after: float = 0.5
+    #: Whose rmw_zenoh keys and tokens to write: ``humble``, ``jazzy`` or ``rolling``.
+    distro: str = "jazzy"
+    #: Seconds to wait for the other side's subscriptions before giving up.
+    match_timeout: float = 10.0
 
     def topics(self, robots: int) -> tuple[list[str], list[str]]:
         """Every robot's pose topic and command topic, checked (one-line errors)."""
@@ -44,15 +48,15 @@ class LinkOptions:
         """A session as the ROS 2 node ``node``, its endpoints checked first."""
         connect = ros.endpoints(self.connect, "connect")
         listen = ros.endpoints(self.listen, "listen")
-        return Link(node, connect, listen, self.scout, self.domain)
+        return Link(node, connect, listen, self.scout, self.domain, self.distro)
 
 
 class Publisher:
     """One topic's publisher: CDR payloads out, each with rmw_zenoh's attachment."""
 
-    def __init__(self, session: Any, key: str) -> None:
+    def __init__(self, session: Any, key: str, gid: bytes) -> None:
         self._publisher = session.declare_publisher(key)
-        self._gid = secrets.token_bytes(16)
+        self._gid = gid
         self._sequence = 0
         self.key = key
 
@@ -87,6 +91,7 @@ class Link:
         listen: list[str],
         scout: bool = False,
         domain: int = 0,
+        distro: str = "jazzy",
     ) -> None:
         import zenoh
 
@@ -98,7 +103,7 @@ class Link:
         except zenoh.ZError as err:
             where = ", ".join(connect + listen) or "no endpoint"
             raise ConnectionError(f"cannot open a Zenoh session on {where}: {err}") from None
-        self.domain, self.node = domain, node
+        self.domain, self.node, self.distro = domain, node, distro
         self.id = str(self.session.info.zid())
         self._entities = 0
         self._tokens = [
@@ -106,16 +111,26 @@ class Link:
         ]
         self._subscribers: list[Any] = []
 
-    def _token(self, kind: str, topic: str, ros_type: str) -> None:
+    def _token(self, kind: str, topic: str, ros_type: str) -> str:
         self._entities += 1
         key = ros.entity_token(
-            self.domain, self.id, 0, self._entities, kind, self.node, topic, ros_type
+            self.domain,
+            self.id,
+            0,
+            self._entities,
+            kind,
+            self.node,
+            topic,
+            ros_type,
+            distro=self.distro,
         )
         self._tokens.append(self.session.liveliness().declare_token(key))
+        return key
 
     def publisher(self, topic: str, ros_type: str) -> Publisher:
-        self._token("MP", topic, ros_type)
-        return Publisher(self.session, ros.topic_key(self.domain, topic, ros_type))
+        token = self._token("MP", topic, ros_type)
+        key = ros.topic_key(self.domain, topic, ros_type, distro=self.distro)
+        return Publisher(self.session, key, ros.gid(token))
 
     def subscribe(
         self,
@@ -125,16 +140,23 @@ class Link:
         on_message: Callable[[Any, float], None],
     ) -> None:
         """Calls ``on_message(decoded, received_at)`` for every well-formed sample on
-        ``topic`` (any type hash); a malformed one is logged on one line and dropped."""
+        ``topic`` (any type hash); a malformed one is dropped, and logged on one line the
+        first time each publisher sends one."""
         self._token("MS", topic, ros_type)
         key = ros.topic_key(self.domain, topic, ros_type, "*")
+        logged: set[bytes] = set()
 
         def handle(sample: Any) -> None:
             received = time.monotonic()
             try:
                 message = decode(sample.payload.to_bytes())
             except ValueError as err:
-                print(f"physfield: {topic}: {err}; sample dropped", file=sys.stderr, flush=True)
+                attachment = sample.attachment
+                publisher = attachment.to_bytes()[17:] if attachment is not None else b""
+                if publisher not in logged:
+                    logged.add(publisher)
+                    line = f"physfield: {topic}: {err}; dropped (logged once per publisher)"
+                    print(line, file=sys.stderr, flush=True)
                 return
             on_message(message, received)
 

@@ -3,11 +3,15 @@
 
 - A topic's data travels on the key ``<domain>/<topic>/<DDS type name>/<type hash>``, for
   example ``0/uav1/cmd_vel/geometry_msgs::msg::dds_::Twist_/RIHS01_<hex>``; the hash is
-  ROS 2's RIHS01 type hash (Jazzy's here). Subscribers match any hash (``*``).
-- Payloads are CDR, little-endian, with the header ``00 01 00 00`` (``rosbags``).
+  ROS 2's RIHS01 type hash on Jazzy and Rolling, and ``TypeHashNotSupported`` on Humble,
+  which has no type hashes (``distro``). Subscribers match any hash (``*``).
+- Payloads are CDR, little-endian, with the header ``00 01 00 00`` (``rosbags``); decoders
+  take either byte order, any encapsulation options and trailing padding.
 - Every sample carries a 33-byte attachment: the publisher's sequence number (int64 LE,
   rising by one per sample), the source timestamp (int64 LE, ns since the UNIX epoch), and
-  the publisher's 16-byte GID after its length (one byte, 16).
+  the publisher's 16-byte GID after its length (one byte, 16). rmw_zenoh derives the GID
+  from the entity's liveliness token: the XXH3-128 hash of the token key, its low 64 bits
+  then its high 64 bits, little-endian (``gid``).
 - Liveliness tokens make a node and its publishers and subscriptions visible to the ROS
   graph (``ros2 topic list``): ``@ros2_lv/<domain>/<session id>/<node id>/<entity id>/<kind>/
   <enclave>/<namespace>/<node>[/<topic>/<type>/<hash>/<qos>]``, names mangled (``/`` → ``%``).
@@ -26,6 +30,7 @@ from physfield.errors import ArgumentError
 
 __all__ = [
     "ATTACHMENT_SIZE",
+    "DISTROS",
     "POSE",
     "TWIST",
     "Attachment",
@@ -36,6 +41,7 @@ __all__ = [
     "encode_twist",
     "endpoints",
     "entity_token",
+    "gid",
     "mangle",
     "node_token",
     "session_config",
@@ -44,6 +50,10 @@ __all__ = [
     "type_hash",
 ]
 
+#: The ROS 2 distributions whose rmw_zenoh keys and tokens are written (``--distro``).
+DISTROS = ("humble", "jazzy", "rolling")
+#: What Humble's rmw_zenoh writes where later distros write the type hash.
+NO_TYPE_HASH = "TypeHashNotSupported"
 POSE = "geometry_msgs/msg/PoseStamped"
 TWIST = "geometry_msgs/msg/Twist"
 ATTACHMENT_SIZE = 33
@@ -69,14 +79,30 @@ def dds_type_name(ros_type: str) -> str:
     return f"{package}::{kind}::dds_::{name}_"
 
 
-def type_hash(ros_type: str) -> str:
-    """The RIHS01 type hash of ``ros_type`` (ROS 2 Jazzy's definitions)."""
+def type_hash(ros_type: str, distro: str = "jazzy") -> str:
+    """The type hash ``distro``'s rmw_zenoh writes for ``ros_type``: RIHS01 of Jazzy's
+    definitions (Rolling's are the same for these messages), none on Humble."""
+    if distro == "humble":
+        return NO_TYPE_HASH
     return str(_typestore().hash_rihs01(ros_type))
 
 
-def topic_key(domain: int, topic: str, ros_type: str, hash_: str | None = None) -> str:
+def topic_key(
+    domain: int, topic: str, ros_type: str, hash_: str | None = None, distro: str = "jazzy"
+) -> str:
     """The key a topic's samples travel on; ``hash_="*"`` to match any type hash."""
-    return f"{domain}/{topic.strip('/')}/{dds_type_name(ros_type)}/{hash_ or type_hash(ros_type)}"
+    hash_ = hash_ or type_hash(ros_type, distro)
+    return f"{domain}/{topic.strip('/')}/{dds_type_name(ros_type)}/{hash_}"
+
+
+def gid(token_key: str) -> bytes:
+    """The GID rmw_zenoh gives the entity of liveliness token ``token_key``: XXH3-128 of
+    the key, low 64 bits then high, each little-endian (``Entity`` in its
+    ``liveliness_utils.cpp``)."""
+    import xxhash
+
+    value = xxhash.xxh3_128_intdigest(token_key.encode())
+    return (value & (2**64 - 1)).to_bytes(8, "little") + (value >> 64).to_bytes(8, "little")
 
 
 def mangle(name: str) -> str:
@@ -101,12 +127,13 @@ def entity_token(
     ros_type: str,
     qos: str = DEFAULT_QOS,
     namespace: str = "",
+    distro: str = "jazzy",
 ) -> str:
     """The liveliness token of a publisher (``kind="MP"``) or subscription (``"MS"``)."""
     name = "/" + topic.strip("/")
     return (
         f"@ros2_lv/{domain}/{session}/{node_id}/{entity_id}/{kind}/%/{mangle(namespace)}/{node}/"
-        f"{mangle(name)}/{dds_type_name(ros_type)}/{type_hash(ros_type)}/{qos}"
+        f"{mangle(name)}/{dds_type_name(ros_type)}/{type_hash(ros_type, distro)}/{qos}"
     )
 
 
@@ -152,17 +179,25 @@ def encode_pose(x: float, y: float, stamp_ns: int, frame: str = "map") -> bytes:
     return _CDR_LE + head + pad + _POSE.pack(float(x), float(y), 0.0, 0.0, 0.0, 0.0, 1.0)
 
 
+def _byte_order(data: bytes) -> str:
+    """The struct byte order of a plain-CDR payload from its encapsulation header (``00 00``
+    big-endian, ``00 01`` little-endian; the two option bytes after it are ignored)."""
+    if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):
+        raise ValueError("not plain CDR")
+    return "<" if data[1] == 1 else ">"
+
+
 def decode_pose(data: bytes) -> tuple[float, float, int]:
-    """(x, y, stamp in ns) of a ``PoseStamped`` in CDR; ``ValueError`` if malformed."""
+    """(x, y, stamp in ns) of a ``PoseStamped`` in CDR of either byte order, with any
+    encapsulation options and trailing padding; ``ValueError`` if it cannot be one."""
     try:
-        if data[:4] != _CDR_LE:
-            raise ValueError("not little-endian CDR")
-        sec, nanosec, length = struct.unpack_from("<iII", data, 4)
+        order = _byte_order(data)
+        sec, nanosec, length = struct.unpack_from(order + "iII", data, 4)
         if length == 0 or length > 4096 or data[16 + length - 1] != 0:
             raise ValueError("bad frame_id")
         start = 16 + length
         start += -(start - 4) % 8
-        x, y, *_ = _POSE.unpack_from(data, start)
+        x, y, *_ = struct.unpack_from(order + "7d", data, start)
         return x, y, sec * 1_000_000_000 + nanosec
     except (struct.error, IndexError, ValueError) as err:
         raise ValueError(f"malformed {POSE} ({err})") from None
@@ -174,10 +209,12 @@ def encode_twist(vx: float, vy: float) -> bytes:
 
 
 def decode_twist(data: bytes) -> tuple[float, float]:
-    """(vx, vy) of a ``Twist`` in CDR; ``ValueError`` if malformed."""
-    if len(data) != 4 + _TWIST.size or data[:4] != _CDR_LE:
-        raise ValueError(f"malformed {TWIST} ({len(data)} bytes)")
-    vx, vy, *_ = _TWIST.unpack_from(data, 4)
+    """(vx, vy) of a ``Twist`` in CDR of either byte order, with any encapsulation options
+    and trailing padding; ``ValueError`` if it cannot be one."""
+    try:
+        vx, vy, *_ = struct.unpack_from(_byte_order(data) + "6d", data, 4)
+    except (struct.error, ValueError) as err:
+        raise ValueError(f"malformed {TWIST} ({len(data)} bytes: {err})") from None
     return vx, vy
 
 

@@ -23,7 +23,7 @@ class RosTeam:
         lockstep = options.lockstep
         self._poses = Mailbox(robots, "pose", physics_dt if lockstep else None, notify=lockstep)
         self._link: Link = options.open(node)
-        self._pose_topics = pose_topics
+        self._pose_topics, self._cmd_topics = pose_topics, cmd_topics
         try:
             for i, topic in enumerate(pose_topics):
                 self._link.subscribe(topic, ros.POSE, ros.decode_pose, self._poses.receiver(i))
@@ -40,15 +40,16 @@ class RosTeam:
     def poses(self) -> Mailbox:
         return self._poses
 
-    def name(self, robot: int) -> str:
-        return self._pose_topics[robot]
+    def channels(self, robot: int) -> tuple[str, str]:
+        return self._pose_topics[robot], self._cmd_topics[robot]
 
     def send(self, commands: np.ndarray) -> None:
         for publisher, (vx, vy) in zip(self._publishers, commands, strict=True):
             publisher.put(ros.encode_twist(vx, vy))
 
-    def matched(self, timeout: float) -> bool:
-        return wait_matched(self._publishers, timeout)
+    def unmatched(self, timeout: float) -> list[int]:
+        wait_matched(self._publishers, timeout)
+        return [i for i, publisher in enumerate(self._publishers) if not publisher.matched]
 
     def connected(self) -> bool:
         return self._link.connected()

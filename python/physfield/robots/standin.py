@@ -66,7 +66,7 @@ def _play(
     for i, topic in enumerate(cmd_topics):
         link.subscribe(topic, ros.TWIST, ros.decode_twist, commands.receiver(i))
     publishers = [link.publisher(topic, ros.POSE) for topic in pose_topics]
-    wait_matched(publishers, command_timeout)
+    wait_matched(publishers, options.match_timeout)
 
     def publish(positions: np.ndarray, stamp_ns: int) -> None:
         for i in np.nonzero(working)[0]:

@@ -14,7 +14,22 @@ from typing import Protocol
 
 import numpy as np
 
-__all__ = ["Mailbox", "Team"]
+__all__ = ["Mailbox", "Team", "robots_text"]
+
+
+def robots_text(robots: list[int]) -> str:
+    """``5 robots (0–4)``, ``3 robots (1, 4–5)``, ``robot 2``: robots in one short phrase."""
+    if len(robots) == 1:
+        return f"robot {robots[0]}"
+    runs: list[list[int]] = []
+    for r in sorted(robots):
+        if runs and r == runs[-1][-1] + 1:
+            runs[-1].append(r)
+        else:
+            runs.append([r])
+    parts = [f"{run[0]}–{run[-1]}" if len(run) > 1 else str(run[0]) for run in runs]
+    shown = ", ".join(parts[:4]) + (", …" if len(parts) > 4 else "")
+    return f"{len(robots)} robots ({shown})"
 
 
 class Mailbox:
@@ -91,17 +106,18 @@ class Team(Protocol):
         """Every robot's latest measured pose, stamped."""
         ...
 
-    def name(self, robot: int) -> str:
-        """How a message names robot ``robot`` (its pose topic), for errors and logs."""
+    def channels(self, robot: int) -> tuple[str, str]:
+        """Where robot ``robot``'s poses come from and its commands go (topics, addresses),
+        for errors and logs."""
         ...
 
     def send(self, commands: np.ndarray) -> None:
         """Every robot's velocity command, (robots, 2), m/s in the area's frame."""
         ...
 
-    def matched(self, timeout: float) -> bool:
+    def unmatched(self, timeout: float) -> list[int]:
         """Waits at most ``timeout`` s until every robot can hear its commands (one sent
-        before is lost); whether they all can."""
+        before is lost); the robots that still cannot."""
         ...
 
     def connected(self) -> bool:
