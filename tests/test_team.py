@@ -109,3 +109,24 @@ def test_advance_is_sense_then_decide_for_each_step() -> None:
     # Past the end it stops: the episode is flown and the last commands stand.
     many.advance(positions, failed, 10_000)
     assert many.finished and many.step == round(2.0 / cfg.episode.physics_dt)
+
+
+def test_the_live_view_gets_the_field_and_coverage_about_once_a_second() -> None:
+    cfg = pf.Config.preset("paper-30s").with_overrides({"episode.duration": 3.5})
+    genome = np.random.default_rng(3).standard_normal(pf.genome_size(cfg))
+    seen: list[tuple[float, np.ndarray | None, np.ndarray, float]] = []
+
+    def grids(t: float, pilot: _core.Pilot) -> None:
+        visits, m2, _fraction = pilot.coverage()
+        seen.append((t, pilot.field_weights(), visits.copy(), m2))
+        assert pilot.generators.shape == (len(pilot.field_weights()), 2)  # type: ignore[arg-type]
+
+    flown = fly(cfg, genome, 5, BodiesTeam(cfg, 5), lockstep=True, on_grids=grids).episode
+    assert [round(t, 6) for t, *_ in seen] == [0.0, 1.0, 2.0, 3.0]
+    # What the live view saw is what the episode recorded at that moment.
+    at = {round(float(t), 6): k for k, t in enumerate(flown.times)}
+    for t, weights, visits, m2 in seen:
+        assert m2 == flown.coverage_curve[at[round(t, 6)]]
+        row = np.searchsorted(flown.field_times, t, side="right") - 1
+        np.testing.assert_array_equal(weights, flown.field_weights[row])
+        assert visits.shape == flown.visits.shape

@@ -143,3 +143,18 @@ def test_the_live_server_completes_the_foxglove_handshake_on_loopback(tmp_path: 
     finally:
         proc.kill()
         proc.communicate(timeout=30)
+
+
+def test_the_live_server_takes_a_flights_field_and_coverage() -> None:
+    from physfield import _core
+
+    cfg = pf.Config.preset("paper-30s")
+    pilot = _core.Pilot(cfg.core(), np.zeros(pf.genome_size(cfg)), 3)
+    pilot.decide()
+    visits, m2, fraction = pilot.coverage()
+    server = viz.LiveServer(cfg, port=0)
+    try:
+        server.grids(0.0, pilot.generators, pilot.field_weights(), visits, (m2, fraction))
+        server.grids(1.0, pilot.generators, None, visits, (m2, fraction))  # no field: coverage
+    finally:
+        server.stop()

@@ -199,16 +199,23 @@ class Channels:
         )
 
 
+def lattice(
+    generators: np.ndarray, weights: np.ndarray, spacing: float
+) -> tuple[np.ndarray, tuple[float, float], float]:
+    """Interior ``weights`` at ``generators`` on their lattice (NaN where none), its
+    origin and cell."""
+    g = generators
+    x0, y0 = g[:, 0].min(), g[:, 1].min()
+    ix = np.rint((g[:, 0] - x0) / spacing).astype(int)
+    iy = np.rint((g[:, 1] - y0) / spacing).astype(int)
+    values = np.full((ix.max() + 1, iy.max() + 1), np.nan)
+    values[ix, iy] = weights
+    return values, (x0 - spacing / 2, y0 - spacing / 2), spacing
+
+
 def _weights_lattice(ep: Episode, row: int) -> tuple[np.ndarray, tuple[float, float], float]:
     """Interior weights of ``field_weights[row]`` on their lattice (NaN where none)."""
-    g = ep.generators
-    cell = ep.config.field.generator_spacing
-    x0, y0 = g[:, 0].min(), g[:, 1].min()
-    ix = np.rint((g[:, 0] - x0) / cell).astype(int)
-    iy = np.rint((g[:, 1] - y0) / cell).astype(int)
-    values = np.full((ix.max() + 1, iy.max() + 1), np.nan)
-    values[ix, iy] = ep.field_weights[row]
-    return values, (x0 - cell / 2, y0 - cell / 2), cell
+    return lattice(ep.generators, ep.field_weights[row], ep.config.field.generator_spacing)
 
 
 def log_episode(
@@ -271,6 +278,7 @@ class LiveServer:
     def __init__(self, cfg: Config, port: int = 8765, host: str = "127.0.0.1") -> None:
         import foxglove
 
+        self.cfg = cfg
         self.context = foxglove.Context()
         self.channels = Channels(cfg, self.context)
         self.server = foxglove.start_server(host=host, port=port, context=self.context)
@@ -285,6 +293,26 @@ class LiveServer:
             self.channels.map(t, self._obstacles)
             self._map_at = now
         self.channels.sample(t, positions)
+
+    def grids(
+        self,
+        t: float,
+        generators: np.ndarray,
+        weights: np.ndarray | None,
+        visits: np.ndarray,
+        covered: tuple[float, float],
+    ) -> None:
+        """The field's weights now (``None``: no field), the coverage grid's visits and the
+        covered area (m², fraction), as ``simulate --live`` shows them."""
+        if weights is not None:
+            values, origin, cell = lattice(generators, weights, self.cfg.field.generator_spacing)
+            self.channels.grid(self.channels.field, t, values, origin, cell)
+        self.channels.grid(
+            self.channels.coverage, t, visits.astype(float), (0.0, 0.0), self.cfg.coverage.cell
+        )
+        self.channels.metrics.log(
+            {"t": t, "coverage_m2": covered[0], "coverage_fraction": covered[1]}, log_time=_ns(t)
+        )
 
     def set_map(self, obstacles: tuple[Any, ...]) -> None:
         """The obstacles the map entity shows (an episode's, random ones included)."""

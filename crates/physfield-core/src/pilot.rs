@@ -90,6 +90,16 @@ impl<'a> Pilot<'a> {
         &self.run.map.obstacles
     }
 
+    /// The field's interior weights now (field controllers; `None` for the others).
+    pub fn field_weights(&self) -> Option<&[f64]> {
+        self.run.controller.field_weights()
+    }
+
+    /// What the team has sensed so far.
+    pub fn coverage(&self) -> &crate::coverage::CoverageGrid {
+        &self.run.grid
+    }
+
     /// The agents' positions as last sensed (at first, where they start).
     pub fn positions(&self) -> &[[f64; 2]] {
         &self.run.positions

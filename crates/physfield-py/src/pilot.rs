@@ -95,6 +95,29 @@ impl Pilot {
         self.with(|p| Ok(core::config::obstacles_json(p.obstacles())))
     }
 
+    /// The field's interior weights now, (generators,), in the order of `generators`;
+    /// `None` for a controller without a field.
+    fn field_weights<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+        self.with(|p| Ok(p.field_weights().map(|w| w.to_vec().into_pyarray(py))))
+    }
+
+    /// The interior generators' positions, (generators, 2).
+    #[getter]
+    fn generators<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array2(py, &self.scn.generator_positions())
+    }
+
+    /// Visits per coverage cell so far, (cells_x, cells_y), and the covered area in m² and
+    /// as a fraction of the coverable area.
+    fn coverage<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray2<u32>>, f64, f64)> {
+        let (cx, cy) = self.scn.cells();
+        let (visits, m2, fraction) = self.with(|p| {
+            let grid = p.coverage();
+            Ok((grid.visits().to_vec(), grid.covered_m2(), grid.fraction()))
+        })?;
+        Ok((visits.into_pyarray(py).reshape([cx, cy])?, m2, fraction))
+    }
+
     /// The agents' positions as last sensed (at first, where they start), (agents, 2).
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         self.with(|p| array2(py, p.positions()))

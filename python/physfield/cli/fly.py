@@ -170,12 +170,13 @@ def fly_command(
     team = RosTeam(link, cfg.agents.count, cfg.episode.physics_dt, "physfield_fly")
     server = None
     try:
-        on_sample = on_map = None
+        on_sample = on_map = on_grids = None
         if live:
             from physfield import viz
 
             server = viz.LiveServer(cfg, port=live_port)
             on_sample, on_map = server.sample, server.set_map
+            on_grids = functools.partial(_live_grids, server)
             click.echo(f"live: ws://127.0.0.1:{server.port} (Foxglove or Lichtblick)", err=True)
         result = fly(
             cfg,
@@ -188,6 +189,7 @@ def fly_command(
             fail_after=fail_after,
             on_sample=on_sample,
             on_map=on_map,
+            on_grids=on_grids,
         )
     finally:
         if server is not None:
@@ -211,6 +213,12 @@ def fly_command(
     if out is not None:
         path = ep.save(out / "episode.npz")
         click.echo(f"wrote {path}")
+
+
+def _live_grids(server: Any, t: float, pilot: Any) -> None:
+    """The pilot's field and coverage grids on the live server."""
+    visits, m2, fraction = pilot.coverage()
+    server.grids(t, pilot.generators, pilot.field_weights(), visits, (m2, fraction))
 
 
 @click.command("robots")

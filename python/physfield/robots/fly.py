@@ -70,6 +70,16 @@ class _Flight:
     fail_after: float
     on_sample: Callable[[float, np.ndarray], None] | None
     log: Callable[[str], None]
+    on_grids: Callable[[float, Any], None] | None = None
+    grids_at: float = -math.inf
+
+    def sampled(self, t: float, positions: np.ndarray) -> None:
+        """The live view's calls for a control step at ``t`` (flight seconds)."""
+        if self.on_sample is not None:
+            self.on_sample(t, positions)
+        if self.on_grids is not None and t - self.grids_at >= 1.0:
+            self.on_grids(t, self.pilot)
+            self.grids_at = t
 
     @property
     def per_control(self) -> int:
@@ -90,10 +100,12 @@ def fly(
     on_sample: Callable[[float, np.ndarray], None] | None = None,
     log: Callable[[str], None] = lambda line: print(line, file=sys.stderr, flush=True),
     on_map: Callable[[tuple[Any, ...]], None] | None = None,
+    on_grids: Callable[[float, Any], None] | None = None,
 ) -> FlyResult:
     """Flies one episode of ``cfg`` (its duration) on ``team``, whose mailbox keeps poses
     by step when ``lockstep``. ``on_map(obstacles)`` is called once with the episode's
-    map, ``on_sample(t, positions)`` every control step (the live view). Raises
+    map, ``on_sample(t, positions)`` every control step and ``on_grids(t, pilot)`` about
+    once a second (the live view: the pilot's field and coverage). Raises
     ``LinkLost`` or ``TimeoutError`` after sending zero commands, and ``ConnectionError``
     before sending anything when no robot hears its commands."""
     n = cfg.agents.count
@@ -128,7 +140,7 @@ def fly(
         pilot = _core.Pilot(cfg.core(), genome, seed, starts)
         if on_map is not None:
             on_map(parse_obstacles(pilot.obstacles()))
-        flight = _Flight(cfg, pilot, team, stale_after, fail_after, on_sample, log)
+        flight = _Flight(cfg, pilot, team, stale_after, fail_after, on_sample, log, on_grids)
         result = _lockstep(flight) if lockstep else _realtime(flight)
     except BaseException as err:
         team.send(zero)
@@ -153,8 +165,7 @@ def _lockstep(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
     while not pilot.finished:
         if step % f.per_control == 0:
             f.team.send(np.where(failed[:, None], 0.0, commands))
-            if f.on_sample is not None:
-                f.on_sample(step * dt, last)
+            f.sampled(step * dt, last)
         done = step + 1
 
         def arrived(done: int = done) -> bool:
@@ -234,8 +245,7 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         fresh_poses = received[~is_stale]
         if len(fresh_poses):
             latencies.append((time.monotonic() - fresh_poses.max()) * 1e3)
-        if f.on_sample is not None:
-            f.on_sample(now - started, positions)
+        f.sampled(now - started, positions)
         if team.connected():
             lost_since = None
             reports.flush(now)
