@@ -42,6 +42,10 @@ class BodiesTeam:
     def poses(self) -> Mailbox:
         return self._poses
 
+    @property
+    def lost(self) -> str:
+        return "lost the bodies"
+
     def channels(self, robot: int) -> tuple[str, str]:
         return f"robot {robot} poses", f"robot {robot} commands"
 

@@ -36,6 +36,9 @@ class Area:
     height: float
     obstacles: tuple[dict[str, Any], ...]
     origin: tuple[float, float]
+    #: A lon/lat outline's tangent point (degrees): ``enu`` about it, less ``origin`` (after
+    #: dividing by the scale), gives the area's coordinates.
+    lonlat_centre: tuple[float, float] | None = None
 
 
 def enu(lon: np.ndarray, lat: np.ndarray, lon0: float, lat0: float) -> tuple[np.ndarray, ...]:
@@ -104,9 +107,11 @@ def load_shape(path: str | Path, crs: str = "metres", scale: float = 1.0) -> Are
         polygon = shape(geometry)
     except (KeyError, TypeError, ValueError, AttributeError, IndexError) as err:
         raise FileFormatError(f"area shape {path}: malformed coordinates ({err})") from None
+    centre = None
     if crs == "lonlat":
         x0, y0, x1, y1 = polygon.bounds
         lon0, lat0 = (x0 + x1) / 2, (y0 + y1) / 2
+        centre = (lon0, lat0)
         polygon = shapely.transform(
             polygon, lambda xy: np.column_stack(enu(xy[:, 0], xy[:, 1], lon0, lat0))
         )
@@ -125,7 +130,7 @@ def load_shape(path: str | Path, crs: str = "metres", scale: float = 1.0) -> Are
         for p in pieces
         if p.area > 1e-9
     )
-    return Area(width, height, obstacles, (x0 / scale, y0 / scale))
+    return Area(width, height, obstacles, (x0 / scale, y0 / scale), centre)
 
 
 def _without_holes(region: Any) -> list[Any]:

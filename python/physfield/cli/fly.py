@@ -3,6 +3,7 @@ and a stand-in team to fly (the ``ros`` extra)."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable
 from pathlib import Path
@@ -23,6 +24,7 @@ from physfield.files import read_genome
 
 if TYPE_CHECKING:
     from physfield.robots.link import LinkOptions
+    from physfield.robots.mavlink import MavlinkOptions
 
 
 LINK_KEYS = (
@@ -98,11 +100,33 @@ def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
             show_default=True,
             help="Seconds to wait for the robots' command subscriptions; none matched: stop.",
         ),
+        click.option(
+            "--mavlink",
+            metavar="URL",
+            help="Fly MAVLink vehicles (PX4, ArduPilot) instead of ROS 2 robots: a pymavlink "
+            "connection string, udpin:HOST:PORT (robot i on PORT + i), udpout:, tcp: or serial.",
+        ),
+        click.option(
+            "--mavlink-shared",
+            is_flag=True,
+            help="Every vehicle on the one --mavlink connection, told apart by system ids 1…N.",
+        ),
+        click.option(
+            "--mavlink-origin",
+            "mavlink_origins",
+            multiple=True,
+            metavar="X,Y",
+            help="Where a vehicle's local NED origin lies in the area, m (once for all, or once "
+            "per robot; default the area's corner).",
+        ),
     ]
 
     @functools.wraps(f)
     def verb(**kwargs: Any) -> Any:
         values = {key: kwargs.pop(key) for key in LINK_KEYS}
+        mavlink = [kwargs.pop(k) for k in ("mavlink", "mavlink_shared", "mavlink_origins")]
+        if mavlink[0] is not None:
+            return f(link=_mavlink_options(values, *mavlink), **kwargs)
         if not values["connect"] and not values["listen"] and not values["scout"]:
             raise click.UsageError(
                 "give --connect or --listen (or --scout) so the robots can be reached"
@@ -113,6 +137,36 @@ def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
     for option in reversed(options):
         verb = option(verb)
     return verb
+
+
+def _mavlink_options(
+    values: dict[str, Any], url: str, shared: bool, origins: tuple[str, ...]
+) -> Any:
+    """``MavlinkOptions`` from the verb's options; Zenoh's and lockstep refused by name."""
+    from physfield.robots.mavlink import MavlinkOptions
+
+    if values["connect"] or values["listen"] or values["scout"]:
+        raise click.UsageError(
+            "--mavlink flies MAVLink vehicles: drop --connect, --listen, --scout"
+        )
+    if values["sim_time"]:
+        raise click.UsageError("--mavlink flies in real time: drop --sim-time")
+    parsed = []
+    for text in origins:
+        try:
+            x, y = (float(v) for v in text.split(","))
+        except ValueError:
+            raise click.BadParameter(
+                f"{text!r} is not X,Y", param_hint="--mavlink-origin"
+            ) from None
+        parsed.append((x, y))
+    return MavlinkOptions(
+        url,
+        shared=shared,
+        origins=tuple(parsed),
+        stale_after=values["stale_after"],
+        match_timeout=values["match_timeout"],
+    )
 
 
 def _link_options(**values: Any) -> Any:
@@ -138,6 +192,12 @@ def _link_options(**values: Any) -> Any:
     help="Seconds unheard after which a robot is failed for the controller (real time).",
 )
 @click.option(
+    "--arm",
+    is_flag=True,
+    help="MAVLink: arm each vehicle and switch it to offboard (PX4) or guided (ArduPilot) "
+    "mode. Without it PhysField never does either: the pilot does.",
+)
+@click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),
     default=None,
@@ -151,23 +211,34 @@ def fly_command(
     sets: tuple[str, ...],
     genome: Path | None,
     seed: int,
-    link: LinkOptions,
+    link: LinkOptions | MavlinkOptions,
     fail_after: float,
+    arm: bool,
     out: Path | None,
     live: bool,
     live_port: int,
 ) -> None:
     """Fly a controller on ROS 2 robots over Zenoh: PoseStamped in, Twist out, for the
     config's duration. Ctrl-C, a lost router and any error send zero commands first."""
-    require_extra("ros", "physfield fly")
+    from physfield.robots.mavlink import MavlinkOptions
+
+    mavlink = isinstance(link, MavlinkOptions)
+    require_extra("mavlink" if mavlink else "ros", "physfield fly")
     if live:
         require_extra("viz", "--live")
     from physfield.robots.fly import fly
-    from physfield.robots.ros_team import RosTeam
 
     cfg = load_config(preset, config_file, sets, run=genome)
     genes = read_genome(genome) if genome else None
-    team = RosTeam(link, cfg.agents.count, cfg.episode.physics_dt, "physfield_fly")
+    team: Any
+    if isinstance(link, MavlinkOptions):
+        from physfield.robots.mavlink import MavlinkTeam
+
+        team = MavlinkTeam(dataclasses.replace(link, arm=arm), cfg)
+    else:
+        from physfield.robots.ros_team import RosTeam
+
+        team = RosTeam(link, cfg.agents.count, cfg.episode.physics_dt, "physfield_fly")
     server = None
     try:
         on_sample = on_map = on_grids = None
@@ -183,7 +254,7 @@ def fly_command(
             genes,
             seed,
             team,
-            lockstep=link.lockstep,
+            lockstep=getattr(link, "lockstep", False),
             stale_after=link.stale_after,
             match_timeout=link.match_timeout,
             fail_after=fail_after,
@@ -232,16 +303,23 @@ def robots_command(
     config_file: Path | None,
     sets: tuple[str, ...],
     seed: int,
-    link: LinkOptions,
+    link: LinkOptions | MavlinkOptions,
 ) -> None:
     """A stand-in team for fly: PhysField's physics plays the robots, publishing their
     poses and obeying their commands over Zenoh, in real time or in lockstep."""
-    require_extra("ros", "physfield robots")
-    from physfield.robots.standin import play_robots
+    from physfield.robots.mavlink import MavlinkOptions
 
+    require_extra("mavlink" if isinstance(link, MavlinkOptions) else "ros", "physfield robots")
     cfg = load_config(preset, config_file, sets)
     log = functools.partial(click.echo, err=True)
-    trajectory = play_robots(cfg, seed, link, log=log)
+    if isinstance(link, MavlinkOptions):
+        from physfield.robots.mavlink import play_vehicles
+
+        trajectory = play_vehicles(cfg, seed, link, log=log)
+    else:
+        from physfield.robots.standin import play_robots
+
+        trajectory = play_robots(cfg, seed, link, log=log)
     click.echo(
         f"played {cfg.agents.count} robots for {cfg.episode.duration:g} s "
         f"({len(trajectory)} samples)"

@@ -40,6 +40,7 @@ EXTRA_MODULES = {
     "rl": "gymnasium",
     "ros": "zenoh",
     "viz": "foxglove",
+    "mavlink": "pymavlink",
 }
 
 

@@ -173,7 +173,7 @@ def _lockstep(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
 
         if not poses.wait_for(arrived, f.stale_after):
             if not f.team.connected():
-                raise LinkLost("lost the Zenoh router or peer")
+                raise LinkLost(f.team.lost)
             silent = [i for i in range(n) if not failed[i] and done not in poses.by_step[i]]
             for i in silent:
                 failed[i] = True
@@ -252,7 +252,7 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         elif lost_since is None:
             lost_since = now
         elif now - lost_since > f.stale_after:
-            raise LinkLost("lost the Zenoh router or peer")
+            raise LinkLost(f.team.lost)
     reports.flush(math.inf)
     return np.array(latencies), stale, missed
 

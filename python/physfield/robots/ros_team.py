@@ -40,6 +40,10 @@ class RosTeam:
     def poses(self) -> Mailbox:
         return self._poses
 
+    @property
+    def lost(self) -> str:
+        return "lost the Zenoh router or peer"
+
     def channels(self, robot: int) -> tuple[str, str]:
         return self._pose_topics[robot], self._cmd_topics[robot]
 

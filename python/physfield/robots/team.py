@@ -106,6 +106,11 @@ class Team(Protocol):
         """Every robot's latest measured pose, stamped."""
         ...
 
+    @property
+    def lost(self) -> str:
+        """What a lost link means here, as the flight's error says it."""
+        ...
+
     def channels(self, robot: int) -> tuple[str, str]:
         """Where robot ``robot``'s poses come from and its commands go (topics, addresses),
         for errors and logs."""

@@ -1,0 +1,204 @@
+"""MAVLink UAVs over the robot-bridge protocol, on 127.0.0.1: a real-time flight of five
+stand-in vehicles close to ``simulate``'s episode, setpoints as pymavlink's own parser
+reads them (velocity only, local NED, no vertical speed), zero setpoints for a silent
+vehicle and for a second after Ctrl-C, and a lost vehicle side that stops the flight."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+import physfield as pf
+
+pytest.importorskip("pymavlink")
+os.environ.setdefault("MAVLINK20", "1")
+
+from loopback import assert_loopback
+from pymavlink import mavutil
+from test_robots import finished, free_port, started
+
+from physfield.errors import ArgumentError
+from physfield.robots.mavlink import FRAME_LOCAL_NED, VELOCITY_ONLY, robot_urls
+
+WORLD = ["--preset", "coverage-30s", "--set", "controller.kind=coverage-field", "--seed", "4"]
+
+
+def free_ports(count: int) -> int:
+    """A first port with ``count`` free UDP ports from it (each checked)."""
+    import socket
+
+    for _ in range(50):
+        first = free_port()
+        try:
+            held = []
+            for i in range(count):
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                held.append(s)
+                s.bind(("127.0.0.1", first + i))
+            return first
+        except OSError:
+            continue
+        finally:
+            for s in held:
+                s.close()
+    raise RuntimeError("no run of free ports")
+
+
+def test_five_stand_in_vehicles_fly_close_to_simulate(tmp_path: Path) -> None:
+    port = free_ports(5)
+    world = [*WORLD, "--set", "episode.duration=8"]
+    with started("robots", *world, "--mavlink", f"udpout:127.0.0.1:{port}") as vehicles:
+        fly = ["fly", *world, "--mavlink", f"udpin:127.0.0.1:{port}", "--out", str(tmp_path)]
+        with started(*fly) as flyer:
+            assert_loopback(flyer)
+            assert_loopback(vehicles)
+            code, out, err = finished(flyer)
+            assert code == 0, err
+        assert finished(vehicles)[0] == 0
+    flown = pf.Episode.load(tmp_path)
+    cfg = pf.Config.preset("coverage-30s").with_overrides(
+        {"controller.kind": "coverage-field", "episode.duration": 8.0}
+    )
+    ep = pf.simulate(cfg, None, seed=4)
+    assert abs(flown.coverage_m2 - ep.coverage_m2) <= 0.05 * ep.coverage_m2, (
+        flown.coverage_m2,
+        ep.coverage_m2,
+    )
+    assert "loop latency" in out
+
+
+class Vehicles:
+    """Five vehicles in this process (PX4 heartbeats, still positions at 20 Hz) that
+    record every setpoint pymavlink parses."""
+
+    def __init__(self, port: int) -> None:
+        self.links = [
+            mavutil.mavlink_connection(f"udpout:127.0.0.1:{port + i}", source_system=i + 1)
+            for i in range(5)
+        ]
+        for link in self.links:
+            link.port.bind(("127.0.0.1", 0))
+        self.setpoints: list[list[object]] = [[] for _ in range(5)]
+        self.silent: set[int] = set()
+        self._stop = threading.Event()
+        self._threads = [
+            threading.Thread(target=self._run, args=(i,), daemon=True) for i in range(5)
+        ]
+        for t in self._threads:
+            t.start()
+
+    def _run(self, i: int) -> None:
+        link, beat = self.links[i], 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if i not in self.silent:
+                if now - beat >= 1.0:
+                    link.mav.heartbeat_send(2, 12, 1, 0, 4)
+                    beat = now
+                link.mav.local_position_ned_send(
+                    int(now * 1000) & 0xFFFFFFFF, 10.0, 3.0 + 3 * i, 0, 0, 0, 0
+                )
+            msg = link.recv_match(type="SET_POSITION_TARGET_LOCAL_NED", blocking=True, timeout=0.05)
+            while msg is not None:
+                self.setpoints[i].append(msg)
+                msg = link.recv_match(type="SET_POSITION_TARGET_LOCAL_NED", blocking=False)
+
+    def wait(self, count: int, timeout: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout
+        while min(len(s) for s in self.setpoints) < count:
+            assert time.monotonic() < deadline, [len(s) for s in self.setpoints]
+            time.sleep(0.02)
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join()
+        for link in self.links:
+            link.close()
+
+
+@contextmanager
+def vehicles(port: int) -> Iterator[Vehicles]:
+    v = Vehicles(port)
+    try:
+        yield v
+    finally:
+        v.close()
+
+
+def test_setpoints_are_velocity_only_and_zero_for_a_silent_vehicle_and_after_ctrl_c() -> None:
+    port = free_ports(5)
+    with vehicles(port) as team:
+        fly = ["fly", *WORLD, "--mavlink", f"udpin:127.0.0.1:{port}", "--stale-after", "0.3"]
+        with started(*fly) as flyer:
+            team.wait(5)
+            first = team.setpoints[1][2]
+            assert first.type_mask == VELOCITY_ONLY == 3527  # type: ignore[attr-defined]
+            assert first.coordinate_frame == FRAME_LOCAL_NED == 1  # type: ignore[attr-defined]
+            assert first.vz == 0.0 and first.target_system == 2  # type: ignore[attr-defined]
+            team.silent.add(3)
+            time.sleep(1.5)
+            silent = len(team.setpoints[3])
+            team.wait(silent + 5)
+            late = team.setpoints[3][-5:]
+            assert all(m.vx == 0.0 and m.vy == 0.0 for m in late)  # type: ignore[attr-defined]
+            moving = team.setpoints[0][-5:]
+            assert any(m.vx != 0.0 or m.vy != 0.0 for m in moving)  # type: ignore[attr-defined]
+            assert_loopback(flyer)
+            before = len(team.setpoints[0])
+            flyer.send_signal(signal.SIGINT)
+            code, _, err = finished(flyer, 30)
+        time.sleep(0.3)
+    assert code == 130, err
+    after = team.setpoints[0][before:]
+    assert len(after) >= 5 and all(m.vx == 0.0 and m.vy == 0.0 for m in after[-5:])  # type: ignore[attr-defined]
+    assert "robot 3 silent" in err
+
+
+def test_a_killed_vehicle_side_stops_the_flight_in_a_few_lines() -> None:
+    port = free_ports(5)
+    world = [*WORLD, "--set", "episode.duration=30"]
+    with (
+        started("robots", *world, "--mavlink", f"udpout:127.0.0.1:{port}") as side,
+        started("fly", *world, "--mavlink", f"udpin:127.0.0.1:{port}") as flyer,
+    ):
+        time.sleep(4)
+        side.kill()
+        code, _, err = finished(flyer, 60)
+    assert code == 1, err
+    assert "lost the MAVLink vehicles" in err and "sent zero commands to 5 robots" in err
+    assert len(err.splitlines()) <= 3, err
+
+
+def test_nothing_there_and_bad_urls_are_one_line(tmp_path: Path) -> None:
+    port = free_ports(5)
+    args = ["fly", *WORLD, "--mavlink", f"udpin:127.0.0.1:{port}", "--match-timeout", "0.5"]
+    result = subprocess.run(
+        [sys.executable, "-m", "physfield.cli", *args], capture_output=True, text=True, timeout=60
+    )
+    assert result.returncode == 1 and len(result.stderr.splitlines()) == 1, result.stderr
+    assert "no robot hears its commands" in result.stderr
+    with pytest.raises(ArgumentError, match="must be udpin:HOST:PORT"):
+        robot_urls("udp//nowhere", 5, False)
+    with pytest.raises(ArgumentError, match="needs --mavlink-shared"):
+        robot_urls("/dev/ttyUSB0", 5, False)
+    assert robot_urls("udpin:127.0.0.1:14540", 3, False) == [
+        "udpin:127.0.0.1:14540",
+        "udpin:127.0.0.1:14541",
+        "udpin:127.0.0.1:14542",
+    ]
+    bad = subprocess.run(
+        [sys.executable, "-m", "physfield.cli", "fly", "--mavlink", "udpin:x:1", "--sim-time"],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and "drop --sim-time" in bad.stderr
