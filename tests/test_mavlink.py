@@ -202,3 +202,29 @@ def test_nothing_there_and_bad_urls_are_one_line(tmp_path: Path) -> None:
         text=True,
     )
     assert bad.returncode == 2 and "drop --sim-time" in bad.stderr
+
+
+def test_gps_positions_land_on_the_lon_lat_areas_own_plane() -> None:
+    import json
+    from importlib import resources
+
+    from physfield.robots.mavlink import _lonlat_projection
+
+    cfg = pf.Config.preset("field-30s")
+    project = _lonlat_projection(cfg)
+    assert project is not None and _lonlat_projection(pf.Config.preset("paper")) is None
+    shape = resources.files("physfield").joinpath("presets", "areas", "field.geojson")
+    geometry = json.loads(shape.read_text())
+    geometry = geometry.get("geometry", geometry)
+    if geometry.get("type") == "FeatureCollection":
+        geometry = geometry["features"][0]["geometry"]
+    ring = (
+        geometry["coordinates"][0]
+        if geometry["type"] == "Polygon"
+        else geometry["coordinates"][0][0]
+    )
+    xy = [project(lon, lat) for lon, lat in ring]
+    xs, ys = [p[0] for p in xy], [p[1] for p in xy]
+    # The outline's vertices span the area exactly, from its corner.
+    assert abs(min(xs)) < 1e-6 and abs(min(ys)) < 1e-6
+    assert abs(max(xs) - cfg.area.width) < 1e-6 and abs(max(ys) - cfg.area.height) < 1e-6
