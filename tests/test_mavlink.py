@@ -53,9 +53,10 @@ def free_ports(count: int) -> int:
     raise RuntimeError("no run of free ports")
 
 
-def test_five_stand_in_vehicles_fly_close_to_simulate(tmp_path: Path) -> None:
+@pytest.mark.parametrize("shared", [False, True], ids=["a-link-each", "one-shared-link"])
+def test_five_stand_in_vehicles_fly_close_to_simulate(tmp_path: Path, shared: bool) -> None:
     port = free_ports(5)
-    world = [*WORLD, "--set", "episode.duration=8"]
+    world = [*WORLD, "--set", "episode.duration=8", *(["--mavlink-shared"] if shared else [])]
     with started("robots", *world, "--mavlink", f"udpout:127.0.0.1:{port}") as vehicles:
         fly = ["fly", *world, "--mavlink", f"udpin:127.0.0.1:{port}", "--out", str(tmp_path)]
         with started(*fly) as flyer:
