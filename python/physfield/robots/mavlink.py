@@ -316,7 +316,7 @@ def play_vehicles(
     PX4 heartbeats at 1 Hz, ``LOCAL_POSITION_NED`` at ``rate_hz``, velocity setpoints
     obeyed (a vehicle hovers a second after its last); the trajectory flown, one row per
     control interval and the start."""
-    from physfield import _core
+    from physfield.robots.standin import EpisodeBodies
 
     n = cfg.agents.count
     dt = cfg.episode.physics_dt
@@ -347,9 +347,8 @@ def play_vehicles(
             if 0 <= robot < n:
                 commands.put(robot, float(msg.vy), float(msg.vx), 0, time.monotonic())
 
-    bodies = _core.Bodies(cfg.core(), seed)
-    failure_times = np.nan_to_num(bodies.failure_times, nan=math.inf)
-    working = np.ones(n, dtype=bool)
+    bodies = EpisodeBodies(cfg, seed, log, "vehicle")
+    working = bodies.working
     started = time.monotonic()
 
     def heartbeat() -> None:
@@ -389,13 +388,8 @@ def play_vehicles(
                 now = time.monotonic()
                 current = commands.xy.copy()
                 current[now - commands.received > OFFBOARD_LOSS] = 0.0  # hover
-            bodies.step(current)
+            positions = bodies.step(current)
             done = step + 1
-            for i in np.nonzero(working & (done * dt >= failure_times))[0]:
-                bodies.fail(int(i))
-                working[i] = False
-                log(f"physfield robots: vehicle {i} fails at {done * dt:.2f} s")
-            positions = bodies.positions()
             if done % per_sample == 0:
                 velocities = (positions - previous) / (per_sample * dt)
                 previous = positions.copy()

@@ -24,7 +24,37 @@ from physfield.robots import ros
 from physfield.robots.link import Link, LinkOptions, wait_matched
 from physfield.robots.team import Mailbox
 
-__all__ = ["play_robots"]
+__all__ = ["EpisodeBodies", "play_robots"]
+
+
+class EpisodeBodies:
+    """Episode ``seed``'s bodies, stepped from outside one physics step at a time, each
+    agent failing when the seed fails it (as ``simulate`` fails them); ``working`` says who
+    still is."""
+
+    def __init__(self, cfg: Config, seed: int, log: Callable[[str], None], noun: str) -> None:
+        self.bodies = _core.Bodies(cfg.core(), seed)
+        self.dt = cfg.episode.physics_dt
+        self.failure_times = np.nan_to_num(self.bodies.failure_times, nan=math.inf)
+        self.working = np.ones(cfg.agents.count, dtype=bool)
+        self.done = 0
+        self.log, self.noun = log, noun
+
+    @property
+    def starts(self) -> np.ndarray:
+        """The exact starts, as the episode's controller sees them (the bodies hold floats)."""
+        return self.bodies.starts
+
+    def step(self, commands: np.ndarray) -> np.ndarray:
+        """One physics step tracking ``commands``; the positions after it."""
+        self.bodies.step(commands)
+        self.done += 1
+        t = self.done * self.dt
+        for i in np.nonzero(self.working & (t >= self.failure_times))[0]:
+            self.bodies.fail(int(i))
+            self.working[i] = False
+            self.log(f"physfield robots: {self.noun} {i} fails at {t:.2f} s")
+        return self.bodies.positions()
 
 
 def play_robots(
@@ -59,9 +89,8 @@ def _play(
     dt = cfg.episode.physics_dt
     per_control = max(1, round(cfg.episode.control_interval / dt))
     steps = round(cfg.episode.duration / dt)
-    bodies = _core.Bodies(cfg.core(), seed)
-    failure_times = np.nan_to_num(bodies.failure_times, nan=math.inf)
-    working = np.ones(n, dtype=bool)
+    bodies = EpisodeBodies(cfg, seed, log, "robot")
+    working = bodies.working
     commands = Mailbox(n, "command")
     for i, topic in enumerate(cmd_topics):
         link.subscribe(topic, ros.TWIST, ros.decode_twist, commands.receiver(i))
@@ -75,7 +104,6 @@ def _play(
     def stamp(done: int) -> int:
         return round(done * dt * 1e9) if lockstep else time.time_ns()
 
-    # The exact starts, as the episode's controller sees them (the bodies hold floats).
     positions = bodies.starts
     trajectory = [positions.copy()]
     publish(positions, stamp(0))
@@ -95,13 +123,8 @@ def _play(
             current = commands.xy.copy()
             if not lockstep:
                 current[now - commands.received > stale_after] = 0.0
-        bodies.step(current)
+        positions = bodies.step(current)
         done = step + 1
-        for i in np.nonzero(working & (done * dt >= failure_times))[0]:
-            bodies.fail(int(i))
-            working[i] = False
-            log(f"physfield robots: robot {i} fails at {done * dt:.2f} s")
-        positions = bodies.positions()
         if lockstep or done % per_control == 0:
             publish(positions, stamp(done))
         if done % per_control == 0:
