@@ -47,6 +47,8 @@ METRICS = (
     "redundancy",
     "contacts",
     "distance_flown",
+    "idleness_mean",
+    "idleness_worst",
     "messages",
     "message_bytes",
     "belief_staleness",

@@ -94,6 +94,8 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("controller", "frontier", "claim_radius"): 6.0,
     ("controller", "frontier", "arrival_radius"): 0.2,
     ("policy", "weight_range"): [-100.0, 100.0],
+    ("evolution", "fitness"): "coverage",
+    ("controller", "lawnmower", "repeat"): False,
 }
 
 

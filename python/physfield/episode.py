@@ -110,6 +110,10 @@ class Episode:
     coverable: np.ndarray
     contacts: dict[str, int]
     distance_flown: float
+    # Idleness (the time a coverable cell has gone unsensed), sampled every second: its
+    # mean over cells and samples, and the worst any cell reached, s (NaN in older files).
+    idleness_mean: float = float("nan")
+    idleness_worst: float = float("nan")
     controller_stats: dict[str, int] = field(default_factory=dict)
     wall_seconds: float = field(default=float("nan"))
     # When each agent failed, seconds (NaN: it worked to the end); the trajectory is NaN
@@ -159,6 +163,8 @@ class Episode:
             "redundancy": self.redundancy,
             "contacts": float(self.collisions),
             "distance_flown": self.distance_flown,
+            "idleness_mean": self.idleness_mean,
+            "idleness_worst": self.idleness_worst,
             "messages": float(self.comms["messages"]),
             "message_bytes": float(self.comms["message_bytes"]),
             "belief_staleness": float(self.comms["belief_staleness"]),
@@ -194,6 +200,8 @@ class Episode:
             },
             controller_stats={"reversals": r.reversals, "pheromones": r.pheromones},
             distance_flown=r.distance_flown,
+            idleness_mean=r.idleness_mean,
+            idleness_worst=r.idleness_worst,
             comms=(
                 {
                     "messages": r.messages,
@@ -229,6 +237,8 @@ class Episode:
             "contacts": self.contacts,
             "controller_stats": self.controller_stats,
             "distance_flown": self.distance_flown,
+            "idleness_mean": self.idleness_mean,
+            "idleness_worst": self.idleness_worst,
             "wall_seconds": self.wall_seconds,
             "comms": self.comms,
             "obstacles": _OBSTACLES.dump_python(self.obstacles, mode="json"),

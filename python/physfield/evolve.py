@@ -286,9 +286,20 @@ def _summary(cfg: Config, best_genome: np.ndarray, backend: Backend) -> dict[str
         "best": best_stats,
         "random_genomes": random_stats,
         "static_field": static_stats,
-        "best_over_random": best_stats["mean"] / random_stats["mean"] - 1.0,
-        "best_over_static": best_stats["mean"] / static_stats["mean"] - 1.0,
+        "fitness": cfg.evolution.fitness,
+        "best_over_random": _gain(best_stats["mean"], random_stats["mean"]),
+        "best_over_static": _gain(best_stats["mean"], static_stats["mean"]),
     }
+
+
+#: Each fitness's name and unit, as the CLI, the figures and the report word it.
+FITNESS_UNITS = {"coverage": ("coverage", "m²"), "idleness": ("minus mean idleness", "s")}
+
+
+def _gain(a: float, b: float) -> float:
+    """How much better ``a`` is than ``b``, as a fraction of ``b``'s size (fitnesses may be
+    negative: minus an idleness)."""
+    return (a - b) / abs(b)
 
 
 def evolve(

@@ -258,6 +258,16 @@ def _read_history(run: Path) -> dict[str, np.ndarray]:
         raise FileFormatError(f"history {path}: holds a value that is not a number") from None
 
 
+def _fitness_label(runs: Sequence[Path]) -> str:
+    """The axis label of the runs' fitness (coverage, unless every run scored idleness)."""
+    from physfield.evolve import FITNESS_UNITS
+    from physfield.rundir import RunDir
+
+    kinds = {RunDir(Path(r)).config().evolution.fitness for r in runs if RunDir(Path(r)).has_config}
+    name, unit = FITNESS_UNITS[kinds.pop() if len(kinds) == 1 else "coverage"]
+    return f"{name} ({unit})"
+
+
 def learning_curve(runs: Sequence[Path], path: Path) -> Path:
     """Mean ± std and best coverage per generation, one colour per run."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -277,7 +287,7 @@ def learning_curve(runs: Sequence[Path], path: Path) -> Path:
             label=f"{Path(run).name}: best of generation",
         )
     ax.set_xlabel("generation")
-    ax.set_ylabel("coverage (m²)")
+    ax.set_ylabel(_fitness_label(runs))
     ax.set_title("learning curve: population mean ± std, and best")
     ax.legend(fontsize=8)
     return save(fig, path)

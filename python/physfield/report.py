@@ -83,6 +83,7 @@ def run_report(run: Path, out: Path | None = None) -> Path:
     """``report.html`` of an evolution run: its learning curve, its best genome's figures,
     its summary against random genomes and the static field, and its config. Written into
     the run directory unless ``out`` names another file."""
+    from physfield.evolve import FITNESS_UNITS
     from physfield.figures import run_figures
     from physfield.rundir import RunDir
 
@@ -106,10 +107,11 @@ def run_report(run: Path, out: Path | None = None) -> Path:
     summary_file = run / "summary.json"
     if summary_file.exists():
         summary = json.loads(summary_file.read_text())
+        name, unit = FITNESS_UNITS[cfg.evolution.fitness]
         rows = _summary_rows(summary)
         parts.append(
             (
-                "Coverage on held-out seeds (m², mean and 95% CI)",
+                f"{name.capitalize()} on held-out seeds ({unit}, mean and 95% CI)",
                 table(["genomes", "n", "mean", "95% CI"], rows),
             )
         )

@@ -257,6 +257,7 @@ class LawnmowerConfig(Section):
     arrival_radius: float = 0.2
     replan: bool = False
     partition: Literal["strips", "blocks"] = "strips"
+    repeat: bool = False
 
 
 class CorrelatedWalkConfig(Section):
@@ -326,6 +327,9 @@ class EvolutionConfig(Section):
     """The search (docs/model.md): the paper's GA by default, or CMA-ES."""
 
     optimizer: Literal["ga", "cma"] = "ga"
+    #: What evolution maximises: the area covered (the paper's), or minus the mean
+    #: idleness (``idleness``: a patrol that leaves no place unseen for long).
+    fitness: Literal["coverage", "idleness"] = "coverage"
     population: int = Field(50, ge=2, le=100_000)
     generations: int = Field(20, ge=1, le=100_000)
     episodes_per_eval: int = Field(1, ge=1, le=10_000)

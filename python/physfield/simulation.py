@@ -127,7 +127,9 @@ def evaluate(
     tile: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> np.ndarray:
-    """Coverage m² of every genome (P, D) on every seed (E,) → (P, E), in parallel.
+    """The fitness of every genome (P, D) on every seed (E,) → (P, E), in parallel: the
+    coverage in m², or with ``evolution.fitness = "idleness"`` minus the mean idleness in
+    seconds (higher is better either way).
 
     ``genomes=None`` evaluates the static field and returns shape (1, E). Episodes run in
     tiles that share one Rapier world (``tile`` episodes each, 1 to 32; chosen when None),
@@ -144,4 +146,6 @@ def evaluate(
         raise InputError(f"tile: must be an integer, got {tile!r}")
     if progress is not None and not callable(progress):
         raise InputError(f"progress: must be callable, got {type(progress).__name__}")
-    return _core.evaluate(core, genes, checked_seeds("seeds", seeds, 1), threads, tile, progress)
+    seeds_ = checked_seeds("seeds", seeds, 1)
+    fitness = cfg.evolution.fitness
+    return _core.evaluate(core, genes, seeds_, threads, tile, progress, fitness)

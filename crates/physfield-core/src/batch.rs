@@ -47,6 +47,37 @@ pub struct Progress {
     pub cancel: AtomicBool,
 }
 
+/// What an evaluation scores each episode by (evolution's fitness; higher is better).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Score {
+    /// The area covered, m² (the paper's).
+    #[default]
+    Coverage,
+    /// Minus the mean idleness, seconds: a patrol that leaves no place unseen for long.
+    Idleness,
+}
+
+impl Score {
+    /// The score named `name` (`"coverage"` or `"idleness"`).
+    pub fn named(name: &str) -> Result<Self> {
+        match name {
+            "coverage" => Ok(Score::Coverage),
+            "idleness" => Ok(Score::Idleness),
+            other => Err(crate::Error::input(
+                "fitness",
+                format!("must be \"coverage\" or \"idleness\", got {other:?}"),
+            )),
+        }
+    }
+
+    fn of(self, ep: &crate::EpisodeResult) -> f64 {
+        match self {
+            Score::Coverage => ep.coverage_m2,
+            Score::Idleness => -ep.idleness_mean,
+        }
+    }
+}
+
 /// [`evaluate`], counting finished episodes into `progress.done` (a whole tile at a time).
 /// Once `progress.cancel` is set, tiles not yet started are skipped and their entries are
 /// NaN: the caller is about to discard the result.
@@ -56,6 +87,18 @@ pub fn evaluate_watched(
     seeds: &[u64],
     tile: Option<usize>,
     progress: &Progress,
+) -> Result<Vec<f64>> {
+    evaluate_scored(scn, policies, seeds, tile, progress, Score::Coverage)
+}
+
+/// [`evaluate_watched`], each episode scored by `score`.
+pub fn evaluate_scored(
+    scn: &Arc<Scenario>,
+    policies: &[Option<Policy>],
+    seeds: &[u64],
+    tile: Option<usize>,
+    progress: &Progress,
+    score: Score,
 ) -> Result<Vec<f64>> {
     let e = seeds.len();
     let jobs: Vec<(Option<&Policy>, u64)> =
@@ -69,7 +112,7 @@ pub fn evaluate_watched(
             }
             let scores: Vec<Result<f64>> = run_tile(scn, chunk, false)
                 .into_iter()
-                .map(|r| r.map(|ep| ep.coverage_m2))
+                .map(|r| r.map(|ep| score.of(&ep)))
                 .collect();
             progress.done.fetch_add(chunk.len(), Ordering::Relaxed);
             scores

@@ -232,6 +232,22 @@ impl CoverageGrid {
         }
     }
 
+    /// Idleness at `t` (Machado et al. 2003): how long each coverable cell has gone
+    /// unsensed (since the start, for one never sensed), as its area-weighted mean and its
+    /// largest.
+    pub fn idleness(&self, t: f64) -> (f64, f64) {
+        let (mut weighted, mut area, mut worst) = (0.0, 0.0, 0.0_f64);
+        for (&a, &seen) in self.coverable_area.iter().zip(&self.last_seen) {
+            if a > 0.0 {
+                let idle = t - seen.max(0.0);
+                weighted += a * idle;
+                area += a;
+                worst = worst.max(idle);
+            }
+        }
+        (if area > 0.0 { weighted / area } else { 0.0 }, worst)
+    }
+
     pub fn visits(&self) -> &[u32] {
         &self.visits
     }

@@ -43,6 +43,10 @@ pub struct EpisodeResult {
     pub controller: ControllerStats,
     /// Total path length of all agents, metres.
     pub distance_flown: f64,
+    /// Idleness (the time a coverable cell has gone unsensed), sampled every second: its
+    /// mean over cells and samples, and the worst any cell reached, seconds.
+    pub idleness_mean: f64,
+    pub idleness_worst: f64,
     /// Cells x-major (`ix * cells_y + iy`).
     pub visits: Vec<u32>,
     /// The episode's map: its obstacles, fixed ones first, and which cells it lets be
@@ -76,7 +80,39 @@ pub(crate) struct Run<'a> {
     pub(crate) failures: FailureTimes,
     failed_at: Vec<Option<f64>>,
     distance_flown: f64,
+    idleness: Idleness,
     recording: Option<Recording>,
+}
+
+/// Idleness sampled once a simulated second (cheap on large grids, and enough for a
+/// patrol measured in minutes).
+#[derive(Clone, Copy, Debug, Default)]
+struct Idleness {
+    sum_of_means: f64,
+    samples: usize,
+    worst: f64,
+    next_at: f64,
+}
+
+impl Idleness {
+    fn sample(&mut self, grid: &CoverageGrid, t: f64) {
+        if t + 1e-9 < self.next_at {
+            return;
+        }
+        let (mean, worst) = grid.idleness(t);
+        self.sum_of_means += mean;
+        self.samples += 1;
+        self.worst = self.worst.max(worst);
+        self.next_at += 1.0;
+    }
+
+    fn mean(&self) -> f64 {
+        if self.samples > 0 {
+            self.sum_of_means / self.samples as f64
+        } else {
+            0.0
+        }
+    }
 }
 
 impl Recording {
@@ -177,6 +213,7 @@ impl<'a> Run<'a> {
             failures,
             failed_at: vec![None; n],
             distance_flown: 0.0,
+            idleness: Idleness { next_at: 1.0, ..Idleness::default() },
             recording: record.then(Recording::default),
         };
         for p in &starts {
@@ -291,6 +328,7 @@ impl<'a> Run<'a> {
             if let Some(beliefs) = self.beliefs.as_mut() {
                 beliefs.sample(&self.grid, &self.working);
             }
+            self.idleness.sample(&self.grid, t);
         }
         if done % self.scn.steps_per_control == 0 || done == self.scn.steps {
             if let Some(rec) = self.recording.as_mut() {
@@ -306,6 +344,8 @@ impl<'a> Run<'a> {
             contacts: world.contacts(self.arena),
             controller: self.controller.stats(),
             distance_flown: self.distance_flown,
+            idleness_mean: self.idleness.mean(),
+            idleness_worst: self.idleness.worst,
             visits: self.grid.visits().to_vec(),
             coverable: self.grid.coverable_mask(),
             obstacles: self.map.obstacles.clone(),

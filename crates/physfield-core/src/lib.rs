@@ -35,7 +35,7 @@ pub mod stepping;
 mod streams;
 
 pub use agents::Contacts;
-pub use batch::{evaluate, evaluate_watched, policies, Progress};
+pub use batch::{evaluate, evaluate_scored, evaluate_watched, policies, Progress, Score};
 pub use config::{Config, ControllerKind, Obstacle, ValidConfig};
 pub use episode::{run_episode, EpisodeResult, Recording, Scenario};
 pub use error::{Error, Result};

@@ -146,11 +146,13 @@ pub fn path_field_cost(
     detached(py, "path_field_cost", || on_pool(pool.as_deref(), build))
 }
 
-/// Coverage m² of every genome on every seed: (P, D) or None (static field), (E,) -> (P, E).
+/// The score of every genome on every seed: (P, D) or None (static field), (E,) -> (P, E);
+/// `fitness` `"coverage"` (m²) or `"idleness"` (minus the mean idleness, s).
 /// `threads` runs on a pool of that size instead of the global one (all cores); `tile`
 /// fixes the episodes per Rapier world (1 to 32) instead of choosing.
 #[pyfunction]
-#[pyo3(signature = (config, genomes, seeds, threads=None, tile=None, progress=None))]
+#[pyo3(signature = (config, genomes, seeds, threads=None, tile=None, progress=None, fitness="coverage"))]
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate<'py>(
     py: Python<'py>,
     config: &CoreConfig,
@@ -159,7 +161,9 @@ pub fn evaluate<'py>(
     threads: Option<usize>,
     tile: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
+    fitness: &str,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let score = core::Score::named(fitness).map_err(py_err)?;
     let scn = config.scenario();
     let policies = match &genomes {
         Some(g) => {
@@ -172,8 +176,9 @@ pub fn evaluate<'py>(
     check_tile(tile)?;
     let pool = threads.map(thread_pool).transpose()?;
     let watch = core::Progress::default();
-    let run =
-        || on_pool(pool.as_deref(), || core::evaluate_watched(scn, &policies, s, tile, &watch));
+    let run = || {
+        on_pool(pool.as_deref(), || core::evaluate_scored(scn, &policies, s, tile, &watch, score))
+    };
     let out = match progress {
         None => detached(py, "evaluate", run)?,
         Some(callback) => watched(py, "evaluate", run, &watch, &callback)?,

@@ -96,7 +96,7 @@ def command(
     genome), best.npz, checkpoint.npz, .lock and, at the end, summary.json (the best genome
     against random genomes and the static field).
     """
-    from physfield.evolve import evolve
+    from physfield.evolve import FITNESS_UNITS, evolve
 
     knobs = {
         "evolution.seed": seed,
@@ -129,8 +129,9 @@ def command(
             )
         )
     b, r, s = summary["best"], summary["random_genomes"], summary["static_field"]
+    unit = FITNESS_UNITS[cfg.evolution.fitness][1]
     click.echo(
-        f"best genome {b['mean']:.1f} m² [{b['ci95'][0]:.1f}, {b['ci95'][1]:.1f}], "
+        f"best genome {b['mean']:.1f} {unit} [{b['ci95'][0]:.1f}, {b['ci95'][1]:.1f}], "
         f"random genomes {r['mean']:.1f} [{r['ci95'][0]:.1f}, {r['ci95'][1]:.1f}], "
         f"static field {s['mean']:.1f} [{s['ci95'][0]:.1f}, {s['ci95'][1]:.1f}] "
         f"on {b['n']} test seeds ({100 * summary['best_over_random']:+.0f}% over random)"

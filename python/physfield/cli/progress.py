@@ -30,6 +30,7 @@ class EvolveProgress:
         self.generations = e.generations
         self.total = e.generations * e.population * e.episodes_per_eval
         self.quiet, self.on_terminal = quiet, on_terminal
+        self.unit = "s" if e.fitness == "idleness" else "m²"
         self.bar: Any = None
 
     def __enter__(self) -> EvolveProgress:
@@ -52,7 +53,8 @@ class EvolveProgress:
         if self.quiet:
             return
         done = r.generation + 1
-        stats = f"mean {r.mean:6.1f} m²  max {r.max:6.1f} m²  best {r.best_so_far:6.1f} m²"
+        u = self.unit
+        stats = f"mean {r.mean:6.1f} {u}  max {r.max:6.1f} {u}  best {r.best_so_far:6.1f} {u}"
         if self.bar is not None:
             self.bar.set_description(f"generation {done}/{self.generations}")
             self.bar.set_postfix_str(stats, refresh=True)

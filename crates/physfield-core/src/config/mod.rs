@@ -258,6 +258,8 @@ pub struct LawnmowerConfig {
     /// How an empty area is divided among the agents: full-height strips, or compact
     /// blocks of equal area (for large teams).
     pub partition: Partition,
+    /// Sweep again, back along the route, each time it is done (a patrol).
+    pub repeat: bool,
 }
 
 /// The lawnmower's division of an empty area (`controller.lawnmower.partition`).
@@ -317,7 +319,13 @@ pub const TURN_SIGMA_DEFAULT: f64 = 4.0;
 
 impl Default for LawnmowerConfig {
     fn default() -> Self {
-        Self { lane_spacing: 0.0, arrival_radius: 0.2, replan: false, partition: Partition::Strips }
+        Self {
+            lane_spacing: 0.0,
+            arrival_radius: 0.2,
+            replan: false,
+            partition: Partition::Strips,
+            repeat: false,
+        }
     }
 }
 

@@ -32,6 +32,14 @@ struct Route {
     lanes: Vec<Lane>,
 }
 
+impl Route {
+    /// The same sweep, flown back from its end (a repeating lawnmower's next pass).
+    fn reverse(&mut self) {
+        self.points.reverse();
+        self.lane_of.reverse();
+    }
+}
+
 /// Planning around obstacles: the map, and how to fly across it.
 struct Planner {
     obstacles: Vec<Obstacle>,
@@ -58,6 +66,8 @@ pub struct Lawnmower {
     max_speed: f64,
     arrival_radius: f64,
     replan: bool,
+    /// Sweep the route again, backwards, each time it is done.
+    repeat: bool,
     planner: Option<Planner>,
     /// Per agent: the waypoint watched, the nearest it came, and when.
     stall: Vec<(usize, f64, f64)>,
@@ -140,6 +150,7 @@ impl Lawnmower {
             max_speed: cfg.agents.max_speed,
             arrival_radius: cfg.controller.lawnmower.arrival_radius,
             replan: cfg.controller.lawnmower.replan,
+            repeat: cfg.controller.lawnmower.repeat,
             planner: None,
             stall: vec![(0, f64::INFINITY, 0.0); n],
             local: None,
@@ -417,6 +428,10 @@ impl Controller for Lawnmower {
         self.infer_failures(view);
         let positions = view.positions;
         for (i, &p) in positions.iter().enumerate() {
+            if self.repeat && view.working[i] && self.next[i] >= self.routes[i].points.len() {
+                self.routes[i].reverse();
+                self.next[i] = 0;
+            }
             let route = &self.routes[i].points;
             let mut d = [0.0, 0.0];
             let mut dist = 0.0;
