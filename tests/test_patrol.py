@@ -53,3 +53,24 @@ def test_an_episode_file_keeps_its_idleness(tmp_path) -> None:  # type: ignore[n
     ep = pf.simulate(_world(**{"episode.duration": 10.0}), None, seed=1)
     back = pf.Episode.load(ep.save(tmp_path / "ep.npz"))
     assert (back.idleness_mean, back.idleness_worst) == (ep.idleness_mean, ep.idleness_worst)
+
+
+def test_rl_rewards_follow_the_fitness() -> None:
+    """Idleness rewards are never positive and coverage rewards never negative (the core's
+    test checks they add up to the episode's score)."""
+    pytest = __import__("pytest")
+    pytest.importorskip("gymnasium")
+    from physfield.envs import FieldEnv
+
+    idle = _world(**{"episode.duration": 20.0})
+    coverage = idle.model_copy(
+        update={"evolution": idle.evolution.model_copy(update={"fitness": "coverage"})}
+    )
+    for cfg, sign in ((idle, -1.0), (coverage, 1.0)):
+        env = FieldEnv(cfg)
+        env.reset(seed=4)
+        rewards, done = [], False
+        while not done:
+            _, reward, _, done, _ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+            rewards.append(reward)
+        assert all(sign * r >= 0.0 for r in rewards) and sign * sum(rewards) > 0.0

@@ -145,6 +145,7 @@ class Stepper:
         neighbours: int = 4,
         tile: int | None = None,
         threads: int | None = None,
+        fitness: str = "coverage",
     ) -> Stepper: ...
     def reset(self, seeds: npt.NDArray[np.uint64]) -> None: ...
     def step_field(

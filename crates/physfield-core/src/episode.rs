@@ -80,14 +80,14 @@ pub(crate) struct Run<'a> {
     pub(crate) failures: FailureTimes,
     failed_at: Vec<Option<f64>>,
     distance_flown: f64,
-    idleness: Idleness,
+    pub(crate) idleness: Idleness,
     recording: Option<Recording>,
 }
 
 /// Idleness sampled once a simulated second (cheap on large grids, and enough for a
 /// patrol measured in minutes).
 #[derive(Clone, Copy, Debug, Default)]
-struct Idleness {
+pub(crate) struct Idleness {
     sum_of_means: f64,
     samples: usize,
     worst: f64,
@@ -104,6 +104,11 @@ impl Idleness {
         self.samples += 1;
         self.worst = self.worst.max(worst);
         self.next_at += 1.0;
+    }
+
+    /// The sum of the per-second means so far (an RL reward's running total).
+    pub(crate) fn sum_of_means(&self) -> f64 {
+        self.sum_of_means
     }
 
     fn mean(&self) -> f64 {

@@ -10,6 +10,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::agents::{World, MAX_ARENAS};
+use crate::batch::Score;
 use crate::config::WEIGHT_LIMIT;
 use crate::controllers::{Steered, Steering};
 use crate::episode::{step_tile, Run, Scenario};
@@ -62,6 +63,8 @@ pub struct Episodes {
     step: usize,
     /// Per coverage cell, the interior generator nearest its centre (`Field` weights channel).
     nearest_generator: Vec<usize>,
+    /// What the rewards add up to: the area covered, or minus the mean idleness.
+    score: Score,
 }
 
 fn tiles_of(
@@ -116,7 +119,23 @@ impl Episodes {
             tile.unwrap_or_else(|| crate::batch::auto_tile(seeds.len())).clamp(1, MAX_ARENAS);
         let nearest_generator = nearest_generators(&scn);
         let tiles = tiles_of(&scn, steered, seeds, tile)?;
-        Ok(Self { scn, tiles, steered, view, tile, len: seeds.len(), step: 0, nearest_generator })
+        let (len, score) = (seeds.len(), Score::Coverage);
+        Ok(Self { scn, tiles, steered, view, tile, len, step: 0, nearest_generator, score })
+    }
+
+    /// Rewards that add up to `score` over an episode: the area covered (the default), or
+    /// minus the mean idleness, each decision's share of it.
+    pub fn scored(mut self, score: Score) -> Self {
+        self.score = score;
+        self
+    }
+
+    /// The running total an episode's rewards are differences of.
+    fn total(score: Score, run: &Run, samples: f64) -> f64 {
+        match score {
+            Score::Coverage => run.grid.covered_m2(),
+            Score::Idleness => -run.idleness.sum_of_means() / samples,
+        }
     }
 
     /// Starts every episode again at t = 0 with new seeds (as many as before or not).
@@ -192,17 +211,20 @@ impl Episodes {
         let start = self.step;
         let end = (start + self.steps_per_decision()).min(self.scenario().steps);
         let tile = self.tile;
+        let (score, samples) =
+            (self.score, self.scenario().config.episode.duration.floor().max(1.0));
         let mut gains = vec![0.0; self.len];
         self.tiles.par_iter_mut().zip(gains.par_chunks_mut(tile)).enumerate().for_each(
             |(t, (tile_runs, gains))| {
                 let Tile { world, runs } = tile_runs;
-                let before: Vec<f64> = runs.iter().map(|r| r.grid.covered_m2()).collect();
+                let before: Vec<f64> =
+                    runs.iter().map(|r| Self::total(score, r, samples)).collect();
                 for (i, run) in runs.iter_mut().enumerate() {
                     steer(t * tile + i, run);
                 }
                 step_tile(runs, world, start..end);
                 for ((g, run), b) in gains.iter_mut().zip(runs.iter()).zip(before) {
-                    *g = run.grid.covered_m2() - b;
+                    *g = Self::total(score, run, samples) - b;
                 }
             },
         );
@@ -468,6 +490,35 @@ mod tests {
             assert!((initial[i] + total[i] - alone.coverage_m2).abs() < 1e-9);
         }
         assert!(eps.advance_field(&vec![0.0; 3 * 400], 100.0, "action").is_err());
+    }
+
+    #[test]
+    fn idleness_rewards_add_up_to_minus_the_episodes_mean_idleness() {
+        let scn = Scenario::lasting(9.0);
+        let genome: Vec<f64> = (0..19).map(|i| (i as f64 * 0.37).cos()).collect();
+        let policy = scn.policy(&genome).unwrap();
+        let seeds = [6, 11];
+        let mut eps = Episodes::new(scn.clone(), Steered::Field, VIEW, &seeds, Some(2))
+            .unwrap()
+            .scored(Score::Idleness);
+        let mut total = [0.0; 2];
+        while !eps.finished() {
+            let w = eps.policy_weights(&policy).unwrap();
+            for (t, g) in total.iter_mut().zip(eps.advance_field(&w, 1.0, "weights").unwrap()) {
+                assert!(g <= 0.0);
+                *t += g;
+            }
+        }
+        for (i, &seed) in seeds.iter().enumerate() {
+            let alone = run_episode(&scn, Some(&policy), seed, false).unwrap();
+            assert!(alone.idleness_mean > 0.0);
+            assert!(
+                (total[i] + alone.idleness_mean).abs() < 1e-9,
+                "{} {}",
+                total[i],
+                alone.idleness_mean
+            );
+        }
     }
 
     #[test]

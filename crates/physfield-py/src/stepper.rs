@@ -54,7 +54,7 @@ impl Stepper {
 #[pymethods]
 impl Stepper {
     #[new]
-    #[pyo3(signature = (config, steer, seeds, patch=7, neighbours=4, tile=None, threads=None))]
+    #[pyo3(signature = (config, steer, seeds, patch=7, neighbours=4, tile=None, threads=None, fitness="coverage"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -65,7 +65,9 @@ impl Stepper {
         neighbours: usize,
         tile: Option<usize>,
         threads: Option<usize>,
+        fitness: &str,
     ) -> PyResult<Self> {
+        let score = core::Score::named(fitness).map_err(py_err)?;
         let steered = match steer {
             "field" => core::controllers::Steered::Field,
             "agents" => core::controllers::Steered::Agents,
@@ -81,7 +83,8 @@ impl Stepper {
         let cells = scn.cells();
         let view = core::stepping::AgentView { patch, neighbours };
         let s = contiguous("seeds", &seeds)?.to_vec();
-        let build = || core::stepping::Episodes::new(scn, steered, view, &s, tile);
+        let build =
+            || Ok(core::stepping::Episodes::new(scn, steered, view, &s, tile)?.scored(score));
         let episodes = detached(py, "Stepper", || on_pool(pool.as_deref(), build))?;
         Ok(Self { inner: Mutex::new(episodes), pool, cells, view, core_seconds: Mutex::new(0.0) })
     }

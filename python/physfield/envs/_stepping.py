@@ -33,7 +33,9 @@ def stepper(
         if not isinstance(value, int) or value < 0:
             raise InputError(f"{name}: must be a non-negative integer, got {value!r}")
     seeds = np.arange(count, dtype=np.uint64)
-    return cfg, _core.Stepper(cfg.core(), steer, seeds, patch, neighbours, tile, threads)
+    # The rewards add up to what evolution maximises (``evolution.fitness``).
+    fitness = cfg.evolution.fitness
+    return cfg, _core.Stepper(cfg.core(), steer, seeds, patch, neighbours, tile, threads, fitness)
 
 
 def episode_seeds(

@@ -7,7 +7,8 @@ position over the area's size and its velocity over ``max_speed``; a ``patch`` �
 patch of the coverage grid around its cell (1 sensed, 0 not yet, −1 outside the area or
 under an obstacle; default 7 × 7); and the offsets (over the area diagonal) of its
 ``neighbours`` nearest working teammates, nearest first, each with a 1 (zeros where there
-are fewer). The reward is the team's newly covered m², shared. An agent that fails
+are fewer). The reward is the team's newly covered m² (or, with ``evolution.fitness =
+"idleness"``, its share of minus the mean idleness), shared. An agent that fails
 (``agents.failures``) is terminated at that step and leaves ``agents``; at ``duration``
 every agent is truncated.
 

@@ -6,7 +6,9 @@ follows the field as the paper says (gradient, Coulomb repulsion, noise, Rapier 
 observation is ``Box`` (4, cells_x, cells_y), float32: coverage (1 sensed), agents (working
 agents whose centre lies in the cell), the current weight of the generator nearest each
 cell (/100) and obstacles (1 where nothing can be covered). The reward is the newly covered
-m². The episode is truncated at ``duration``; it never terminates earlier.
+m², or with ``evolution.fitness = "idleness"`` each decision's share of minus the mean
+idleness (the rewards add up to the episode's score either way). The episode is truncated
+at ``duration``; it never terminates earlier.
 """
 
 from __future__ import annotations
