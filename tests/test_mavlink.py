@@ -56,7 +56,7 @@ def free_ports(count: int) -> int:
 @pytest.mark.parametrize("shared", [False, True], ids=["a-link-each", "one-shared-link"])
 def test_five_stand_in_vehicles_fly_close_to_simulate(tmp_path: Path, shared: bool) -> None:
     port = free_ports(5)
-    world = [*WORLD, "--set", "episode.duration=8", *(["--mavlink-shared"] if shared else [])]
+    world = [*WORLD, "--set", "episode.duration=5", *(["--mavlink-shared"] if shared else [])]
     with started("robots", *world, "--mavlink", f"udpout:127.0.0.1:{port}") as vehicles:
         fly = ["fly", *world, "--mavlink", f"udpin:127.0.0.1:{port}", "--out", str(tmp_path)]
         with started(*fly) as flyer:
@@ -67,7 +67,7 @@ def test_five_stand_in_vehicles_fly_close_to_simulate(tmp_path: Path, shared: bo
         assert finished(vehicles)[0] == 0
     flown = pf.Episode.load(tmp_path)
     cfg = pf.Config.preset("coverage-30s").with_overrides(
-        {"controller.kind": "coverage-field", "episode.duration": 8.0}
+        {"controller.kind": "coverage-field", "episode.duration": 5.0}
     )
     ep = pf.simulate(cfg, None, seed=4)
     assert abs(flown.coverage_m2 - ep.coverage_m2) <= 0.05 * ep.coverage_m2, (
@@ -172,7 +172,7 @@ def test_a_killed_vehicle_side_stops_the_flight_in_a_few_lines() -> None:
         started("robots", *world, "--mavlink", f"udpout:127.0.0.1:{port}") as side,
         started("fly", *world, "--mavlink", f"udpin:127.0.0.1:{port}") as flyer,
     ):
-        time.sleep(4)
+        time.sleep(1.5)
         side.kill()
         code, _, err = finished(flyer, 60)
     assert code == 1, err

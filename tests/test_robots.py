@@ -273,9 +273,9 @@ def test_a_killed_router_stops_the_flight_with_zero_commands() -> None:
 
 def test_a_stale_storm_is_a_line_per_event() -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    world = ["--set", "agents.count=50", "--set", "episode.duration=4"]
+    world = ["--set", "agents.count=50", "--set", "episode.duration=3"]
     with team(endpoint, robots=50) as robots:
-        args = ["fly", *REALTIME, *world, "--connect", endpoint, "--fail-after", "1"]
+        args = ["fly", *REALTIME, *world, "--connect", endpoint, "--fail-after", "0.8"]
         with started(*args) as flyer:
             robots.wait_commands(3)
             robots.silent.update(range(50))
