@@ -36,6 +36,7 @@ __all__ = [
     "markdown_report",
     "markdown_table",
     "parse_controllers",
+    "replanning_spec",
     "write_results",
 ]
 
@@ -99,8 +100,16 @@ def baseline_specs(kinds: Iterable[str]) -> list[ControllerSpec]:
             raise ArgumentError("controllers", kind, "needs a genome: use field_spec")
         specs.append(ControllerSpec(kind, kind))
         if info.replan_key:
-            specs.append(ControllerSpec(f"{kind} (replan)", kind, None, ((info.replan_key, True),)))
+            specs.append(replanning_spec(kind))
     return specs
+
+
+def replanning_spec(kind: str) -> ControllerSpec:
+    """``kind`` with replanning on, labelled ``"<kind> (replan)"`` (a kind that replans)."""
+    key = controller(kind).replan_key
+    if key is None:
+        raise ArgumentError("controllers", kind, "does not replan")
+    return ControllerSpec(f"{kind} (replan)", kind, None, ((key, True),))
 
 
 def field_spec(label: str, source: Path, cfg: Config) -> ControllerSpec:

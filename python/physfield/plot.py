@@ -263,7 +263,8 @@ def _fitness_label(runs: Sequence[Path]) -> str:
     from physfield.evolve import FITNESS_UNITS
     from physfield.rundir import RunDir
 
-    kinds = {RunDir(Path(r)).config().evolution.fitness for r in runs if RunDir(Path(r)).has_config}
+    dirs = [RunDir(Path(r)) for r in runs]
+    kinds = {d.config().evolution.fitness for d in dirs if d.has_config}
     name, unit = FITNESS_UNITS[kinds.pop() if len(kinds) == 1 else "coverage"]
     return f"{name} ({unit})"
 

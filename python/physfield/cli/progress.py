@@ -12,7 +12,7 @@ import click
 
 from physfield.config import Config
 from physfield.episode import WRITING
-from physfield.evolve import GenerationRecord
+from physfield.evolve import FITNESS_UNITS, GenerationRecord
 
 __all__ = ["EvolveProgress", "run_interruptibly"]
 
@@ -30,7 +30,7 @@ class EvolveProgress:
         self.generations = e.generations
         self.total = e.generations * e.population * e.episodes_per_eval
         self.quiet, self.on_terminal = quiet, on_terminal
-        self.unit = "s" if e.fitness == "idleness" else "m²"
+        self.unit = FITNESS_UNITS[e.fitness][1]
         self.bar: Any = None
 
     def __enter__(self) -> EvolveProgress:

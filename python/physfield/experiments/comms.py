@@ -21,13 +21,13 @@ from physfield.config import Config
 from physfield.episode import NO_COMMS, Episode, atomic_write
 from physfield.experiments.runner import (
     ExperimentProgress,
+    described,
     nested,
     run_experiment,
     shipped,
     shipped_text,
     write_results,
 )
-from physfield.stats import describe
 
 __all__ = [
     "LOSSES",
@@ -57,9 +57,6 @@ class Setting:
         if self.range is None:
             return {"comms.mode": "global"}
         return {"comms.mode": "local", "comms.range": self.range, "comms.loss": self.loss}
-
-    def apply(self, cfg: Config) -> Config:
-        return cfg.with_overrides(self.overrides)
 
     @classmethod
     def of(cls, overrides: dict[str, object]) -> Setting:
@@ -119,16 +116,7 @@ def run_comms(
     exp = shipped("comms", cfg, fields, seeds, seed, more=more)
     flat = run_experiment(exp, out, backend, progress, figure=False)
     results = nested(exp, flat, failures_first=True)
-    coverage = {
-        c: {
-            s: {
-                label: describe(np.array([ep.coverage_m2 for ep in eps]))
-                for label, eps in by.items()
-            }
-            for s, by in by_setting.items()
-        }
-        for c, by_setting in results.items()
-    }
+    coverage = described(results, lambda ep: ep.coverage_m2)
     costs = {
         c: {
             s: {

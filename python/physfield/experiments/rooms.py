@@ -25,13 +25,14 @@ from physfield.config import Config
 from physfield.episode import Episode, atomic_write
 from physfield.experiments.runner import (
     ExperimentProgress,
+    described,
     nested,
     run_experiment,
     shipped,
     shipped_text,
     write_results,
 )
-from physfield.stats import describe, verdict
+from physfield.stats import verdict
 
 __all__ = ["PHERPHYS_OWN", "RoomsReport", "run_rooms"]
 
@@ -80,16 +81,7 @@ def run_rooms(
     exp = shipped("rooms", cfg, [field], seeds, seed, drop=() if office else ("office",))
     flat = run_experiment(exp, out, backend, progress, figure=False)
     results = nested(exp, flat)
-    fractions = {
-        world: {
-            name: {
-                label: describe(np.array([ep.coverage_fraction for ep in eps]))
-                for label, eps in by_label.items()
-            }
-            for name, by_label in by_condition.items()
-        }
-        for world, by_condition in results.items()
-    }
+    fractions = described(results, lambda ep: ep.coverage_fraction)
     table = _csv(results)
     md = _markdown(cfg, seeds, fractions).encode()
     atomic_write(out / "rooms.csv", lambda f: f.write(table))

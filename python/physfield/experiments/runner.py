@@ -30,7 +30,14 @@ import tomli_w
 
 from physfield import report, streams
 from physfield.backend import Backend
-from physfield.compare import METRICS, ControllerSpec, compare, csv_bytes, field_spec
+from physfield.compare import (
+    METRICS,
+    ControllerSpec,
+    compare,
+    csv_bytes,
+    field_spec,
+    replanning_spec,
+)
 from physfield.config import Config, presets
 from physfield.episode import Episode, atomic_write
 from physfield.errors import PhysFieldError
@@ -41,6 +48,7 @@ from physfield.stats import describe, verdict
 __all__ = [
     "Experiment",
     "ExperimentProgress",
+    "described",
     "failure_conditions",
     "load_experiment",
     "nested",
@@ -266,8 +274,8 @@ def _controllers(
             raise bad(f"controllers: {kind} does not replan")
         if source:
             specs.append(field_spec(item, folder / source, base))
-        elif info.replan_key is not None and replan:
-            specs.append(ControllerSpec(item, kind, None, ((info.replan_key, True),)))
+        elif replan:
+            specs.append(replanning_spec(kind))
         else:
             specs.append(ControllerSpec(item, kind))
     return specs
@@ -353,6 +361,21 @@ def nested(
         outer, inner = (failing, condition) if failures_first else (condition, failing)
         out.setdefault(outer, {})[inner] = by_label
     return out
+
+
+def described(
+    results: dict[str, dict[str, dict[str, list[Episode]]]], value: Callable[[Episode], float]
+) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
+    """``describe`` of ``value`` over each controller's episodes of ``nested`` results."""
+    return {
+        outer: {
+            inner: {
+                label: describe(np.array([value(ep) for ep in eps])) for label, eps in by.items()
+            }
+            for inner, by in by_inner.items()
+        }
+        for outer, by_inner in results.items()
+    }
 
 
 def summaries(

@@ -72,6 +72,12 @@ class _Flight:
     log: Callable[[str], None]
     on_grids: Callable[[float, Any], None] | None = None
     grids_at: float = -math.inf
+    per_control: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.per_control = max(
+            1, round(self.cfg.episode.control_interval / self.cfg.episode.physics_dt)
+        )
 
     def sampled(self, t: float, positions: np.ndarray) -> None:
         """The live view's calls for a control step at ``t`` (flight seconds)."""
@@ -80,10 +86,6 @@ class _Flight:
         if self.on_grids is not None and t - self.grids_at >= 1.0:
             self.on_grids(t, self.pilot)
             self.grids_at = t
-
-    @property
-    def per_control(self) -> int:
-        return max(1, round(self.cfg.episode.control_interval / self.cfg.episode.physics_dt))
 
 
 def fly(
