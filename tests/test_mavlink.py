@@ -120,6 +120,8 @@ class Vehicles:
             time.sleep(0.02)
 
     def close(self) -> None:
+        if self._stop.is_set():
+            return
         self._stop.set()
         for t in self._threads:
             t.join()
@@ -169,11 +171,11 @@ def test_a_killed_vehicle_side_stops_the_flight_in_a_few_lines() -> None:
     port = free_ports(5)
     world = [*WORLD, "--set", "episode.duration=30"]
     with (
-        started("robots", *world, "--mavlink", f"udpout:127.0.0.1:{port}") as side,
+        vehicles(port) as side,
         started("fly", *world, "--mavlink", f"udpin:127.0.0.1:{port}") as flyer,
     ):
-        time.sleep(1.5)
-        side.kill()
+        side.wait(3)  # flying: every vehicle has had setpoints
+        side.close()  # then the vehicle side is gone, sockets and all
         code, _, err = finished(flyer, 60)
     assert code == 1, err
     assert "lost the MAVLink vehicles" in err and "sent zero commands to 5 robots" in err
