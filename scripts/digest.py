@@ -18,6 +18,7 @@ import numpy as np
 
 import physfield as pf
 from physfield.config import CONTROLLERS
+from physfield.registry import controller
 
 SEEDS = (0, 1)
 
@@ -37,6 +38,7 @@ def episode_digest(ep: pf.Episode) -> str:
         ep.field_weights,
         [ep.collisions, ep.distance_flown],
         ep.failure_times,
+        ep.detection_times,
     )
 
 
@@ -50,6 +52,8 @@ def main() -> None:
             continue
         genome = np.random.default_rng(0).standard_normal(pf.genome_size(cfg))
         for kind in CONTROLLERS:
+            if controller(kind).needs_targets and cfg.targets.count == 0:
+                continue
             c = cfg.with_overrides({"controller.kind": kind})
             for seed in SEEDS:
                 print(name, kind, seed, episode_digest(pf.simulate(c, genome, seed=seed)))

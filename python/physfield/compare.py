@@ -17,7 +17,7 @@ import numpy as np
 
 from physfield.backend import Backend, LocalBackend, Progress
 from physfield.config import CONTROLLERS, Config
-from physfield.episode import Episode, atomic_write
+from physfield.episode import DETECTION_METRICS, Episode, atomic_write, coverage_curves
 from physfield.errors import ArgumentError
 from physfield.files import read_genome
 from physfield.registry import controller, controllers
@@ -35,6 +35,7 @@ __all__ = [
     "field_spec",
     "markdown_report",
     "markdown_table",
+    "metrics_of",
     "parse_controllers",
     "replanning_spec",
     "write_results",
@@ -54,6 +55,7 @@ METRICS = (
     "message_bytes",
     "belief_staleness",
     "stale_redundant_m2",
+    *DETECTION_METRICS,
 )
 
 # What a reader must know to read a row fairly: the registry's notes on the methods that
@@ -180,13 +182,21 @@ def _cell(values: np.ndarray) -> str:
     return text if len(finite) == len(values) else f"{text} ({len(finite)}/{len(values)})"
 
 
+def metrics_of(results: dict[str, list[Episode]]) -> tuple[str, ...]:
+    """The metrics the results have: every one, the target metrics only where the
+    episodes had targets."""
+    has_targets = any(ep.config.targets.count > 0 for eps in results.values() for ep in eps)
+    return METRICS if has_targets else tuple(m for m in METRICS if m not in DETECTION_METRICS)
+
+
 def markdown_table(results: dict[str, list[Episode]]) -> str:
     """Mean ± 95% CI half-width of every metric per controller; "(k/n)" where only k of n
     episodes reached the mark."""
-    header = "| controller | " + " | ".join(METRICS) + " |"
-    lines = [header, "|" + "---|" * (len(METRICS) + 1)]
+    metrics = metrics_of(results)
+    header = "| controller | " + " | ".join(metrics) + " |"
+    lines = [header, "|" + "---|" * (len(metrics) + 1)]
     for label, episodes in results.items():
-        cells = [_cell(np.array([ep.metrics()[m] for ep in episodes])) for m in METRICS]
+        cells = [_cell(np.array([ep.metrics()[m] for ep in episodes])) for m in metrics]
         shown = f"{label} ({CONTROLLER_NOTES[label]})" if label in CONTROLLER_NOTES else label
         lines.append(f"| {shown} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -202,13 +212,14 @@ def markdown_report(by_sensor: dict[float, dict[str, list[Episode]]]) -> str:
 def write_results(by_sensor: dict[float, dict[str, list[Episode]]], out: Path) -> list[Path]:
     """compare.csv (one row per episode and sensor radius), compare.md (a table per sensor
     radius), and the coverage-over-time figure of the first sensor radius."""
+    metrics = metrics_of(next(iter(by_sensor.values())))
     rows = (
-        [label, radius, ep.seed, *(ep.metrics()[m] for m in METRICS)]
+        [label, radius, ep.seed, *(ep.metrics()[m] for m in metrics)]
         for radius, results in by_sensor.items()
         for label, episodes in results.items()
         for ep in episodes
     )
-    table = csv_bytes(["controller", "sensor_radius", "seed", *METRICS], rows)
+    table = csv_bytes(["controller", "sensor_radius", "seed", *metrics], rows)
     out.mkdir(parents=True, exist_ok=True)
     md = markdown_report(by_sensor).encode()
     results = next(iter(by_sensor.values()))
@@ -219,10 +230,7 @@ def write_results(by_sensor: dict[float, dict[str, list[Episode]]], out: Path) -
         from physfield import plot
     except ImportError:
         return files
-    curves = {
-        label: (eps[0].times, np.array([e.coverage_curve for e in eps]))
-        for label, eps in results.items()
-    }
+    curves = {label: coverage_curves(eps) for label, eps in results.items()}
     n = len(next(iter(results.values())))
     files.append(
         plot.coverage_over_time(curves, out / "coverage_over_time", f"{n} seeds, mean and 95% CI")

@@ -6,6 +6,7 @@ Rust core, which every ``Config`` is checked against on construction.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -36,6 +37,7 @@ from physfield.sections import (
     Obstacle,
     PolicyConfig,
     Section,
+    TargetsConfig,
 )
 
 # The sections live in ``sections.py``; these names are re-exported for the package.
@@ -96,7 +98,16 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("policy", "weight_range"): [-100.0, 100.0],
     ("evolution", "fitness"): "coverage",
     ("controller", "lawnmower", "repeat"): False,
+    ("episode", "stop"): "duration",
 }
+
+#: Sections added after checkpoints were first written: left out of `Config.fingerprint`
+#: while they hold their defaults.
+_LATER_SECTIONS: tuple[tuple[str, ...], ...] = (
+    ("controller", "probability_field"),
+    ("controller", "greedy_search"),
+    ("targets",),
+)
 
 
 def _allowed(key: str) -> str:
@@ -160,6 +171,15 @@ def reference_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
+@functools.cache
+def _section_defaults(path: tuple[str, ...]) -> dict[str, Any]:
+    """The default values of the section at ``path``, as a fingerprint dumps them."""
+    node: Any = Config().model_dump(mode="json", exclude_none=True)
+    for key in path:
+        node = node[key]
+    return dict(node)
+
+
 def presets() -> list[str]:
     """Names of the presets shipped with the package."""
     files = resources.files("physfield").joinpath("presets").iterdir()
@@ -177,6 +197,7 @@ class Config(Section):
     episode: EpisodeConfig = Field(default_factory=EpisodeConfig)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     comms: CommsConfig = Field(default_factory=CommsConfig)
+    targets: TargetsConfig = Field(default_factory=TargetsConfig)
     evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
     # The core's reading of this config, made once on construction (which is when every
@@ -275,6 +296,13 @@ class Config(Section):
             for section in sections:
                 node = node[section]
             if node.get(key) == default:
+                del node[key]
+        for path in _LATER_SECTIONS:
+            *sections, key = path
+            node = data
+            for section in sections:
+                node = node[section]
+            if node.get(key) == _section_defaults(path):
                 del node[key]
         if data.get("comms") == {}:
             del data["comms"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 import threading
@@ -17,7 +18,18 @@ from pydantic import TypeAdapter
 from physfield import _core
 from physfield.config import Config, Obstacle
 
-__all__ = ["NO_COMMS", "WRITING", "Episode", "atomic_write", "parse_obstacles"]
+__all__ = [
+    "DETECTION_METRICS",
+    "NO_COMMS",
+    "WRITING",
+    "Episode",
+    "atomic_write",
+    "coverage_curves",
+    "parse_obstacles",
+]
+
+#: An episode's target metrics (``Episode.detection_metrics``).
+DETECTION_METRICS = ("found_fraction", "time_to_first", "time_to_all", "detection_mean")
 
 _ARRAYS = (
     "times",
@@ -74,6 +86,18 @@ def parse_obstacles(text: str) -> tuple[Obstacle, ...]:
     return _OBSTACLES.validate_json(text)
 
 
+def coverage_curves(episodes: list[Episode]) -> tuple[np.ndarray, np.ndarray]:
+    """The sample times of the longest of ``episodes`` and every episode's coverage curve
+    on them (episodes × samples): one that ended sooner (every target found) holds its
+    last value from its end on."""
+    longest = max(episodes, key=lambda e: len(e.times))
+    n = len(longest.times)
+    curves = np.array(
+        [np.pad(e.coverage_curve, (0, n - len(e.coverage_curve)), "edge") for e in episodes]
+    )
+    return longest.times, curves
+
+
 #: An episode's comms figures under global comms (and in files from before local comms).
 NO_COMMS: dict[str, float] = {
     "messages": 0,
@@ -114,6 +138,13 @@ class Episode:
     # mean over cells and samples, and the worst any cell reached, s (NaN in older files).
     idleness_mean: float = float("nan")
     idleness_worst: float = float("nan")
+    # Targets (docs/targets.md): when each was found, seconds (NaN: never; empty without
+    # targets); the mean time to detection with a never-found target counting the end plus
+    # ``targets.miss_penalty``; and when the episode ended (sooner than its duration with
+    # ``episode.stop = "all_found"``), seconds.
+    detection_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    detection_cost: float = 0.0
+    ended_at: float = float("nan")
     controller_stats: dict[str, int] = field(default_factory=dict)
     wall_seconds: float = field(default=float("nan"))
     # When each agent failed, seconds (NaN: it worked to the end); the trajectory is NaN
@@ -147,6 +178,27 @@ class Episode:
         reached = np.nonzero(self.coverage_curve >= fraction * self.coverable_m2 - 1e-9)[0]
         return float(self.times[reached[0]]) if len(reached) else float("nan")
 
+    def targets_found(self, t: float) -> int:
+        """How many targets have been found by time ``t``."""
+        return int((np.nan_to_num(self.detection_times, nan=np.inf) <= t).sum())
+
+    def detection_metrics(self) -> dict[str, float]:
+        """Targets found (fraction), the time to the first and to the last detection, and
+        the mean time to detection, seconds. A target never found counts as found at the
+        episode's end plus ``targets.miss_penalty`` in the last two, so every mean is
+        defined; NaN for all four without targets."""
+        times = self.detection_times
+        if len(times) == 0:
+            return dict.fromkeys(DETECTION_METRICS, float("nan"))
+        end = self.ended_at if math.isfinite(self.ended_at) else self.config.episode.duration
+        censored = np.where(np.isnan(times), end + self.config.targets.miss_penalty, times)
+        return {
+            "found_fraction": float(np.mean(~np.isnan(times))),
+            "time_to_first": float(censored.min()),
+            "time_to_all": float(censored.max()),
+            "detection_mean": float(censored.mean()),
+        }
+
     @property
     def redundancy(self) -> float:
         """Visits per covered cell: 1 means no cell was entered twice."""
@@ -169,6 +221,7 @@ class Episode:
             "message_bytes": float(self.comms["message_bytes"]),
             "belief_staleness": float(self.comms["belief_staleness"]),
             "stale_redundant_m2": float(self.comms["stale_redundant_m2"]),
+            **self.detection_metrics(),
         }
 
     @property
@@ -202,6 +255,9 @@ class Episode:
             distance_flown=r.distance_flown,
             idleness_mean=r.idleness_mean,
             idleness_worst=r.idleness_worst,
+            detection_times=r.detection_times,
+            detection_cost=r.detection_cost,
+            ended_at=r.ended_at,
             comms=(
                 {
                     "messages": r.messages,
@@ -239,6 +295,8 @@ class Episode:
             "distance_flown": self.distance_flown,
             "idleness_mean": self.idleness_mean,
             "idleness_worst": self.idleness_worst,
+            "detection_cost": self.detection_cost,
+            "ended_at": self.ended_at,
             "wall_seconds": self.wall_seconds,
             "comms": self.comms,
             "obstacles": _OBSTACLES.dump_python(self.obstacles, mode="json"),
@@ -247,6 +305,7 @@ class Episode:
         if self.genome is not None:
             arrays["genome"] = self.genome
         arrays["failure_times"] = self.failure_times
+        arrays["detection_times"] = self.detection_times
         arrays["config_toml"] = np.array(self.config.to_toml())
         arrays["meta_json"] = np.array(json.dumps(meta))
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
@@ -265,6 +324,7 @@ class Episode:
         what = "episode file"
         dtypes = {name: "f" for name in _ARRAYS if name not in ("visits", "coverable")}
         dtypes |= {"visits": "i", "coverable": "b", "config_toml": "U", "meta_json": "U"}
+        dtypes["detection_times"] = "f"
         data = read_npz(path, what, [*_ARRAYS, "config_toml", "meta_json"], dtypes)
         try:
             meta = json.loads(str(data["meta_json"]))
@@ -276,6 +336,7 @@ class Episode:
             if not isinstance(meta["comms"], dict) or set(meta["comms"]) != set(NO_COMMS):
                 raise ValueError("its meta_json comms figures are malformed")
             failures = data.get("failure_times", np.full(config.agents.count, np.nan))
+            detections = np.asarray(data.get("detection_times", np.zeros(0)), dtype=np.float64)
             # Files from before maps were drawn per episode hold the config's obstacles.
             meta["obstacles"] = _OBSTACLES.validate_python(
                 meta.get("obstacles", _OBSTACLES.dump_python(config.area.obstacles))
@@ -284,6 +345,7 @@ class Episode:
                 config=config,
                 genome=data.get("genome"),
                 failure_times=np.asarray(failures, dtype=np.float64),
+                detection_times=detections,
                 **{name: data[name] for name in _ARRAYS},
                 **meta,
             )

@@ -293,7 +293,11 @@ def _summary(cfg: Config, best_genome: np.ndarray, backend: Backend) -> dict[str
 
 
 #: Each fitness's name and unit, as the CLI, the figures and the report word it.
-FITNESS_UNITS = {"coverage": ("coverage", "m²"), "idleness": ("minus mean idleness", "s")}
+FITNESS_UNITS = {
+    "coverage": ("coverage", "m²"),
+    "idleness": ("minus mean idleness", "s"),
+    "detection": ("minus mean time to detection", "s"),
+}
 
 
 def _gain(a: float, b: float) -> float:

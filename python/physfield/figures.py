@@ -9,7 +9,7 @@ import numpy as np
 
 from physfield import plot
 from physfield.config import Config
-from physfield.episode import Episode
+from physfield.episode import Episode, coverage_curves
 from physfield.rundir import RunDir
 from physfield.simulation import genome_size, simulate
 
@@ -48,7 +48,7 @@ def coverage_comparison(cfg: Config, genome: np.ndarray, seeds: Sequence[int], o
     curves = {}
     for label, run in controllers.items():
         episodes = [run(int(s)) for s in seeds]
-        curves[label] = (episodes[0].times, np.array([e.coverage_curve for e in episodes]))
+        curves[label] = coverage_curves(episodes)
     return plot.coverage_over_time(curves, out, f"{len(seeds)} test seeds, mean and 95% CI")
 
 

@@ -37,6 +37,7 @@ _SPANS: dict[str, tuple[float, float, float]] = {
     "path_nearest_distance": (0, 1, 0.2),
     "visit_age": (0, 1, 1.0),
     "path_uncovered": (0, 1, 0.05),
+    "target_probability": (0, 1, 1.0),
 }
 
 INPUTS: dict[str, InputInfo] = {

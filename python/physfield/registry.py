@@ -28,6 +28,8 @@ class ControllerInfo:
     drops_marks: bool
     #: Hands a failed agent's work to the others when ``replan_key`` is true.
     replans: bool
+    #: Steers by the target belief: it needs ``targets.count > 0``.
+    needs_targets: bool
     note: str | None
 
     @property
@@ -58,14 +60,14 @@ def controller(kind: str) -> ControllerInfo:
 def markdown_table() -> str:
     """The registry as a markdown table (docs/baselines.md holds exactly this)."""
     lines = [
-        "| kind | what it is | section | genome | sweeps | marks | replans |",
-        "|---|---|---|---|---|---|---|",
+        "| kind | what it is | section | genome | sweeps | marks | replans | targets |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     yes = {True: "yes", False: "—"}
     for c in controllers():
         section = f"`[controller.{c.section}]`" if c.section else "—"
         lines.append(
             f"| `{c.kind}` | {c.summary} | {section} | {yes[c.needs_genome]} | {yes[c.sweeps]} "
-            f"| {yes[c.drops_marks]} | {yes[c.replans]} |"
+            f"| {yes[c.drops_marks]} | {yes[c.replans]} | {yes[c.needs_targets]} |"
         )
     return "\n".join(lines) + "\n"

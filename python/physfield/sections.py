@@ -30,17 +30,20 @@ __all__ = [
     "EvolutionConfig",
     "FieldConfig",
     "FrontierConfig",
+    "GreedySearchConfig",
     "LawnmowerConfig",
     "Obstacle",
     "PherphysConfig",
     "PolicyConfig",
     "PolicyInput",
     "PolygonObstacle",
+    "ProbabilityFieldConfig",
     "RandomObstaclesConfig",
     "RandomRoomsConfig",
     "RepulsiveConfig",
     "Section",
     "SticoConfig",
+    "TargetsConfig",
     "read_area_file",
 ]
 
@@ -211,11 +214,13 @@ class CoverageConfig(Section):
 
 
 class EpisodeConfig(Section):
-    """Episode length and time steps, seconds."""
+    """Episode length and time steps, seconds; ``stop = "all_found"`` ends it as soon as
+    every target is found."""
 
     duration: float = 120.0
     physics_dt: float = 1.0 / 60.0
     control_interval: float = 0.1
+    stop: Literal["duration", "all_found"] = "duration"
 
 
 class RepulsiveConfig(Section):
@@ -297,6 +302,26 @@ class FrontierConfig(Section):
     arrival_radius: float = 0.2
 
 
+class ProbabilityFieldConfig(Section):
+    """The hand-set search field: a generator's weight goes from ``improbable_weight`` (no
+    target belief in its square) to ``probable_weight`` (the most probable square)."""
+
+    probable_weight: float = -100.0
+    improbable_weight: float = 100.0
+
+
+class GreedySearchConfig(Section):
+    """The greedy searcher: each agent heads for the cell with the most target probability
+    (over the largest) less ``cost_weight`` times its path over the diagonal, a teammate's
+    goal discounting cells within ``claim_radius``; it chooses again every
+    ``replan_interval`` seconds."""
+
+    cost_weight: float = 1.0
+    claim_radius: float = 4.0
+    arrival_radius: float = 0.2
+    replan_interval: float = 1.0
+
+
 class ControllerConfig(Section):
     """What drives the agents: the paper's field controller, or a baseline."""
 
@@ -308,6 +333,8 @@ class ControllerConfig(Section):
     correlated_walk: CorrelatedWalkConfig = Field(default_factory=CorrelatedWalkConfig)
     coverage_field: CoverageFieldConfig = Field(default_factory=CoverageFieldConfig)
     frontier: FrontierConfig = Field(default_factory=FrontierConfig)
+    probability_field: ProbabilityFieldConfig = Field(default_factory=ProbabilityFieldConfig)
+    greedy_search: GreedySearchConfig = Field(default_factory=GreedySearchConfig)
 
 
 class CommsConfig(Section):
@@ -323,13 +350,34 @@ class CommsConfig(Section):
     failure_timeout: float = 5.0
 
 
+class TargetsConfig(Section):
+    """Targets to find (docs/targets.md): ``count`` of them (0: none), moving by
+    ``motion`` (``speed`` m/s; a ``drift`` velocity; evasive ones flee agents within
+    ``wariness`` metres), detected with probability ``detect_probability`` per second in
+    an agent's footprint, starting from a ``uniform`` or ``gaussian`` prior (``center``,
+    ``sigma``); the ``detection`` fitness counts a target never found as the episode's end
+    plus ``miss_penalty`` seconds."""
+
+    count: int = 0
+    motion: Literal["static", "random_walk", "drift", "evasive"] = "static"
+    speed: float = 0.2
+    drift: tuple[float, float] = (0.0, 0.0)
+    wariness: float = 3.0
+    detect_probability: float = 0.9
+    prior: Literal["uniform", "gaussian"] = "uniform"
+    center: tuple[float, float] = (10.0, 10.0)
+    sigma: float = 3.0
+    miss_penalty: float = 60.0
+
+
 class EvolutionConfig(Section):
     """The search (docs/model.md): the paper's GA by default, or CMA-ES."""
 
     optimizer: Literal["ga", "cma"] = "ga"
-    #: What evolution maximises: the area covered (the paper's), or minus the mean
-    #: idleness (``idleness``: a patrol that leaves no place unseen for long).
-    fitness: Literal["coverage", "idleness"] = "coverage"
+    #: What evolution maximises: the area covered (the paper's), minus the mean idleness
+    #: (``idleness``: a patrol that leaves no place unseen for long), or minus the mean
+    #: time to detection (``detection``: a search that finds targets fast).
+    fitness: Literal["coverage", "idleness", "detection"] = "coverage"
     population: int = Field(50, ge=2, le=100_000)
     generations: int = Field(20, ge=1, le=100_000)
     episodes_per_eval: int = Field(1, ge=1, le=10_000)

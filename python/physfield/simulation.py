@@ -128,8 +128,9 @@ def evaluate(
     progress: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """The fitness of every genome (P, D) on every seed (E,) → (P, E), in parallel: the
-    coverage in m², or with ``evolution.fitness = "idleness"`` minus the mean idleness in
-    seconds (higher is better either way).
+    coverage in m², with ``evolution.fitness = "idleness"`` minus the mean idleness in
+    seconds, or with ``"detection"`` minus the mean time to detection in seconds (higher is
+    better each way).
 
     ``genomes=None`` evaluates the static field and returns shape (1, E). Episodes run in
     tiles that share one Rapier world (``tile`` episodes each, 1 to 32; chosen when None),

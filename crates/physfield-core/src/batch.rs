@@ -55,17 +55,21 @@ pub enum Score {
     Coverage,
     /// Minus the mean idleness, seconds: a patrol that leaves no place unseen for long.
     Idleness,
+    /// Minus the mean time to detection, seconds (a target never found counts the
+    /// episode's end plus `targets.miss_penalty`): a search that finds targets fast.
+    Detection,
 }
 
 impl Score {
-    /// The score named `name` (`"coverage"` or `"idleness"`).
+    /// The score named `name` (`"coverage"`, `"idleness"` or `"detection"`).
     pub fn named(name: &str) -> Result<Self> {
         match name {
             "coverage" => Ok(Score::Coverage),
             "idleness" => Ok(Score::Idleness),
+            "detection" => Ok(Score::Detection),
             other => Err(crate::Error::input(
                 "fitness",
-                format!("must be \"coverage\" or \"idleness\", got {other:?}"),
+                format!("must be \"coverage\", \"idleness\" or \"detection\", got {other:?}"),
             )),
         }
     }
@@ -74,6 +78,7 @@ impl Score {
         match self {
             Score::Coverage => ep.coverage_m2,
             Score::Idleness => -ep.idleness_mean,
+            Score::Detection => -ep.detection_cost,
         }
     }
 }

@@ -305,6 +305,36 @@ impl CoverageGrid {
         cells
     }
 
+    /// The cell holding point `p` (a point outside the area: the edge cell nearest it).
+    pub fn index_at(&self, p: [f64; 2]) -> usize {
+        self.cell_index(p[0], self.cells_x) * self.cells_y + self.cell_index(p[1], self.cells_y)
+    }
+
+    /// Whether an agent centred at `p` senses cell `i`.
+    pub fn senses_cell(&self, p: [f64; 2], i: usize) -> bool {
+        self.senses(p, i / self.cells_y, i % self.cells_y)
+    }
+
+    /// Calls `f(i)` for every coverable cell an agent centred at `p` senses now.
+    pub fn for_each_sensed(&self, p: [f64; 2], mut f: impl FnMut(usize)) {
+        if self.sensor_radius == 0.0 {
+            let i = self.index_at(p);
+            if self.coverable_area[i] > 0.0 {
+                f(i);
+            }
+            return;
+        }
+        let [xs, ys] = self.window(p, self.sensor_radius);
+        for ix in xs {
+            for iy in ys.clone() {
+                let i = ix * self.cells_y + iy;
+                if self.coverable_area[i] > 0.0 && self.senses(p, ix, iy) {
+                    f(i);
+                }
+            }
+        }
+    }
+
     /// Centre of cell `i` (x-major index).
     pub fn centre_of(&self, i: usize) -> [f64; 2] {
         self.cell_centre(i / self.cells_y, i % self.cells_y)

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::agents::{Contacts, World};
 use crate::comms::{Beliefs, CommsStats};
-use crate::config::{CommsMode, Obstacle};
+use crate::config::{CommsMode, EpisodeStop, Obstacle};
 use crate::controllers::{self, Controller, ControllerStats, Steered, View};
 use crate::coverage::CoverageGrid;
 use crate::error::Result;
@@ -18,6 +18,7 @@ use crate::policy::Policy;
 use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
 use crate::streams::{stream, STREAM_NOISE};
+use crate::targets::Targets;
 
 /// What `record = true` keeps: samples every control interval, and every field update.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -47,6 +48,14 @@ pub struct EpisodeResult {
     /// mean over cells and samples, and the worst any cell reached, seconds.
     pub idleness_mean: f64,
     pub idleness_worst: f64,
+    /// When each target was found, seconds (NaN: never; empty without targets).
+    pub detection_times: Vec<f64>,
+    /// The `detection` fitness's cost: the mean time to find a target, one never found
+    /// counting the episode's end plus `targets.miss_penalty`, seconds (0 without targets).
+    pub detection_cost: f64,
+    /// When the episode ended, seconds: its duration, or when the last target was found
+    /// (`episode.stop = "all_found"`).
+    pub ended_at: f64,
     /// Cells x-major (`ix * cells_y + iy`).
     pub visits: Vec<u32>,
     /// The episode's map: its obstacles, fixed ones first, and which cells it lets be
@@ -81,6 +90,11 @@ pub(crate) struct Run<'a> {
     failed_at: Vec<Option<f64>>,
     distance_flown: f64,
     pub(crate) idleness: Idleness,
+    /// The targets to find and the team's belief, when the config has targets.
+    pub(crate) targets: Option<Targets>,
+    /// The time the episode ended: its duration, or sooner once every target is found
+    /// (`episode.stop = "all_found"`); `None` while it runs.
+    pub(crate) ended_at: Option<f64>,
     recording: Option<Recording>,
 }
 
@@ -169,7 +183,7 @@ impl<'a> Run<'a> {
         world: &mut World,
     ) -> Result<Self> {
         let controller = controllers::build(scn, policy, seed, starts, &map);
-        Ok(Self::start_with(scn, map, controller, (seed, failures), starts, record, world))
+        Self::start_with(scn, map, controller, (seed, failures), starts, record, world)
     }
 
     /// The scenario this run is an episode of.
@@ -188,7 +202,7 @@ impl<'a> Run<'a> {
         let starts = scn.start_positions(seed, &map.obstacles)?;
         let controller = controllers::build_steered(scn, steered, seed, starts.len());
         let failures = scn.failure_times(seed);
-        Ok(Self::start_with(scn, map, controller, (seed, failures), &starts, false, world))
+        Self::start_with(scn, map, controller, (seed, failures), &starts, false, world)
     }
 
     fn start_with(
@@ -199,7 +213,8 @@ impl<'a> Run<'a> {
         starts: &[[f64; 2]],
         record: bool,
         world: &mut World,
-    ) -> Self {
+    ) -> Result<Self> {
+        let targets = Targets::new(&scn.config, &map.grid, seed)?;
         let starts = starts.to_vec();
         let n = starts.len();
         let mut run = Run {
@@ -219,6 +234,8 @@ impl<'a> Run<'a> {
             failed_at: vec![None; n],
             distance_flown: 0.0,
             idleness: Idleness { next_at: 1.0, ..Idleness::default() },
+            targets,
+            ended_at: None,
             recording: record.then(Recording::default),
         };
         for p in &starts {
@@ -229,15 +246,15 @@ impl<'a> Run<'a> {
             rec.sample(0.0, &run.grid, &run.positions, &run.working);
             rec.field(0.0, run.controller.as_ref());
         }
-        run
+        Ok(run)
     }
 
     /// `decide` of the controller at the moment before physics step `step`.
     pub(crate) fn decide(&mut self, policy: &Policy, step: usize, out: &mut [f64]) -> bool {
-        let Run { controller, positions, working, grid, scn, map, beliefs, .. } = self;
+        let Run { controller, positions, working, grid, scn, map, beliefs, targets, .. } = self;
         let t = step as f64 * scn.config.episode.physics_dt;
-        let beliefs = beliefs.as_ref();
-        let view = View { step, t, positions, working, coverage: grid, map, beliefs };
+        let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.belief));
+        let view = View { step, t, positions, working, coverage: grid, map, beliefs, targets };
         controller.decide(policy, &view, out)
     }
 
@@ -249,9 +266,10 @@ impl<'a> Run<'a> {
                 self.working[agent] = false;
                 world.fail(self.arena, agent);
                 self.failed_at[agent] = Some(t);
-                let Run { controller, positions, working, grid, map, beliefs, .. } = self;
-                let beliefs = beliefs.as_ref();
-                let view = View { step, t, positions, working, coverage: grid, map, beliefs };
+                let Run { controller, positions, working, grid, map, beliefs, targets, .. } = self;
+                let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.belief));
+                let view =
+                    View { step, t, positions, working, coverage: grid, map, beliefs, targets };
                 controller.on_failure(agent, &view);
             }
         }
@@ -271,16 +289,26 @@ impl<'a> Run<'a> {
             recording,
             map,
             beliefs,
+            targets,
             ..
         } = self;
+        let targets = targets.as_ref().map(|t| &t.belief);
         // Messages carry the state at their instant: the beliefs before the controller
         // acts on them, and the marks it drops at this step.
         let exchange = beliefs.is_some() && step % self.scn.steps_per_exchange == 0;
         if let (Some(b), true) = (beliefs.as_mut(), exchange) {
             b.exchange(t, positions, working);
         }
-        let view =
-            View { step, t, positions, working, coverage: grid, map, beliefs: beliefs.as_ref() };
+        let view = View {
+            step,
+            t,
+            positions,
+            working,
+            coverage: grid,
+            map,
+            beliefs: beliefs.as_ref(),
+            targets,
+        };
         if controller.before_step(&view) {
             if let Some(rec) = recording.as_mut() {
                 rec.field(t, controller.as_ref());
@@ -291,8 +319,16 @@ impl<'a> Run<'a> {
             let senders = (0..working.len()).filter(|&s| working[s]);
             b.count_bytes(senders.map(|s| controller.message_bytes(s)).sum());
         }
-        let view =
-            View { step, t, positions, working, coverage: grid, map, beliefs: beliefs.as_ref() };
+        let view = View {
+            step,
+            t,
+            positions,
+            working,
+            coverage: grid,
+            map,
+            beliefs: beliefs.as_ref(),
+            targets,
+        };
         if step % self.scn.steps_per_control == 0 {
             controller.command(&view, commands, noise);
         }
@@ -328,21 +364,40 @@ impl<'a> Run<'a> {
             self.distance_flown += (dx * dx + dy * dy).sqrt();
         }
         self.previous.copy_from_slice(&self.positions);
+        if let Some(targets) = self.targets.as_mut() {
+            targets.sense(&self.grid, &self.positions, &self.working, t);
+        }
         self.fail_due(world, done, t);
         if done % self.scn.steps_per_control == 0 {
             if let Some(beliefs) = self.beliefs.as_mut() {
                 beliefs.sample(&self.grid, &self.working);
             }
             self.idleness.sample(&self.grid, t);
+            if let Some(targets) = self.targets.as_mut() {
+                targets.advance(&self.grid, &self.positions, &self.working);
+            }
         }
-        if done % self.scn.steps_per_control == 0 || done == self.scn.steps {
+        let found = self.scn.config.episode.stop == EpisodeStop::AllFound
+            && self.targets.as_ref().is_some_and(Targets::all_found);
+        if done % self.scn.steps_per_control == 0 || done == self.scn.steps || found {
             if let Some(rec) = self.recording.as_mut() {
                 rec.sample(t, &self.grid, &self.positions, &self.working);
             }
         }
+        if found || done == self.scn.steps {
+            self.ended_at = Some(t);
+        }
+    }
+
+    /// Whether the episode is over (its duration run, or every target found with
+    /// `episode.stop = "all_found"`): the step loop then passes it by.
+    pub(crate) fn is_over(&self) -> bool {
+        self.ended_at.is_some()
     }
 
     pub(crate) fn finish(self, world: &World) -> EpisodeResult {
+        let ended =
+            self.ended_at.unwrap_or(self.scn.steps as f64 * self.scn.config.episode.physics_dt);
         EpisodeResult {
             coverage_m2: self.grid.covered_m2(),
             coverage_fraction: self.grid.fraction(),
@@ -351,6 +406,13 @@ impl<'a> Run<'a> {
             distance_flown: self.distance_flown,
             idleness_mean: self.idleness.mean(),
             idleness_worst: self.idleness.worst,
+            detection_times: self
+                .targets
+                .as_ref()
+                .map(Targets::detection_times)
+                .unwrap_or_default(),
+            detection_cost: self.targets.as_ref().map_or(0.0, |t| t.detection_cost(ended, true)),
+            ended_at: ended,
             visits: self.grid.visits().to_vec(),
             coverable: self.grid.coverable_mask(),
             obstacles: self.map.obstacles.clone(),
@@ -409,11 +471,14 @@ pub fn run_tile(
 /// (`run_tile`) and for episodes stepped a decision at a time (`stepping`).
 pub(crate) fn step_tile(runs: &mut [Run<'_>], world: &mut World, steps: std::ops::Range<usize>) {
     for step in steps {
-        for run in runs.iter_mut() {
+        if runs.iter().all(Run::is_over) {
+            break;
+        }
+        for run in runs.iter_mut().filter(|r| !r.is_over()) {
             run.before_physics(step, world);
         }
         world.step();
-        for run in runs.iter_mut() {
+        for run in runs.iter_mut().filter(|r| !r.is_over()) {
             run.after_physics(step, world);
         }
     }

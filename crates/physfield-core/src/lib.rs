@@ -33,6 +33,7 @@ pub mod scenario;
 pub mod sigmoid;
 pub mod stepping;
 mod streams;
+pub mod targets;
 
 pub use agents::Contacts;
 pub use batch::{evaluate, evaluate_scored, evaluate_watched, policies, Progress, Score};

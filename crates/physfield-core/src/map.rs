@@ -12,7 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::{
     ring_segments, Config, Obstacle, ObstacleKind,
     PolicyInput::{
-        self, Coverable, Covered, ObstacleDistance, TimeSinceVisit, UncoveredNearby, VisitAge,
+        self, Coverable, Covered, ObstacleDistance, TargetProbability, TimeSinceVisit,
+        UncoveredNearby, VisitAge,
     },
     RandomObstacles, RandomRooms,
 };
@@ -117,15 +118,23 @@ impl Map {
     pub fn new(cfg: &Config, generators: &Generators, obstacles: Vec<Obstacle>) -> Self {
         let grid = CoverageGrid::with_obstacles(cfg, &obstacles);
         let uses = |name: PolicyInput| cfg.policy.inputs.contains(&name);
-        let field_kind =
-            matches!(cfg.controller.kind, crate::config::ControllerKind::CoverageField);
+        let field_kind = matches!(
+            cfg.controller.kind,
+            crate::config::ControllerKind::CoverageField
+                | crate::config::ControllerKind::ProbabilityField
+        );
         let g = generators.interior;
         let half = cfg.field.generator_spacing / 2.0;
         let at = |i: usize| [generators.xs[i], generators.ys[i]];
         let in_square = |[x, y]: [f64; 2], c: [f64; 2]| {
             (c[0] - x).abs() <= half + EDGE_SLACK && (c[1] - y).abs() <= half + EDGE_SLACK
         };
-        let own_cells = if uses(Covered) || uses(TimeSinceVisit) || uses(VisitAge) || field_kind {
+        let own_cells = if uses(Covered)
+            || uses(TimeSinceVisit)
+            || uses(VisitAge)
+            || uses(TargetProbability)
+            || field_kind
+        {
             CellLists::build(g, |i| {
                 grid.coverable_cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c))
             })

@@ -130,11 +130,16 @@ impl Episodes {
         self
     }
 
-    /// The running total an episode's rewards are differences of.
-    fn total(score: Score, run: &Run, samples: f64) -> f64 {
+    /// The running total an episode's rewards are differences of, at time `t` (`over`:
+    /// the episode has ended).
+    fn total(score: Score, run: &Run, samples: f64, t: f64) -> f64 {
         match score {
             Score::Coverage => run.grid.covered_m2(),
             Score::Idleness => -run.idleness.sum_of_means() / samples,
+            Score::Detection => run.targets.as_ref().map_or(0.0, |targets| {
+                let t = run.ended_at.unwrap_or(t);
+                -targets.detection_cost(t, run.is_over())
+            }),
         }
     }
 
@@ -174,9 +179,10 @@ impl Episodes {
         self.step
     }
 
-    /// True once the episodes have run their `duration`.
+    /// True once the episodes have run their `duration` (or, with `episode.stop =
+    /// "all_found"`, every episode has found all its targets).
     pub fn finished(&self) -> bool {
-        self.step >= self.scenario().steps
+        self.step >= self.scenario().steps || (self.len > 0 && self.runs().all(Run::is_over))
     }
 
     pub fn agents(&self) -> usize {
@@ -213,18 +219,20 @@ impl Episodes {
         let tile = self.tile;
         let (score, samples) =
             (self.score, self.scenario().config.episode.duration.floor().max(1.0));
+        let dt = self.scenario().config.episode.physics_dt;
+        let (t0, t1) = (start as f64 * dt, end as f64 * dt);
         let mut gains = vec![0.0; self.len];
         self.tiles.par_iter_mut().zip(gains.par_chunks_mut(tile)).enumerate().for_each(
             |(t, (tile_runs, gains))| {
                 let Tile { world, runs } = tile_runs;
                 let before: Vec<f64> =
-                    runs.iter().map(|r| Self::total(score, r, samples)).collect();
+                    runs.iter().map(|r| Self::total(score, r, samples, t0)).collect();
                 for (i, run) in runs.iter_mut().enumerate() {
                     steer(t * tile + i, run);
                 }
                 step_tile(runs, world, start..end);
                 for ((g, run), b) in gains.iter_mut().zip(runs.iter()).zip(before) {
-                    *g = Self::total(score, run, samples) - b;
+                    *g = Self::total(score, run, samples, t1) - b;
                 }
             },
         );

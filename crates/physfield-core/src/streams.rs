@@ -16,6 +16,8 @@ pub(crate) const STREAM_MAP: u64 = 5;
 pub(crate) const STREAM_COMMS: u64 = 6;
 /// The episode's floor plan (`area.random_rooms`): episode seeds are plan seeds.
 pub(crate) const STREAM_ROOMS: u64 = 7;
+/// The targets' starts, motion and detections (`[targets]`).
+pub(crate) const STREAM_TARGETS: u64 = 8;
 
 /// Stream `id` of episode `seed`.
 pub(crate) fn stream(seed: u64, id: u64) -> ChaCha8Rng {

@@ -147,7 +147,8 @@ pub fn path_field_cost(
 }
 
 /// The score of every genome on every seed: (P, D) or None (static field), (E,) -> (P, E);
-/// `fitness` `"coverage"` (m²) or `"idleness"` (minus the mean idleness, s).
+/// `fitness` `"coverage"` (m²), `"idleness"` (minus the mean idleness, s) or `"detection"`
+/// (minus the mean time to detection, s).
 /// `threads` runs on a pool of that size instead of the global one (all cores); `tile`
 /// fixes the episodes per Rapier world (1 to 32) instead of choosing.
 #[pyfunction]

@@ -14,6 +14,13 @@ pub struct EpisodeRecord {
     distance_flown: f64,
     idleness_mean: f64,
     idleness_worst: f64,
+    /// When each target was found, s (NaN: never), (targets,); empty without targets.
+    detection_times: Py<PyArray1<f64>>,
+    /// The mean time to detection, a target never found counting the episode's end plus
+    /// `targets.miss_penalty`, s (0 without targets).
+    detection_cost: f64,
+    /// When the episode ended, s: its duration, or when the last target was found.
+    ended_at: f64,
     agent_wall: u32,
     agent_obstacle: u32,
     agent_agent: u32,
@@ -64,6 +71,9 @@ impl EpisodeRecord {
             distance_flown: ep.distance_flown,
             idleness_mean: ep.idleness_mean,
             idleness_worst: ep.idleness_worst,
+            detection_times: ep.detection_times.into_pyarray(py).unbind(),
+            detection_cost: ep.detection_cost,
+            ended_at: ep.ended_at,
             agent_wall: ep.contacts.agent_wall,
             agent_obstacle: ep.contacts.agent_obstacle,
             agent_agent: ep.contacts.agent_agent,

@@ -17,8 +17,16 @@ from physfield.cli.options import (
 )
 from physfield.registry import controllers
 
-# Every registered controller that runs without a genome.
-ALL_CONTROLLERS = ",".join(c.kind for c in controllers() if not c.needs_genome)
+
+def default_controllers(has_targets: bool) -> str:
+    """Every registered controller that runs without a genome (the target searchers only
+    in a world with targets)."""
+    return ",".join(
+        c.kind for c in controllers() if not c.needs_genome and (has_targets or not c.needs_targets)
+    )
+
+
+ALL_CONTROLLERS = default_controllers(has_targets=True)
 GENOME_KINDS = ", ".join(f"{c.kind}:FILE_OR_RUN" for c in controllers() if c.needs_genome)
 
 
@@ -26,9 +34,9 @@ GENOME_KINDS = ", ".join(f"{c.kind}:FILE_OR_RUN" for c in controllers() if c.nee
 @with_config_options
 @click.option(
     "--controllers",
-    default=ALL_CONTROLLERS,
-    show_default=True,
-    help=f"Comma-separated kinds; {GENOME_KINDS} runs a genome (e.g. runs/demo/best.npz).",
+    default=None,
+    help=f"Comma-separated kinds; {GENOME_KINDS} runs a genome (e.g. runs/demo/best.npz). "
+    f"Default: {ALL_CONTROLLERS} (the target searchers only in a world with targets).",
 )
 @click.option(
     "--seeds",
@@ -53,7 +61,7 @@ def command(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    controllers: str,
+    controllers: str | None,
     seeds: int,
     seed: int,
     out: Path,
@@ -70,7 +78,7 @@ def command(
     from physfield.compare import compare_sensors, markdown_report, parse_controllers, write_results
 
     cfg = load_config(preset, config_file, sets)
-    specs = parse_controllers(controllers)
+    specs = parse_controllers(controllers or default_controllers(cfg.targets.count > 0))
     episode_seeds = [int(s) for s in streams.seeds(seed, streams.COMPARE, seeds)]
     radii = list(dict.fromkeys([cfg.coverage.sensor_radius, sensor_radius]))
     with backend_for(scheduler, worker_wait) as backend:

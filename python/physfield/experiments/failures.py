@@ -11,7 +11,7 @@ import numpy as np
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
-from physfield.episode import atomic_write
+from physfield.episode import atomic_write, coverage_curves
 from physfield.experiments.runner import (
     ExperimentProgress,
     nested,
@@ -85,10 +85,7 @@ def run_failures(
     except ImportError:
         return summary
     failing = results[names[1]]
-    curves = {
-        label: (eps[0].times, np.array([e.coverage_curve for e in eps]))
-        for label, eps in failing.items()
-    }
+    curves = {label: coverage_curves(eps) for label, eps in failing.items()}
     times = np.concatenate([e.failure_times for e in failing["evolved field"]])
     png = plot.coverage_over_time(
         curves,

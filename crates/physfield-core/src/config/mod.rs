@@ -27,6 +27,76 @@ pub struct Config {
     pub episode: EpisodeConfig,
     pub controller: ControllerConfig,
     pub comms: CommsConfig,
+    pub targets: TargetsConfig,
+}
+
+/// Targets to find (`[targets]`, docs/targets.md): none by default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TargetsConfig {
+    /// How many targets; 0: none (the coverage world).
+    pub count: usize,
+    /// How they move.
+    pub motion: TargetMotion,
+    /// Their speed, m/s (a random walk's, an evasive target's flight, and the drift's
+    /// wander on top of it).
+    pub speed: f64,
+    /// The drift's velocity, m/s.
+    pub drift: [f64; 2],
+    /// An evasive target flees the nearest working agent within this distance, metres.
+    pub wariness: f64,
+    /// The chance per second that an agent whose footprint holds a target detects it.
+    pub detect_probability: f64,
+    /// Where they start: uniform over the free area, or a Gaussian around `center`.
+    pub prior: TargetPrior,
+    /// The Gaussian prior's centre, metres.
+    pub center: [f64; 2],
+    /// The Gaussian prior's standard deviation per axis, metres.
+    pub sigma: f64,
+    /// What the `detection` fitness adds to the duration for a target never found, seconds.
+    pub miss_penalty: f64,
+}
+
+/// `targets.motion`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetMotion {
+    /// They stay where they start.
+    #[default]
+    Static,
+    /// Straight legs at `speed`, each in a new uniform direction (one second each on
+    /// average).
+    RandomWalk,
+    /// The `drift` velocity, plus a random walk at `speed`.
+    Drift,
+    /// Away from the nearest working agent within `wariness` at `speed`; else a random walk.
+    Evasive,
+}
+
+/// `targets.prior`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetPrior {
+    #[default]
+    Uniform,
+    Gaussian,
+}
+
+impl Default for TargetsConfig {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            motion: TargetMotion::Static,
+            speed: 0.2,
+            drift: [0.0, 0.0],
+            wariness: 3.0,
+            detect_probability: 0.9,
+            prior: TargetPrior::Uniform,
+            center: [10.0, 10.0],
+            sigma: 3.0,
+            miss_penalty: 60.0,
+        }
+    }
 }
 
 /// What each agent knows of the others (`[comms]`, docs/comms.md).
@@ -81,6 +151,7 @@ pub enum PolicyInput {
     PathNearestDistance,
     PathUncovered,
     VisitAge,
+    TargetProbability,
 }
 
 impl PolicyInput {
@@ -117,6 +188,10 @@ impl PolicyInput {
                 "seconds since its square was last sensed / 30 s, clipped to 1 (1: never, or \
                  long ago)"
             }
+            TargetProbability => {
+                "the target belief's mass in the generator's square / the largest square's \
+                 (0 without targets)"
+            }
         }
     }
 }
@@ -146,6 +221,46 @@ pub struct ControllerConfig {
     pub correlated_walk: CorrelatedWalkConfig,
     pub coverage_field: CoverageFieldConfig,
     pub frontier: FrontierConfig,
+    pub probability_field: ProbabilityFieldConfig,
+    pub greedy_search: GreedySearchConfig,
+}
+
+/// The hand-set search field (`probability-field`): a generator's weight falls from
+/// `improbable_weight` to `probable_weight` with the target belief's mass in its square.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProbabilityFieldConfig {
+    /// Weight of the most probable square (negative attracts).
+    pub probable_weight: f64,
+    /// Weight of a square the belief holds nothing in (positive repels).
+    pub improbable_weight: f64,
+}
+
+impl Default for ProbabilityFieldConfig {
+    fn default() -> Self {
+        Self { probable_weight: -100.0, improbable_weight: 100.0 }
+    }
+}
+
+/// The greedy searcher (`greedy-search`): each agent heads for the cell with the most
+/// `p/p_max − cost_weight·path/diagonal`, teammates' goals discounted as `frontier` does.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GreedySearchConfig {
+    /// β: a cell's worth less β times its path length over the area's diagonal.
+    pub cost_weight: f64,
+    /// A cell this near a teammate's goal is worth less, down to nothing at it, metres.
+    pub claim_radius: f64,
+    /// A waypoint is reached within this distance, metres.
+    pub arrival_radius: f64,
+    /// Seconds between two choices of one agent's goal (the belief moves on).
+    pub replan_interval: f64,
+}
+
+impl Default for GreedySearchConfig {
+    fn default() -> Self {
+        Self { cost_weight: 1.0, claim_radius: 4.0, arrival_radius: 0.2, replan_interval: 1.0 }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -531,6 +646,17 @@ pub struct EpisodeConfig {
     pub physics_dt: f64,
     /// Seconds between agent velocity commands (and recorded samples).
     pub control_interval: f64,
+    /// When the episode ends: at `duration`, or as soon as every target is found.
+    pub stop: EpisodeStop,
+}
+
+/// `episode.stop`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeStop {
+    #[default]
+    Duration,
+    AllFound,
 }
 
 impl Default for AreaConfig {
@@ -599,7 +725,12 @@ impl Default for CoverageConfig {
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
-        Self { duration: 120.0, physics_dt: 1.0 / 60.0, control_interval: 0.1 }
+        Self {
+            duration: 120.0,
+            physics_dt: 1.0 / 60.0,
+            control_interval: 0.1,
+            stop: EpisodeStop::Duration,
+        }
     }
 }
 
@@ -615,6 +746,11 @@ impl Config {
     /// Whether each episode draws its own map (random obstacles or a floor plan).
     pub fn draws_maps(&self) -> bool {
         self.area.random_obstacles.is_some() || self.area.random_rooms.is_some()
+    }
+
+    /// Whether the episode has targets to find.
+    pub fn has_targets(&self) -> bool {
+        self.targets.count > 0
     }
 
     /// Whether a map of this config needs its path field: the kernel or an input reads

@@ -139,6 +139,22 @@ ranges! {
         "seconds, one physics step at least", |c| c.episode.control_interval;
     "comms.range" at(0.0), 1.0e6, "metres, finite; past the area's: unlimited", |c| c.comms.range;
     "comms.loss" at(0.0), 1.0, "a probability", |c| c.comms.loss;
+    "targets.count" at(0.0), 1.0e4, "targets; 0: none", |c| c.targets.count;
+    "targets.speed" at(0.0), 1.0e3, "m/s, not negative", |c| c.targets.speed;
+    "targets.drift[0]" at(-1.0e3), 1.0e3, "m/s along x", |c| c.targets.drift[0];
+    "targets.drift[1]" at(-1.0e3), 1.0e3, "m/s along y", |c| c.targets.drift[1];
+    "targets.wariness" at(0.0), 1.0e4, METRE, |c| c.targets.wariness;
+    "targets.detect_probability" at(0.0), 1.0, "a probability per second", |c| c.targets.detect_probability;
+    "targets.sigma" above(0.0), 1.0e4, METRE, |c| c.targets.sigma;
+    "targets.miss_penalty" at(0.0), 1.0e6, "seconds, not negative", |c| c.targets.miss_penalty;
+    "controller.probability_field.probable_weight" at(-100.0), 100.0, "a generator weight (±100)",
+        |c| c.controller.probability_field.probable_weight;
+    "controller.probability_field.improbable_weight" at(-100.0), 100.0, "a generator weight (±100)",
+        |c| c.controller.probability_field.improbable_weight;
+    "controller.greedy_search.cost_weight" at(0.0), 1.0e3, "a cost: not negative", |c| c.controller.greedy_search.cost_weight;
+    "controller.greedy_search.claim_radius" above(0.0), 1.0e4, METRE, |c| c.controller.greedy_search.claim_radius;
+    "controller.greedy_search.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.greedy_search.arrival_radius;
+    "controller.greedy_search.replan_interval" above(0.0), 1.0e4, SECONDS, |c| c.controller.greedy_search.replan_interval;
 }
 
 /// Numbers whose range depends on other keys or modes, checked in `validate` by code
@@ -158,6 +174,8 @@ pub static RULES: &[(&str, &str)] = &[
     ("area.random_obstacles", "count, size and clearance that fit the area"),
     ("area.random_rooms", "rooms, door and wall that fit the area; loops in [0, 1]"),
     ("area.obstacles", "inside the area, of positive size"),
+    ("targets.center", "with a Gaussian prior: inside the area"),
+    ("episode.stop", "\"all_found\" needs targets.count > 0"),
 ];
 
 /// The variants serde reads for the enum `T`, found by asking its `Deserialize` (which
@@ -213,6 +231,9 @@ pub fn enums() -> Vec<(&'static str, &'static [&'static str])> {
         ("controller.lawnmower.partition", variants::<Partition>()),
         ("area.random_obstacles.kinds", variants::<ObstacleKind>()),
         ("policy.inputs", variants::<PolicyInput>()),
+        ("targets.motion", variants::<TargetMotion>()),
+        ("targets.prior", variants::<TargetPrior>()),
+        ("episode.stop", variants::<EpisodeStop>()),
     ]
 }
 

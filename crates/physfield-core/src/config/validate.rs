@@ -147,7 +147,30 @@ impl Config {
                 ),
             ));
         }
-        self.validate_comms()
+        self.validate_comms()?;
+        self.validate_targets()
+    }
+
+    fn validate_targets(&self) -> Result<()> {
+        let t = &self.targets;
+        if t.prior == TargetPrior::Gaussian {
+            in_range("targets.center[0]", t.center[0], 0.0, self.area.width)?;
+            in_range("targets.center[1]", t.center[1], 0.0, self.area.height)?;
+        }
+        let kind = self.controller.kind;
+        if kind.info().needs_targets && t.count == 0 {
+            return Err(Error::config(
+                "controller.kind",
+                format!("\"{}\" searches for targets: set targets.count > 0", kind.info().kind),
+            ));
+        }
+        if self.episode.stop == EpisodeStop::AllFound && t.count == 0 {
+            return Err(Error::config(
+                "episode.stop",
+                "\"all_found\" needs targets to find (targets.count > 0)",
+            ));
+        }
+        Ok(())
     }
 
     fn validate_comms(&self) -> Result<()> {

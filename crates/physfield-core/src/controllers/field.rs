@@ -33,6 +33,9 @@ enum Rule<'a> {
     /// The hand-set coverage rule; `scaled`: the uncovered weight times the square's
     /// uncovered fraction.
     Coverage { covered: f64, uncovered: f64, scaled: bool },
+    /// The hand-set search rule: from `improbable` to `probable` with the target belief's
+    /// mass in the square, relative to the largest square's.
+    Probability { probable: f64, improbable: f64 },
     /// Weights decided outside (an RL environment), applied at the next update.
     Steered { next: Vec<f64>, pending: bool },
 }
@@ -100,6 +103,14 @@ impl<'a> FieldController<'a> {
         Self::with_rule(scn, rule, seed)
     }
 
+    /// The hand-set search field (controller kind `probability-field`).
+    pub fn probability_field(scn: &Arc<Scenario>, seed: u64) -> Self {
+        let c = &scn.config.controller.probability_field;
+        let rule =
+            Rule::Probability { probable: c.probable_weight, improbable: c.improbable_weight };
+        Self::with_rule(scn, rule, seed)
+    }
+
     /// The field with its weights set from outside at every update (`Steering::Weights`);
     /// an update with no decision leaves the weights as they are.
     pub fn steered(scn: &Arc<Scenario>, seed: u64) -> Self {
@@ -147,6 +158,22 @@ impl<'a> FieldController<'a> {
         }
         let visits = view.coverage.visits();
         cells.iter().filter(|&&c| visits[c] > 0).count() as f64 / cells.len() as f64
+    }
+
+    /// The target belief's mass in each interior generator's square over the largest
+    /// square's, into `out` (zeros without targets, or where the belief holds nothing).
+    fn target_probability(view: &View, out: &mut [f64]) {
+        let Some(belief) = view.targets else {
+            out.fill(0.0);
+            return;
+        };
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = view.map.own_cells.of(i).iter().map(|&c| belief.probability(c)).sum();
+        }
+        let max = out.iter().copied().fold(0.0, f64::max);
+        if max > 0.0 {
+            out.iter_mut().for_each(|o| *o /= max);
+        }
     }
 
     /// One input of every interior generator, into `out` (one value per generator). Input
@@ -222,6 +249,7 @@ impl<'a> FieldController<'a> {
                     *o = if cells == 0 { 0.0 } else { open as f64 / cells as f64 };
                 }
             }
+            PolicyInput::TargetProbability => Self::target_probability(view, out),
             PolicyInput::ObstacleDistance => out.copy_from_slice(&view.map.obstacle_distance),
             PolicyInput::Coverable => out.copy_from_slice(&view.map.coverable),
             PolicyInput::PathNearestDistance => {
@@ -340,6 +368,17 @@ impl FieldController<'_> {
                         (false, false) => uncovered,
                     };
                 }
+                true
+            }
+            Rule::Probability { probable, improbable } => {
+                let g = self.generators.interior;
+                let mut relative = std::mem::take(&mut self.work);
+                relative.resize(g, 0.0);
+                Self::target_probability(view, &mut relative);
+                for (w, r) in self.generators.weights[..g].iter_mut().zip(&relative) {
+                    *w = improbable + (probable - improbable) * r;
+                }
+                self.work = relative;
                 true
             }
             Rule::Steered { ref next, ref mut pending } => {

@@ -18,6 +18,11 @@
 //! With local comms each agent judges coverage on its own belief, knows a teammate's claim
 //! as last heard (claims travel with the beliefs, one hop per exchange, the later one
 //! kept), and ignores the claims of teammates it believes failed.
+//!
+//! The greedy searcher (`greedy-search`) is the same machine with another worth: a cell's
+//! target probability over the belief's largest, `W(t) = p(t)/p_max` (cells under
+//! `MIN_WORTH` are no goal), and utility `W(t)·(1 − max(0, 1 − r/R)) − β·c(t)/D`. Its agents
+//! also choose again every `replan_interval`, since the belief moves on under them.
 
 use rand_chacha::ChaCha8Rng;
 
@@ -36,6 +41,8 @@ const STALL_SECONDS: f64 = 1.5;
 const STALL_GAIN: f64 = 0.05;
 /// With no target left, seconds before an agent looks again.
 const IDLE_SECONDS: f64 = 1.0;
+/// A greedy searcher's goal holds at least this share of the belief's largest cell.
+const MIN_WORTH: f64 = 1e-3;
 /// Bytes a message spends on one claim (id u16, cell u32, time f32).
 pub const CLAIM_BYTES: u64 = 10;
 
@@ -63,7 +70,18 @@ struct Plan {
     idle_until: f64,
 }
 
+/// What a cell is worth heading for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Goal {
+    /// Frontier coverage: a cell whose footprint holds an uncovered cell.
+    Uncovered,
+    /// Greedy search: the target belief's probability there; agents choose again every
+    /// `replan` seconds.
+    Probable { replan: f64 },
+}
+
 pub struct Frontier {
+    goal: Goal,
     paths: PathFinder,
     search: Search,
     plans: Vec<Plan>,
@@ -84,12 +102,30 @@ pub struct Frontier {
 
 impl Frontier {
     pub fn new(cfg: &Config, map: &Map) -> Self {
+        let f = &cfg.controller.frontier;
+        let radii = (f.arrival_radius, f.claim_radius);
+        Self::with_goal(cfg, map, Goal::Uncovered, f.cost_weight, radii)
+    }
+
+    /// The greedy searcher (controller kind `greedy-search`).
+    pub fn greedy(cfg: &Config, map: &Map) -> Self {
+        let g = &cfg.controller.greedy_search;
+        let goal = Goal::Probable { replan: g.replan_interval };
+        Self::with_goal(cfg, map, goal, g.cost_weight, (g.arrival_radius, g.claim_radius))
+    }
+
+    fn with_goal(
+        cfg: &Config,
+        map: &Map,
+        goal: Goal,
+        cost_weight: f64,
+        (arrival_radius, claim_radius): (f64, f64),
+    ) -> Self {
         let grid = map.grid();
         let paths = PathFinder::new(cfg, grid, &map.obstacles, cfg.agents.radius + PLAN_SLACK);
         let n = cfg.agents.count;
         let local = cfg.comms.mode == CommsMode::Local;
-        let f = &cfg.controller.frontier;
-        let sure = (cfg.coverage.sensor_radius - f.arrival_radius).max(0.0);
+        let sure = (cfg.coverage.sensor_radius - arrival_radius).max(0.0);
         let reach = (sure / grid.cell()).ceil() as i64;
         let r2 = sure * sure;
         let footprint = (-reach..=reach)
@@ -97,6 +133,7 @@ impl Frontier {
             .filter(|&(dx, dy)| ((dx * dx + dy * dy) as f64) * grid.cell().powi(2) <= r2)
             .collect();
         Self {
+            goal,
             paths,
             search: Search::default(),
             plans: vec![Plan::default(); n],
@@ -106,9 +143,9 @@ impl Frontier {
             footprint,
             cells: (grid.cells_x as i64, grid.cells_y as i64),
             max_speed: cfg.agents.max_speed,
-            arrival_radius: f.arrival_radius,
-            cost_weight: f.cost_weight,
-            claim_radius: f.claim_radius,
+            arrival_radius,
+            cost_weight,
+            claim_radius,
             diagonal: libm::hypot(cfg.area.width, cfg.area.height),
         }
     }
@@ -122,6 +159,18 @@ impl Frontier {
             let j = (x * ny + y) as usize;
             x >= 0 && y >= 0 && x < nx && y < ny && grid.is_coverable(j) && grid.visits()[j] == 0
         })
+    }
+
+    /// What heading for passable cell `c` is worth, in [0, 1] (`None`: not a goal).
+    fn worth(&self, c: usize, view: &View, grid: &CoverageGrid) -> Option<f64> {
+        match self.goal {
+            Goal::Uncovered => self.is_target(c, grid).then_some(1.0),
+            Goal::Probable { .. } => {
+                let belief = view.targets?;
+                let w = belief.probability(c) / belief.max_probability();
+                (w >= MIN_WORTH).then_some(w)
+            }
+        }
     }
 
     /// The targets agent `a` knows its teammates hold (those it believes working).
@@ -147,13 +196,13 @@ impl Frontier {
                 if best.is_some_and(|(_, u)| 1.0 - cost <= u) {
                     return true; // nothing farther can do better
                 }
-                if self.is_target(c, grid) {
+                if let Some(worth) = self.worth(c, view, grid) {
                     let at = self.paths.centre(c);
                     let near = others
                         .iter()
                         .map(|q| libm::hypot(q[0] - at[0], q[1] - at[1]))
                         .fold(f64::INFINITY, f64::min);
-                    let utility = 1.0 - (1.0 - near / radius).max(0.0) - cost;
+                    let utility = worth * (1.0 - (1.0 - near / radius).max(0.0)) - cost;
                     if best.is_none_or(|(_, u)| utility > u) {
                         best = Some((c, utility));
                     }
@@ -193,7 +242,13 @@ impl Frontier {
         } else if view.t - plan.since > STALL_SECONDS {
             return true;
         }
-        !self.is_target(target, grid)
+        match self.goal {
+            Goal::Uncovered => !self.is_target(target, grid),
+            Goal::Probable { replan } => {
+                let since = self.claims[if self.local { a } else { 0 }][a].t;
+                view.t - since >= replan - 1e-9
+            }
+        }
     }
 }
 

@@ -27,6 +27,7 @@ use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
+use crate::targets::TargetBelief;
 
 pub use commanded::Commanded;
 pub use correlated_walk::CorrelatedWalk;
@@ -64,6 +65,8 @@ pub struct View<'a> {
     /// Each agent's own belief, when `comms.mode = "local"`: controllers then act on it
     /// instead of `coverage` and the true positions.
     pub beliefs: Option<&'a Beliefs>,
+    /// Where an undetected target is believed to be, when the episode has targets.
+    pub targets: Option<&'a TargetBelief>,
 }
 
 impl<'a> View<'a> {
@@ -77,7 +80,7 @@ impl<'a> View<'a> {
         coverage: &'a CoverageGrid,
         map: &'a Map,
     ) -> Self {
-        View { step, t, positions, working, coverage, map, beliefs: None }
+        View { step, t, positions, working, coverage, map, beliefs: None, targets: None }
     }
 
     /// The same moment as one agent believes it: its teammates where and as it last heard
@@ -173,6 +176,8 @@ pub fn build<'a>(
         ControllerKind::CorrelatedWalk => Box::new(CorrelatedWalk::new(scn, seed)),
         ControllerKind::CoverageField => Box::new(FieldController::coverage_field(scn, seed)),
         ControllerKind::Frontier => Box::new(Frontier::new(&scn.config, map)),
+        ControllerKind::ProbabilityField => Box::new(FieldController::probability_field(scn, seed)),
+        ControllerKind::GreedySearch => Box::new(Frontier::greedy(&scn.config, map)),
     }
 }
 
