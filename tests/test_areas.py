@@ -41,7 +41,10 @@ def square(side: float) -> list:
 def test_a_square_polygon_gives_exactly_the_rectangles_results(tmp_path: Path) -> None:
     path = geojson(tmp_path, square(20.0))
     for kind in pf.config.CONTROLLERS:
-        rect = pf.Config.preset("paper-30s").with_overrides({"controller.kind": kind})
+        targets = 3 if pf.controllers()[pf.config.CONTROLLERS.index(kind)].needs_targets else 0
+        rect = pf.Config.preset("paper-30s").with_overrides(
+            {"controller.kind": kind, "targets.count": targets}
+        )
         poly = rect.with_overrides({"area.shape": str(path)})
         assert poly.area.file_obstacles == ()
         genome = np.linspace(-1, 1, pf.genome_size(rect)) if kind == "physfield" else None

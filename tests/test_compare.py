@@ -20,12 +20,14 @@ from physfield.compare import (
     parse_controllers,
 )
 from physfield.config import CONTROLLERS
+from physfield.episode import DETECTION_METRICS
 
 
 @pytest.mark.parametrize("kind", CONTROLLERS)
 def test_every_controller_runs_through_simulate_and_evaluate(kind: str) -> None:
+    targets = 3 if pf.controllers()[CONTROLLERS.index(kind)].needs_targets else 0
     cfg = pf.Config.preset("paper").with_overrides(
-        {"episode.duration": 6.0, "controller.kind": kind}
+        {"episode.duration": 6.0, "controller.kind": kind, "targets.count": targets}
     )
     genome = np.zeros(19) if kind == "physfield" else None
     ep = pf.simulate(cfg, genome, seed=2)
@@ -33,7 +35,8 @@ def test_every_controller_runs_through_simulate_and_evaluate(kind: str) -> None:
     scores = pf.evaluate(cfg, None if genome is None else genome[None], [2])
     assert scores[0, 0] == ep.coverage_m2
     # Only the field controllers have a field to record.
-    assert (len(ep.field_times) > 0) == (kind in ("physfield", "static-field", "coverage-field"))
+    fields = ("physfield", "static-field", "coverage-field", "probability-field")
+    assert (len(ep.field_times) > 0) == (kind in fields)
 
 
 def test_metrics_of_an_episode() -> None:
@@ -101,7 +104,9 @@ def test_compare_cli_writes_csv_table_and_figure(tmp_path: Path) -> None:
     assert md.index("sensor_radius = 0") < md.index("sensor_radius = 1 m")
     with open(out / "compare.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 12 and set(rows[0]) == {"controller", "sensor_radius", "seed", *METRICS}
+    # A world without targets has no target columns.
+    columns = {m for m in METRICS if m not in DETECTION_METRICS}
+    assert len(rows) == 12 and set(rows[0]) == {"controller", "sensor_radius", "seed", *columns}
     by_radius = {r: [x for x in rows if float(x["sensor_radius"]) == r] for r in (0.0, 1.0)}
     assert all(len(v) == 6 for v in by_radius.values())
     # A wider sensor never covers less on the same episode.

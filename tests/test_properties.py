@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 import physfield as pf
 from physfield.config import CONTROLLERS
+from physfield.registry import controller
 
 OBSTACLES = [
     [],
@@ -33,12 +34,17 @@ INPUT_SETS = [
     ["mean_distance", "previous_weight", "x", "covered"],
     ["uncovered_nearby"],
     ["obstacle_distance", "coverable", "covered", "previous_weight"],
+    ["target_probability", "nearest_distance", "previous_weight"],
 ]
+
+MOTIONS = ["static", "random_walk", "drift", "evasive"]
 
 
 @st.composite
 def configs(draw: st.DrawFn) -> pf.Config:
     count = draw(st.integers(1, 8))
+    kind = draw(st.sampled_from(CONTROLLERS))
+    targets = 3 if controller(kind).needs_targets else draw(st.sampled_from([0, 3]))
     return pf.Config.preset("paper").with_overrides(
         {
             "episode.duration": draw(st.sampled_from([4.0, 8.0])),
@@ -53,7 +59,10 @@ def configs(draw: st.DrawFn) -> pf.Config:
             "area.obstacles": draw(st.sampled_from(OBSTACLES)),
             "area.random_obstacles": draw(st.sampled_from(RANDOM_MAPS)),
             "coverage.sensor_radius": draw(st.sampled_from([0.0, 1.5])),
-            "controller.kind": draw(st.sampled_from(CONTROLLERS)),
+            "controller.kind": kind,
+            "targets.count": targets,
+            "targets.motion": draw(st.sampled_from(MOTIONS)),
+            "targets.drift": [0.5, -0.3],
         }
     )
 
@@ -69,7 +78,12 @@ def test_episode_invariants(cfg: pf.Config, seed: int, with_genome: bool) -> Non
 @pytest.mark.parametrize("kind", CONTROLLERS)
 def test_every_controller_keeps_the_invariants_on_random_maps(kind: str) -> None:
     cfg = pf.Config.preset("maps-30s").with_overrides(
-        {"controller.kind": kind, "episode.duration": 20.0, "agents.max_speed": 2.0}
+        {
+            "controller.kind": kind,
+            "episode.duration": 20.0,
+            "agents.max_speed": 2.0,
+            "targets.count": 3 if controller(kind).needs_targets else 0,
+        }
     )
     genome = np.random.default_rng(0).standard_normal(pf.genome_size(cfg))
     for seed in range(6):
@@ -108,3 +122,8 @@ def assert_invariants(cfg: pf.Config, ep: pf.Episode) -> None:
     assert ep.coverage_m2 == (ep.visits > 0).sum() * cfg.coverage.cell**2
     assert not np.any(ep.visits[~ep.coverable])
     assert ep.coverage_fraction == ep.coverage_m2 / coverable_m2
+
+    # Every target is found once, within the episode, or never.
+    found = ep.detection_times[~np.isnan(ep.detection_times)]
+    assert len(ep.detection_times) == cfg.targets.count
+    assert np.all((found > 0) & (found <= cfg.episode.duration + 1e-9))

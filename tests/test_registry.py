@@ -25,7 +25,8 @@ def test_every_kind_the_core_accepts_is_registered_and_no_other() -> None:
     assert len(set(registered)) == len(registered) and "physfield" in registered
     defaults = json.loads(_core.default_config())
     for kind in registered:
-        _core.CoreConfig(json.dumps(defaults | {"controller": {"kind": kind}}))
+        targets = {"targets": {"count": 2}} if controller(kind).needs_targets else {}
+        _core.CoreConfig(json.dumps(defaults | {"controller": {"kind": kind}} | targets))
     # The core refuses a kind it does not register, and so does the pydantic config.
     with pytest.raises(pf.ConfigError, match="unknown variant"):
         _core.CoreConfig(json.dumps(defaults | {"controller": {"kind": "lawnmover"}}))

@@ -25,6 +25,7 @@ __all__ = [
     "Episode",
     "atomic_write",
     "coverage_curves",
+    "found_curves",
     "parse_obstacles",
 ]
 
@@ -86,16 +87,27 @@ def parse_obstacles(text: str) -> tuple[Obstacle, ...]:
     return _OBSTACLES.validate_json(text)
 
 
-def coverage_curves(episodes: list[Episode]) -> tuple[np.ndarray, np.ndarray]:
-    """The sample times of the longest of ``episodes`` and every episode's coverage curve
-    on them (episodes × samples): one that ended sooner (every target found) holds its
-    last value from its end on."""
+def coverage_curves(
+    episodes: list[Episode], curve: str = "coverage_curve"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sample times of the longest of ``episodes`` and every episode's ``curve`` (a
+    per-sample array: ``coverage_curve``, ``idleness_curve``) on them (episodes × samples):
+    one that ended sooner (every target found) holds its last value from its end on."""
     longest = max(episodes, key=lambda e: len(e.times))
     n = len(longest.times)
-    curves = np.array(
-        [np.pad(e.coverage_curve, (0, n - len(e.coverage_curve)), "edge") for e in episodes]
-    )
-    return longest.times, curves
+    values = [getattr(e, curve) for e in episodes]
+    return longest.times, np.array([np.pad(v, (0, n - len(v)), "edge") for v in values])
+
+
+def found_curves(episodes: list[Episode]) -> tuple[np.ndarray, np.ndarray]:
+    """The sample times of the longest of ``episodes`` and, per episode, the fraction of
+    its targets found by each (episodes × samples)."""
+    times = max(episodes, key=lambda e: len(e.times)).times
+    found = [
+        (np.nan_to_num(e.detection_times, nan=np.inf)[None, :] <= times[:, None]).mean(axis=1)
+        for e in episodes
+    ]
+    return times, np.array(found)
 
 
 #: An episode's comms figures under global comms (and in files from before local comms).
@@ -143,6 +155,8 @@ class Episode:
     # ``targets.miss_penalty``; and when the episode ended (sooner than its duration with
     # ``episode.stop = "all_found"``), seconds.
     detection_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # Mean idleness at each sample time, seconds (empty in older files).
+    idleness_curve: np.ndarray = field(default_factory=lambda: np.zeros(0))
     detection_cost: float = 0.0
     ended_at: float = float("nan")
     controller_stats: dict[str, int] = field(default_factory=dict)
@@ -256,6 +270,7 @@ class Episode:
             idleness_mean=r.idleness_mean,
             idleness_worst=r.idleness_worst,
             detection_times=r.detection_times,
+            idleness_curve=r.idleness_curve,
             detection_cost=r.detection_cost,
             ended_at=r.ended_at,
             comms=(
@@ -306,6 +321,7 @@ class Episode:
             arrays["genome"] = self.genome
         arrays["failure_times"] = self.failure_times
         arrays["detection_times"] = self.detection_times
+        arrays["idleness_curve"] = self.idleness_curve
         arrays["config_toml"] = np.array(self.config.to_toml())
         arrays["meta_json"] = np.array(json.dumps(meta))
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
@@ -324,7 +340,7 @@ class Episode:
         what = "episode file"
         dtypes = {name: "f" for name in _ARRAYS if name not in ("visits", "coverable")}
         dtypes |= {"visits": "i", "coverable": "b", "config_toml": "U", "meta_json": "U"}
-        dtypes["detection_times"] = "f"
+        dtypes["detection_times"] = dtypes["idleness_curve"] = "f"
         data = read_npz(path, what, [*_ARRAYS, "config_toml", "meta_json"], dtypes)
         try:
             meta = json.loads(str(data["meta_json"]))
@@ -337,6 +353,7 @@ class Episode:
                 raise ValueError("its meta_json comms figures are malformed")
             failures = data.get("failure_times", np.full(config.agents.count, np.nan))
             detections = np.asarray(data.get("detection_times", np.zeros(0)), dtype=np.float64)
+            idleness = np.asarray(data.get("idleness_curve", np.zeros(0)), dtype=np.float64)
             # Files from before maps were drawn per episode hold the config's obstacles.
             meta["obstacles"] = _OBSTACLES.validate_python(
                 meta.get("obstacles", _OBSTACLES.dump_python(config.area.obstacles))
@@ -346,6 +363,7 @@ class Episode:
                 genome=data.get("genome"),
                 failure_times=np.asarray(failures, dtype=np.float64),
                 detection_times=detections,
+                idleness_curve=idleness,
                 **{name: data[name] for name in _ARRAYS},
                 **meta,
             )

@@ -300,9 +300,11 @@ def coverage_over_time(
     title: str = "",
     failures: np.ndarray | None = None,
     window: tuple[float, float] | None = None,
+    ylabel: str = "covered area (m²)",
 ) -> Path:
     """Mean coverage over time with a 95% band, per controller: label → (times, (E, T)).
-    ``failures`` (agent failure times) are ticked along the time axis, ``window`` shaded."""
+    ``failures`` (agent failure times) are ticked along the time axis, ``window`` shaded;
+    ``ylabel`` names another curve drawn the same way (targets found, idleness)."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
     if window is not None:
         ax.axvspan(*window, color="0.85", alpha=0.5, lw=0, label="failure window")
@@ -319,7 +321,7 @@ def coverage_over_time(
         (line,) = ax.plot(times, mean, lw=2, label=f"{label} (n = {n})")
         ax.fill_between(times, mean - half, mean + half, color=line.get_color(), alpha=0.2)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("covered area (m²)")
+    ax.set_ylabel(ylabel)
     ax.set_title(title or "coverage over time, mean and 95% CI")
     if len(curves) > 5:  # many methods: the legend goes beside the axes, not over the curves
         fig.set_size_inches(9.5, 4.5)

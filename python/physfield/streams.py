@@ -17,6 +17,7 @@ __all__ = [
     "RANDOM_GENOMES",
     "ROOMS",
     "SHAPES",
+    "TARGETS",
     "TEST",
     "rng",
     "seeds",
@@ -44,6 +45,8 @@ COMMS = 8
 ROOMS = 9
 #: An experiment file's held-out seeds: ``[the file's stream, EXPERIMENT_FILE]``.
 EXPERIMENT_FILE = 10
+#: The targets experiment's held-out seeds.
+TARGETS = 11
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:

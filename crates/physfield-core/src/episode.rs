@@ -27,6 +27,8 @@ pub struct Recording {
     pub times: Vec<f64>,
     /// Covered m² at each sample (T).
     pub coverage_curve: Vec<f64>,
+    /// Mean idleness over the coverable cells at each sample, seconds (T).
+    pub idleness_curve: Vec<f64>,
     /// Agent positions at each sample, T × agents × 2, flat.
     pub trajectory: Vec<f64>,
     /// Time of each row of `field_weights`: the initial random field, then every update.
@@ -138,6 +140,7 @@ impl Recording {
     fn sample(&mut self, t: f64, grid: &CoverageGrid, positions: &[[f64; 2]], working: &[bool]) {
         self.times.push(t);
         self.coverage_curve.push(grid.covered_m2());
+        self.idleness_curve.push(grid.idleness(t).0);
         for (p, &ok) in positions.iter().zip(working) {
             // A failed agent is gone: NaN from its failure on.
             self.trajectory.extend(if ok { *p } else { [f64::NAN; 2] });

@@ -41,6 +41,8 @@ pub struct EpisodeRecord {
     times: Py<PyArray1<f64>>,
     /// Covered m² at each sample (T,).
     coverage_curve: Py<PyArray1<f64>>,
+    /// Mean idleness at each sample, s (T,).
+    idleness_curve: Py<PyArray1<f64>>,
     /// Agent positions (T, agents, 2); NaN once an agent failed.
     trajectory: Py<PyArray3<f64>>,
     field_times: Py<PyArray1<f64>>,
@@ -88,6 +90,7 @@ impl EpisodeRecord {
             failure_times: failed.into_pyarray(py).unbind(),
             times: rec.times.into_pyarray(py).unbind(),
             coverage_curve: rec.coverage_curve.into_pyarray(py).unbind(),
+            idleness_curve: rec.idleness_curve.into_pyarray(py).unbind(),
             trajectory: rec.trajectory.into_pyarray(py).reshape([t, agents, 2])?.unbind(),
             field_times: rec.field_times.into_pyarray(py).unbind(),
             field_weights: rec.field_weights.into_pyarray(py).reshape([rows, g])?.unbind(),

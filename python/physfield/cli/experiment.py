@@ -1,4 +1,4 @@
-"""``physfield experiment``: the shapes, failures, maps, rooms and comms experiments."""
+"""``physfield experiment``: the shapes, failures, maps, rooms, comms and targets experiments."""
 
 from __future__ import annotations
 
@@ -246,6 +246,44 @@ def comms(
         run_comms(cfg, fields, seeds, out, backend=backend, progress=bar.progress)
     click.echo((out / "comms.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (comms.csv, comms.md, comms.png, comms.svg, report.html)")
+
+
+@group.command("targets")
+@with_config_options
+@genome_option(
+    f"The field evolved for targets (say of targets-30s; its run's network is used; the world "
+    f"is the targets preset unless --preset or --config is given): {GENOME_HELP}"
+)
+@seeds_option("Held-out seeds per controller and condition, the same for all.")
+@out_option("runs/targets-experiment", "Folder for targets.csv, targets.md and the figures.")
+@with_cluster_options
+def targets(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Every controller searching for the same moving targets on held-out seeds, drifting
+    and evasive: the evolved field, the probability field, greedy search, the lawnmower
+    (once and repeating), frontier, the coverage field, the correlated walk, PherPhys and
+    StiCo. Writes targets.csv, targets.md (mean time to detection, to the last and the
+    first, the fraction found) and figures of targets found and idleness over time."""
+    from physfield.experiments.targets import run_targets
+
+    cfg = load_config(preset or (None if config_file else "targets"), config_file, sets)
+    if cfg.targets.count == 0:
+        raise click.UsageError("the targets experiment needs targets: use --preset targets")
+    field = field_with_own_network("evolved field", genome, cfg)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+        run_targets(
+            cfg, field.genome, seeds, out, backend=backend, progress=bar.progress, field=field
+        )
+    click.echo((out / "targets.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (targets.csv, targets.md, targets_found_*.png, report.html)")
 
 
 class ExperimentBar:

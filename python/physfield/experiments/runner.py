@@ -36,6 +36,7 @@ from physfield.compare import (
     compare,
     csv_bytes,
     field_spec,
+    metrics_of,
     replanning_spec,
 )
 from physfield.config import Config, presets
@@ -67,6 +68,7 @@ SEED_STREAMS = {
     "maps": streams.MAPS,
     "comms": streams.COMMS,
     "rooms": streams.ROOMS,
+    "targets": streams.TARGETS,
 }
 
 
@@ -418,15 +420,17 @@ def write_results(
                 s = stats[m][name][label]
                 row += [float(s["mean"]), float(s["ci95"][0]), float(s["ci95"][1]), s["n"]]
             rows.append(row)
+    every = [ep for by_label in results.values() for eps in by_label.values() for ep in eps]
+    metrics = metrics_of({"every episode": every})
     episodes = (
-        [name, label, ep.seed, *(ep.metrics()[m] for m in METRICS)]
+        [name, label, ep.seed, *(ep.metrics()[m] for m in metrics)]
         for name, by_label in results.items()
         for label, eps in by_label.items()
         for ep in eps
     )
     files = {
         "results.csv": csv_bytes(header, rows),
-        "episodes.csv": csv_bytes(["condition", "controller", "seed", *METRICS], episodes),
+        "episodes.csv": csv_bytes(["condition", "controller", "seed", *metrics], episodes),
         "results.md": markdown(exp, stats).encode(),
     }
     for file, content in files.items():
