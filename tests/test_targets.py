@@ -28,9 +28,12 @@ def _world(**overrides: object) -> pf.Config:
 
 def test_targets_are_off_by_default_and_every_preset_of_them_is_valid() -> None:
     assert pf.Config().targets.count == 0
-    for name in ("targets-30s", "targets", "targets-evasive"):
+    for name in ("targets-30s", "targets-2min", "targets", "targets-evasive"):
         cfg = pf.Config.preset(name)
-        assert cfg.targets.count == 5
+        # Training sees twenty targets an episode (a less noisy fitness), the tests five.
+        assert cfg.targets.count == (
+            20 if name.startswith("targets-") and "evasive" not in name else 5
+        )
         assert cfg.episode.stop == "all_found"
         assert cfg.evolution.fitness == "detection"
         assert "target_probability" in cfg.policy.inputs
@@ -121,3 +124,36 @@ def test_bad_targets_are_refused_in_one_line_naming_the_key(
     message = str(err.value)
     assert "\n" not in message
     assert named in message, message
+
+
+def test_traffic_counts_contacts_with_moving_obstacles_per_agent_minute() -> None:
+    cfg = pf.Config.preset("traffic").with_overrides({"episode.duration": 20.0})
+    assert len(cfg.area.moving_obstacles) == 3
+    ep = pf.simulate(cfg.with_overrides({"controller.kind": "lawnmower"}), seed=2)
+    rate = ep.metrics()["moving_contacts"]
+    assert rate == ep.contacts["agent_moving"] / (5 * 20.0 / 60.0)
+    results = compare(cfg, baseline_specs(["correlated-walk"]), seeds=[1, 2])
+    assert "moving_contacts" in metrics_of(results)
+    # Without moving obstacles the column is left out, and the rate is NaN.
+    still = pf.simulate(pf.Config().with_overrides({"episode.duration": 2.0}), seed=1)
+    assert math.isnan(still.metrics()["moving_contacts"])
+    assert "moving_contacts" not in metrics_of({"x": [still]})
+
+
+def test_a_moving_obstacle_that_leaves_the_area_is_refused_by_name() -> None:
+    moving = {"kind": "circle", "radius": 1.0, "waypoints": [[5.0, 5.0], [19.5, 5.0]]}
+    with pytest.raises(ConfigError, match=r"area\.moving_obstacles\[0\]\.waypoints\[1\]: the ob"):
+        pf.Config().with_overrides({"area.moving_obstacles": [moving]})
+    start = {"agents.count": 1, "agents.start_positions": [[5.0, 5.0]]}
+    with pytest.raises(ConfigError, match="starts on agent 0"):
+        pf.Config().with_overrides({**start, "area.moving_obstacles": [{"waypoints": [[5, 5]]}]})
+
+
+def test_with_local_comms_every_message_carries_the_senders_target_belief() -> None:
+    local = {"comms.mode": "local", "comms.range": 30.0, "comms.loss": 0.0}
+    cfg = _world(**local, **{"episode.duration": 5.0})
+    ep = pf.simulate(cfg, seed=1)
+    without = pf.simulate(cfg.with_overrides({"targets.count": 0}), seed=1)
+    # 5 exchanges (t = 0 to 4 s) of 5 senders, an f32 for each of the 400 cells each.
+    extra = ep.comms["message_bytes"] - without.comms["message_bytes"]
+    assert extra == 5 * 5 * 4 * 400

@@ -56,6 +56,7 @@ METRICS = (
     "belief_staleness",
     "stale_redundant_m2",
     *DETECTION_METRICS,
+    "moving_contacts",
 )
 
 # What a reader must know to read a row fairly: the registry's notes on the methods that
@@ -183,10 +184,13 @@ def _cell(values: np.ndarray) -> str:
 
 
 def metrics_of(results: dict[str, list[Episode]]) -> tuple[str, ...]:
-    """The metrics the results have: every one, the target metrics only where the
-    episodes had targets."""
-    has_targets = any(ep.config.targets.count > 0 for eps in results.values() for ep in eps)
-    return METRICS if has_targets else tuple(m for m in METRICS if m not in DETECTION_METRICS)
+    """The metrics the results have: the target metrics only where the episodes had
+    targets, and contacts with moving obstacles only where there were any."""
+    episodes = [ep for eps in results.values() for ep in eps]
+    targets = any(ep.config.targets.count > 0 for ep in episodes)
+    moving = any(ep.config.area.moving_obstacles for ep in episodes)
+    left_out = (() if targets else DETECTION_METRICS) + (() if moving else ("moving_contacts",))
+    return tuple(m for m in METRICS if m not in left_out)
 
 
 def markdown_table(results: dict[str, list[Episode]]) -> str:

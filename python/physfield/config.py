@@ -99,6 +99,7 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("evolution", "fitness"): "coverage",
     ("controller", "lawnmower", "repeat"): False,
     ("episode", "stop"): "duration",
+    ("area", "moving_obstacles"): [],
 }
 
 #: Sections added after checkpoints were first written: left out of `Config.fingerprint`

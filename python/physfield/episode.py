@@ -183,6 +183,19 @@ class Episode:
         return sum(self.contacts.values())
 
     @property
+    def moving_contacts_per_agent_minute(self) -> float:
+        """Contacts with moving obstacles per agent-minute (NaN without any)."""
+        if not self.config.area.moving_obstacles:
+            return float("nan")
+        minutes = self.config.agents.count * self.ended_at_or_duration / 60.0
+        return self.contacts.get("agent_moving", 0) / minutes
+
+    @property
+    def ended_at_or_duration(self) -> float:
+        """When the episode ended, seconds (its duration in files from before targets)."""
+        return self.ended_at if math.isfinite(self.ended_at) else self.config.episode.duration
+
+    @property
     def coverable_m2(self) -> float:
         return float(self.coverable.sum()) * self.config.coverage.cell**2
 
@@ -204,7 +217,7 @@ class Episode:
         times = self.detection_times
         if len(times) == 0:
             return dict.fromkeys(DETECTION_METRICS, float("nan"))
-        end = self.ended_at if math.isfinite(self.ended_at) else self.config.episode.duration
+        end = self.ended_at_or_duration
         censored = np.where(np.isnan(times), end + self.config.targets.miss_penalty, times)
         return {
             "found_fraction": float(np.mean(~np.isnan(times))),
@@ -228,6 +241,7 @@ class Episode:
             "time_to_90": self.time_to(0.9),
             "redundancy": self.redundancy,
             "contacts": float(self.collisions),
+            "moving_contacts": self.moving_contacts_per_agent_minute,
             "distance_flown": self.distance_flown,
             "idleness_mean": self.idleness_mean,
             "idleness_worst": self.idleness_worst,
@@ -264,6 +278,7 @@ class Episode:
                 "agent_wall": r.agent_wall,
                 "agent_obstacle": r.agent_obstacle,
                 "agent_agent": r.agent_agent,
+                "agent_moving": r.agent_moving,
             },
             controller_stats={"reversals": r.reversals, "pheromones": r.pheromones},
             distance_flown=r.distance_flown,

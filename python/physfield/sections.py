@@ -32,6 +32,7 @@ __all__ = [
     "FrontierConfig",
     "GreedySearchConfig",
     "LawnmowerConfig",
+    "MovingObstacle",
     "Obstacle",
     "PherphysConfig",
     "PolicyConfig",
@@ -105,6 +106,18 @@ class RandomRoomsConfig(Section):
     loops: float = 0.0
 
 
+class MovingObstacle(Section):
+    """A box (``size``, its sides) or circle (``radius``) whose centre moves along
+    ``waypoints`` (looped: the last joins the first) at ``speed`` m/s, from the first
+    (docs/targets.md#traffic)."""
+
+    kind: Literal["box", "circle"] = "box"
+    size: tuple[float, float] = (1.0, 1.0)
+    radius: float = 0.5
+    waypoints: tuple[tuple[float, float], ...] = ((10.0, 10.0),)
+    speed: float = 0.5
+
+
 #: Metres per area unit: positive, at most 10 km.
 Scale = Annotated[float, Field(gt=0, le=1e4)]
 _SCALE: TypeAdapter[float] = TypeAdapter(Scale)
@@ -122,6 +135,7 @@ class AreaConfig(Section):
     obstacles: tuple[Obstacle, ...] = ()
     random_obstacles: RandomObstaclesConfig | None = None
     random_rooms: RandomRoomsConfig | None = None
+    moving_obstacles: tuple[MovingObstacle, ...] = ()
     shape: str | None = None
     crs: Literal["metres", "lonlat"] = "metres"
     occupancy: str | None = None

@@ -6,13 +6,15 @@ use std::sync::atomic::{AtomicU32, Ordering};
 
 use rapier2d::prelude::*;
 
-use crate::config::{Config, Obstacle};
+use crate::config::{Config, Obstacle, ObstacleKind};
 
 /// What a collider is, in the low bits of its `user_data`; the arena (episode) it belongs to
 /// is in the bits above, so contacts are counted per episode.
 const AGENT: u128 = 0;
 const WALL: u128 = 1;
 const OBSTACLE: u128 = 2;
+/// A moving obstacle (`area.moving_obstacles`): a kinematic body.
+const MOVING: u128 = 3;
 const KIND_BITS: u32 = 2;
 
 /// Wall thickness, metres: thick enough that nothing tunnels through at agent speeds.
@@ -71,13 +73,15 @@ pub struct Contacts {
     pub agent_wall: u32,
     pub agent_obstacle: u32,
     pub agent_agent: u32,
+    /// With moving obstacles (`area.moving_obstacles`).
+    pub agent_moving: u32,
 }
 
 /// Counts `Started` collision events by arena and by the kinds of the two colliders.
 #[derive(Default)]
 struct ContactCounter {
-    /// Per arena: agent–wall, agent–obstacle, agent–agent.
-    counts: Vec<[AtomicU32; 3]>,
+    /// Per arena: agent–wall, agent–obstacle, agent–agent, agent–moving obstacle.
+    counts: Vec<[AtomicU32; 4]>,
 }
 
 impl EventHandler for ContactCounter {
@@ -100,6 +104,7 @@ impl EventHandler for ContactCounter {
             (AGENT, WALL) => 0,
             (AGENT, OBSTACLE) => 1,
             (AGENT, AGENT) => 2,
+            (AGENT, MOVING) => 3,
             _ => return,
         };
         let arena = (a >> KIND_BITS) as usize;
@@ -122,6 +127,8 @@ impl EventHandler for ContactCounter {
 /// One episode's bodies in a shared world, and how they track their commands.
 struct Arena {
     bodies: Vec<RigidBodyHandle>,
+    /// The moving obstacles' kinematic bodies, in the config's order.
+    moving: Vec<RigidBodyHandle>,
     turn: Turn,
     /// Fraction of the velocity error closed in one step: 1 − exp(−dt/τ).
     lag_gain: f64,
@@ -220,6 +227,24 @@ impl World {
             world.insert_collider(collider, Some(walls));
         }
 
+        let moving = cfg
+            .area
+            .moving_obstacles
+            .iter()
+            .map(|m| {
+                let body =
+                    RigidBodyBuilder::kinematic_position_based().translation(at(m.center(0.0)));
+                let shape = match m.kind {
+                    ObstacleKind::Box => {
+                        let half = turn.extents([m.size[0] / 2.0, m.size[1] / 2.0]);
+                        ColliderBuilder::cuboid(half[0] as Real, half[1] as Real)
+                    }
+                    ObstacleKind::Circle => ColliderBuilder::ball(m.radius as Real),
+                };
+                let collider = shape.friction(0.0).collision_groups(groups).user_data(tag(MOVING));
+                world.insert(body, collider).0
+            })
+            .collect();
         let a = &cfg.agents;
         let area = std::f64::consts::PI * a.radius * a.radius;
         let bodies = starts
@@ -242,6 +267,7 @@ impl World {
         let dt = cfg.episode.physics_dt;
         self.arenas.push(Arena {
             bodies,
+            moving,
             turn,
             lag_gain: 1.0 - libm::exp(-dt / a.velocity_tau),
             max_dv: a.max_accel * dt,
@@ -273,7 +299,7 @@ impl World {
     /// Moves each agent's velocity toward its command (lagged, acceleration-bounded); the
     /// next `step` integrates it.
     pub fn track(&mut self, arena: usize, commands: &[[f64; 2]]) {
-        let Arena { bodies, turn, lag_gain, max_dv } = &self.arenas[arena];
+        let Arena { bodies, turn, lag_gain, max_dv, .. } = &self.arenas[arena];
         for (&h, cmd) in bodies.iter().zip(commands) {
             let body = &mut self.world.bodies[h];
             let v = body.linvel();
@@ -291,6 +317,15 @@ impl World {
         }
     }
 
+    /// Where one arena's moving obstacles are at the end of the next step: their centres,
+    /// in the config's order.
+    pub fn move_obstacles(&mut self, arena: usize, centres: &[[f64; 2]]) {
+        let Arena { moving, turn, .. } = &self.arenas[arena];
+        for (&h, c) in moving.iter().zip(centres) {
+            self.world.bodies[h].set_next_kinematic_translation(vec2(turn.to_world(*c)));
+        }
+    }
+
     /// Advances every arena one physics step; Rapier resolves the contacts.
     pub fn step(&mut self) {
         self.world.step_with_events(&(), &self.counter);
@@ -304,11 +339,12 @@ impl World {
     }
 
     pub fn contacts(&self, arena: usize) -> Contacts {
-        let [wall, obstacle, agent] = &self.counter.counts[arena];
+        let [wall, obstacle, agent, moving] = &self.counter.counts[arena];
         Contacts {
             agent_wall: wall.load(Ordering::Relaxed),
             agent_obstacle: obstacle.load(Ordering::Relaxed),
             agent_agent: agent.load(Ordering::Relaxed),
+            agent_moving: moving.load(Ordering::Relaxed),
         }
     }
 }

@@ -94,6 +94,9 @@ pub(crate) struct Run<'a> {
     pub(crate) idleness: Idleness,
     /// The targets to find and the team's belief, when the config has targets.
     pub(crate) targets: Option<Targets>,
+    /// The moving obstacles now (shape, speed), and their centres at the end of the step.
+    moving: Vec<(Obstacle, f64)>,
+    moving_next: Vec<[f64; 2]>,
     /// The time the episode ended: its duration, or sooner once every target is found
     /// (`episode.stop = "all_found"`); `None` while it runs.
     pub(crate) ended_at: Option<f64>,
@@ -238,6 +241,8 @@ impl<'a> Run<'a> {
             distance_flown: 0.0,
             idleness: Idleness { next_at: 1.0, ..Idleness::default() },
             targets,
+            moving: Vec::new(),
+            moving_next: Vec::new(),
             ended_at: None,
             recording: record.then(Recording::default),
         };
@@ -256,8 +261,18 @@ impl<'a> Run<'a> {
     pub(crate) fn decide(&mut self, policy: &Policy, step: usize, out: &mut [f64]) -> bool {
         let Run { controller, positions, working, grid, scn, map, beliefs, targets, .. } = self;
         let t = step as f64 * scn.config.episode.physics_dt;
-        let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.belief));
-        let view = View { step, t, positions, working, coverage: grid, map, beliefs, targets };
+        let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.beliefs));
+        let view = View {
+            step,
+            t,
+            positions,
+            working,
+            coverage: grid,
+            map,
+            beliefs,
+            targets,
+            believer: None,
+        };
         controller.decide(policy, &view, out)
     }
 
@@ -270,9 +285,18 @@ impl<'a> Run<'a> {
                 world.fail(self.arena, agent);
                 self.failed_at[agent] = Some(t);
                 let Run { controller, positions, working, grid, map, beliefs, targets, .. } = self;
-                let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.belief));
-                let view =
-                    View { step, t, positions, working, coverage: grid, map, beliefs, targets };
+                let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.beliefs));
+                let view = View {
+                    step,
+                    t,
+                    positions,
+                    working,
+                    coverage: grid,
+                    map,
+                    beliefs,
+                    targets,
+                    believer: None,
+                };
                 controller.on_failure(agent, &view);
             }
         }
@@ -295,12 +319,16 @@ impl<'a> Run<'a> {
             targets,
             ..
         } = self;
-        let targets = targets.as_ref().map(|t| &t.belief);
         // Messages carry the state at their instant: the beliefs before the controller
         // acts on them, and the marks it drops at this step.
         let exchange = beliefs.is_some() && step % self.scn.steps_per_exchange == 0;
         if let (Some(b), true) = (beliefs.as_mut(), exchange) {
             b.exchange(t, positions, working);
+            if let Some(targets) = targets.as_mut() {
+                targets.exchange(b.deliveries());
+                let senders = working.iter().filter(|&&ok| ok).count() as u64;
+                b.count_bytes(senders * targets.message_bytes());
+            }
         }
         let view = View {
             step,
@@ -310,7 +338,8 @@ impl<'a> Run<'a> {
             coverage: grid,
             map,
             beliefs: beliefs.as_ref(),
-            targets,
+            targets: targets.as_ref().map(|t| &t.beliefs),
+            believer: None,
         };
         if controller.before_step(&view) {
             if let Some(rec) = recording.as_mut() {
@@ -330,10 +359,30 @@ impl<'a> Run<'a> {
             coverage: grid,
             map,
             beliefs: beliefs.as_ref(),
-            targets,
+            targets: targets.as_ref().map(|t| &t.beliefs),
+            believer: None,
         };
         if step % self.scn.steps_per_control == 0 {
             controller.command(&view, commands, noise);
+        }
+        let cfg = &self.scn.config;
+        if !cfg.area.moving_obstacles.is_empty() {
+            let dt = cfg.episode.physics_dt;
+            self.moving.clear();
+            self.moving.extend(cfg.area.moving_obstacles.iter().map(|m| (m.shape(t), m.speed)));
+            if step % self.scn.steps_per_control == 0 {
+                controllers::steer_clear(
+                    cfg,
+                    &self.moving,
+                    &self.positions,
+                    &self.working,
+                    &mut self.commands,
+                );
+            }
+            self.moving_next.clear();
+            let next = (step + 1) as f64 * dt;
+            self.moving_next.extend(cfg.area.moving_obstacles.iter().map(|m| m.center(next)));
+            world.move_obstacles(self.arena, &self.moving_next);
         }
         world.track(self.arena, &self.commands);
     }

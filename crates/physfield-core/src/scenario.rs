@@ -212,6 +212,9 @@ impl Scenario {
             ));
         }
         let mut rng = stream(seed, STREAM_STARTS);
+        // Clear of the moving obstacles where they start, too.
+        let moving: Vec<Obstacle> =
+            cfg.area.moving_obstacles.iter().map(|m| m.shape(0.0)).collect();
         let mut starts: Vec<[f64; 2]> = Vec::with_capacity(cfg.agents.count);
         let mut attempts = 0;
         while starts.len() < cfg.agents.count {
@@ -223,7 +226,8 @@ impl Scenario {
                 ));
             }
             let p = [rng.random_range(margin..w - margin), rng.random_range(margin..h - margin)];
-            let clear_of_obstacles = obstacles.iter().all(|o| o.distance(p) >= margin);
+            let clear_of_obstacles =
+                obstacles.iter().chain(&moving).all(|o| o.distance(p) >= margin);
             let apart = starts.iter().all(|q| libm::hypot(p[0] - q[0], p[1] - q[1]) >= 2.0 * r);
             if clear_of_obstacles && apart {
                 starts.push(p);

@@ -10,11 +10,17 @@
 //! interval the motion model predicts it forward (a random walk diffuses it, a drift
 //! carries it along) and it is renormalised. Evasive targets are predicted as a random
 //! walk at their speed: the belief does not know whom they flee.
+//!
+//! With local comms (`comms.mode = "local"`) each agent also holds a belief of its own,
+//! which only its own footprint informs; at every exchange a receiver takes in its
+//! sender's, cell by cell the smaller probability (the negative information of both, the
+//! history they share counted once), renormalised. A message carries one f32 per cell.
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::{Config, TargetMotion, TargetPrior, TargetsConfig};
+use crate::comms::{merge_one_hop, Delivery};
+use crate::config::{CommsMode, Config, TargetMotion, TargetPrior, TargetsConfig};
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
 use crate::streams::{stream, STREAM_TARGETS};
@@ -39,7 +45,23 @@ pub struct Targets {
     miss_per_step: f64,
     control_interval: f64,
     area: [f64; 2],
-    pub(crate) belief: TargetBelief,
+    pub(crate) beliefs: TargetBeliefs,
+}
+
+/// The team's target belief, and with local comms each agent's own.
+#[derive(Clone, Debug)]
+pub struct TargetBeliefs {
+    team: TargetBelief,
+    own: Vec<TargetBelief>,
+    sent: Vec<TargetBelief>,
+}
+
+impl TargetBeliefs {
+    /// What `agent` believes (its own belief with local comms), or with `None` or global
+    /// comms the team's.
+    pub fn of(&self, agent: Option<usize>) -> &TargetBelief {
+        agent.and_then(|a| self.own.get(a)).unwrap_or(&self.team)
+    }
 }
 
 /// One probability per coverage cell (x-major), zero under obstacles: where an undetected
@@ -108,6 +130,11 @@ impl Targets {
         }
         let headings = (0..t.count).map(|_| heading(&mut rng)).collect();
         let dt = cfg.episode.physics_dt;
+        let team = TargetBelief::new(cfg, grid);
+        let own = match cfg.comms.mode {
+            CommsMode::Local => vec![team.clone(); cfg.agents.count],
+            CommsMode::Global => Vec::new(),
+        };
         Ok(Some(Self {
             cfg: t.clone(),
             positions,
@@ -117,7 +144,7 @@ impl Targets {
             miss_per_step: libm::pow(1.0 - t.detect_probability, dt),
             control_interval: cfg.episode.control_interval,
             area,
-            belief: TargetBelief::new(cfg, grid),
+            beliefs: TargetBeliefs { team, own, sent: Vec::new() },
         }))
     }
 
@@ -126,7 +153,7 @@ impl Targets {
     /// nothing was seen in the footprint's cells.
     pub fn sense(&mut self, grid: &CoverageGrid, positions: &[[f64; 2]], working: &[bool], t: f64) {
         let detect = 1.0 - self.miss_per_step;
-        for (p, _) in positions.iter().zip(working).filter(|(_, &ok)| ok) {
+        for (i, (p, _)) in positions.iter().zip(working).enumerate().filter(|(_, (_, &ok))| ok) {
             for (k, q) in self.positions.iter().enumerate() {
                 if self.found_at[k].is_none()
                     && grid.senses_cell(*p, grid.index_at(*q))
@@ -135,8 +162,11 @@ impl Targets {
                     self.found_at[k] = Some(t);
                 }
             }
-            let miss = self.miss_per_step;
-            grid.for_each_sensed(*p, |i| self.belief.scale(i, miss));
+            let (miss, beliefs) = (self.miss_per_step, &mut self.beliefs);
+            grid.for_each_sensed(*p, |c| beliefs.team.scale(c, miss));
+            if let Some(own) = beliefs.own.get_mut(i) {
+                grid.for_each_sensed(*p, |c| own.scale(c, miss));
+            }
         }
     }
 
@@ -177,7 +207,24 @@ impl Targets {
                 self.headings[k] = heading(&mut self.rng);
             }
         }
-        self.belief.predict();
+        self.beliefs.team.predict();
+        self.beliefs.own.iter_mut().for_each(TargetBelief::predict);
+    }
+
+    /// An exchange of beliefs (local comms): each receiver takes in what its sender held.
+    pub fn exchange(&mut self, deliveries: &[Delivery]) {
+        let TargetBeliefs { own, sent, .. } = &mut self.beliefs;
+        merge_one_hop(own, sent, deliveries, TargetBelief::merge_from);
+    }
+
+    /// Bytes one message spends on its sender's belief: an f32 per cell (0 with global
+    /// comms, where no message carries it).
+    pub fn message_bytes(&self) -> u64 {
+        if self.beliefs.own.is_empty() {
+            0
+        } else {
+            4 * self.beliefs.team.p.len() as u64
+        }
     }
 
     /// Whether every target has been found.
@@ -293,6 +340,21 @@ impl TargetBelief {
         self.p.iter().map(|p| p / self.total).collect()
     }
 
+    /// Takes in `other`'s negative information: cell by cell the smaller probability,
+    /// renormalised (commutative and idempotent).
+    fn merge_from(&mut self, other: &TargetBelief) {
+        let (mine, theirs) = (self.total, other.total);
+        for (p, q) in self.p.iter_mut().zip(&other.p) {
+            *p = (*p / mine).min(q / theirs);
+        }
+        self.total = self.p.iter().sum();
+        if self.total.is_nan() || self.total <= 1e-300 {
+            self.p.copy_from_slice(&self.prior);
+            self.total = 1.0;
+        }
+        self.max = self.p.iter().copied().fold(0.0, f64::max) / self.total;
+    }
+
     /// One control interval of the motion model, then renormalisation.
     fn predict(&mut self) {
         let total: f64 = self.p.iter().sum();
@@ -379,18 +441,45 @@ mod tests {
         let grid = CoverageGrid::new(&cfg);
         let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
         let at = [[3.5, 3.5]];
-        let before = targets.belief.probability(3 * 20 + 3);
+        let before = targets.beliefs.team.probability(3 * 20 + 3);
         assert!((before - 1.0 / 400.0).abs() < 1e-12);
         for step in 0..60 {
             targets.sense(&grid, &at, &[true], step as f64 / 60.0);
         }
         targets.advance(&grid, &at, &[true]);
-        let p = targets.belief.probabilities();
+        let p = targets.beliefs.team.probabilities();
         assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         let looked = p[3 * 20 + 3];
         assert!(looked < 0.2 * before, "{looked}");
         assert!(p[10 * 20 + 10] > before, "elsewhere it grows");
         assert!(p.iter().all(|&v| v >= 0.0));
+    }
+
+    #[test]
+    fn with_local_comms_each_agent_learns_from_its_own_look_and_from_messages() {
+        let mut cfg = config(TargetMotion::Static);
+        cfg.comms.mode = CommsMode::Local;
+        let grid = CoverageGrid::new(&cfg);
+        let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+        let mut at = vec![[15.5, 15.5]; 5];
+        at[0] = [3.5, 3.5];
+        for step in 0..60 {
+            targets.sense(&grid, &at, &[true, true, false, false, false], step as f64 / 60.0);
+        }
+        targets.advance(&grid, &at, &[true; 5]);
+        let looked = 3 * 20 + 3;
+        let b = &targets.beliefs;
+        assert!(b.of(Some(0)).probability(looked) < 0.2 / 400.0);
+        assert!(b.of(Some(1)).probability(looked) > 1.0 / 400.0, "agent 1 did not look there");
+        assert!(b.of(None).probability(looked) < 0.2 / 400.0, "the team saw it all");
+        assert_eq!(targets.message_bytes(), 4 * 400);
+        // Agent 0 tells agent 1: now both know.
+        targets.exchange(&[(0, 1)]);
+        let b = &targets.beliefs;
+        assert!(b.of(Some(1)).probability(looked) < 0.2 / 400.0);
+        let p = b.of(Some(1)).probabilities();
+        assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(b.of(Some(2)).probability(looked) > 0.99 / 400.0, "agent 2 heard nothing");
     }
 
     #[test]
@@ -402,7 +491,7 @@ mod tests {
         for _ in 0..300 {
             targets.advance(&grid, &[], &[]);
         }
-        let p = targets.belief.probabilities();
+        let p = targets.beliefs.team.probabilities();
         let right: f64 = p[19 * 20..].iter().sum();
         assert!(right > 0.9, "after 30 s at 1 m/s the mass lies on the right wall: {right}");
         assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
@@ -454,7 +543,7 @@ mod tests {
             .filter(|p| libm::hypot(p[0] - 5.0, p[1] - 15.0) < 3.0)
             .count();
         assert!(near > 190, "{near}");
-        let centre = targets.belief.probability(5 * 20 + 15);
-        assert!(centre > 0.1 && (centre - targets.belief.max_probability()).abs() < 1e-15);
+        let centre = targets.beliefs.team.probability(5 * 20 + 15);
+        assert!(centre > 0.1 && (centre - targets.beliefs.team.max_probability()).abs() < 1e-15);
     }
 }

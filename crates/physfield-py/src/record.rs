@@ -24,6 +24,7 @@ pub struct EpisodeRecord {
     agent_wall: u32,
     agent_obstacle: u32,
     agent_agent: u32,
+    agent_moving: u32,
     reversals: u32,
     pheromones: u32,
     /// Local comms (zero with global ones): broadcasts, their bytes, messages received.
@@ -79,6 +80,7 @@ impl EpisodeRecord {
             agent_wall: ep.contacts.agent_wall,
             agent_obstacle: ep.contacts.agent_obstacle,
             agent_agent: ep.contacts.agent_agent,
+            agent_moving: ep.contacts.agent_moving,
             reversals: ep.controller.reversals,
             pheromones: ep.controller.pheromones,
             messages: ep.comms.messages,

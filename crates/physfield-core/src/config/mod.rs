@@ -458,6 +458,76 @@ pub struct AreaConfig {
     /// A floor plan drawn anew for every episode from its seed: its walls join the fixed
     /// obstacles, before any random ones (furniture).
     pub random_rooms: Option<RandomRooms>,
+    /// Obstacles that move along looped waypoints (vehicles, people), the same in every
+    /// episode: kinematic bodies agents collide with (docs/targets.md#traffic).
+    pub moving_obstacles: Vec<MovingObstacle>,
+}
+
+/// A box or circle that moves along `waypoints` (the last joins the first) at `speed`,
+/// starting at the first (`[[area.moving_obstacles]]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MovingObstacle {
+    pub kind: ObstacleKind,
+    /// A box's sides, metres.
+    pub size: [f64; 2],
+    /// A circle's radius, metres.
+    pub radius: f64,
+    /// Where its centre passes, in order, looped, metres.
+    pub waypoints: Vec<[f64; 2]>,
+    /// m/s along the loop.
+    pub speed: f64,
+}
+
+impl Default for MovingObstacle {
+    fn default() -> Self {
+        Self {
+            kind: ObstacleKind::Box,
+            size: [1.0, 1.0],
+            radius: 0.5,
+            waypoints: vec![[10.0, 10.0]],
+            speed: 0.5,
+        }
+    }
+}
+
+impl MovingObstacle {
+    /// Its shape with its centre at `center`.
+    pub fn at(&self, center: [f64; 2]) -> Obstacle {
+        match self.kind {
+            ObstacleKind::Box => Obstacle::Box { center, size: self.size },
+            ObstacleKind::Circle => Obstacle::Circle { center, radius: self.radius },
+        }
+    }
+
+    /// Its centre `t` seconds into the episode: `speed · t` along the looped waypoints.
+    pub fn center(&self, t: f64) -> [f64; 2] {
+        let w = &self.waypoints;
+        let leg = |i: usize| {
+            let (a, b) = (w[i], w[(i + 1) % w.len()]);
+            libm::hypot(b[0] - a[0], b[1] - a[1])
+        };
+        let loop_length: f64 = (0..w.len()).map(leg).sum();
+        if w.len() < 2 || loop_length == 0.0 || self.speed == 0.0 {
+            return w[0];
+        }
+        let mut s = (self.speed * t) % loop_length;
+        for i in 0..w.len() {
+            let l = leg(i);
+            if s <= l && l > 0.0 {
+                let (a, b) = (w[i], w[(i + 1) % w.len()]);
+                let f = s / l;
+                return [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+            }
+            s -= l;
+        }
+        w[0]
+    }
+
+    /// Its shape `t` seconds into the episode.
+    pub fn shape(&self, t: f64) -> Obstacle {
+        self.at(self.center(t))
+    }
 }
 
 /// How each episode draws its own floor plan (`[area.random_rooms]`, docs/maps.md).
@@ -667,6 +737,7 @@ impl Default for AreaConfig {
             obstacles: Vec::new(),
             random_obstacles: None,
             random_rooms: None,
+            moving_obstacles: Vec::new(),
         }
     }
 }

@@ -175,6 +175,11 @@ pub static RULES: &[(&str, &str)] = &[
     ("area.random_rooms", "rooms, door and wall that fit the area; loops in [0, 1]"),
     ("area.obstacles", "inside the area, of positive size"),
     ("targets.center", "with a Gaussian prior: inside the area"),
+    (
+        "area.moving_obstacles",
+        "of positive size and a speed in [0, 1000]; inside the area at every waypoint; clear of \
+         fixed starts",
+    ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
 ];
 
@@ -300,6 +305,7 @@ mod tests {
         let mut cfg = Config::default();
         cfg.area.random_obstacles = Some(RandomObstacles::default());
         cfg.area.random_rooms = Some(RandomRooms::default());
+        cfg.area.moving_obstacles = vec![MovingObstacle::default()];
         let json: serde_json::Value = serde_json::from_str(&cfg.to_json()).unwrap();
         let mut keys = Vec::new();
         numbers(&json, String::new(), &mut keys);

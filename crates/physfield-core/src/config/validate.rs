@@ -38,6 +38,9 @@ impl Config {
         if let Some(r) = &a.random_rooms {
             self.validate_random_rooms(r)?;
         }
+        for (i, m) in a.moving_obstacles.iter().enumerate() {
+            self.validate_moving(i, m)?;
+        }
 
         let f = &self.field;
         let generators =
@@ -149,6 +152,57 @@ impl Config {
         }
         self.validate_comms()?;
         self.validate_targets()
+    }
+
+    /// A moving obstacle: a positive size, a speed, and a loop that keeps it inside the
+    /// area (it is convex, so inside at every waypoint is inside all along); clear of every
+    /// fixed start position at t = 0.
+    fn validate_moving(&self, i: usize, m: &MovingObstacle) -> Result<()> {
+        let field = format!("area.moving_obstacles[{i}]");
+        let (w, h) = (self.area.width, self.area.height);
+        match m.kind {
+            ObstacleKind::Box => {
+                positive_up_to(&format!("{field}.size[0]"), m.size[0], w)?;
+                positive_up_to(&format!("{field}.size[1]"), m.size[1], h)?;
+            }
+            ObstacleKind::Circle => positive_up_to(&format!("{field}.radius"), m.radius, w.max(h))?,
+        }
+        in_range(&format!("{field}.speed"), m.speed, 0.0, 1.0e3)?;
+        if m.waypoints.is_empty() || m.waypoints.len() > 1000 {
+            return Err(Error::config(
+                format!("{field}.waypoints"),
+                format!("must list 1 to 1000 points, got {}", m.waypoints.len()),
+            ));
+        }
+        for (j, p) in m.waypoints.iter().enumerate() {
+            let [x0, y0, x1, y1] = m.at(*p).bounds();
+            if !(p[0].is_finite()
+                && p[1].is_finite()
+                && x0 >= 0.0
+                && y0 >= 0.0
+                && x1 <= w
+                && y1 <= h)
+            {
+                return Err(Error::config(
+                    format!("{field}.waypoints[{j}]"),
+                    format!(
+                        "the obstacle leaves the area there: centred at ({}, {}) it spans \
+                         [{x0}, {x1}] × [{y0}, {y1}], the area [0, {w}] × [0, {h}]",
+                        p[0], p[1]
+                    ),
+                ));
+            }
+        }
+        let start = m.shape(0.0);
+        for (j, p) in self.agents.start_positions.iter().flatten().enumerate() {
+            if start.distance(*p) < self.agents.radius {
+                return Err(Error::config(
+                    format!("{field}.waypoints[0]"),
+                    format!("the obstacle starts on agent {j} at ({}, {})", p[0], p[1]),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn validate_targets(&self) -> Result<()> {

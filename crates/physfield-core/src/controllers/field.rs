@@ -163,7 +163,7 @@ impl<'a> FieldController<'a> {
     /// The target belief's mass in each interior generator's square over the largest
     /// square's, into `out` (zeros without targets, or where the belief holds nothing).
     fn target_probability(view: &View, out: &mut [f64]) {
-        let Some(belief) = view.targets else {
+        let Some(belief) = view.target_belief(view.believer) else {
             out.fill(0.0);
             return;
         };
@@ -336,7 +336,7 @@ impl FieldController<'_> {
         } else {
             for a in (0..own.weights.len()).filter(|&a| view.working[a]) {
                 beliefs.team_of(a, view.t, view.positions[a], &mut own.positions, &mut own.working);
-                let believed = view.believed(&own.positions, &own.working, beliefs.grid(a));
+                let believed = view.believed(a, &own.positions, &own.working, beliefs.grid(a));
                 self.generators.weights[..g].copy_from_slice(&own.weights[a]);
                 changed |= self.reshape_with(&believed);
                 own.weights[a].copy_from_slice(&self.generators.weights[..g]);

@@ -161,12 +161,13 @@ impl Frontier {
         })
     }
 
-    /// What heading for passable cell `c` is worth, in [0, 1] (`None`: not a goal).
-    fn worth(&self, c: usize, view: &View, grid: &CoverageGrid) -> Option<f64> {
+    /// What heading for passable cell `c` is worth to agent `a`, in [0, 1] (`None`: not a
+    /// goal).
+    fn worth(&self, c: usize, a: usize, view: &View, grid: &CoverageGrid) -> Option<f64> {
         match self.goal {
             Goal::Uncovered => self.is_target(c, grid).then_some(1.0),
             Goal::Probable { .. } => {
-                let belief = view.targets?;
+                let belief = view.target_belief(Some(a))?;
                 let w = belief.probability(c) / belief.max_probability();
                 (w >= MIN_WORTH).then_some(w)
             }
@@ -196,7 +197,7 @@ impl Frontier {
                 if best.is_some_and(|(_, u)| 1.0 - cost <= u) {
                     return true; // nothing farther can do better
                 }
-                if let Some(worth) = self.worth(c, view, grid) {
+                if let Some(worth) = self.worth(c, a, view, grid) {
                     let at = self.paths.centre(c);
                     let near = others
                         .iter()

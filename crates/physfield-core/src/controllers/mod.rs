@@ -27,7 +27,7 @@ use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
-use crate::targets::TargetBelief;
+use crate::targets::{TargetBelief, TargetBeliefs};
 
 pub use commanded::Commanded;
 pub use correlated_walk::CorrelatedWalk;
@@ -66,7 +66,9 @@ pub struct View<'a> {
     /// instead of `coverage` and the true positions.
     pub beliefs: Option<&'a Beliefs>,
     /// Where an undetected target is believed to be, when the episode has targets.
-    pub targets: Option<&'a TargetBelief>,
+    pub targets: Option<&'a TargetBeliefs>,
+    /// Whose belief this view is (`believed`), or `None`: the team's.
+    pub believer: Option<usize>,
 }
 
 impl<'a> View<'a> {
@@ -80,18 +82,34 @@ impl<'a> View<'a> {
         coverage: &'a CoverageGrid,
         map: &'a Map,
     ) -> Self {
-        View { step, t, positions, working, coverage, map, beliefs: None, targets: None }
+        View {
+            step,
+            t,
+            positions,
+            working,
+            coverage,
+            map,
+            beliefs: None,
+            targets: None,
+            believer: None,
+        }
     }
 
-    /// The same moment as one agent believes it: its teammates where and as it last heard
-    /// of them, and its own coverage grid.
+    /// The same moment as agent `agent` believes it: its teammates where and as it last
+    /// heard of them, its own coverage grid and its own target belief.
     pub fn believed<'b>(
         &'b self,
+        agent: usize,
         positions: &'b [[f64; 2]],
         working: &'b [bool],
         coverage: &'b CoverageGrid,
     ) -> View<'b> {
-        View { positions, working, coverage, ..*self }
+        View { positions, working, coverage, believer: Some(agent), ..*self }
+    }
+
+    /// The target belief of `agent` (its own, with local comms), if the episode has targets.
+    pub fn target_belief(&self, agent: Option<usize>) -> Option<&'a TargetBelief> {
+        self.targets.map(|t| t.of(agent))
     }
 }
 
@@ -301,6 +319,41 @@ pub(crate) fn reflect_off_walls(
         }
     }
     h
+}
+
+/// The collision-avoidance layer every controller's commands pass through where obstacles
+/// move (`area.moving_obstacles`), as a robot's own safety layer would: an agent within
+/// `turn_margin + speed·1 s` of a moving obstacle's surface loses the part of its command
+/// toward it and is pushed away, harder the nearer it is, then clipped to `max_speed`.
+/// Failed agents and agents inside one (Rapier pushes them out) are left alone.
+pub(crate) fn steer_clear(
+    cfg: &Config,
+    moving: &[(Obstacle, f64)],
+    positions: &[[f64; 2]],
+    working: &[bool],
+    commands: &mut [[f64; 2]],
+) {
+    let (base, max) = (turn_margin(cfg), cfg.agents.max_speed);
+    for ((p, v), _) in positions.iter().zip(commands.iter_mut()).zip(working).filter(|(_, &ok)| ok)
+    {
+        for (o, speed) in moving {
+            let (d, margin) = (o.distance(*p), base + speed);
+            if d >= margin || d <= 0.0 {
+                continue;
+            }
+            let q = o.nearest_point(*p);
+            let r = libm::hypot(p[0] - q[0], p[1] - q[1]);
+            if r == 0.0 {
+                continue;
+            }
+            let n = [(p[0] - q[0]) / r, (p[1] - q[1]) / r];
+            let along = v[0] * n[0] + v[1] * n[1];
+            if along < 0.0 {
+                *v = [v[0] - along * n[0], v[1] - along * n[1]];
+            }
+            *v = clip(add(*v, scale(n, max * (1.0 - d / margin))), max);
+        }
+    }
 }
 
 /// Zero-mean uniform noise in [−amplitude, amplitude] per axis.
