@@ -20,6 +20,7 @@ nav:
   - Real areas: areas.md
   - Swarm scale: scale.md
   - Decentralized coverage: comms.md
+  - Targets and traffic: targets.md
   - Robots in the loop: robots.md
   - Clusters: clusters.md
   - RL environments: rl.md

@@ -157,3 +157,33 @@ def test_with_local_comms_every_message_carries_the_senders_target_belief() -> N
     # 5 exchanges (t = 0 to 4 s) of 5 senders, an f32 for each of the 400 cells each.
     extra = ep.comms["message_bytes"] - without.comms["message_bytes"]
     assert extra == 5 * 5 * 4 * 400
+
+
+def test_the_targets_experiment_writes_its_table_and_figures(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    import subprocess
+    import sys
+
+    cfg = pf.Config.preset("targets")
+    genome = np.random.default_rng(3).standard_normal(pf.genome_size(cfg))
+    np.save(tmp_path / "g.npy", genome)
+    out = tmp_path / "targets"
+    args = ["experiment", "targets", "--set", "episode.duration=8", "--genome"]
+    args += [str(tmp_path / "g.npy"), "--seeds", "2", "--out", str(out)]
+    result = subprocess.run(
+        [sys.executable, "-m", "physfield.cli", *args], capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+    for name in ("targets.csv", "targets.md", "report.html", "targets_idleness.png"):
+        assert (out / name).stat().st_size > 0, name
+    for condition in ("drifting", "evasive"):
+        assert (out / f"targets_found_{condition}.png").stat().st_size > 0
+    rows = (out / "targets.csv").read_text().splitlines()
+    # 2 conditions × (the field and 9 baselines) × 2 seeds.
+    assert len(rows) == 1 + 2 * 10 * 2
+    md = (out / "targets.md").read_text()
+    for label in ("greedy-search", "lawnmower (repeat)", "### evasive targets"):
+        assert label in md
+    assert "time to find all, evolved field against greedy-search: " in md
+    episodes = (out / "episodes.csv").read_text().splitlines()[0]
+    assert "detection_mean" in episodes and "moving_contacts" not in episodes

@@ -109,7 +109,7 @@ class RandomRoomsConfig(Section):
 class MovingObstacle(Section):
     """A box (``size``, its sides) or circle (``radius``) whose centre moves along
     ``waypoints`` (looped: the last joins the first) at ``speed`` m/s, from the first
-    (docs/targets.md#traffic)."""
+    (docs/targets.md#traffic-areamoving_obstacles)."""
 
     kind: Literal["box", "circle"] = "box"
     size: tuple[float, float] = (1.0, 1.0)

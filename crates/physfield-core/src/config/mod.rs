@@ -459,7 +459,7 @@ pub struct AreaConfig {
     /// obstacles, before any random ones (furniture).
     pub random_rooms: Option<RandomRooms>,
     /// Obstacles that move along looped waypoints (vehicles, people), the same in every
-    /// episode: kinematic bodies agents collide with (docs/targets.md#traffic).
+    /// episode: kinematic bodies agents collide with (docs/targets.md, "Traffic").
     pub moving_obstacles: Vec<MovingObstacle>,
 }
 
