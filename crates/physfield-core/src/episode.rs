@@ -95,7 +95,7 @@ pub(crate) struct Run<'a> {
     /// The targets to find and the team's belief, when the config has targets.
     pub(crate) targets: Option<Targets>,
     /// The moving obstacles now (shape, speed), and their centres at the end of the step.
-    moving: Vec<(Obstacle, f64)>,
+    pub(crate) moving: Vec<(Obstacle, f64)>,
     moving_next: Vec<[f64; 2]>,
     /// The time the episode ended: its duration, or sooner once every target is found
     /// (`episode.stop = "all_found"`); `None` while it runs.
@@ -241,7 +241,13 @@ impl<'a> Run<'a> {
             distance_flown: 0.0,
             idleness: Idleness { next_at: 1.0, ..Idleness::default() },
             targets,
-            moving: Vec::new(),
+            moving: scn
+                .config
+                .area
+                .moving_obstacles
+                .iter()
+                .map(|m| (m.shape(0.0), m.speed))
+                .collect(),
             moving_next: Vec::new(),
             ended_at: None,
             recording: record.then(Recording::default),
@@ -439,6 +445,12 @@ impl<'a> Run<'a> {
         if found || done == self.scn.steps {
             self.ended_at = Some(t);
         }
+    }
+
+    /// Whether a moving obstacle covers the centre of coverage cell `i` now.
+    pub(crate) fn is_under_traffic(&self, i: usize) -> bool {
+        let c = self.grid.centre_of(i);
+        self.moving.iter().any(|(o, _)| o.distance(c) < 0.0)
     }
 
     /// Whether the episode is over (its duration run, or every target found with

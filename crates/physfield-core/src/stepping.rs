@@ -325,7 +325,8 @@ impl Episodes {
 
     /// `Field` observations, N × 4 × cells_x × cells_y: coverage (1 sensed), agents (count
     /// of working agents whose centre lies in the cell), weights (the nearest interior
-    /// generator's, / 100), obstacles (1 where a cell cannot be covered).
+    /// generator's, / 100), obstacles (1 where a cell cannot be covered, or a moving
+    /// obstacle covers its centre now).
     pub fn field_observation(&self) -> Vec<f32> {
         let scn = self.scenario();
         let (cx, cy) = scn.cells();
@@ -349,7 +350,7 @@ impl Episodes {
                 *o = w.get(g).map_or(0.0, |w| (w / WEIGHT_LIMIT) as f32);
             }
             for (i, o) in obstacles.iter_mut().enumerate() {
-                *o = if run.grid.is_coverable(i) { 0.0 } else { 1.0 };
+                *o = if run.grid.is_coverable(i) && !run.is_under_traffic(i) { 0.0 } else { 1.0 };
             }
         }
         out
@@ -358,7 +359,7 @@ impl Episodes {
     /// `Agents` observations, N × agents × `AgentView::size`, every value in [−1, 1]: the
     /// position over the area's size, the velocity over `max_speed`, the patch of cells
     /// around the agent's (dx-major; 1 sensed, 0 not yet, −1 outside the area or under an
-    /// obstacle), then the nearest working teammates, nearest first: offset over the area
+    /// obstacle, moving ones included), then the nearest working teammates, nearest first: offset over the area
     /// diagonal and 1 (0, 0, 0 where there are fewer). A failed agent sees zeros.
     pub fn agent_observation(&self) -> Vec<f32> {
         let mut out = vec![0.0f32; self.len * self.agents() * self.view.size()];
@@ -415,7 +416,7 @@ impl Episodes {
                     let (x, y) = (ix + dx, iy + dy);
                     let inside = x >= 0 && y >= 0 && x < cx as i64 && y < cy as i64;
                     let c = if inside { x as usize * cy + y as usize } else { 0 };
-                    o[k] = if !inside || !run.grid.is_coverable(c) {
+                    o[k] = if !inside || !run.grid.is_coverable(c) || run.is_under_traffic(c) {
                         -1.0
                     } else if visits[c] > 0 {
                         1.0

@@ -110,3 +110,29 @@ fn bad_moving_obstacles_are_refused_by_name() {
         "config area.moving_obstacles[0].waypoints[0]: the obstacle starts on agent 0 at (12, 10)"
     );
 }
+
+#[test]
+fn the_rl_obstacle_channel_shows_where_traffic_is_now() {
+    use physfield_core::controllers::Steered;
+    use physfield_core::stepping::{AgentView, Episodes, FIELD_CHANNELS};
+    let mut cfg = standing_in_the_way(1.0);
+    cfg.agents.start_positions = Some(vec![[12.0, 15.0]]);
+    cfg.area.moving_obstacles[0].waypoints = vec![[2.0, 10.5], [18.0, 10.5]];
+    let scn = Scenario::new(cfg).unwrap();
+    let view = AgentView { patch: 3, neighbours: 1 };
+    let mut eps = Episodes::new(scn, Steered::Field, view, &[1], None).unwrap();
+    let obstacles = |eps: &Episodes| eps.field_observation()[3 * 400..4 * 400].to_vec();
+    let cell = |x: usize, y: usize| x * 20 + y;
+    // The 2 m × 1 m box starts centred at (2, 10.5): over the centres of (1, 10) and (2, 10).
+    let start = obstacles(&eps);
+    assert_eq!((start[cell(1, 10)], start[cell(7, 10)]), (1.0, 0.0));
+    let w = vec![0.0; eps.generators()];
+    for _ in 0..3 {
+        eps.advance_field(&w, 1.0, "weights").unwrap();
+    }
+    // 6 s later at 1 m/s it is centred at (8, 10.5), over (7, 10) and (8, 10).
+    let now = obstacles(&eps);
+    assert_eq!((now[cell(7, 10)], now[cell(8, 10)]), (1.0, 1.0));
+    assert_eq!(now[cell(1, 10)], 0.0, "and it has left where it was");
+    assert_eq!(FIELD_CHANNELS, 4);
+}
