@@ -27,6 +27,7 @@ from physfield.stats import describe
 __all__ = [
     "CONTROLLER_NOTES",
     "METRICS",
+    "SENSING_METRICS",
     "ControllerSpec",
     "baseline_specs",
     "compare",
@@ -57,7 +58,12 @@ METRICS = (
     "stale_redundant_m2",
     *DETECTION_METRICS,
     "moving_contacts",
+    "known_fraction",
+    "obstacle_contacts",
 )
+
+#: The metrics of sensed maps (docs/maps.md#unknown-maps), shown only where obstacles were.
+SENSING_METRICS = ("known_fraction", "obstacle_contacts")
 
 # What a reader must know to read a row fairly: the registry's notes on the methods that
 # do not sweep.
@@ -185,11 +191,14 @@ def _cell(values: np.ndarray) -> str:
 
 def metrics_of(results: dict[str, list[Episode]]) -> tuple[str, ...]:
     """The metrics the results have: the target metrics only where the episodes had
-    targets, and contacts with moving obstacles only where there were any."""
+    targets, contacts with moving obstacles only where there were any, and the sensed-map
+    metrics only where obstacles were sensed."""
     episodes = [ep for eps in results.values() for ep in eps]
     targets = any(ep.config.targets.count > 0 for ep in episodes)
     moving = any(ep.config.area.moving_obstacles for ep in episodes)
+    sensed = any(ep.config.sensing.obstacles == "sensed" for ep in episodes)
     left_out = (() if targets else DETECTION_METRICS) + (() if moving else ("moving_contacts",))
+    left_out += () if sensed else SENSING_METRICS
     return tuple(m for m in METRICS if m not in left_out)
 
 

@@ -37,6 +37,7 @@ from physfield.sections import (
     Obstacle,
     PolicyConfig,
     Section,
+    SensingConfig,
     TargetsConfig,
 )
 
@@ -108,6 +109,7 @@ _LATER_SECTIONS: tuple[tuple[str, ...], ...] = (
     ("controller", "probability_field"),
     ("controller", "greedy_search"),
     ("targets",),
+    ("sensing",),
 )
 
 
@@ -199,6 +201,7 @@ class Config(Section):
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     comms: CommsConfig = Field(default_factory=CommsConfig)
     targets: TargetsConfig = Field(default_factory=TargetsConfig)
+    sensing: SensingConfig = Field(default_factory=SensingConfig)
     evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
     # The core's reading of this config, made once on construction (which is when every

@@ -157,6 +157,10 @@ class Episode:
     detection_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # Mean idleness at each sample time, seconds (empty in older files).
     idleness_curve: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # With sensed obstacles (docs/maps.md#unknown-maps), the fraction of the map the team
+    # knows at each sample and at the end (1 with known obstacles; empty in older files).
+    known_curve: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    known_fraction: float = 1.0
     detection_cost: float = 0.0
     ended_at: float = float("nan")
     controller_stats: dict[str, int] = field(default_factory=dict)
@@ -189,6 +193,12 @@ class Episode:
             return float("nan")
         minutes = self.config.agents.count * self.ended_at_or_duration / 60.0
         return self.contacts.get("agent_moving", 0) / minutes
+
+    @property
+    def obstacle_contacts_per_agent_minute(self) -> float:
+        """Contacts with walls and fixed obstacles per agent-minute."""
+        minutes = self.config.agents.count * self.ended_at_or_duration / 60.0
+        return (self.contacts["agent_wall"] + self.contacts["agent_obstacle"]) / minutes
 
     @property
     def ended_at_or_duration(self) -> float:
@@ -242,6 +252,8 @@ class Episode:
             "redundancy": self.redundancy,
             "contacts": float(self.collisions),
             "moving_contacts": self.moving_contacts_per_agent_minute,
+            "known_fraction": self.known_fraction,
+            "obstacle_contacts": self.obstacle_contacts_per_agent_minute,
             "distance_flown": self.distance_flown,
             "idleness_mean": self.idleness_mean,
             "idleness_worst": self.idleness_worst,
@@ -286,6 +298,8 @@ class Episode:
             idleness_worst=r.idleness_worst,
             detection_times=r.detection_times,
             idleness_curve=r.idleness_curve,
+            known_curve=r.known_curve,
+            known_fraction=r.known_fraction,
             detection_cost=r.detection_cost,
             ended_at=r.ended_at,
             comms=(
@@ -326,6 +340,7 @@ class Episode:
             "idleness_mean": self.idleness_mean,
             "idleness_worst": self.idleness_worst,
             "detection_cost": self.detection_cost,
+            "known_fraction": self.known_fraction,
             "ended_at": self.ended_at,
             "wall_seconds": self.wall_seconds,
             "comms": self.comms,
@@ -337,6 +352,7 @@ class Episode:
         arrays["failure_times"] = self.failure_times
         arrays["detection_times"] = self.detection_times
         arrays["idleness_curve"] = self.idleness_curve
+        arrays["known_curve"] = self.known_curve
         arrays["config_toml"] = np.array(self.config.to_toml())
         arrays["meta_json"] = np.array(json.dumps(meta))
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
@@ -355,7 +371,8 @@ class Episode:
         what = "episode file"
         dtypes = {name: "f" for name in _ARRAYS if name not in ("visits", "coverable")}
         dtypes |= {"visits": "i", "coverable": "b", "config_toml": "U", "meta_json": "U"}
-        dtypes["detection_times"] = dtypes["idleness_curve"] = "f"
+        for name in ("detection_times", "idleness_curve", "known_curve"):
+            dtypes[name] = "f"
         data = read_npz(path, what, [*_ARRAYS, "config_toml", "meta_json"], dtypes)
         try:
             meta = json.loads(str(data["meta_json"]))
@@ -369,6 +386,7 @@ class Episode:
             failures = data.get("failure_times", np.full(config.agents.count, np.nan))
             detections = np.asarray(data.get("detection_times", np.zeros(0)), dtype=np.float64)
             idleness = np.asarray(data.get("idleness_curve", np.zeros(0)), dtype=np.float64)
+            known = np.asarray(data.get("known_curve", np.zeros(0)), dtype=np.float64)
             # Files from before maps were drawn per episode hold the config's obstacles.
             meta["obstacles"] = _OBSTACLES.validate_python(
                 meta.get("obstacles", _OBSTACLES.dump_python(config.area.obstacles))
@@ -379,6 +397,7 @@ class Episode:
                 failure_times=np.asarray(failures, dtype=np.float64),
                 detection_times=detections,
                 idleness_curve=idleness,
+                known_curve=known,
                 **{name: data[name] for name in _ARRAYS},
                 **meta,
             )

@@ -38,6 +38,7 @@ _SPANS: dict[str, tuple[float, float, float]] = {
     "visit_age": (0, 1, 1.0),
     "path_uncovered": (0, 1, 0.05),
     "target_probability": (0, 1, 1.0),
+    "known": (0, 1, 1.0),
 }
 
 INPUTS: dict[str, InputInfo] = {

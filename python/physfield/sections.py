@@ -43,6 +43,7 @@ __all__ = [
     "RandomRoomsConfig",
     "RepulsiveConfig",
     "Section",
+    "SensingConfig",
     "SticoConfig",
     "TargetsConfig",
     "read_area_file",
@@ -362,6 +363,15 @@ class CommsConfig(Section):
     interval: float = 1.0
     loss: float = 0.2
     failure_timeout: float = 5.0
+
+
+class SensingConfig(Section):
+    """What the agents know of the obstacles (docs/maps.md#unknown-maps): ``known``, every
+    one from the start; ``sensed``, found in flight within ``range`` metres and in line of
+    sight."""
+
+    obstacles: Literal["known", "sensed"] = "known"
+    range: float = 3.0
 
 
 class TargetsConfig(Section):

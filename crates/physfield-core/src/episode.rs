@@ -17,6 +17,7 @@ use crate::map::Map;
 use crate::policy::Policy;
 use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
+use crate::sensing::MapBelief;
 use crate::streams::{stream, STREAM_NOISE};
 use crate::targets::Targets;
 
@@ -29,6 +30,9 @@ pub struct Recording {
     pub coverage_curve: Vec<f64>,
     /// Mean idleness over the coverable cells at each sample, seconds (T).
     pub idleness_curve: Vec<f64>,
+    /// The fraction of the map the team knows at each sample (T; all 1 with known
+    /// obstacles).
+    pub known_curve: Vec<f64>,
     /// Agent positions at each sample, T × agents × 2, flat.
     pub trajectory: Vec<f64>,
     /// Time of each row of `field_weights`: the initial random field, then every update.
@@ -50,6 +54,8 @@ pub struct EpisodeResult {
     /// mean over cells and samples, and the worst any cell reached, seconds.
     pub idleness_mean: f64,
     pub idleness_worst: f64,
+    /// The fraction of the map the team knew at the end (1 with known obstacles).
+    pub known_fraction: f64,
     /// When each target was found, seconds (NaN: never; empty without targets).
     pub detection_times: Vec<f64>,
     /// The `detection` fitness's cost: the mean time to find a target, one never found
@@ -94,6 +100,8 @@ pub(crate) struct Run<'a> {
     pub(crate) idleness: Idleness,
     /// The targets to find and the team's belief, when the config has targets.
     pub(crate) targets: Option<Targets>,
+    /// What the team has sensed of the map, when obstacles are found in flight.
+    pub(crate) map_belief: Option<MapBelief>,
     /// The moving obstacles now (shape, speed), and their centres at the end of the step.
     pub(crate) moving: Vec<(Obstacle, f64)>,
     moving_next: Vec<[f64; 2]>,
@@ -140,8 +148,15 @@ impl Idleness {
 }
 
 impl Recording {
-    fn sample(&mut self, t: f64, grid: &CoverageGrid, positions: &[[f64; 2]], working: &[bool]) {
+    fn sample(
+        &mut self,
+        t: f64,
+        (grid, known): (&CoverageGrid, f64),
+        positions: &[[f64; 2]],
+        working: &[bool],
+    ) {
         self.times.push(t);
+        self.known_curve.push(known);
         self.coverage_curve.push(grid.covered_m2());
         self.idleness_curve.push(grid.idleness(t).0);
         for (p, &ok) in positions.iter().zip(working) {
@@ -241,6 +256,7 @@ impl<'a> Run<'a> {
             distance_flown: 0.0,
             idleness: Idleness { next_at: 1.0, ..Idleness::default() },
             targets,
+            map_belief: None,
             moving: scn
                 .config
                 .area
@@ -255,9 +271,14 @@ impl<'a> Run<'a> {
         for p in &starts {
             run.grid.observe(*p, None, 0.0);
         }
+        if scn.config.senses_obstacles() {
+            run.map_belief = Some(MapBelief::new(&scn.config, &run.map.grid));
+        }
+        run.sense_map();
         run.fail_due(world, 0, 0.0);
+        let known = run.known_fraction();
         if let Some(rec) = run.recording.as_mut() {
-            rec.sample(0.0, &run.grid, &run.positions, &run.working);
+            rec.sample(0.0, (&run.grid, known), &run.positions, &run.working);
             rec.field(0.0, run.controller.as_ref());
         }
         Ok(run)
@@ -265,7 +286,18 @@ impl<'a> Run<'a> {
 
     /// `decide` of the controller at the moment before physics step `step`.
     pub(crate) fn decide(&mut self, policy: &Policy, step: usize, out: &mut [f64]) -> bool {
-        let Run { controller, positions, working, grid, scn, map, beliefs, targets, .. } = self;
+        let Run {
+            controller,
+            positions,
+            working,
+            grid,
+            scn,
+            map,
+            beliefs,
+            targets,
+            map_belief,
+            ..
+        } = self;
         let t = step as f64 * scn.config.episode.physics_dt;
         let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.beliefs));
         let view = View {
@@ -278,6 +310,7 @@ impl<'a> Run<'a> {
             beliefs,
             targets,
             believer: None,
+            map_belief: map_belief.as_ref(),
         };
         controller.decide(policy, &view, out)
     }
@@ -290,7 +323,17 @@ impl<'a> Run<'a> {
                 self.working[agent] = false;
                 world.fail(self.arena, agent);
                 self.failed_at[agent] = Some(t);
-                let Run { controller, positions, working, grid, map, beliefs, targets, .. } = self;
+                let Run {
+                    controller,
+                    positions,
+                    working,
+                    grid,
+                    map,
+                    beliefs,
+                    targets,
+                    map_belief,
+                    ..
+                } = self;
                 let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.beliefs));
                 let view = View {
                     step,
@@ -302,6 +345,7 @@ impl<'a> Run<'a> {
                     beliefs,
                     targets,
                     believer: None,
+                    map_belief: map_belief.as_ref(),
                 };
                 controller.on_failure(agent, &view);
             }
@@ -323,6 +367,7 @@ impl<'a> Run<'a> {
             map,
             beliefs,
             targets,
+            map_belief,
             ..
         } = self;
         // Messages carry the state at their instant: the beliefs before the controller
@@ -346,6 +391,7 @@ impl<'a> Run<'a> {
             beliefs: beliefs.as_ref(),
             targets: targets.as_ref().map(|t| &t.beliefs),
             believer: None,
+            map_belief: map_belief.as_ref(),
         };
         if controller.before_step(&view) {
             if let Some(rec) = recording.as_mut() {
@@ -367,6 +413,7 @@ impl<'a> Run<'a> {
             beliefs: beliefs.as_ref(),
             targets: targets.as_ref().map(|t| &t.beliefs),
             believer: None,
+            map_belief: map_belief.as_ref(),
         };
         if step % self.scn.steps_per_control == 0 {
             controller.command(&view, commands, noise);
@@ -434,16 +481,42 @@ impl<'a> Run<'a> {
             if let Some(targets) = self.targets.as_mut() {
                 targets.advance(&self.grid, &self.positions, &self.working);
             }
+            self.sense_map();
         }
         let found = self.scn.config.episode.stop == EpisodeStop::AllFound
             && self.targets.as_ref().is_some_and(Targets::all_found);
         if done % self.scn.steps_per_control == 0 || done == self.scn.steps || found {
+            let known = self.known_fraction();
             if let Some(rec) = self.recording.as_mut() {
-                rec.sample(t, &self.grid, &self.positions, &self.working);
+                rec.sample(t, (&self.grid, known), &self.positions, &self.working);
             }
         }
         if found || done == self.scn.steps {
             self.ended_at = Some(t);
+        }
+    }
+
+    /// The fraction of the map the team knows (1 with known obstacles).
+    fn known_fraction(&self) -> f64 {
+        self.map_belief.as_ref().map_or(1.0, MapBelief::known_fraction)
+    }
+
+    /// With sensed obstacles, every working agent looks round (at the start and every
+    /// control interval).
+    fn sense_map(&mut self) {
+        if let Some(belief) = self.map_belief.as_mut() {
+            for (p, _) in self.positions.iter().zip(&self.working).filter(|(_, &ok)| ok) {
+                belief.sense(&self.map.grid, *p);
+            }
+        }
+    }
+
+    /// Whether cell `i` is free as the team knows the map: coverable, or with sensed
+    /// obstacles not known to be occupied (an unknown cell is believed free).
+    pub(crate) fn seems_free(&self, i: usize) -> bool {
+        match &self.map_belief {
+            Some(belief) => !belief.is_occupied(i),
+            None => self.grid.is_coverable(i),
         }
     }
 
@@ -470,6 +543,7 @@ impl<'a> Run<'a> {
             distance_flown: self.distance_flown,
             idleness_mean: self.idleness.mean(),
             idleness_worst: self.idleness.worst,
+            known_fraction: self.known_fraction(),
             detection_times: self
                 .targets
                 .as_ref()

@@ -30,6 +30,7 @@ pub mod pilot;
 pub mod policy;
 pub mod rooms;
 pub mod scenario;
+pub mod sensing;
 pub mod sigmoid;
 pub mod stepping;
 mod streams;

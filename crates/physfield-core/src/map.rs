@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::{
     ring_segments, Config, Obstacle, ObstacleKind,
     PolicyInput::{
-        self, Coverable, Covered, ObstacleDistance, TargetProbability, TimeSinceVisit,
+        self, Coverable, Covered, Known, ObstacleDistance, TargetProbability, TimeSinceVisit,
         UncoveredNearby, VisitAge,
     },
     RandomObstacles, RandomRooms,
@@ -100,6 +100,8 @@ pub struct Map {
     /// Per interior generator: the coverable cells of its own square (`covered`,
     /// `time_since_visit`, the coverage field).
     pub(crate) own_cells: CellLists,
+    /// Per interior generator: every cell of its own square, coverable or not (`known`).
+    pub(crate) square_cells: CellLists,
     /// Per interior generator: the coverable cells within `policy.neighbourhood`.
     pub(crate) nearby_cells: CellRuns,
     /// Per interior generator, the `obstacle_distance` input (empty unless asked for).
@@ -141,6 +143,13 @@ impl Map {
         } else {
             CellLists::default()
         };
+        let square_cells = if uses(Known) {
+            CellLists::build(g, |i| {
+                grid.cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c))
+            })
+        } else {
+            CellLists::default()
+        };
         let r = cfg.policy.neighbourhood;
         let nearby_cells = if uses(UncoveredNearby) {
             let lists = CellLists::build(g, |i| {
@@ -178,6 +187,7 @@ impl Map {
             obstacles,
             grid,
             own_cells,
+            square_cells,
             nearby_cells,
             obstacle_distance,
             coverable,

@@ -325,8 +325,9 @@ impl Episodes {
 
     /// `Field` observations, N × 4 × cells_x × cells_y: coverage (1 sensed), agents (count
     /// of working agents whose centre lies in the cell), weights (the nearest interior
-    /// generator's, / 100), obstacles (1 where a cell cannot be covered, or a moving
-    /// obstacle covers its centre now).
+    /// generator's, / 100), obstacles (1 where a cell cannot be covered, or with sensed
+    /// obstacles where it is known to be occupied; and where a moving obstacle covers its
+    /// centre now).
     pub fn field_observation(&self) -> Vec<f32> {
         let scn = self.scenario();
         let (cx, cy) = scn.cells();
@@ -350,7 +351,7 @@ impl Episodes {
                 *o = w.get(g).map_or(0.0, |w| (w / WEIGHT_LIMIT) as f32);
             }
             for (i, o) in obstacles.iter_mut().enumerate() {
-                *o = if run.grid.is_coverable(i) && !run.is_under_traffic(i) { 0.0 } else { 1.0 };
+                *o = if run.seems_free(i) && !run.is_under_traffic(i) { 0.0 } else { 1.0 };
             }
         }
         out
@@ -416,7 +417,7 @@ impl Episodes {
                     let (x, y) = (ix + dx, iy + dy);
                     let inside = x >= 0 && y >= 0 && x < cx as i64 && y < cy as i64;
                     let c = if inside { x as usize * cy + y as usize } else { 0 };
-                    o[k] = if !inside || !run.grid.is_coverable(c) || run.is_under_traffic(c) {
+                    o[k] = if !inside || !run.seems_free(c) || run.is_under_traffic(c) {
                         -1.0
                     } else if visits[c] > 0 {
                         1.0

@@ -44,6 +44,10 @@ pub struct EpisodeRecord {
     coverage_curve: Py<PyArray1<f64>>,
     /// Mean idleness at each sample, s (T,).
     idleness_curve: Py<PyArray1<f64>>,
+    /// The fraction of the map known at each sample (T,).
+    known_curve: Py<PyArray1<f64>>,
+    /// The fraction of the map known at the end.
+    known_fraction: f64,
     /// Agent positions (T, agents, 2); NaN once an agent failed.
     trajectory: Py<PyArray3<f64>>,
     field_times: Py<PyArray1<f64>>,
@@ -93,6 +97,8 @@ impl EpisodeRecord {
             times: rec.times.into_pyarray(py).unbind(),
             coverage_curve: rec.coverage_curve.into_pyarray(py).unbind(),
             idleness_curve: rec.idleness_curve.into_pyarray(py).unbind(),
+            known_curve: rec.known_curve.into_pyarray(py).unbind(),
+            known_fraction: ep.known_fraction,
             trajectory: rec.trajectory.into_pyarray(py).reshape([t, agents, 2])?.unbind(),
             field_times: rec.field_times.into_pyarray(py).unbind(),
             field_weights: rec.field_weights.into_pyarray(py).reshape([rows, g])?.unbind(),

@@ -28,6 +28,33 @@ pub struct Config {
     pub controller: ControllerConfig,
     pub comms: CommsConfig,
     pub targets: TargetsConfig,
+    pub sensing: SensingConfig,
+}
+
+/// What the agents know of the obstacles (`[sensing]`, docs/maps.md#unknown-maps).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensingConfig {
+    /// `known`: every obstacle from the start (the paper's world); `sensed`: found in
+    /// flight, within `range` and in line of sight.
+    pub obstacles: SensedObstacles,
+    /// How far an agent sees obstacles, metres.
+    pub range: f64,
+}
+
+/// `sensing.obstacles`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensedObstacles {
+    #[default]
+    Known,
+    Sensed,
+}
+
+impl Default for SensingConfig {
+    fn default() -> Self {
+        Self { obstacles: SensedObstacles::Known, range: 3.0 }
+    }
 }
 
 /// Targets to find (`[targets]`, docs/targets.md): none by default.
@@ -152,6 +179,7 @@ pub enum PolicyInput {
     PathUncovered,
     VisitAge,
     TargetProbability,
+    Known,
 }
 
 impl PolicyInput {
@@ -191,6 +219,10 @@ impl PolicyInput {
             TargetProbability => {
                 "the target belief's mass in the generator's square / the largest square's \
                  (0 without targets)"
+            }
+            Known => {
+                "known fraction of the cells of the generator's own square (1 with known \
+                 obstacles)"
             }
         }
     }
@@ -817,6 +849,11 @@ impl Config {
     /// Whether each episode draws its own map (random obstacles or a floor plan).
     pub fn draws_maps(&self) -> bool {
         self.area.random_obstacles.is_some() || self.area.random_rooms.is_some()
+    }
+
+    /// Whether obstacles are found in flight (`sensing.obstacles = "sensed"`).
+    pub fn senses_obstacles(&self) -> bool {
+        self.sensing.obstacles == SensedObstacles::Sensed
     }
 
     /// Whether the episode has targets to find.

@@ -139,6 +139,7 @@ ranges! {
         "seconds, one physics step at least", |c| c.episode.control_interval;
     "comms.range" at(0.0), 1.0e6, "metres, finite; past the area's: unlimited", |c| c.comms.range;
     "comms.loss" at(0.0), 1.0, "a probability", |c| c.comms.loss;
+    "sensing.range" at(0.0), 1.0e4, "metres, finite: how far an agent sees obstacles", |c| c.sensing.range;
     "targets.count" at(0.0), 1.0e4, "targets; 0: none", |c| c.targets.count;
     "targets.speed" at(0.0), 1.0e3, "m/s, not negative", |c| c.targets.speed;
     "targets.drift[0]" at(-1.0e3), 1.0e3, "m/s along x", |c| c.targets.drift[0];
@@ -181,6 +182,10 @@ pub static RULES: &[(&str, &str)] = &[
          fixed starts",
     ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
+    (
+        "sensing.obstacles",
+        "\"sensed\": with global comms, a reactive controller and no obstacle or path input",
+    ),
 ];
 
 /// The variants serde reads for the enum `T`, found by asking its `Deserialize` (which
@@ -239,6 +244,7 @@ pub fn enums() -> Vec<(&'static str, &'static [&'static str])> {
         ("targets.motion", variants::<TargetMotion>()),
         ("targets.prior", variants::<TargetPrior>()),
         ("episode.stop", variants::<EpisodeStop>()),
+        ("sensing.obstacles", variants::<SensedObstacles>()),
     ]
 }
 

@@ -151,7 +151,56 @@ impl Config {
             ));
         }
         self.validate_comms()?;
-        self.validate_targets()
+        self.validate_targets()?;
+        self.validate_sensing()
+    }
+
+    /// What sensed obstacles work with so far: global comms (one team belief), the
+    /// controllers that react to what they sense (the planners plan on a known map), and
+    /// no input or kernel that reads the obstacles.
+    fn validate_sensing(&self) -> Result<()> {
+        if !self.senses_obstacles() {
+            return Ok(());
+        }
+        let refuse = |key: &str, why: String| Err(Error::config(key, why));
+        if self.comms.mode == CommsMode::Local {
+            return refuse(
+                "sensing.obstacles",
+                "\"sensed\" needs comms.mode = \"global\" (one team map belief, for now)".into(),
+            );
+        }
+        let kind = self.controller.kind;
+        if matches!(
+            kind,
+            ControllerKind::Lawnmower | ControllerKind::Frontier | ControllerKind::GreedySearch
+        ) {
+            return refuse(
+                "controller.kind",
+                format!(
+                    "\"{}\" plans on a known map: with sensing.obstacles = \"sensed\" use a \
+                     reactive controller (online replanning is not built yet)",
+                    kind.info().kind
+                ),
+            );
+        }
+        if self.field.distance == FieldDistance::Path {
+            return refuse(
+                "field.distance",
+                "\"path\" reads the obstacles: it needs sensing.obstacles = \"known\"".into(),
+            );
+        }
+        for input in &self.policy.inputs {
+            if matches!(input, PolicyInput::ObstacleDistance | PolicyInput::Coverable)
+                || input.is_path()
+            {
+                let name = serde_json::to_string(input).expect("an input serializes");
+                return refuse(
+                    "policy.inputs",
+                    format!("{name} reads the obstacles: it needs sensing.obstacles = \"known\""),
+                );
+            }
+        }
+        Ok(())
     }
 
     /// A moving obstacle: a positive size, a speed, and a loop that keeps it inside the

@@ -91,13 +91,9 @@ impl Controller for CorrelatedWalk {
             } else {
                 self.turn(i);
             }
-            self.headings[i] = reflect_off_walls(
-                &self.scn.config,
-                &view.map.obstacles,
-                p,
-                self.headings[i],
-                self.margin,
-            );
+            let obstacles = view.obstacles_near(p, self.margin);
+            self.headings[i] =
+                reflect_off_walls(&self.scn.config, &obstacles, p, self.headings[i], self.margin);
             let [hx, hy] = self.headings[i];
             commands[i] = [speed * hx, speed * hy];
         }

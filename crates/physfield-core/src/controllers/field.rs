@@ -250,6 +250,18 @@ impl<'a> FieldController<'a> {
                 }
             }
             PolicyInput::TargetProbability => Self::target_probability(view, out),
+            PolicyInput::Known => {
+                for (i, o) in out.iter_mut().enumerate() {
+                    let cells = view.map.square_cells.of(i);
+                    *o = match view.map_belief {
+                        Some(b) if !cells.is_empty() => {
+                            cells.iter().filter(|&&c| b.is_known(c)).count() as f64
+                                / cells.len() as f64
+                        }
+                        _ => 1.0,
+                    };
+                }
+            }
             PolicyInput::ObstacleDistance => out.copy_from_slice(&view.map.obstacle_distance),
             PolicyInput::Coverable => out.copy_from_slice(&view.map.coverable),
             PolicyInput::PathNearestDistance => {

@@ -27,6 +27,7 @@ use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
+use crate::sensing::MapBelief;
 use crate::targets::{TargetBelief, TargetBeliefs};
 
 pub use commanded::Commanded;
@@ -69,6 +70,9 @@ pub struct View<'a> {
     pub targets: Option<&'a TargetBeliefs>,
     /// Whose belief this view is (`believed`), or `None`: the team's.
     pub believer: Option<usize>,
+    /// What the team has sensed of the obstacles, when they are found in flight
+    /// (`sensing.obstacles = "sensed"`): controllers then steer by it, not by `map`.
+    pub map_belief: Option<&'a MapBelief>,
 }
 
 impl<'a> View<'a> {
@@ -92,6 +96,7 @@ impl<'a> View<'a> {
             beliefs: None,
             targets: None,
             believer: None,
+            map_belief: None,
         }
     }
 
@@ -105,6 +110,15 @@ impl<'a> View<'a> {
         coverage: &'b CoverageGrid,
     ) -> View<'b> {
         View { positions, working, coverage, believer: Some(agent), ..*self }
+    }
+
+    /// The obstacles a controller may steer by near `p` (within `reach`, each axis): the
+    /// map's, or with sensed obstacles the known-occupied cells, as boxes.
+    pub fn obstacles_near(&self, p: [f64; 2], reach: f64) -> Cow<'a, [Obstacle]> {
+        match self.map_belief {
+            Some(belief) => Cow::Owned(belief.obstacles_near(p, reach)),
+            None => Cow::Borrowed(&self.map.obstacles),
+        }
     }
 
     /// The target belief of `agent` (its own, with local comms), if the episode has targets.

@@ -1,0 +1,157 @@
+//! Maps not known in advance (`sensing.obstacles = "sensed"`, docs/maps.md#unknown-maps):
+//! the team's belief of which coverage cells are free and which are occupied, learnt as a
+//! 2-D lidar would. A cell becomes known when its centre lies within `sensing.range` of a
+//! working agent and in its line of sight on the coverage grid: the straight line from the
+//! agent to the centre crosses no occupied cell before it. An occupied cell it reaches is
+//! seen (and stops the line); what lies behind stays unknown. Cells are occupied when the
+//! true map puts an obstacle over their centre (the coverage grid's own test), and walls
+//! are always known. Planning treats unknown cells as free.
+
+use crate::config::{Config, Obstacle};
+use crate::coverage::CoverageGrid;
+
+/// What the team believes of one cell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Known {
+    Unknown,
+    Free,
+    Occupied,
+}
+
+/// The team's map belief, one state per coverage cell (x-major).
+#[derive(Clone, Debug)]
+pub struct MapBelief {
+    state: Vec<Known>,
+    cells: (usize, usize),
+    cell: f64,
+    range: f64,
+    known: usize,
+    /// Bumped whenever a cell becomes known: what a controller's cache is checked by.
+    version: u64,
+}
+
+impl MapBelief {
+    /// Nothing known yet, on the grid of `truth` (the episode's true map).
+    pub fn new(cfg: &Config, truth: &CoverageGrid) -> Self {
+        let n = truth.cells_x * truth.cells_y;
+        Self {
+            state: vec![Known::Unknown; n],
+            cells: (truth.cells_x, truth.cells_y),
+            cell: truth.cell(),
+            range: cfg.sensing.range,
+            known: 0,
+            version: 0,
+        }
+    }
+
+    /// An agent at `p` looks round: every cell within range and in sight becomes known.
+    pub fn sense(&mut self, truth: &CoverageGrid, p: [f64; 2]) {
+        let here = truth.index_at(p);
+        self.learn(here, truth.is_coverable(here));
+        for i in
+            truth.cells_near(p, self.range, |c| libm::hypot(c[0] - p[0], c[1] - p[1]) <= self.range)
+        {
+            if self.state[i] == Known::Unknown && self.in_sight(truth, p, i) {
+                self.learn(i, truth.is_coverable(i));
+            }
+        }
+    }
+
+    fn learn(&mut self, i: usize, free: bool) {
+        if self.state[i] == Known::Unknown {
+            self.state[i] = if free { Known::Free } else { Known::Occupied };
+            self.known += 1;
+            self.version += 1;
+        }
+    }
+
+    /// Whether the line from `p` to cell `i`'s centre crosses no occupied cell before it
+    /// (sampled every quarter cell).
+    fn in_sight(&self, truth: &CoverageGrid, p: [f64; 2], i: usize) -> bool {
+        let c = truth.centre_of(i);
+        let length = libm::hypot(c[0] - p[0], c[1] - p[1]);
+        let samples = (length / (self.cell / 4.0)).ceil() as usize;
+        (1..samples).all(|k| {
+            let f = k as f64 / samples as f64;
+            let j = truth.index_at([p[0] + f * (c[0] - p[0]), p[1] + f * (c[1] - p[1])]);
+            j == i || truth.is_coverable(j)
+        })
+    }
+
+    /// The fraction of the map's cells the team knows.
+    pub fn known_fraction(&self) -> f64 {
+        self.known as f64 / self.state.len() as f64
+    }
+
+    /// Whether cell `i` is known to be occupied.
+    pub fn is_occupied(&self, i: usize) -> bool {
+        self.state[i] == Known::Occupied
+    }
+
+    /// Whether cell `i` is known (free or occupied).
+    pub fn is_known(&self, i: usize) -> bool {
+        self.state[i] != Known::Unknown
+    }
+
+    /// Changes whenever a cell becomes known.
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// The known-occupied cells within `reach` of `p` (each axis), as boxes: the obstacles
+    /// a reactive controller steers by.
+    pub fn obstacles_near(&self, p: [f64; 2], reach: f64) -> Vec<Obstacle> {
+        let (nx, ny) = self.cells;
+        let index = |v: f64, n: usize| ((v / self.cell).max(0.0) as usize).min(n - 1);
+        let (x0, x1) = (index(p[0] - reach, nx), index(p[0] + reach, nx));
+        let (y0, y1) = (index(p[1] - reach, ny), index(p[1] + reach, ny));
+        let mut out = Vec::new();
+        for ix in x0..=x1 {
+            for iy in y0..=y1 {
+                if self.state[ix * ny + iy] == Known::Occupied {
+                    let center = [(ix as f64 + 0.5) * self.cell, (iy as f64 + 0.5) * self.cell];
+                    out.push(Obstacle::Box { center, size: [self.cell, self.cell] });
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SensedObstacles;
+
+    /// The default area with a 1 m wall across x = 10.5 from y = 0 to 15, sensed at 3 m.
+    fn walled() -> (Config, CoverageGrid) {
+        let mut cfg = Config::default();
+        cfg.sensing.obstacles = SensedObstacles::Sensed;
+        cfg.area.obstacles = vec![Obstacle::Box { center: [10.5, 7.5], size: [1.0, 15.0] }];
+        let grid = CoverageGrid::with_obstacles(&cfg, &cfg.area.obstacles);
+        (cfg, grid)
+    }
+
+    #[test]
+    fn an_agent_sees_within_range_and_not_through_walls() {
+        let (cfg, grid) = walled();
+        let mut belief = MapBelief::new(&cfg, &grid);
+        belief.sense(&grid, [8.5, 5.5]);
+        let cell = |x: usize, y: usize| x * 20 + y;
+        assert!(belief.is_known(cell(8, 5)) && !belief.is_occupied(cell(8, 5)));
+        assert!(belief.is_occupied(cell(10, 5)), "the wall in front is seen");
+        assert!(!belief.is_known(cell(11, 5)), "what lies behind it is not");
+        assert!(!belief.is_known(cell(8, 9)), "beyond the range");
+        assert!(belief.is_known(cell(8, 8)), "3 m up, in the open");
+        let known = belief.known_fraction();
+        assert!(known > 0.05 && known < 0.1, "{known}");
+        let near = belief.obstacles_near([8.5, 5.5], 2.0);
+        assert!(!near.is_empty());
+        assert!(near
+            .iter()
+            .all(|o| matches!(o, Obstacle::Box { center, .. } if center[0] == 10.5)));
+        let v = belief.version();
+        belief.sense(&grid, [8.5, 5.5]);
+        assert_eq!(belief.version(), v, "nothing new seen: the same version");
+    }
+}

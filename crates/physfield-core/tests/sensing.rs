@@ -1,0 +1,108 @@
+//! Obstacles found in flight (`sensing.obstacles = "sensed"`): the team learns the map by
+//! line of sight, reactive controllers steer by what is known, the RL obstacle channel
+//! shows the belief, and what is not built yet is refused by name.
+
+use physfield_core::config::{
+    CommsMode, ControllerKind, Obstacle, PolicyInput, RandomObstacles, SensedObstacles,
+};
+use physfield_core::controllers::Steered;
+use physfield_core::stepping::{AgentView, Episodes};
+use physfield_core::{run_episode, Config, Scenario};
+
+fn maps(kind: ControllerKind, sensed: bool) -> Config {
+    let mut cfg = Config::default();
+    cfg.controller.kind = kind;
+    cfg.area.random_obstacles = Some(RandomObstacles::default());
+    cfg.episode.duration = 60.0;
+    if sensed {
+        cfg.sensing.obstacles = SensedObstacles::Sensed;
+    }
+    cfg
+}
+
+#[test]
+fn the_team_learns_the_map_as_it_flies() {
+    let scn = Scenario::new(maps(ControllerKind::CorrelatedWalk, true)).unwrap();
+    let ep = run_episode(&scn, None, 4, true).unwrap();
+    let curve = ep.recording.unwrap().known_curve;
+    assert!(curve[0] > 0.05 && curve[0] < 0.4, "only around the starts at first: {}", curve[0]);
+    assert!(curve.windows(2).all(|w| w[1] >= w[0]), "knowledge is never lost");
+    assert_eq!(*curve.last().unwrap(), ep.known_fraction);
+    assert!(ep.known_fraction > 0.9, "{}", ep.known_fraction);
+    // Known obstacles: everything known from the start.
+    let known = run_episode(
+        &Scenario::new(maps(ControllerKind::CorrelatedWalk, false)).unwrap(),
+        None,
+        4,
+        true,
+    )
+    .unwrap();
+    assert!(known.recording.unwrap().known_curve.iter().all(|&k| k == 1.0));
+}
+
+#[test]
+fn a_walker_that_cannot_see_an_obstacle_bumps_into_it() {
+    let contacts = |sensed: bool| -> u32 {
+        let scn = Scenario::new(maps(ControllerKind::CorrelatedWalk, sensed)).unwrap();
+        (0..8)
+            .map(|seed| run_episode(&scn, None, seed, false).unwrap().contacts.agent_obstacle)
+            .sum()
+    };
+    let (known, sensed) = (contacts(false), contacts(true));
+    assert_eq!(known, 0, "a walker turns before an obstacle it knows");
+    assert!(sensed > 0, "it meets the ones it has not seen yet");
+}
+
+#[test]
+fn the_rl_obstacle_channel_shows_what_is_known_not_the_truth() {
+    let mut cfg = maps(ControllerKind::Physfield, true);
+    cfg.area.random_obstacles = None;
+    cfg.area.obstacles = vec![
+        Obstacle::Box { center: [5.0, 5.0], size: [2.0, 2.0] },
+        Obstacle::Box { center: [16.0, 16.0], size: [2.0, 2.0] },
+    ];
+    cfg.agents.start_positions =
+        Some(vec![[2.5, 2.5], [2.5, 4.5], [3.5, 2.5], [2.0, 7.5], [7.5, 2.0]]);
+    let scn = Scenario::new(cfg).unwrap();
+    let view = AgentView { patch: 3, neighbours: 1 };
+    let eps = Episodes::new(scn, Steered::Field, view, &[1], None).unwrap();
+    let obstacles = &eps.field_observation()[3 * 400..4 * 400];
+    let cell = |x: usize, y: usize| x * 20 + y;
+    assert_eq!(obstacles[cell(4, 4)], 1.0, "the box beside the team is seen");
+    assert_eq!(obstacles[cell(16, 16)], 0.0, "the far one is not known yet: shown free");
+}
+
+#[test]
+fn a_zero_range_knows_only_the_cells_agents_stand_in() {
+    let mut cfg = maps(ControllerKind::CorrelatedWalk, true);
+    (cfg.sensing.range, cfg.episode.duration) = (0.0, 0.1);
+    let ep = run_episode(&Scenario::new(cfg).unwrap(), None, 2, false).unwrap();
+    assert!(ep.known_fraction <= 10.0 / 400.0, "{}", ep.known_fraction);
+}
+
+#[test]
+fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
+    let refused = |change: fn(&mut Config)| {
+        let mut cfg = maps(ControllerKind::CorrelatedWalk, true);
+        change(&mut cfg);
+        cfg.validate().unwrap_err().to_string()
+    };
+    let err = refused(|c| c.controller.kind = ControllerKind::Lawnmower);
+    assert!(err.starts_with("config controller.kind: \"lawnmower\" plans on a known map"), "{err}");
+    let err = refused(|c| c.controller.kind = ControllerKind::Frontier);
+    assert!(err.starts_with("config controller.kind: \"frontier\""), "{err}");
+    let err = refused(|c| c.comms.mode = CommsMode::Local);
+    assert!(err.starts_with("config sensing.obstacles:"), "{err}");
+    let err = refused(|c| c.policy.inputs = vec![PolicyInput::ObstacleDistance]);
+    assert!(
+        err.starts_with("config policy.inputs: \"obstacle_distance\" reads the obstacles"),
+        "{err}"
+    );
+    let err = refused(|c| c.sensing.range = -1.0);
+    assert!(err.starts_with("config sensing.range: must be in [0, 10000], got -1"), "{err}");
+    let err = refused(|c| c.sensing.range = f64::NAN);
+    assert!(err.starts_with("config sensing.range:"), "{err}");
+    let err =
+        Config::from_json(r#"{"sensing": {"obstacles": "guessed"}}"#).unwrap_err().to_string();
+    assert!(err.starts_with("config sensing.obstacles:") && err.contains("sensed"), "{err}");
+}
