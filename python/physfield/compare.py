@@ -60,10 +60,11 @@ METRICS = (
     "moving_contacts",
     "known_fraction",
     "obstacle_contacts",
+    "replans",
 )
 
 #: The metrics of sensed maps (docs/maps.md#unknown-maps), shown only where obstacles were.
-SENSING_METRICS = ("known_fraction", "obstacle_contacts")
+SENSING_METRICS = ("known_fraction", "obstacle_contacts", "replans")
 
 # What a reader must know to read a row fairly: the registry's notes on the methods that
 # do not sweep.

@@ -28,6 +28,8 @@ pub struct MapBelief {
     known: usize,
     /// Bumped whenever a cell becomes known: what a controller's cache is checked by.
     version: u64,
+    /// The occupied cells, in the order they became known.
+    occupied: Vec<usize>,
 }
 
 impl MapBelief {
@@ -41,6 +43,7 @@ impl MapBelief {
             range: cfg.sensing.range,
             known: 0,
             version: 0,
+            occupied: Vec::new(),
         }
     }
 
@@ -60,6 +63,9 @@ impl MapBelief {
     fn learn(&mut self, i: usize, free: bool) {
         if self.state[i] == Known::Unknown {
             self.state[i] = if free { Known::Free } else { Known::Occupied };
+            if !free {
+                self.occupied.push(i);
+            }
             self.known += 1;
             self.version += 1;
         }
@@ -96,6 +102,18 @@ impl MapBelief {
     /// Changes whenever a cell becomes known.
     pub fn version(&self) -> u64 {
         self.version
+    }
+
+    /// The occupied cells found after the first `seen`, in the order found.
+    pub fn occupied_since(&self, seen: usize) -> &[usize] {
+        &self.occupied[seen.min(self.occupied.len())..]
+    }
+
+    /// Cell `i` as an obstacle: a box one cell across.
+    pub fn cell_box(&self, i: usize) -> Obstacle {
+        let ny = self.cells.1;
+        let center = [((i / ny) as f64 + 0.5) * self.cell, ((i % ny) as f64 + 0.5) * self.cell];
+        Obstacle::Box { center, size: [self.cell, self.cell] }
     }
 
     /// The known-occupied cells within `reach` of `p` (each axis), as boxes: the obstacles

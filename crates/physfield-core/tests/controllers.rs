@@ -21,6 +21,9 @@ fn with_view<R>(positions: &[[f64; 2]], step: usize, f: impl FnOnce(&View) -> R)
 fn scenario(kind: ControllerKind, edit: impl FnOnce(&mut Config)) -> Arc<Scenario> {
     let mut cfg = Config::default();
     cfg.controller.kind = kind;
+    if kind.info().needs_targets {
+        cfg.targets.count = 3;
+    }
     edit(&mut cfg);
     Scenario::new(cfg).unwrap()
 }
@@ -48,7 +51,8 @@ fn every_controller_is_deterministic_per_seed() {
         let scn = scenario(kind, |c| c.episode.duration = 8.0);
         let a = run_episode(&scn, None, 3, true).unwrap();
         let b = run_episode(&scn, None, 3, true).unwrap();
-        assert_eq!(a, b, "{kind:?}");
+        // Debug text, not ==: a target never found is NaN, which == never equates.
+        assert!(format!("{a:?}") == format!("{b:?}"), "{kind:?}");
         assert!(a.coverage_m2 > 0.0, "{kind:?}");
     }
 }

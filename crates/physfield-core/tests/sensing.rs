@@ -89,8 +89,6 @@ fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
     };
     let err = refused(|c| c.controller.kind = ControllerKind::Lawnmower);
     assert!(err.starts_with("config controller.kind: \"lawnmower\" plans on a known map"), "{err}");
-    let err = refused(|c| c.controller.kind = ControllerKind::Frontier);
-    assert!(err.starts_with("config controller.kind: \"frontier\""), "{err}");
     let err = refused(|c| c.comms.mode = CommsMode::Local);
     assert!(err.starts_with("config sensing.obstacles:"), "{err}");
     let err = refused(|c| c.policy.inputs = vec![PolicyInput::ObstacleDistance]);
@@ -105,4 +103,20 @@ fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
     let err =
         Config::from_json(r#"{"sensing": {"obstacles": "guessed"}}"#).unwrap_err().to_string();
     assert!(err.starts_with("config sensing.obstacles:") && err.contains("sensed"), "{err}");
+}
+
+#[test]
+fn frontier_searches_an_unknown_map_and_replans_round_what_it_finds() {
+    let run = |sensed: bool| {
+        let scn = Scenario::new(maps(ControllerKind::Frontier, sensed)).unwrap();
+        (0..6).map(|seed| run_episode(&scn, None, seed, false).unwrap()).collect::<Vec<_>>()
+    };
+    let (known, sensed) = (run(false), run(true));
+    let mean = |eps: &[physfield_core::EpisodeResult]| {
+        eps.iter().map(|e| e.coverage_fraction).sum::<f64>() / eps.len() as f64
+    };
+    assert!(known.iter().all(|e| e.controller.replans == 0), "a known map needs no replan");
+    assert!(sensed.iter().map(|e| e.controller.replans).sum::<u32>() > 0);
+    assert!(mean(&sensed) > mean(&known) - 0.05, "{} {}", mean(&sensed), mean(&known));
+    assert!(mean(&sensed) > 0.7, "{}", mean(&sensed));
 }

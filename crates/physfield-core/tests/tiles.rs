@@ -11,6 +11,14 @@ fn scenario(kind: ControllerKind) -> Arc<Scenario> {
     cfg.episode.duration = 12.0;
     cfg.agents.failures = 1; // failures too: a disabled body must not disturb its neighbours
     cfg.agents.failure_window = [2.0, 10.0];
+    // Targets for the searchers, and traffic for everyone: moving bodies turn too.
+    if kind.info().needs_targets {
+        cfg.targets.count = 3;
+    }
+    cfg.area.moving_obstacles = vec![physfield_core::config::MovingObstacle {
+        waypoints: vec![[3.0, 17.0], [17.0, 17.0]],
+        ..Default::default()
+    }];
     // Arenas lie turned in the shared world: a box longer than wide and a disc show that
     // their contacts turn with them.
     cfg.area.obstacles = vec![

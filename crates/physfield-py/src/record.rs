@@ -27,6 +27,8 @@ pub struct EpisodeRecord {
     agent_moving: u32,
     reversals: u32,
     pheromones: u32,
+    /// Paths a planner gave up on a sensed map, blocked by a newly found obstacle.
+    replans: u32,
     /// Local comms (zero with global ones): broadcasts, their bytes, messages received.
     messages: u64,
     message_bytes: u64,
@@ -87,6 +89,7 @@ impl EpisodeRecord {
             agent_moving: ep.contacts.agent_moving,
             reversals: ep.controller.reversals,
             pheromones: ep.controller.pheromones,
+            replans: ep.controller.replans,
             messages: ep.comms.messages,
             message_bytes: ep.comms.bytes,
             messages_delivered: ep.comms.delivered,

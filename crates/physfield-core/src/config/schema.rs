@@ -184,7 +184,8 @@ pub static RULES: &[(&str, &str)] = &[
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
     (
         "sensing.obstacles",
-        "\"sensed\": with global comms, a reactive controller and no obstacle or path input",
+        "\"sensed\": with global comms, any controller but the lawnmower, and no obstacle or \
+         path input",
     ),
 ];
 

@@ -170,15 +170,12 @@ impl Config {
             );
         }
         let kind = self.controller.kind;
-        if matches!(
-            kind,
-            ControllerKind::Lawnmower | ControllerKind::Frontier | ControllerKind::GreedySearch
-        ) {
+        if kind == ControllerKind::Lawnmower {
             return refuse(
                 "controller.kind",
                 format!(
-                    "\"{}\" plans on a known map: with sensing.obstacles = \"sensed\" use a \
-                     reactive controller (online replanning is not built yet)",
+                    "\"{}\" plans on a known map: with sensing.obstacles = \"sensed\" use \
+                     another controller (its online replanning is not built yet)",
                     kind.info().kind
                 ),
             );

@@ -224,6 +224,55 @@ impl PathFinder {
         Self { cells_y: grid.cells_y, cell: grid.cell(), centres, passable, moves, margin }
     }
 
+    /// A newly found obstacle `o` (a map sensed in flight): the cells it leaves too little
+    /// room in become impassable, and the moves it blocks are taken away, exactly as
+    /// `new` would have built them with `o` among its obstacles.
+    pub fn block(&mut self, o: &Obstacle) {
+        let ny = self.cells_y as i64;
+        let nx = self.centres.len() as i64 / ny;
+        let reach = self.margin + 2.0 * self.cell;
+        let [x0, y0, x1, y1] = o.bounds();
+        let at = |v: f64, n: i64| ((v / self.cell).floor() as i64).clamp(0, n - 1);
+        let (xs, ys) =
+            (at(x0 - reach, nx)..=at(x1 + reach, nx), at(y0 - reach, ny)..=at(y1 + reach, ny));
+        for ix in xs.clone() {
+            for iy in ys.clone() {
+                let i = (ix * ny + iy) as usize;
+                if self.passable[i] && o.distance(self.centres[i]) < self.margin {
+                    self.passable[i] = false;
+                    self.moves[i] = 0;
+                }
+            }
+        }
+        let one = std::slice::from_ref(o);
+        for ix in xs {
+            for iy in ys.clone() {
+                let i = (ix * ny + iy) as usize;
+                for (k, &(dx, dy)) in MOVES.iter().enumerate() {
+                    let (x, y) = (ix + dx, iy + dy);
+                    if self.moves[i] & (1 << k) == 0 || x < 0 || y < 0 || x >= nx || y >= ny {
+                        continue;
+                    }
+                    let j = (x * ny + y) as usize;
+                    let (a, b) = (self.centres[i], self.centres[j]);
+                    let half = libm::hypot(b[0] - a[0], b[1] - a[1]) / 2.0;
+                    let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+                    let clear = self.passable[j]
+                        && (o.distance(mid) >= self.margin + half
+                            || line_of_sight(one, a, b, self.margin));
+                    if !clear {
+                        self.moves[i] &= !(1 << k);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether the segment from `a` to `b` runs over passable cells alone.
+    pub fn is_clear(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        self.passable_line(a, b)
+    }
+
     /// The passable cell nearest `p`: its own cell when passable, else the nearest of all.
     pub fn cell_near(&self, p: [f64; 2]) -> Option<usize> {
         let own = self.cell_of(p);
@@ -437,6 +486,26 @@ mod tests {
         cfg.area.obstacles = obstacles;
         let grid = CoverageGrid::new(&cfg);
         (cfg, grid)
+    }
+
+    #[test]
+    fn blocking_an_obstacle_builds_the_grid_new_would_with_it() {
+        let (cfg, grid) = grid_of(Vec::new());
+        let found = [
+            Obstacle::Box { center: [7.5, 7.5], size: [1.0, 1.0] },
+            Obstacle::Box { center: [8.5, 7.5], size: [1.0, 1.0] },
+            Obstacle::Box { center: [15.5, 3.5], size: [1.0, 1.0] },
+        ];
+        let mut grown = PathFinder::new(&cfg, &grid, &[], 0.35);
+        for o in &found {
+            grown.block(o);
+        }
+        let whole = PathFinder::new(&cfg, &grid, &found, 0.35);
+        assert_eq!(grown.passable, whole.passable);
+        assert_eq!(grown.moves, whole.moves);
+        assert!(
+            !grown.is_clear([5.5, 7.5], [10.5, 7.5]) && grown.is_clear([5.5, 12.5], [10.5, 12.5])
+        );
     }
 
     /// Every coverable cell in exactly one decomposition cell, and nothing else.

@@ -19,6 +19,11 @@
 //! as last heard (claims travel with the beliefs, one hop per exchange, the later one
 //! kept), and ignores the claims of teammates it believes failed.
 //!
+//! On a map sensed in flight (`sensing.obstacles = "sensed"`) the search runs on what is
+//! known, unknown cells taken as free: a cell may be a target unless known to be occupied,
+//! each newly found obstacle is taken out of the grid as it is seen, and an agent whose
+//! path it blocks chooses again at once (a replan).
+//!
 //! The greedy searcher (`greedy-search`) is the same machine with another worth: a cell's
 //! target probability over the belief's largest, `W(t) = p(t)/p_max` (cells under
 //! `MIN_WORTH` are no goal), and utility `W(t)·(1 − max(0, 1 − r/R)) − β·c(t)/D`. Its agents
@@ -27,7 +32,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{PathFinder, Search};
-use super::{Controller, View};
+use super::{Controller, ControllerStats, View};
 use crate::comms::{merge_one_hop, Delivery};
 use crate::config::{CommsMode, Config};
 use crate::coverage::CoverageGrid;
@@ -83,6 +88,10 @@ enum Goal {
 pub struct Frontier {
     goal: Goal,
     paths: PathFinder,
+    /// On a sensed map: how many of the known-occupied cells the grid has taken in, and
+    /// the paths given up since.
+    blocked: usize,
+    replans: u32,
     search: Search,
     plans: Vec<Plan>,
     /// claims[a][j]: the claim agent `a` knows teammate `j` holds (global comms: one row,
@@ -122,7 +131,9 @@ impl Frontier {
         (arrival_radius, claim_radius): (f64, f64),
     ) -> Self {
         let grid = map.grid();
-        let paths = PathFinder::new(cfg, grid, &map.obstacles, cfg.agents.radius + PLAN_SLACK);
+        // On a sensed map nothing is known at first but the walls.
+        let known: &[_] = if cfg.senses_obstacles() { &[] } else { &map.obstacles };
+        let paths = PathFinder::new(cfg, grid, known, cfg.agents.radius + PLAN_SLACK);
         let n = cfg.agents.count;
         let local = cfg.comms.mode == CommsMode::Local;
         let sure = (cfg.coverage.sensor_radius - arrival_radius).max(0.0);
@@ -135,6 +146,8 @@ impl Frontier {
         Self {
             goal,
             paths,
+            blocked: 0,
+            replans: 0,
             search: Search::default(),
             plans: vec![Plan::default(); n],
             claims: vec![vec![NO_CLAIM; n]; if local { n } else { 1 }],
@@ -151,21 +164,53 @@ impl Frontier {
     }
 
     /// Whether an agent arriving at passable cell `c` would sense an uncovered cell.
-    fn is_target(&self, c: usize, grid: &CoverageGrid) -> bool {
+    fn is_target(&self, c: usize, grid: &CoverageGrid, view: &View) -> bool {
         let (nx, ny) = self.cells;
         let (ix, iy) = (c as i64 / ny, c as i64 % ny);
+        // On a sensed map, a cell not known to be occupied may be covered.
+        let open = |j: usize| match view.map_belief {
+            Some(belief) => !belief.is_occupied(j),
+            None => grid.is_coverable(j),
+        };
         self.footprint.iter().any(|&(dx, dy)| {
             let (x, y) = (ix + dx, iy + dy);
             let j = (x * ny + y) as usize;
-            x >= 0 && y >= 0 && x < nx && y < ny && grid.is_coverable(j) && grid.visits()[j] == 0
+            x >= 0 && y >= 0 && x < nx && y < ny && open(j) && grid.visits()[j] == 0
         })
+    }
+
+    /// On a sensed map: takes the newly found obstacles out of the grid, and has every
+    /// agent whose path one now blocks choose again.
+    fn take_in_new_obstacles(&mut self, view: &View) {
+        let Some(belief) = view.map_belief else { return };
+        let new = belief.occupied_since(self.blocked);
+        if new.is_empty() {
+            return;
+        }
+        for &c in new {
+            self.paths.block(&belief.cell_box(c));
+        }
+        self.blocked += new.len();
+        for (a, plan) in self.plans.iter_mut().enumerate() {
+            let Some(_) = plan.target else { continue };
+            let mut from = view.positions[a];
+            let mut clear = true;
+            for &w in &plan.points[plan.next.min(plan.points.len())..] {
+                clear &= self.paths.is_clear(from, w);
+                from = w;
+            }
+            if !clear {
+                *plan = Plan::default();
+                self.replans += 1;
+            }
+        }
     }
 
     /// What heading for passable cell `c` is worth to agent `a`, in [0, 1] (`None`: not a
     /// goal).
     fn worth(&self, c: usize, a: usize, view: &View, grid: &CoverageGrid) -> Option<f64> {
         match self.goal {
-            Goal::Uncovered => self.is_target(c, grid).then_some(1.0),
+            Goal::Uncovered => self.is_target(c, grid, view).then_some(1.0),
             Goal::Probable { .. } => {
                 let belief = view.target_belief(Some(a))?;
                 let w = belief.probability(c) / belief.max_probability();
@@ -244,7 +289,7 @@ impl Frontier {
             return true;
         }
         match self.goal {
-            Goal::Uncovered => !self.is_target(target, grid),
+            Goal::Uncovered => !self.is_target(target, grid, view),
             Goal::Probable { replan } => {
                 let since = self.claims[if self.local { a } else { 0 }][a].t;
                 view.t - since >= replan - 1e-9
@@ -255,6 +300,7 @@ impl Frontier {
 
 impl Controller for Frontier {
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _noise: &mut ChaCha8Rng) {
+        self.take_in_new_obstacles(view);
         for (a, command) in commands.iter_mut().enumerate() {
             *command = [0.0, 0.0];
             if !view.working[a] {
@@ -295,6 +341,10 @@ impl Controller for Frontier {
                 }
             }
         });
+    }
+
+    fn stats(&self) -> ControllerStats {
+        ControllerStats { replans: self.replans, ..ControllerStats::default() }
     }
 
     fn message_bytes(&self, agent: usize) -> u64 {

@@ -47,6 +47,9 @@ pub struct ControllerStats {
     pub reversals: u32,
     /// PherPhys and StiCo: pheromones or trail marks alive at the end.
     pub pheromones: u32,
+    /// `frontier` and `greedy-search` on a map sensed in flight: paths given up because a
+    /// newly found obstacle blocked them.
+    pub replans: u32,
 }
 
 /// What a controller sees of its episode at one moment.

@@ -197,7 +197,11 @@ impl Controller for Stico {
     }
 
     fn stats(&self) -> ControllerStats {
-        ControllerStats { reversals: self.reversals, pheromones: self.marks.count() as u32 }
+        ControllerStats {
+            reversals: self.reversals,
+            pheromones: self.marks.count() as u32,
+            ..ControllerStats::default()
+        }
     }
 }
 
