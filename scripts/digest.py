@@ -54,7 +54,11 @@ def main() -> None:
         for kind in CONTROLLERS:
             if controller(kind).needs_targets and cfg.targets.count == 0:
                 continue
-            c = cfg.with_overrides({"controller.kind": kind})
+            try:
+                c = cfg.with_overrides({"controller.kind": kind})
+            except pf.ConfigError:  # not built for this world (the lawnmower on sensed maps)
+                print(name, kind, "refused")
+                continue
             for seed in SEEDS:
                 print(name, kind, seed, episode_digest(pf.simulate(c, genome, seed=seed)))
         scores = pf.evaluate(cfg, np.stack([genome, -genome]), seeds=list(SEEDS))

@@ -44,6 +44,25 @@ _ARRAYS = (
 )
 
 
+#: What ``Episode.from_core`` takes from the core's record as it is, besides the arrays.
+_FROM_RECORD = (
+    *_ARRAYS,
+    "coverage_m2",
+    "coverage_fraction",
+    "distance_flown",
+    "idleness_mean",
+    "idleness_worst",
+    "detection_times",
+    "detection_cost",
+    "ended_at",
+    "idleness_curve",
+    "known_curve",
+    "known_fraction",
+    "failure_times",
+)
+_CONTACTS = ("agent_wall", "agent_obstacle", "agent_agent", "agent_moving")
+_CONTROLLER_STATS = ("reversals", "pheromones", "replans")
+
 #: Held while ``atomic_write`` writes: an immediate exit (a second Ctrl-C) takes it first,
 #: so it waits for the file in hand and leaves no temporary file behind.
 WRITING = threading.Lock()
@@ -285,51 +304,16 @@ class Episode:
             config=config,
             seed=seed,
             genome=genome,
-            coverage_m2=r.coverage_m2,
-            coverage_fraction=r.coverage_fraction,
-            contacts={
-                "agent_wall": r.agent_wall,
-                "agent_obstacle": r.agent_obstacle,
-                "agent_agent": r.agent_agent,
-                "agent_moving": r.agent_moving,
-            },
-            controller_stats={
-                "reversals": r.reversals,
-                "pheromones": r.pheromones,
-                "replans": r.replans,
-            },
-            distance_flown=r.distance_flown,
-            idleness_mean=r.idleness_mean,
-            idleness_worst=r.idleness_worst,
-            detection_times=r.detection_times,
-            idleness_curve=r.idleness_curve,
-            known_curve=r.known_curve,
-            known_fraction=r.known_fraction,
-            detection_cost=r.detection_cost,
-            ended_at=r.ended_at,
+            contacts={name: getattr(r, name) for name in _CONTACTS},
+            controller_stats={name: getattr(r, name) for name in _CONTROLLER_STATS},
             comms=(
-                {
-                    "messages": r.messages,
-                    "message_bytes": r.message_bytes,
-                    "messages_delivered": r.messages_delivered,
-                    "belief_staleness": r.belief_staleness,
-                    "belief_known": r.belief_known,
-                    "stale_redundant_m2": r.stale_redundant_m2,
-                }
+                {name: getattr(r, name) for name in NO_COMMS}
                 if config.comms.mode == "local"
                 else dict(NO_COMMS)
             ),
             wall_seconds=wall_seconds,
-            failure_times=r.failure_times,
             obstacles=parse_obstacles(r.obstacles),
-            times=r.times,
-            coverage_curve=r.coverage_curve,
-            trajectory=r.trajectory,
-            field_times=r.field_times,
-            field_weights=r.field_weights,
-            generators=r.generators,
-            visits=r.visits,
-            coverable=r.coverable,
+            **{name: getattr(r, name) for name in _FROM_RECORD},
         )
 
     def save(self, path: str | Path) -> Path:

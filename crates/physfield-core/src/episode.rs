@@ -21,6 +21,26 @@ use crate::sensing::MapBelief;
 use crate::streams::{stream, STREAM_NOISE};
 use crate::targets::Targets;
 
+/// The team's `View` at (`step`, `t`) of a run's fields, each borrowed on its own so that
+/// the caller may hold the controller mutably beside it.
+macro_rules! team_view {
+    ($step:expr, $t:expr, $positions:expr, $working:expr, $grid:expr, $map:expr,
+     $beliefs:expr, $targets:expr, $map_belief:expr) => {
+        View {
+            step: $step,
+            t: $t,
+            positions: $positions,
+            working: $working,
+            coverage: $grid,
+            map: $map,
+            beliefs: $beliefs.as_ref(),
+            targets: $targets.as_ref().map(|t| &t.beliefs),
+            believer: None,
+            map_belief: $map_belief.as_ref(),
+        }
+    };
+}
+
 /// What `record = true` keeps: samples every control interval, and every field update.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Recording {
@@ -299,19 +319,7 @@ impl<'a> Run<'a> {
             ..
         } = self;
         let t = step as f64 * scn.config.episode.physics_dt;
-        let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.beliefs));
-        let view = View {
-            step,
-            t,
-            positions,
-            working,
-            coverage: grid,
-            map,
-            beliefs,
-            targets,
-            believer: None,
-            map_belief: map_belief.as_ref(),
-        };
+        let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
         controller.decide(policy, &view, out)
     }
 
@@ -334,19 +342,7 @@ impl<'a> Run<'a> {
                     map_belief,
                     ..
                 } = self;
-                let (beliefs, targets) = (beliefs.as_ref(), targets.as_ref().map(|t| &t.beliefs));
-                let view = View {
-                    step,
-                    t,
-                    positions,
-                    working,
-                    coverage: grid,
-                    map,
-                    beliefs,
-                    targets,
-                    believer: None,
-                    map_belief: map_belief.as_ref(),
-                };
+                let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
                 controller.on_failure(agent, &view);
             }
         }
@@ -381,18 +377,7 @@ impl<'a> Run<'a> {
                 b.count_bytes(senders * targets.message_bytes());
             }
         }
-        let view = View {
-            step,
-            t,
-            positions,
-            working,
-            coverage: grid,
-            map,
-            beliefs: beliefs.as_ref(),
-            targets: targets.as_ref().map(|t| &t.beliefs),
-            believer: None,
-            map_belief: map_belief.as_ref(),
-        };
+        let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
         if controller.before_step(&view) {
             if let Some(rec) = recording.as_mut() {
                 rec.field(t, controller.as_ref());
@@ -403,18 +388,7 @@ impl<'a> Run<'a> {
             let senders = (0..working.len()).filter(|&s| working[s]);
             b.count_bytes(senders.map(|s| controller.message_bytes(s)).sum());
         }
-        let view = View {
-            step,
-            t,
-            positions,
-            working,
-            coverage: grid,
-            map,
-            beliefs: beliefs.as_ref(),
-            targets: targets.as_ref().map(|t| &t.beliefs),
-            believer: None,
-            map_belief: map_belief.as_ref(),
-        };
+        let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
         if step % self.scn.steps_per_control == 0 {
             controller.command(&view, commands, noise);
         }
