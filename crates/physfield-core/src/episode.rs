@@ -342,7 +342,9 @@ impl<'a> Run<'a> {
                     map_belief,
                     ..
                 } = self;
-                let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
+                let view = team_view!(
+                    step, t, positions, working, grid, map, beliefs, targets, map_belief
+                );
                 controller.on_failure(agent, &view);
             }
         }
