@@ -61,6 +61,8 @@ _FROM_RECORD = (
     "failure_times",
 )
 _CONTACTS = ("agent_wall", "agent_obstacle", "agent_agent", "agent_moving")
+#: Arrays files from before targets and sensed maps lack: empty when read from one.
+_LATER_ARRAYS = ("detection_times", "idleness_curve", "known_curve")
 _CONTROLLER_STATS = ("reversals", "pheromones", "replans")
 
 #: Held while ``atomic_write`` writes: an immediate exit (a second Ctrl-C) takes it first,
@@ -122,11 +124,7 @@ def found_curves(episodes: list[Episode]) -> tuple[np.ndarray, np.ndarray]:
     """The sample times of the longest of ``episodes`` and, per episode, the fraction of
     its targets found by each (episodes × samples)."""
     times = max(episodes, key=lambda e: len(e.times)).times
-    found = [
-        (np.nan_to_num(e.detection_times, nan=np.inf)[None, :] <= times[:, None]).mean(axis=1)
-        for e in episodes
-    ]
-    return times, np.array(found)
+    return times, np.array([e.found_by(times) / len(e.detection_times) for e in episodes])
 
 
 #: An episode's comms figures under global comms (and in files from before local comms).
@@ -210,14 +208,17 @@ class Episode:
         """Contacts with moving obstacles per agent-minute (NaN without any)."""
         if not self.config.area.moving_obstacles:
             return float("nan")
-        minutes = self.config.agents.count * self.ended_at_or_duration / 60.0
-        return self.contacts.get("agent_moving", 0) / minutes
+        return self.contacts.get("agent_moving", 0) / self.agent_minutes
 
     @property
     def obstacle_contacts_per_agent_minute(self) -> float:
         """Contacts with walls and fixed obstacles per agent-minute."""
-        minutes = self.config.agents.count * self.ended_at_or_duration / 60.0
-        return (self.contacts["agent_wall"] + self.contacts["agent_obstacle"]) / minutes
+        return (self.contacts["agent_wall"] + self.contacts["agent_obstacle"]) / self.agent_minutes
+
+    @property
+    def agent_minutes(self) -> float:
+        """The team's flying time: agents × the episode's length, minutes."""
+        return self.config.agents.count * self.ended_at_or_duration / 60.0
 
     @property
     def ended_at_or_duration(self) -> float:
@@ -236,7 +237,12 @@ class Episode:
 
     def targets_found(self, t: float) -> int:
         """How many targets have been found by time ``t``."""
-        return int((np.nan_to_num(self.detection_times, nan=np.inf) <= t).sum())
+        return int(self.found_by(np.array([t]))[0])
+
+    def found_by(self, times: np.ndarray) -> np.ndarray:
+        """How many targets have been found by each of ``times``."""
+        found = np.nan_to_num(self.detection_times, nan=np.inf)
+        return (found[None, :] <= np.asarray(times)[:, None]).sum(axis=1)
 
     def detection_metrics(self) -> dict[str, float]:
         """Targets found (fraction), the time to the first and to the last detection, and
@@ -339,9 +345,7 @@ class Episode:
         if self.genome is not None:
             arrays["genome"] = self.genome
         arrays["failure_times"] = self.failure_times
-        arrays["detection_times"] = self.detection_times
-        arrays["idleness_curve"] = self.idleness_curve
-        arrays["known_curve"] = self.known_curve
+        arrays |= {name: getattr(self, name) for name in _LATER_ARRAYS}
         arrays["config_toml"] = np.array(self.config.to_toml())
         arrays["meta_json"] = np.array(json.dumps(meta))
         atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
@@ -360,8 +364,7 @@ class Episode:
         what = "episode file"
         dtypes = {name: "f" for name in _ARRAYS if name not in ("visits", "coverable")}
         dtypes |= {"visits": "i", "coverable": "b", "config_toml": "U", "meta_json": "U"}
-        for name in ("detection_times", "idleness_curve", "known_curve"):
-            dtypes[name] = "f"
+        dtypes |= dict.fromkeys(_LATER_ARRAYS, "f")
         data = read_npz(path, what, [*_ARRAYS, "config_toml", "meta_json"], dtypes)
         try:
             meta = json.loads(str(data["meta_json"]))
@@ -373,9 +376,10 @@ class Episode:
             if not isinstance(meta["comms"], dict) or set(meta["comms"]) != set(NO_COMMS):
                 raise ValueError("its meta_json comms figures are malformed")
             failures = data.get("failure_times", np.full(config.agents.count, np.nan))
-            detections = np.asarray(data.get("detection_times", np.zeros(0)), dtype=np.float64)
-            idleness = np.asarray(data.get("idleness_curve", np.zeros(0)), dtype=np.float64)
-            known = np.asarray(data.get("known_curve", np.zeros(0)), dtype=np.float64)
+            later = {
+                name: np.asarray(data.get(name, np.zeros(0)), dtype=np.float64)
+                for name in _LATER_ARRAYS
+            }
             # Files from before maps were drawn per episode hold the config's obstacles.
             meta["obstacles"] = _OBSTACLES.validate_python(
                 meta.get("obstacles", _OBSTACLES.dump_python(config.area.obstacles))
@@ -384,9 +388,7 @@ class Episode:
                 config=config,
                 genome=data.get("genome"),
                 failure_times=np.asarray(failures, dtype=np.float64),
-                detection_times=detections,
-                idleness_curve=idleness,
-                known_curve=known,
+                **later,
                 **{name: data[name] for name in _ARRAYS},
                 **meta,
             )

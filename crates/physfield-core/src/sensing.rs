@@ -126,9 +126,9 @@ impl MapBelief {
         let mut out = Vec::new();
         for ix in x0..=x1 {
             for iy in y0..=y1 {
-                if self.state[ix * ny + iy] == Known::Occupied {
-                    let center = [(ix as f64 + 0.5) * self.cell, (iy as f64 + 0.5) * self.cell];
-                    out.push(Obstacle::Box { center, size: [self.cell, self.cell] });
+                let i = ix * ny + iy;
+                if self.state[i] == Known::Occupied {
+                    out.push(self.cell_box(i));
                 }
             }
         }

@@ -52,7 +52,7 @@ def run_targets(
     """The genome's field (or ``field``, with its own network), then every baseline of the
     experiment file, on ``seeds`` held-out seeds of ``cfg`` (which must have targets),
     drifting and evasive. Writes ``targets.csv`` (one row per episode), ``targets.md``,
-    ``targets_found.png`` and ``targets_idleness.png`` beside the runner's files and
+    ``targets_found_<condition>.png`` and ``targets_idleness.png`` beside the runner's files and
     ``report.html``. Returns condition → controller → metric → ``describe``."""
     if cfg.targets.count == 0:
         raise ValueError("the targets experiment needs a config with targets (targets.count)")

@@ -192,7 +192,9 @@ impl Frontier {
         }
         self.blocked += new.len();
         for (a, plan) in self.plans.iter_mut().enumerate() {
-            let Some(_) = plan.target else { continue };
+            if plan.target.is_none() {
+                continue;
+            }
             let mut from = view.positions[a];
             let mut clear = true;
             for &w in &plan.points[plan.next.min(plan.points.len())..] {
