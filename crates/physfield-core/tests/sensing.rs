@@ -87,8 +87,6 @@ fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
         change(&mut cfg);
         cfg.validate().unwrap_err().to_string()
     };
-    let err = refused(|c| c.controller.kind = ControllerKind::Lawnmower);
-    assert!(err.starts_with("config controller.kind: \"lawnmower\" plans on a known map"), "{err}");
     let err = refused(|c| c.comms.mode = CommsMode::Local);
     assert!(err.starts_with("config sensing.obstacles:"), "{err}");
     let err = refused(|c| c.policy.inputs = vec![PolicyInput::ObstacleDistance]);
@@ -119,4 +117,67 @@ fn frontier_searches_an_unknown_map_and_replans_round_what_it_finds() {
     assert!(sensed.iter().map(|e| e.controller.replans).sum::<u32>() > 0);
     assert!(mean(&sensed) > mean(&known) - 0.05, "{} {}", mean(&sensed), mean(&known));
     assert!(mean(&sensed) > 0.7, "{}", mean(&sensed));
+}
+
+#[test]
+fn the_lawnmower_replans_round_what_it_finds_and_still_covers_the_map() {
+    let run = |sensed: bool| {
+        let mut cfg = maps(ControllerKind::Lawnmower, sensed);
+        cfg.episode.duration = 120.0;
+        let scn = Scenario::new(cfg).unwrap();
+        (0..8).map(|seed| run_episode(&scn, None, seed, false).unwrap()).collect::<Vec<_>>()
+    };
+    let (known, sensed) = (run(false), run(true));
+    let mean = |eps: &[physfield_core::EpisodeResult]| {
+        eps.iter().map(|e| e.coverage_fraction).sum::<f64>() / eps.len() as f64
+    };
+    assert!(known.iter().all(|e| e.controller.replans == 0), "a known map needs no replan");
+    assert!(sensed.iter().map(|e| e.controller.replans).sum::<u32>() > 0);
+    assert!(mean(&sensed) > mean(&known) - 0.03, "{} {}", mean(&sensed), mean(&known));
+}
+
+#[test]
+fn a_lawnmower_that_bumps_into_what_it_cannot_see_sweeps_on_beyond_it() {
+    // A thin wall across the first two columns, between two rows of cell centres: no cell
+    // centre lies in it, so it is never seen as occupied, but the first lanes run into it.
+    let mut cfg = Config::default();
+    cfg.controller.kind = ControllerKind::Lawnmower;
+    cfg.sensing.obstacles = SensedObstacles::Sensed;
+    (cfg.area.width, cfg.area.height, cfg.agents.count) = (3.0, 12.0, 1);
+    cfg.agents.start_positions = Some(vec![[0.5, 0.5]]);
+    cfg.area.obstacles = vec![Obstacle::Box { center: [0.95, 6.0], size: [1.9, 0.4] }];
+    cfg.episode.duration = 60.0;
+    let ep = run_episode(&Scenario::new(cfg).unwrap(), None, 1, false).unwrap();
+    assert!(ep.contacts.agent_obstacle > 0, "it touched the bar");
+    assert!(ep.controller.replans > 0, "and replanned round it");
+    let column: Vec<u32> = ep.visits[..12].to_vec();
+    assert!(column[8..].iter().all(|&v| v > 0), "the lane beyond is swept: {column:?}");
+    assert!(ep.coverage_fraction > 0.95, "{}", ep.coverage_fraction);
+}
+
+#[test]
+fn on_a_sensed_map_the_lawnmowers_survivors_take_over_a_failed_agents_lanes() {
+    let run = |replan: bool| {
+        let mut cfg = maps(ControllerKind::Lawnmower, true);
+        (cfg.episode.duration, cfg.agents.failures) = (120.0, 2);
+        cfg.controller.lawnmower.replan = replan;
+        let scn = Scenario::new(cfg).unwrap();
+        (0..6)
+            .map(|seed| run_episode(&scn, None, seed, false).unwrap().coverage_fraction)
+            .sum::<f64>()
+            / 6.0
+    };
+    let (kept, replanned) = (run(false), run(true));
+    assert!(replanned > kept + 0.05, "{replanned} against {kept}");
+}
+
+#[test]
+fn a_repeating_lawnmower_on_a_sensed_map_sweeps_again() {
+    let mut cfg = maps(ControllerKind::Lawnmower, true);
+    (cfg.episode.duration, cfg.controller.lawnmower.repeat) = (240.0, true);
+    let ep = run_episode(&Scenario::new(cfg).unwrap(), None, 3, false).unwrap();
+    let coverable: Vec<u32> =
+        ep.visits.iter().zip(&ep.coverable).filter(|(_, &c)| c).map(|(&v, _)| v).collect();
+    let twice = coverable.iter().filter(|&&v| v >= 2).count() as f64 / coverable.len() as f64;
+    assert!(twice > 0.8, "{twice}");
 }

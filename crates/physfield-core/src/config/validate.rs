@@ -155,9 +155,8 @@ impl Config {
         self.validate_sensing()
     }
 
-    /// What sensed obstacles work with so far: global comms (one team belief), the
-    /// controllers that react to what they sense (the planners plan on a known map), and
-    /// no input or kernel that reads the obstacles.
+    /// What sensed obstacles work with so far: global comms (one team belief), and no
+    /// input or kernel that reads the obstacles.
     fn validate_sensing(&self) -> Result<()> {
         if !self.senses_obstacles() {
             return Ok(());
@@ -167,17 +166,6 @@ impl Config {
             return refuse(
                 "sensing.obstacles",
                 "\"sensed\" needs comms.mode = \"global\" (one team map belief, for now)".into(),
-            );
-        }
-        let kind = self.controller.kind;
-        if kind == ControllerKind::Lawnmower {
-            return refuse(
-                "controller.kind",
-                format!(
-                    "\"{}\" plans on a known map: with sensing.obstacles = \"sensed\" use \
-                     another controller (its online replanning is not built yet)",
-                    kind.info().kind
-                ),
             );
         }
         if self.field.distance == FieldDistance::Path {

@@ -282,6 +282,11 @@ impl PathFinder {
         self.nearest(p)
     }
 
+    /// How many cells the grid has.
+    pub fn cells(&self) -> usize {
+        self.centres.len()
+    }
+
     /// Centre of cell `i`.
     pub fn centre(&self, i: usize) -> [f64; 2] {
         self.centres[i]

@@ -49,11 +49,11 @@ struct Planner {
 /// How long an agent may gain nothing on its waypoint before it flies a path around what
 /// blocks it (say a teammate pushed it behind an obstacle), or, where the straight line is
 /// clear, gives the waypoint up; seconds, and only when planning around obstacles.
-const STALL_SECONDS: f64 = 1.5;
+pub(super) const STALL_SECONDS: f64 = 1.5;
 /// The least gain that counts as progress, metres.
-const STALL_GAIN: f64 = 0.05;
+pub(super) const STALL_GAIN: f64 = 0.05;
 /// Extra room the plan keeps from obstacles beyond the agent's radius, metres.
-const PLAN_SLACK: f64 = 0.1;
+pub(super) const PLAN_SLACK: f64 = 0.1;
 
 pub struct Lawnmower {
     routes: Vec<Route>,
@@ -142,19 +142,7 @@ fn by_start_x(starts: &[[f64; 2]]) -> Vec<usize> {
 impl Lawnmower {
     pub fn new(cfg: &Config, starts: &[[f64; 2]], map: &Map) -> Self {
         let n = starts.len();
-        let mut mower = Self {
-            routes: vec![Route::default(); n],
-            next: vec![0; n],
-            home_x: vec![0.0; n],
-            home_y: None,
-            max_speed: cfg.agents.max_speed,
-            arrival_radius: cfg.controller.lawnmower.arrival_radius,
-            replan: cfg.controller.lawnmower.replan,
-            repeat: cfg.controller.lawnmower.repeat,
-            planner: None,
-            stall: vec![(0, f64::INFINITY, 0.0); n],
-            local: None,
-        };
+        let mut mower = Self::unplanned(cfg, n);
         if map.obstacles.is_empty() && cfg.controller.lawnmower.partition == Partition::Blocks {
             mower.plan_blocks(cfg, starts);
         } else if map.obstacles.is_empty() {
@@ -167,6 +155,40 @@ impl Lawnmower {
             mower.local = Some(LocalReplan { planned, believed_failed: vec![vec![false; n]; n] });
         }
         mower
+    }
+
+    /// The plan of the area with no obstacle known (strips, or blocks): what the lawnmower
+    /// starts from on a map sensed in flight (`OnlineLawnmower`).
+    pub(super) fn open_plan(cfg: &Config, starts: &[[f64; 2]]) -> Self {
+        let mut mower = Self::unplanned(cfg, starts.len());
+        if cfg.controller.lawnmower.partition == Partition::Blocks {
+            mower.plan_blocks(cfg, starts);
+        } else {
+            mower.plan_strips(cfg, starts);
+        }
+        mower
+    }
+
+    /// A lawnmower of `n` agents with no route yet.
+    fn unplanned(cfg: &Config, n: usize) -> Self {
+        Self {
+            routes: vec![Route::default(); n],
+            next: vec![0; n],
+            home_x: vec![0.0; n],
+            home_y: None,
+            max_speed: cfg.agents.max_speed,
+            arrival_radius: cfg.controller.lawnmower.arrival_radius,
+            replan: cfg.controller.lawnmower.replan,
+            repeat: cfg.controller.lawnmower.repeat,
+            planner: None,
+            stall: vec![(0, f64::INFINITY, 0.0); n],
+            local: None,
+        }
+    }
+
+    /// Agent `agent`'s lanes, in the order it sweeps them.
+    pub(super) fn lanes_of(&self, agent: usize) -> &[Lane] {
+        &self.routes[agent].lanes
     }
 
     /// One vertical strip per agent, assigned left to right by start x.
@@ -229,7 +251,7 @@ impl Lawnmower {
     }
 
     /// How far `lane` lies from `agent`'s own lanes: in x, or from its block's middle.
-    fn home_distance(&self, agent: usize, lane: &Lane) -> f64 {
+    pub(super) fn home_distance(&self, agent: usize, lane: &Lane) -> f64 {
         match &self.home_y {
             None => (self.home_x[agent] - lane[0][0]).abs(),
             Some(home_y) => {

@@ -9,6 +9,7 @@ mod field;
 mod frontier;
 mod lawnmower;
 mod marks;
+mod online_lawnmower;
 mod pherphys;
 mod random_walk;
 mod repulsive;
@@ -35,6 +36,7 @@ pub use correlated_walk::CorrelatedWalk;
 pub use field::FieldController;
 pub use frontier::Frontier;
 pub use lawnmower::Lawnmower;
+pub use online_lawnmower::OnlineLawnmower;
 pub use pherphys::Pherphys;
 pub use random_walk::RandomWalk;
 pub use repulsive::Repulsive;
@@ -47,8 +49,8 @@ pub struct ControllerStats {
     pub reversals: u32,
     /// PherPhys and StiCo: pheromones or trail marks alive at the end.
     pub pheromones: u32,
-    /// `frontier` and `greedy-search` on a map sensed in flight: paths given up because a
-    /// newly found obstacle blocked them.
+    /// The planners (`frontier`, `greedy-search`, the lawnmower) on a map sensed in flight:
+    /// paths or lanes given up because a newly found obstacle blocked them.
     pub replans: u32,
 }
 
@@ -207,6 +209,9 @@ pub fn build<'a>(
         ControllerKind::Repulsive => Box::new(Repulsive::new(&scn.config)),
         ControllerKind::Pherphys => Box::new(Pherphys::new(scn)),
         ControllerKind::Stico => Box::new(Stico::new(scn, seed)),
+        ControllerKind::Lawnmower if scn.config.senses_obstacles() => {
+            Box::new(OnlineLawnmower::new(&scn.config, starts, map))
+        }
         ControllerKind::Lawnmower => Box::new(Lawnmower::new(&scn.config, starts, map)),
         ControllerKind::CorrelatedWalk => Box::new(CorrelatedWalk::new(scn, seed)),
         ControllerKind::CoverageField => Box::new(FieldController::coverage_field(scn, seed)),
