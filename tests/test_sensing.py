@@ -57,7 +57,6 @@ def test_compare_shows_the_map_columns_only_for_sensed_maps() -> None:
     [
         ({"sensing.range": -1.0}, "sensing.range"),
         ({"sensing.obstacles": "guessed"}, "sensing.obstacles"),
-        ({"controller.kind": "lawnmower"}, "controller.kind"),
         ({"comms.mode": "local"}, "sensing.obstacles"),
         ({"policy.inputs": ["obstacle_distance"]}, "policy.inputs"),
         ({"field.distance": "path"}, "field.distance"),

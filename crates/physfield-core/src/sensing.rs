@@ -30,7 +30,14 @@ pub struct MapBelief {
     version: u64,
     /// The occupied cells, in the order they became known.
     occupied: Vec<usize>,
+    /// For a cell not yet seen, the occupied cell that last hid it from an agent
+    /// (`NOT_HIDDEN`: none yet).
+    hidden_by: Vec<u32>,
 }
+
+/// How many samples either side of the last hiding cell `in_sight` looks at first.
+const HIDER_SAMPLES: usize = 3;
+const NOT_HIDDEN: u32 = u32::MAX;
 
 impl MapBelief {
     /// Nothing known yet, on the grid of `truth` (the episode's true map).
@@ -44,6 +51,7 @@ impl MapBelief {
             known: 0,
             version: 0,
             occupied: Vec::new(),
+            hidden_by: vec![NOT_HIDDEN; n],
         }
     }
 
@@ -51,11 +59,22 @@ impl MapBelief {
     pub fn sense(&mut self, truth: &CoverageGrid, p: [f64; 2]) {
         let here = truth.index_at(p);
         self.learn(here, truth.is_coverable(here));
-        for i in
-            truth.cells_near(p, self.range, |c| libm::hypot(c[0] - p[0], c[1] - p[1]) <= self.range)
-        {
-            if self.state[i] == Known::Unknown && self.in_sight(truth, p, i) {
-                self.learn(i, truth.is_coverable(i));
+        // Known cells are passed over first: after the first looks most cells in range are
+        // known, and the distance and the line of sight are the cost.
+        let (nx, ny) = self.cells;
+        let index = |v: f64, n: usize| ((v / self.cell).max(0.0) as usize).min(n - 1);
+        let (x0, x1) = (index(p[0] - self.range, nx), index(p[0] + self.range, nx));
+        let (y0, y1) = (index(p[1] - self.range, ny), index(p[1] + self.range, ny));
+        for ix in x0..=x1 {
+            for i in ix * ny + y0..=ix * ny + y1 {
+                if self.state[i] != Known::Unknown {
+                    continue;
+                }
+                let c = truth.centre_of(i);
+                if libm::hypot(c[0] - p[0], c[1] - p[1]) <= self.range && self.in_sight(truth, p, i)
+                {
+                    self.learn(i, truth.is_coverable(i));
+                }
             }
         }
     }
@@ -72,16 +91,37 @@ impl MapBelief {
     }
 
     /// Whether the line from `p` to cell `i`'s centre crosses no occupied cell before it
-    /// (sampled every quarter cell).
-    fn in_sight(&self, truth: &CoverageGrid, p: [f64; 2], i: usize) -> bool {
+    /// (sampled every quarter cell). The answer does not depend on the order the samples
+    /// are looked at, so the few beside the cell that last hid `i` are looked at first: a
+    /// cell hidden behind a wall stays unknown and is asked about again at every look,
+    /// and the same wall nearly always hides it again.
+    fn in_sight(&mut self, truth: &CoverageGrid, p: [f64; 2], i: usize) -> bool {
         let c = truth.centre_of(i);
         let length = libm::hypot(c[0] - p[0], c[1] - p[1]);
         let samples = (length / (self.cell / 4.0)).ceil() as usize;
-        (1..samples).all(|k| {
+        let hides = |k: usize| {
             let f = k as f64 / samples as f64;
             let j = truth.index_at([p[0] + f * (c[0] - p[0]), p[1] + f * (c[1] - p[1])]);
-            j == i || truth.is_coverable(j)
-        })
+            (j != i && !truth.is_coverable(j)).then_some(j)
+        };
+        let j = self.hidden_by[i];
+        if j != NOT_HIDDEN {
+            let o = truth.centre_of(j as usize);
+            let along = ((o[0] - p[0]) * (c[0] - p[0]) + (o[1] - p[1]) * (c[1] - p[1]))
+                / (length * length);
+            let k = (along * samples as f64).round().clamp(1.0, samples as f64) as usize;
+            let near = k.saturating_sub(HIDER_SAMPLES).max(1)..(k + HIDER_SAMPLES + 1).min(samples);
+            if near.clone().any(|k| hides(k).is_some()) {
+                return false;
+            }
+        }
+        match (1..samples).find_map(hides) {
+            Some(j) => {
+                self.hidden_by[i] = j as u32;
+                false
+            }
+            None => true,
+        }
     }
 
     /// The fraction of the map's cells the team knows.
