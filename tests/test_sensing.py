@@ -68,3 +68,60 @@ def test_what_is_not_built_for_sensed_maps_is_refused_by_name(
     with pytest.raises(ConfigError) as err:
         _sensed(**overrides)
     assert named in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_lawnmower_replans_on_a_sensed_map_and_counts_it() -> None:
+    known = pf.simulate(
+        _sensed(**{"controller.kind": "lawnmower", "sensing.obstacles": "known"}), seed=3
+    )
+    sensed = pf.simulate(_sensed(**{"controller.kind": "lawnmower"}), seed=3)
+    assert known.metrics()["replans"] == 0
+    assert sensed.metrics()["replans"] > 0
+    assert sensed.coverage_fraction > known.coverage_fraction - 0.05
+
+
+def test_the_unknown_experiment_writes_its_table_and_figure(tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    import subprocess
+    import sys
+
+    cfg = pf.Config.preset("unknown-maps")
+    genome = np.random.default_rng(4).standard_normal(pf.genome_size(cfg))
+    np.save(tmp_path / "g.npy", genome)
+    out = tmp_path / "unknown"
+    args = ["experiment", "unknown", "--set", "episode.duration=6", "--genome"]
+    args += [str(tmp_path / "g.npy"), "--seeds", "2", "--out", str(out)]
+    result = subprocess.run(
+        [sys.executable, "-m", "physfield.cli", *args], capture_output=True, text=True
+    )
+    assert result.returncode == 0, result.stderr
+    for name in ("unknown.csv", "unknown.md", "unknown.png", "report.html"):
+        assert (out / name).stat().st_size > 0, name
+    rows = (out / "unknown.csv").read_text().splitlines()
+    # known and sensed × without and with failures × (the field and 7 baselines) × 2 seeds.
+    assert len(rows) == 1 + 2 * 2 * 8 * 2
+    assert rows[0].split(",")[4:] == [
+        "coverage_fraction",
+        "time_to_90",
+        "obstacle_contacts",
+        "known_fraction",
+        "replans",
+    ]
+    md = (out / "unknown.md").read_text()
+    assert "| lawnmower (replan) |" in md and "### 2 of 5 agents fail" in md
+    assert "sensed coverage, evolved field against lawnmower: " in md
+    # The known condition knows its whole map; the sensed one learns it.
+    by = [r.split(",") for r in rows[1:]]
+    assert all(float(r[7]) == 1.0 for r in by if r[0] == "known")
+    assert all(float(r[7]) < 1.0 for r in by if r[0] == "sensed")
+
+
+def test_the_unknown_experiment_needs_obstacles(tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from physfield.cli import cli
+
+    np.save(tmp_path / "g.npy", np.zeros(pf.genome_size(pf.Config())))
+    args = ["experiment", "unknown", "--preset", "paper-30s", "--genome", str(tmp_path / "g.npy")]
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 2 and "needs obstacles" in result.output

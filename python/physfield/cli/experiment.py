@@ -1,4 +1,5 @@
-"""``physfield experiment``: the shapes, failures, maps, rooms, comms and targets experiments."""
+"""``physfield experiment``: the shapes, failures, maps, rooms, comms, targets and unknown-maps
+experiments."""
 
 from __future__ import annotations
 
@@ -284,6 +285,46 @@ def targets(
         )
     click.echo((out / "targets.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (targets.csv, targets.md, targets_found_*.png, report.html)")
+
+
+@group.command("unknown")
+@with_config_options
+@genome_option(
+    f"The field evolved on sensed maps (say of unknown-maps-30s; its run's network is used; "
+    f"the world is the unknown-maps preset unless --preset or --config is given): {GENOME_HELP}"
+)
+@seeds_option("Held-out maps per controller and condition, the same for all.")
+@out_option("runs/unknown", "Folder for unknown.csv, unknown.md and the figure.")
+@with_cluster_options
+def unknown(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: Path,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Every controller on the same held-out maps, known in advance and sensed in flight,
+    without and with failures: the evolved field, the coverage field, frontier, the
+    lawnmower with and without replanning, the correlated walk, PherPhys and StiCo. Writes
+    unknown.csv, unknown.md (coverage, t90, contacts per agent-minute, the known fraction
+    and replans, known against sensed) and unknown.png (the coverage each loses when the
+    map becomes unknown). --preset unknown-rooms runs it on floor plans."""
+    from physfield.experiments.unknown import run_unknown
+
+    cfg = load_config(preset or (None if config_file else "unknown-maps"), config_file, sets)
+    a = cfg.area
+    if not a.obstacles and a.random_obstacles is None and a.random_rooms is None:
+        raise click.UsageError(
+            "the unknown experiment needs obstacles: use --preset unknown-maps or unknown-rooms"
+        )
+    field = field_with_own_network("evolved field", genome, cfg)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+        run_unknown(cfg, field, seeds, out, backend=backend, progress=bar.progress)
+    click.echo((out / "unknown.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (unknown.csv, unknown.md, unknown.png, report.html)")
 
 
 class ExperimentBar:
