@@ -5,8 +5,9 @@ one ``paper`` episode on one core and its real-time factor, the cost of a call w
 tiny batch, drawing a random map against a ``maps-30s`` episode, a ``local-30s`` episode
 (local comms) against the same with global comms, ``evaluate`` throughput on one core
 versus all cores, with ``--evolve`` the paper's full 50 × 20 runs, with ``--cluster`` a
-Dask cluster on this machine against local ``evaluate``, and with ``--paths`` path
-distance against the straight line on the office.
+Dask cluster on this machine against local ``evaluate``, with ``--paths`` path
+distance against the straight line on the office, and with ``--sensing`` maps sensed in
+flight against known ones, per controller.
 """
 
 from __future__ import annotations
@@ -167,6 +168,51 @@ def comms_cost_ratios(repeats: int = 9) -> dict[str, tuple[float, float]]:
     return out
 
 
+#: The controllers a sensed map's cost is measured for (``sensing_figures``).
+SENSED_KINDS = (
+    "physfield",
+    "coverage-field",
+    "frontier",
+    "lawnmower",
+    "correlated-walk",
+    "pherphys",
+    "stico",
+)
+
+
+def sensing_cost_ratios(
+    preset: str, repeats: int = 5, seeds: tuple[int, ...] = (1, 2)
+) -> dict[str, tuple[float, float]]:
+    """Per controller, the median one-core cost of an episode of ``preset`` with its
+    obstacles sensed in flight and of the same episode with them known, interleaved."""
+    sensed = pf.Config.preset(preset).with_overrides({"sensing.obstacles": "sensed"})
+    genome = np.random.default_rng(3).standard_normal((1, pf.genome_size(sensed)))
+    out = {}
+    for kind in SENSED_KINDS:
+        mine = sensed.with_overrides({"controller.kind": kind})
+        pair = (mine, mine.with_overrides({"sensing.obstacles": "known"}))
+        genes = genome if kind == "physfield" else None
+        times: tuple[list[float], list[float]] = ([], [])
+        for _ in range(repeats + 1):
+            for cfg, spent in zip(pair, times, strict=True):
+                start = time.perf_counter()
+                pf.evaluate(cfg, genes, list(seeds), threads=1)
+                spent.append((time.perf_counter() - start) / len(seeds))
+        out[kind] = (statistics.median(times[0][1:]), statistics.median(times[1][1:]))
+    return out
+
+
+def sensing_figures() -> None:
+    """A sensed episode against a known one, per controller, on random maps and floor
+    plans (the budget: at most 2x)."""
+    for preset in ("unknown-maps", "unknown-rooms"):
+        for kind, (sensed, known) in sensing_cost_ratios(preset).items():
+            print(
+                f"{preset} episode ({kind}), one core: sensed {sensed * 1e3:.0f} ms, "
+                f"known {known * 1e3:.0f} ms ({sensed / known:.2f}x)"
+            )
+
+
 def path_figures(repeats: int = 5) -> None:
     """Path distance against the straight line, side by side in one run: building the
     office's path field (one core and all), what it can grow to, and a 4-minute office
@@ -245,7 +291,11 @@ def main(
     cluster: bool = False,
     envs: bool = False,
     paths: bool = False,
+    sensing: bool = False,
 ) -> None:
+    if sensing:
+        sensing_figures()
+        return
     if paths:
         path_figures()
         return
@@ -337,4 +387,5 @@ if __name__ == "__main__":
         cluster="--cluster" in sys.argv,
         envs="--envs" in sys.argv,
         paths="--paths" in sys.argv,
+        sensing="--sensing" in sys.argv,
     )

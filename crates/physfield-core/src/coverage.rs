@@ -84,7 +84,7 @@ impl CoverageGrid {
         scaled.max(0.0).min((n - 1) as f64) as usize
     }
 
-    fn cell_centre(&self, ix: usize, iy: usize) -> [f64; 2] {
+    pub(crate) fn cell_centre(&self, ix: usize, iy: usize) -> [f64; 2] {
         let x0 = ix as f64 * self.cell;
         let y0 = iy as f64 * self.cell;
         [

@@ -35,9 +35,10 @@ pub struct MapBelief {
     hidden_by: Vec<u32>,
 }
 
-/// How many samples either side of the last hiding cell `in_sight` looks at first.
-const HIDER_SAMPLES: usize = 3;
 const NOT_HIDDEN: u32 = u32::MAX;
+/// Relative room the squared-distance test leaves to `hypot`: far more than the rounding
+/// of either.
+const RANGE_HAIR: f64 = 1e-9;
 
 impl MapBelief {
     /// Nothing known yet, on the grid of `truth` (the episode's true map).
@@ -66,13 +67,13 @@ impl MapBelief {
         let (x0, x1) = (index(p[0] - self.range, nx), index(p[0] + self.range, nx));
         let (y0, y1) = (index(p[1] - self.range, ny), index(p[1] + self.range, ny));
         for ix in x0..=x1 {
-            for i in ix * ny + y0..=ix * ny + y1 {
+            for iy in y0..=y1 {
+                let i = ix * ny + iy;
                 if self.state[i] != Known::Unknown {
                     continue;
                 }
-                let c = truth.centre_of(i);
-                if libm::hypot(c[0] - p[0], c[1] - p[1]) <= self.range && self.in_sight(truth, p, i)
-                {
+                let c = truth.cell_centre(ix, iy);
+                if self.within_range(p, c) && self.in_sight(truth, p, i, c) {
                     self.learn(i, truth.is_coverable(i));
                 }
             }
@@ -90,13 +91,28 @@ impl MapBelief {
         }
     }
 
-    /// Whether the line from `p` to cell `i`'s centre crosses no occupied cell before it
+    /// Whether `c` lies within range of `p` (`hypot(c − p) <= range`): the squared distance
+    /// settles all but the cases within a hair of the range, which `hypot` settles as
+    /// before, so no cell's answer changes.
+    fn within_range(&self, p: [f64; 2], c: [f64; 2]) -> bool {
+        let (dx, dy) = (c[0] - p[0], c[1] - p[1]);
+        let squared = dx * dx + dy * dy;
+        let r2 = self.range * self.range;
+        if squared > r2 * (1.0 + RANGE_HAIR) {
+            false
+        } else if squared < r2 * (1.0 - RANGE_HAIR) {
+            true
+        } else {
+            libm::hypot(dx, dy) <= self.range
+        }
+    }
+
+    /// Whether the line from `p` to cell `i`'s centre `c` crosses no occupied cell before it
     /// (sampled every quarter cell). The answer does not depend on the order the samples
-    /// are looked at, so the few beside the cell that last hid `i` are looked at first: a
-    /// cell hidden behind a wall stays unknown and is asked about again at every look,
-    /// and the same wall nearly always hides it again.
-    fn in_sight(&mut self, truth: &CoverageGrid, p: [f64; 2], i: usize) -> bool {
-        let c = truth.centre_of(i);
+    /// are looked at, so they are looked at outward from the one nearest the cell that last
+    /// hid `i`: a cell hidden behind a wall stays unknown and is asked about again at every
+    /// look, and the same wall nearly always hides it again.
+    fn in_sight(&mut self, truth: &CoverageGrid, p: [f64; 2], i: usize, c: [f64; 2]) -> bool {
         let length = libm::hypot(c[0] - p[0], c[1] - p[1]);
         let samples = (length / (self.cell / 4.0)).ceil() as usize;
         let hides = |k: usize| {
@@ -105,15 +121,21 @@ impl MapBelief {
             (j != i && !truth.is_coverable(j)).then_some(j)
         };
         let j = self.hidden_by[i];
-        if j != NOT_HIDDEN {
+        if j != NOT_HIDDEN && samples > 1 {
+            // Outward from the sample nearest the last hider, then the rest.
             let o = truth.centre_of(j as usize);
-            let along = ((o[0] - p[0]) * (c[0] - p[0]) + (o[1] - p[1]) * (c[1] - p[1]))
-                / (length * length);
-            let k = (along * samples as f64).round().clamp(1.0, samples as f64) as usize;
-            let near = k.saturating_sub(HIDER_SAMPLES).max(1)..(k + HIDER_SAMPLES + 1).min(samples);
-            if near.clone().any(|k| hides(k).is_some()) {
-                return false;
-            }
+            let along =
+                ((o[0] - p[0]) * (c[0] - p[0]) + (o[1] - p[1]) * (c[1] - p[1])) / (length * length);
+            let k = (along * samples as f64).round().clamp(1.0, (samples - 1) as f64) as usize;
+            let outward = (0..samples).flat_map(|d| [k + d, k.wrapping_sub(d)]).skip(1);
+            let mut order = outward.filter(|&m| (1..samples).contains(&m));
+            return match order.find_map(hides) {
+                Some(j) => {
+                    self.hidden_by[i] = j as u32;
+                    false
+                }
+                None => true,
+            };
         }
         match (1..samples).find_map(hides) {
             Some(j) => {

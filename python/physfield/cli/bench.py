@@ -29,6 +29,12 @@ from physfield.scale import SIDES
     "(build time, memory) and its 4-minute episodes in both modes, and a floor plan's field.",
 )
 @click.option(
+    "--sensing",
+    is_flag=True,
+    help="Time episodes on maps sensed in flight against the same maps known, per controller, "
+    "on unknown-maps and unknown-rooms instead.",
+)
+@click.option(
     "--scale",
     is_flag=True,
     help="Time 30 s episodes on squares of 20 to 320 m at the paper's density instead: "
@@ -53,6 +59,7 @@ def command(
     cluster: bool,
     envs: bool,
     paths: bool,
+    sensing: bool,
     scale: bool,
     sides: str,
     repeats: int,
@@ -78,4 +85,4 @@ def command(
         return
     from physfield import bench
 
-    bench.main(evolve=evolve, cluster=cluster, envs=envs, paths=paths)
+    bench.main(evolve=evolve, cluster=cluster, envs=envs, paths=paths, sensing=sensing)
