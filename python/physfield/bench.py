@@ -158,14 +158,23 @@ def comms_cost_ratios(repeats: int = 9) -> dict[str, tuple[float, float]]:
         mine = local.with_overrides({"controller.kind": kind})
         pair = (mine, mine.with_overrides({"comms.mode": "global"}))
         genes = genome if kind == "physfield" else None
-        times: tuple[list[float], list[float]] = ([], [])
-        for _ in range(repeats + 1):
-            for cfg, spent in zip(pair, times, strict=True):
-                start = time.perf_counter()
-                pf.evaluate(cfg, genes, seeds, threads=1)
-                spent.append((time.perf_counter() - start) / len(seeds))
-        out[kind] = (statistics.median(times[0][1:]), statistics.median(times[1][1:]))
+        out[kind] = interleaved_medians(pair, genes, seeds, repeats)
     return out
+
+
+def interleaved_medians(
+    pair: tuple[pf.Config, pf.Config], genes: np.ndarray | None, seeds: list[int], repeats: int
+) -> tuple[float, float]:
+    """The median one-core cost per episode of ``evaluate`` on ``seeds`` for each config of
+    ``pair``, timed in turn ``repeats`` times after a warm-up round, so that the
+    machine's noise falls on both alike."""
+    times: tuple[list[float], list[float]] = ([], [])
+    for _ in range(repeats + 1):
+        for cfg, spent in zip(pair, times, strict=True):
+            start = time.perf_counter()
+            pf.evaluate(cfg, genes, seeds, threads=1)
+            spent.append((time.perf_counter() - start) / len(seeds))
+    return statistics.median(times[0][1:]), statistics.median(times[1][1:])
 
 
 #: The controllers a sensed map's cost is measured for (``sensing_figures``).
@@ -192,13 +201,7 @@ def sensing_cost_ratios(
         mine = sensed.with_overrides({"controller.kind": kind})
         pair = (mine, mine.with_overrides({"sensing.obstacles": "known"}))
         genes = genome if kind == "physfield" else None
-        times: tuple[list[float], list[float]] = ([], [])
-        for _ in range(repeats + 1):
-            for cfg, spent in zip(pair, times, strict=True):
-                start = time.perf_counter()
-                pf.evaluate(cfg, genes, list(seeds), threads=1)
-                spent.append((time.perf_counter() - start) / len(seeds))
-        out[kind] = (statistics.median(times[0][1:]), statistics.median(times[1][1:]))
+        out[kind] = interleaved_medians(pair, genes, list(seeds), repeats)
     return out
 
 
