@@ -120,24 +120,21 @@ impl MapBelief {
             let j = truth.index_at([p[0] + f * (c[0] - p[0]), p[1] + f * (c[1] - p[1])]);
             (j != i && !truth.is_coverable(j)).then_some(j)
         };
-        let j = self.hidden_by[i];
-        if j != NOT_HIDDEN && samples > 1 {
-            // Outward from the sample nearest the last hider, then the rest.
-            let o = truth.centre_of(j as usize);
-            let along =
-                ((o[0] - p[0]) * (c[0] - p[0]) + (o[1] - p[1]) * (c[1] - p[1])) / (length * length);
-            let k = (along * samples as f64).round().clamp(1.0, (samples - 1) as f64) as usize;
-            let outward = (0..samples).flat_map(|d| [k + d, k.wrapping_sub(d)]).skip(1);
-            let mut order = outward.filter(|&m| (1..samples).contains(&m));
-            return match order.find_map(hides) {
-                Some(j) => {
-                    self.hidden_by[i] = j as u32;
-                    false
-                }
-                None => true,
-            };
+        if samples <= 1 {
+            return true; // no sample between the agent and the centre
         }
-        match (1..samples).find_map(hides) {
+        // Outward from the sample nearest the last hider (from the agent when none yet).
+        let k = match self.hidden_by[i] {
+            NOT_HIDDEN => 1,
+            j => {
+                let o = truth.centre_of(j as usize);
+                let along = ((o[0] - p[0]) * (c[0] - p[0]) + (o[1] - p[1]) * (c[1] - p[1]))
+                    / (length * length);
+                (along * samples as f64).round().clamp(1.0, (samples - 1) as f64) as usize
+            }
+        };
+        let outward = (0..samples).flat_map(|d| [k + d, k.wrapping_sub(d)]).skip(1);
+        match outward.filter(|&m| (1..samples).contains(&m)).find_map(hides) {
             Some(j) => {
                 self.hidden_by[i] = j as u32;
                 false

@@ -312,11 +312,10 @@ def unknown(
     unknown.csv, unknown.md (coverage, t90, contacts per agent-minute, the known fraction
     and replans, known against sensed) and unknown.png (the coverage each loses when the
     map becomes unknown). --preset unknown-rooms runs it on floor plans."""
-    from physfield.experiments.unknown import run_unknown
+    from physfield.experiments.unknown import has_obstacles, run_unknown
 
     cfg = load_config(preset or (None if config_file else "unknown-maps"), config_file, sets)
-    a = cfg.area
-    if not a.obstacles and a.random_obstacles is None and a.random_rooms is None:
+    if not has_obstacles(cfg):
         raise click.UsageError(
             "the unknown experiment needs obstacles: use --preset unknown-maps or unknown-rooms"
         )

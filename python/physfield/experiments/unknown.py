@@ -17,15 +17,17 @@ from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
 from physfield.episode import Episode, atomic_write
 from physfield.experiments.runner import (
+    Experiment,
     ExperimentProgress,
     nested,
     run_experiment,
     shipped,
+    summaries,
     write_results,
 )
 from physfield.stats import describe, verdict
 
-__all__ = ["run_unknown"]
+__all__ = ["has_obstacles", "run_unknown"]
 
 #: Per-episode measures of the table: metric, heading, decimals.
 MEASURES = (
@@ -37,6 +39,12 @@ MEASURES = (
 
 #: Condition → failure condition → controller → measure → ``describe``.
 Summary = dict[str, dict[str, dict[str, dict[str, dict[str, object]]]]]
+
+
+def has_obstacles(cfg: Config) -> bool:
+    """Whether ``cfg``'s world has obstacles to know or sense: fixed, random or rooms."""
+    a = cfg.area
+    return bool(a.obstacles) or a.random_obstacles is not None or a.random_rooms is not None
 
 
 def run_unknown(
@@ -55,11 +63,7 @@ def run_unknown(
     episode), ``unknown.md`` and ``unknown.png`` beside the runner's files and
     ``report.html``. Returns condition → failure condition → controller → measure →
     ``describe`` (a time to 90% over the episodes that reached it)."""
-    if (
-        not cfg.area.obstacles
-        and cfg.area.random_obstacles is None
-        and cfg.area.random_rooms is None
-    ):
+    if not has_obstacles(cfg):
         raise ValueError(
             "the unknown experiment needs obstacles: area.obstacles, random_obstacles or "
             "random_rooms"
@@ -67,7 +71,7 @@ def run_unknown(
     exp = shipped("unknown", cfg, [field], seeds, seed)
     flat = run_experiment(exp, out, backend, progress, figure=False)
     results = nested(exp, flat)
-    summary = _summary(results)
+    summary = _summary(exp, flat)
     lost = _lost(results)
     table = _csv(results)
     md = _markdown(cfg, seeds, summary, lost, field.label).encode()
@@ -88,31 +92,17 @@ def run_unknown(
     return summary
 
 
-def _summary(results: dict[str, dict[str, dict[str, list[Episode]]]]) -> Summary:
-    return {
-        condition: {
-            failing: {
-                label: {m: _describe(_values(eps, m)) for m, _, _ in MEASURES}
-                | {"replans": _describe(_values(eps, "replans"))}
-                for label, eps in by_label.items()
-            }
-            for failing, by_label in by_failing.items()
+def _summary(exp: Experiment, flat: dict[str, dict[str, list[Episode]]]) -> Summary:
+    """The runner's ``summaries`` (of the episodes that reached each measure), by the
+    file's condition, then the failure condition, then controller and measure."""
+    stats = summaries(exp, flat)
+    out: Summary = {}
+    for name, by_label in flat.items():
+        condition, failing = exp.parts[name]
+        out.setdefault(condition, {})[failing] = {
+            label: {m: stats[m][name][label] for m in exp.measures} for label in by_label
         }
-        for condition, by_failing in results.items()
-    }
-
-
-def _values(episodes: list[Episode], metric: str) -> np.ndarray:
-    values = np.array([ep.metrics()[metric] for ep in episodes], dtype=float)
-    # A time to 90% is described over the episodes that reached it.
-    return values[~np.isnan(values)] if metric == "time_to_90" else values
-
-
-def _describe(values: np.ndarray) -> dict[str, object]:
-    """``describe``, or n = 0 and NaNs when no episode reached the measure."""
-    if len(values) == 0:
-        return {"n": 0, "mean": float("nan"), "std": float("nan"), "ci95": [float("nan")] * 2}
-    return describe(values)
+    return out
 
 
 def _lost(

@@ -49,9 +49,9 @@ struct Planner {
 /// How long an agent may gain nothing on its waypoint before it flies a path around what
 /// blocks it (say a teammate pushed it behind an obstacle), or, where the straight line is
 /// clear, gives the waypoint up; seconds, and only when planning around obstacles.
-pub(super) const STALL_SECONDS: f64 = 1.5;
+const STALL_SECONDS: f64 = 1.5;
 /// The least gain that counts as progress, metres.
-pub(super) const STALL_GAIN: f64 = 0.05;
+const STALL_GAIN: f64 = 0.05;
 /// Extra room the plan keeps from obstacles beyond the agent's radius, metres.
 pub(super) const PLAN_SLACK: f64 = 0.1;
 
@@ -69,8 +69,8 @@ pub struct Lawnmower {
     /// Sweep the route again, backwards, each time it is done.
     repeat: bool,
     planner: Option<Planner>,
-    /// Per agent: the waypoint watched, the nearest it came, and when.
-    stall: Vec<(usize, f64, f64)>,
+    /// Per agent: the watch on its progress.
+    stall: Vec<StallWatch>,
     /// With local comms: the plan as made at the start (what every agent knows of the
     /// others' routes), and which teammates each agent believes failed.
     local: Option<LocalReplan>,
@@ -181,7 +181,7 @@ impl Lawnmower {
             replan: cfg.controller.lawnmower.replan,
             repeat: cfg.controller.lawnmower.repeat,
             planner: None,
-            stall: vec![(0, f64::INFINITY, 0.0); n],
+            stall: vec![StallWatch::NEW; n],
             local: None,
         }
     }
@@ -383,6 +383,47 @@ impl Lawnmower {
     }
 }
 
+/// The watch on an agent's progress toward its waypoint: the waypoint watched, the nearest
+/// the agent came to it, and when.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct StallWatch {
+    waypoint: usize,
+    best: f64,
+    since: f64,
+}
+
+impl Default for StallWatch {
+    fn default() -> Self {
+        Self::NEW
+    }
+}
+
+impl StallWatch {
+    /// Nothing watched yet.
+    pub(super) const NEW: Self = Self { waypoint: usize::MAX, best: f64::INFINITY, since: 0.0 };
+
+    /// Whether the agent, `dist` from waypoint `next` at time `t`, has gained nothing on it
+    /// for `STALL_SECONDS`; a stall starts the watch afresh.
+    pub(super) fn stalled(&mut self, next: usize, dist: f64, t: f64) -> bool {
+        if self.waypoint != next || dist < self.best - STALL_GAIN {
+            *self = Self { waypoint: next, best: dist, since: t };
+            false
+        } else if t - self.since > STALL_SECONDS {
+            self.best = f64::INFINITY;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// Full speed along `d` (`dist` long, not zero), easing in over the last metre so the lag
+/// does not overshoot.
+pub(super) fn ease_toward(d: [f64; 2], dist: f64, max_speed: f64) -> [f64; 2] {
+    let speed = max_speed.min(dist);
+    [speed * d[0] / dist, speed * d[1] / dist]
+}
+
 /// Adds `lane` to `route`, entered from the end nearer `at`, after the path there; the
 /// point the route then ends at.
 fn append_lane(route: &mut Route, planner: Option<&Planner>, at: [f64; 2], lane: Lane) -> [f64; 2] {
@@ -467,11 +508,7 @@ impl Controller for Lawnmower {
                 self.next[i] += 1;
             }
             if let (Some(planner), true) = (&self.planner, self.next[i] < route.len()) {
-                let (watched, best, since) = &mut self.stall[i];
-                if *watched != self.next[i] || dist < *best - STALL_GAIN {
-                    (*watched, *best, *since) = (self.next[i], dist, view.t);
-                } else if view.t - *since > STALL_SECONDS {
-                    *best = f64::INFINITY;
+                if self.stall[i].stalled(self.next[i], dist, view.t) {
                     let target = route[self.next[i]];
                     let path = planner.paths.path(&planner.obstacles, p, target);
                     let route = &mut self.routes[i];
@@ -493,9 +530,7 @@ impl Controller for Lawnmower {
             commands[i] = if self.next[i] >= route.len() || dist == 0.0 {
                 [0.0, 0.0]
             } else {
-                // Full speed, easing in over the last metre so the lag does not overshoot.
-                let speed = self.max_speed.min(dist);
-                [speed * d[0] / dist, speed * d[1] / dist]
+                ease_toward(d, dist, self.max_speed)
             };
         }
     }

@@ -20,7 +20,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{line_of_sight, Lane, PathFinder, Search};
-use super::lawnmower::{Lawnmower, PLAN_SLACK, STALL_GAIN, STALL_SECONDS};
+use super::lawnmower::{ease_toward, Lawnmower, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::config::{Config, Obstacle};
 use crate::map::Map;
@@ -28,9 +28,6 @@ use crate::sensing::MapBelief;
 
 /// A teammate whose body is this near a stalled agent's may be what holds it, metres.
 const CROWD_SLACK: f64 = 0.5;
-
-/// A new leg's stall watch: no waypoint watched yet.
-const NOT_WATCHED: (usize, f64, f64) = (usize::MAX, f64::INFINITY, 0.0);
 
 /// One agent's work: the pieces still to sweep, every lane it was given (what a repeat
 /// sweeps again), and the leg it flies now: the path to a piece's near end, then its far
@@ -43,8 +40,8 @@ struct Sweeper {
     next: usize,
     /// The piece the leg sweeps (its last two waypoints).
     lane: Option<Lane>,
-    /// The waypoint watched, the nearest the agent came, and when.
-    stall: (usize, f64, f64),
+    /// The watch on its progress along the leg.
+    stall: StallWatch,
 }
 
 impl Sweeper {
@@ -150,7 +147,7 @@ impl OnlineLawnmower {
     /// (the plan's first piece to begin with); none when no piece is left or reachable.
     fn next_leg(&mut self, a: usize, p: [f64; 2], first: bool) {
         let s = &mut self.sweepers[a];
-        (s.leg, s.next, s.lane, s.stall) = (Vec::new(), 0, None, NOT_WATCHED);
+        (s.leg, s.next, s.lane, s.stall) = (Vec::new(), 0, None, StallWatch::NEW);
         if s.todo.is_empty() {
             return;
         }
@@ -171,14 +168,7 @@ impl OnlineLawnmower {
                 wanted[c] = true;
             }
         }
-        let mut reached = None;
-        self.paths.explore(from, &mut self.search, |c, _| {
-            let hit = wanted[c];
-            if hit {
-                reached = Some(c);
-            }
-            hit
-        });
+        let reached = reach(&self.paths, &mut self.search, from, |c| wanted[c]);
         let Some(cell) = reached else {
             s.todo.clear(); // nothing left that a path reaches
             return;
@@ -223,8 +213,9 @@ impl OnlineLawnmower {
     /// The command that flies agent `a` along its leg. An agent that has gained nothing
     /// on its waypoint for a while, with no teammate beside it, has touched an obstacle it
     /// did not see (one that reaches into a cell believed free): it takes the place just
-    /// in front of it as an obstacle, as a bumper would, and replans. If that frees nothing it flies round
-    /// what holds it, or gives the waypoint up where the straight line is clear.
+    /// in front of it as an obstacle, as a bumper would, and replans. If that frees
+    /// nothing it flies round what holds it, or gives the waypoint up where the straight
+    /// line is clear.
     fn fly(&mut self, a: usize, view: &View) -> [f64; 2] {
         let p = view.positions[a];
         let s = &mut self.sweepers[a];
@@ -241,15 +232,9 @@ impl OnlineLawnmower {
         if s.next >= s.leg.len() || dist == 0.0 {
             return [0.0, 0.0];
         }
-        let (watched, best, since) = &mut s.stall;
-        if *watched != s.next || dist < *best - STALL_GAIN {
-            (*watched, *best, *since) = (s.next, dist, view.t);
-            return self.toward(d, dist);
+        if !s.stall.stalled(s.next, dist, view.t) {
+            return ease_toward(d, dist, self.max_speed);
         }
-        if view.t - *since <= STALL_SECONDS {
-            return self.toward(d, dist);
-        }
-        *best = f64::INFINITY;
         let crowded = view.positions.iter().enumerate().any(|(j, q)| {
             j != a && view.working[j] && libm::hypot(q[0] - p[0], q[1] - p[1]) < self.crowd
         });
@@ -266,12 +251,7 @@ impl OnlineLawnmower {
         let w = s.leg[s.next];
         match (self.paths.is_clear(p, w), self.paths.cell_near(p), self.paths.cell_near(w)) {
             (false, Some(from), Some(to)) => {
-                let mut reached = false;
-                self.paths.explore(from, &mut self.search, |c, _| {
-                    reached = c == to;
-                    reached
-                });
-                if reached {
+                if reach(&self.paths, &mut self.search, from, |c| c == to).is_some() {
                     let mut detour = self.paths.route(&self.search, p, to);
                     detour.pop();
                     s.leg.splice(s.next..s.next, detour);
@@ -284,18 +264,29 @@ impl OnlineLawnmower {
         let Some(&w) = s.leg.get(s.next) else { return [0.0, 0.0] };
         d = [w[0] - p[0], w[1] - p[1]];
         dist = libm::hypot(d[0], d[1]);
-        self.toward(d, dist)
-    }
-
-    /// Full speed along `d` (of length `dist`), easing in over the last metre so the lag
-    /// does not overshoot.
-    fn toward(&self, d: [f64; 2], dist: f64) -> [f64; 2] {
         if dist == 0.0 {
             return [0.0, 0.0];
         }
-        let speed = self.max_speed.min(dist);
-        [speed * d[0] / dist, speed * d[1] / dist]
+        ease_toward(d, dist, self.max_speed)
     }
+}
+
+/// The first cell `goal` accepts that Dijkstra from `from` settles on `paths` (nearest
+/// first); `search` keeps its predecessors for `PathFinder::route`.
+fn reach(
+    paths: &PathFinder,
+    search: &mut Search,
+    from: usize,
+    goal: impl Fn(usize) -> bool,
+) -> Option<usize> {
+    let mut reached = None;
+    paths.explore(from, search, |c, _| {
+        if goal(c) {
+            reached = Some(c);
+        }
+        reached.is_some()
+    });
+    reached
 }
 
 /// Where on `lane` (its y) the agent at `p` is, clamped to the lane.
