@@ -58,8 +58,6 @@ def test_compare_shows_the_map_columns_only_for_sensed_maps() -> None:
         ({"sensing.range": -1.0}, "sensing.range"),
         ({"sensing.obstacles": "guessed"}, "sensing.obstacles"),
         ({"comms.mode": "local"}, "sensing.obstacles"),
-        ({"policy.inputs": ["obstacle_distance"]}, "policy.inputs"),
-        ({"field.distance": "path"}, "field.distance"),
     ],
 )
 def test_what_is_not_built_for_sensed_maps_is_refused_by_name(
@@ -68,6 +66,31 @@ def test_what_is_not_built_for_sensed_maps_is_refused_by_name(
     with pytest.raises(ConfigError) as err:
         _sensed(**overrides)
     assert named in str(err.value) and "\n" not in str(err.value)
+
+
+def test_on_sensed_floor_plans_the_field_goes_round_the_walls_it_has_found() -> None:
+    cfg = pf.Config.preset("unknown-rooms").with_overrides(
+        {"controller.kind": "coverage-field", "episode.duration": 60.0}
+    )
+    assert cfg.field.distance == "path"
+    straight = cfg.with_overrides({"field.distance": "euclidean"})
+    covered = [
+        np.mean([pf.simulate(c, seed=s).coverage_fraction for s in (5, 6)]) for c in (cfg, straight)
+    ]
+    assert covered[0] > covered[1] + 0.1, covered
+
+
+def test_the_obstacle_inputs_run_on_a_sensed_map() -> None:
+    cfg = _sensed(
+        **{
+            "policy.inputs": ["obstacle_distance", "coverable", "known"],
+            "controller.kind": "physfield",
+        }
+    )
+    genome = np.random.default_rng(2).standard_normal(pf.genome_size(cfg))
+    first, again = (pf.simulate(cfg, genome, seed=4) for _ in range(2))
+    assert first.coverage_fraction == again.coverage_fraction > 0.0
+    assert first.known_fraction < 1.0
 
 
 def test_the_lawnmower_replans_on_a_sensed_map_and_counts_it() -> None:

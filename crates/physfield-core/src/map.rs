@@ -22,6 +22,7 @@ use crate::error::{Error, Result};
 use crate::field::Generators;
 use crate::paths::PathField;
 use crate::rooms;
+use crate::sensing::MapBelief;
 use crate::streams::{stream, STREAM_MAP, STREAM_ROOMS};
 
 /// Whole maps drawn before a config's random obstacles are declared impossible.
@@ -98,15 +99,19 @@ pub struct Map {
     /// The empty coverage grid of this map.
     pub(crate) grid: CoverageGrid,
     /// Per interior generator: the coverable cells of its own square (`covered`,
-    /// `time_since_visit`, the coverage field).
+    /// `time_since_visit`, the coverage field); every cell of it on a sensed map.
     pub(crate) own_cells: CellLists,
-    /// Per interior generator: every cell of its own square, coverable or not (`known`).
+    /// Per interior generator: every cell of its own square, coverable or not (`known`;
+    /// `coverable` on a sensed map).
     pub(crate) square_cells: CellLists,
-    /// Per interior generator: the coverable cells within `policy.neighbourhood`.
+    /// Per interior generator: the coverable cells within `policy.neighbourhood` (every
+    /// cell on a sensed map).
     pub(crate) nearby_cells: CellRuns,
-    /// Per interior generator, the `obstacle_distance` input (empty unless asked for).
+    /// Per interior generator, the `obstacle_distance` input (empty unless asked for, and
+    /// on a sensed map).
     pub(crate) obstacle_distance: Vec<f64>,
-    /// Per interior generator, the `coverable` input (empty unless asked for).
+    /// Per interior generator, the `coverable` input (empty unless asked for, and on a
+    /// sensed map).
     pub(crate) coverable: Vec<f64>,
     /// Whether the config reads path distances, and the path field, built on first use
     /// (a config that draws maps never uses the one of its fixed obstacles alone).
@@ -131,6 +136,9 @@ impl Map {
         let in_square = |[x, y]: [f64; 2], c: [f64; 2]| {
             (c[0] - x).abs() <= half + EDGE_SLACK && (c[1] - y).abs() <= half + EDGE_SLACK
         };
+        // On a sensed map nobody knows which cells are coverable: the lists hold every cell,
+        // and the inputs count those not known occupied.
+        let truth = !cfg.senses_obstacles();
         let own_cells = if uses(Covered)
             || uses(TimeSinceVisit)
             || uses(VisitAge)
@@ -138,12 +146,16 @@ impl Map {
             || field_kind
         {
             CellLists::build(g, |i| {
-                grid.coverable_cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c))
+                let keep = |c| in_square(at(i), c);
+                match truth {
+                    true => grid.coverable_cells_near(at(i), half + EDGE_SLACK, keep),
+                    false => grid.cells_near(at(i), half + EDGE_SLACK, keep),
+                }
             })
         } else {
             CellLists::default()
         };
-        let square_cells = if uses(Known) {
+        let square_cells = if uses(Known) || (uses(Coverable) && cfg.senses_obstacles()) {
             CellLists::build(g, |i| {
                 grid.cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c))
             })
@@ -154,21 +166,24 @@ impl Map {
         let nearby_cells = if uses(UncoveredNearby) {
             let lists = CellLists::build(g, |i| {
                 let [x, y] = at(i);
-                grid.coverable_cells_near(at(i), r + EDGE_SLACK, |c| {
-                    (c[0] - x).powi(2) + (c[1] - y).powi(2) <= r * r
-                })
+                let keep = |c: [f64; 2]| (c[0] - x).powi(2) + (c[1] - y).powi(2) <= r * r;
+                match truth {
+                    true => grid.coverable_cells_near(at(i), r + EDGE_SLACK, keep),
+                    false => grid.cells_near(at(i), r + EDGE_SLACK, keep),
+                }
             });
             CellRuns::of_lists(&lists)
         } else {
             CellRuns::default()
         };
         let diagonal = libm::hypot(cfg.area.width, cfg.area.height);
-        let obstacle_distance = if uses(ObstacleDistance) {
+        // On a sensed map the controller computes these from the belief instead.
+        let obstacle_distance = if uses(ObstacleDistance) && truth {
             (0..g).map(|i| clearance_at(cfg, &obstacles, at(i)) / diagonal).collect()
         } else {
             Vec::new()
         };
-        let coverable = if uses(Coverable) {
+        let coverable = if uses(Coverable) && truth {
             (0..g)
                 .map(|i| {
                     let cells = grid.cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c));
@@ -193,6 +208,42 @@ impl Map {
             coverable,
             uses_paths: cfg.uses_paths(),
             paths: OnceLock::new(),
+        }
+    }
+
+    /// The `obstacle_distance` and `coverable` inputs of the map as the team believes it
+    /// (sensed obstacles, docs/maps.md#unknown-maps) into `distance` and `coverable`, each
+    /// left empty unless the config asks for it: the area's walls and the cells known
+    /// occupied, each a box one cell across; unknown cells count as free.
+    pub(crate) fn believed_obstacle_inputs(
+        &self,
+        cfg: &Config,
+        generators: &Generators,
+        belief: &MapBelief,
+        distance: &mut Vec<f64>,
+        coverable: &mut Vec<f64>,
+    ) {
+        let g = generators.interior;
+        let inputs = &cfg.policy.inputs;
+        distance.clear();
+        if inputs.contains(&ObstacleDistance) {
+            let diagonal = libm::hypot(cfg.area.width, cfg.area.height);
+            distance.extend((0..g).map(|i| {
+                let at = [generators.xs[i], generators.ys[i]];
+                belief.clearance(at, clearance_at(cfg, &[], at)) / diagonal
+            }));
+        }
+        coverable.clear();
+        if inputs.contains(&Coverable) {
+            coverable.extend((0..g).map(|i| {
+                let cells = self.square_cells.of(i);
+                let open = cells.iter().filter(|&&c| !belief.is_occupied(c)).count();
+                if cells.is_empty() {
+                    0.0
+                } else {
+                    open as f64 / cells.len() as f64
+                }
+            }));
         }
     }
 

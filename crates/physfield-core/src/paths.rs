@@ -260,18 +260,43 @@ pub struct PathField {
     generator_cells: Vec<u32>,
     /// Words of one cell's bitset over the generators.
     words: usize,
-    /// Cell-major: bit `g` of cell `c`'s words is set when `c` sees generator `g`.
+    /// Cell-major: bit `g` of cell `c`'s words is set when `c` sees generator `g` (empty
+    /// when each cell's view is found on first use).
     sees: Vec<u64>,
     corners: Vec<[f64; 2]>,
-    /// Per cell, the corners it sees: `seen_corners[seen_offsets[c]..seen_offsets[c + 1]]`.
+    /// Per cell, the corners it sees: `seen_corners[seen_offsets[c]..seen_offsets[c + 1]]`
+    /// (empty when each cell's view is found on first use).
     seen_offsets: Vec<u32>,
     seen_corners: Vec<u32>,
+    /// Each cell's view found the first time it is asked for (`PathField::believed`).
+    lazy: Option<LazyViews>,
     /// Corner-major: the path distance from each corner to each generator (∞: none).
     corner_paths: Vec<f64>,
     /// Per cell, once an agent has stood in it: for each generator the cell does not
     /// see, the place in the cell's corner list of the corner its shortest path leaves
     /// the cell's centre by (`NO_SLOT`: no path).
     first_corners: Vec<OnceLock<Box<[u8]>>>,
+}
+
+/// The views of a path field whose cells are swept the first time they are asked about.
+#[derive(Clone, Debug)]
+struct LazyViews {
+    /// Per cell, the generators seen from it:
+    /// `generators_in[generator_offsets[c]..generator_offsets[c + 1]]`.
+    generator_offsets: Vec<u32>,
+    generators_in: Vec<u32>,
+    /// Per cell, the index of its corner (`NONE`: not a corner).
+    corner_at: Vec<u32>,
+    views: Vec<OnceLock<CellView>>,
+}
+
+/// What one cell sees, from a sweep from its centre.
+#[derive(Clone, Debug)]
+struct CellView {
+    /// Bit `g` set when the cell sees generator `g`.
+    sees: Box<[u64]>,
+    /// The corners it sees, ascending.
+    corners: Box<[u32]>,
 }
 
 /// What one query leaves behind, kept by its caller so that no call allocates.
@@ -290,7 +315,30 @@ impl PathField {
     /// holding it, clamped into the grid: the border ring from the edge cells), those
     /// marked `silent` (inside an obstacle, say) without influence.
     pub fn new(grid: &CoverageGrid, generators: &Generators, silent: &[bool]) -> Self {
-        let cells = Cells::of(grid);
+        Self::build(grid, Cells::of(grid), generators, silent, false)
+    }
+
+    /// The path field of `cells` (the free cells of a map as it is believed: sensed
+    /// obstacles), on `grid`'s geometry, for a map that changes as it is learnt: built
+    /// without a sweep from every generator. A cell sees a generator when the generator's
+    /// cell is seen from the cell's centre, by a sweep from the cell the first time an
+    /// agent stands in it; a corner's generators come from its own sweep.
+    pub(crate) fn believed(
+        grid: &CoverageGrid,
+        cells: Cells,
+        generators: &Generators,
+        silent: &[bool],
+    ) -> Self {
+        Self::build(grid, cells, generators, silent, true)
+    }
+
+    fn build(
+        grid: &CoverageGrid,
+        cells: Cells,
+        generators: &Generators,
+        silent: &[bool],
+        lazy: bool,
+    ) -> Self {
         let centres: Vec<[f64; 2]> = (0..cells.free.len()).map(|i| grid.centre_of(i)).collect();
         let corner_cells = cells.corners();
         let g = generators.len();
@@ -305,22 +353,7 @@ impl PathField {
         let words = g.div_ceil(64);
         // One sweep per source, in parallel (each gives the same cells on any thread): a
         // block of 64 generators is one word of every cell's bitset; a corner keeps its list.
-        let blocks: Vec<Vec<u64>> = sources[..g]
-            .par_chunks(64)
-            .map_init(Light::default, |light, block| {
-                let mut bits = vec![0u64; n];
-                for (j, &s) in block.iter().enumerate() {
-                    cells.sweep(s, light, |c| bits[c] |= 1 << j);
-                }
-                bits
-            })
-            .collect();
-        let mut sees = vec![0u64; n * words];
-        for (w, bits) in blocks.iter().enumerate() {
-            for (c, &b) in bits.iter().enumerate() {
-                sees[c * words + w] = b;
-            }
-        }
+        let sees = if lazy { Vec::new() } else { sweep_generators(&cells, &sources[..g], words) };
         let seen: Vec<Vec<u32>> = corner_cells
             .par_iter()
             .map_init(Light::default, |light, &s| {
@@ -330,17 +363,50 @@ impl PathField {
             })
             .collect();
         let corners: Vec<[f64; 2]> = corner_cells.iter().map(|&c| centres[c]).collect();
-        let (seen_offsets, seen_corners) = transpose(n, &seen);
         let between = corner_distances(&corners, &corner_cells, &seen);
         let k = corners.len();
+        let valid = |c: usize| c != usize::MAX && cells.free[c];
+        // Per corner, the generators it sees (`k` rows of `words`).
+        let (corner_sees, seen_offsets, seen_corners, lazy) = if lazy {
+            let at: Vec<Vec<u32>> = sources[..g]
+                .iter()
+                .map(|&c| if valid(c) { vec![c as u32] } else { vec![] })
+                .collect();
+            let (generator_offsets, generators_in) = transpose(n, &at);
+            let mut corner_sees = vec![0u64; k * words];
+            for (first, list) in seen.iter().enumerate() {
+                for &c in list {
+                    let (from, to) =
+                        (generator_offsets[c as usize], generator_offsets[c as usize + 1]);
+                    for &j in &generators_in[from as usize..to as usize] {
+                        corner_sees[first * words + j as usize / 64] |= 1 << (j % 64);
+                    }
+                }
+            }
+            let mut corner_at = vec![NONE; n];
+            for (i, &c) in corner_cells.iter().enumerate() {
+                corner_at[c] = i as u32;
+            }
+            let views = (0..n).map(|_| OnceLock::new()).collect();
+            let lazy = LazyViews { generator_offsets, generators_in, corner_at, views };
+            (corner_sees, Vec::new(), Vec::new(), Some(lazy))
+        } else {
+            let corner_sees = corner_cells
+                .iter()
+                .flat_map(|&c| &sees[c * words..(c + 1) * words])
+                .copied()
+                .collect();
+            let (seen_offsets, seen_corners) = transpose(n, &seen);
+            (corner_sees, seen_offsets, seen_corners, None)
+        };
         // Per generator: through each corner it sees, on to every corner.
         let rows: Vec<Vec<f64>> = (0..g)
             .into_par_iter()
             .map(|j| {
                 let at = [generators.xs[j], generators.ys[j]];
                 let mut row = vec![f64::INFINITY; k];
-                for (first, &c) in corner_cells.iter().enumerate() {
-                    if sees[c * words + j / 64] >> (j % 64) & 1 == 0 {
+                for first in 0..k {
+                    if corner_sees[first * words + j / 64] >> (j % 64) & 1 == 0 {
                         continue;
                     }
                     let leg = distance(at, corners[first]);
@@ -357,10 +423,8 @@ impl PathField {
                 corner_paths[c * g + j] = d;
             }
         }
-        let generator_cells = sources[..g]
-            .iter()
-            .map(|&c| if c != usize::MAX && cells.free[c] { c as u32 } else { NONE })
-            .collect();
+        let generator_cells =
+            sources[..g].iter().map(|&c| if valid(c) { c as u32 } else { NONE }).collect();
         Self {
             cells,
             centres,
@@ -371,6 +435,7 @@ impl PathField {
             corners,
             seen_offsets,
             seen_corners,
+            lazy,
             corner_paths,
             first_corners: (0..n).map(|_| OnceLock::new()).collect(),
         }
@@ -382,14 +447,22 @@ impl PathField {
     }
 
     /// Bytes held once an agent has stood in every free cell (each free cell's row of
-    /// first corners found): what the field can grow to.
+    /// first corners found, and its view when found on first use): what the field can
+    /// grow to.
     pub fn memory_at_most(&self) -> usize {
         let found: usize = self.first_corners.iter().filter_map(|r| r.get()).map(|r| r.len()).sum();
         let free = self.cells.free.iter().filter(|&&f| f).count();
+        let views = self.lazy.as_ref().map_or(0, |lazy| {
+            let most = 8 * self.words + 4 * self.corners.len();
+            Self::views_memory(lazy)
+                + lazy.views.iter().filter(|v| v.get().is_none()).count() * most
+        });
         self.memory() - found + free * self.generators
+            - self.lazy.as_ref().map_or(0, Self::views_memory)
+            + views
     }
 
-    /// Bytes held, the rows of first corners found so far included.
+    /// Bytes held, the rows of first corners (and views) found so far included.
     pub fn memory(&self) -> usize {
         let rows: usize = self.first_corners.iter().filter_map(|r| r.get()).map(|r| r.len()).sum();
         8 * (self.sees.len() + self.corner_paths.len() + 2 * self.centres.len())
@@ -397,6 +470,20 @@ impl PathField {
             + self.cells.free.len()
             + std::mem::size_of::<OnceLock<Box<[u8]>>>() * self.first_corners.len()
             + rows
+            + self.lazy.as_ref().map_or(0, Self::views_memory)
+    }
+
+    /// Bytes of the views found on first use, and of what they are found from.
+    fn views_memory(lazy: &LazyViews) -> usize {
+        let found: usize = lazy
+            .views
+            .iter()
+            .filter_map(|v| v.get())
+            .map(|v| 8 * v.sees.len() + 4 * v.corners.len())
+            .sum();
+        4 * (lazy.generator_offsets.len() + lazy.generators_in.len() + lazy.corner_at.len())
+            + std::mem::size_of::<OnceLock<CellView>>() * lazy.views.len()
+            + found
     }
 
     /// The free cell generator `g` is seen from (`None`: it has no influence).
@@ -406,7 +493,34 @@ impl PathField {
     }
 
     fn seen(&self, cell: usize, g: usize) -> bool {
-        self.sees[cell * self.words + g / 64] >> (g % 64) & 1 == 1
+        self.sees_of(cell)[g / 64] >> (g % 64) & 1 == 1
+    }
+
+    /// Cell `cell`'s bitset of the generators it sees.
+    fn sees_of(&self, cell: usize) -> &[u64] {
+        match &self.lazy {
+            None => &self.sees[cell * self.words..(cell + 1) * self.words],
+            Some(lazy) => &self.view(lazy, cell).sees,
+        }
+    }
+
+    /// What `cell` sees, swept the first time it is asked for.
+    fn view<'v>(&self, lazy: &'v LazyViews, cell: usize) -> &'v CellView {
+        lazy.views[cell].get_or_init(|| {
+            let mut sees = vec![0u64; self.words];
+            let mut corners = Vec::new();
+            self.cells.sweep(cell, &mut Light::default(), |c| {
+                let (from, to) = (lazy.generator_offsets[c], lazy.generator_offsets[c + 1]);
+                for &j in &lazy.generators_in[from as usize..to as usize] {
+                    sees[j as usize / 64] |= 1 << (j % 64);
+                }
+                if lazy.corner_at[c] != NONE {
+                    corners.push(lazy.corner_at[c]);
+                }
+            });
+            corners.sort_unstable();
+            CellView { sees: sees.into_boxed_slice(), corners: corners.into_boxed_slice() }
+        })
     }
 
     /// The free cell of an agent at `p` (see `Cells::free_at`).
@@ -416,6 +530,9 @@ impl PathField {
 
     /// The corners cell `cell` sees, by place in its list.
     fn corners_of(&self, cell: usize) -> &[u32] {
+        if let Some(lazy) = &self.lazy {
+            return &self.view(lazy, cell).corners;
+        }
         let (from, to) = (self.seen_offsets[cell] as usize, self.seen_offsets[cell + 1] as usize);
         &self.seen_corners[from..to]
     }
@@ -507,7 +624,7 @@ impl PathField {
         s.masked.resize(g, 0.0);
         s.along.clear();
         s.along.resize(s.legs.len(), 0.0);
-        let words = &self.sees[cell * self.words..(cell + 1) * self.words];
+        let words = self.sees_of(cell);
         for (j, &w) in gens.weights.iter().enumerate() {
             if words[j / 64] >> (j % 64) & 1 == 1 {
                 s.masked[j] = w;
@@ -651,6 +768,29 @@ impl Ord for Open {
     }
 }
 
+/// Cell-major: bit `g` of each cell's `words` set when the sweep from generator `g`'s cell
+/// `sources[g]` sees the cell.
+fn sweep_generators(cells: &Cells, sources: &[usize], words: usize) -> Vec<u64> {
+    let n = cells.free.len();
+    let blocks: Vec<Vec<u64>> = sources
+        .par_chunks(64)
+        .map_init(Light::default, |light, block| {
+            let mut bits = vec![0u64; n];
+            for (j, &s) in block.iter().enumerate() {
+                cells.sweep(s, light, |c| bits[c] |= 1 << j);
+            }
+            bits
+        })
+        .collect();
+    let mut sees = vec![0u64; n * words];
+    for (w, bits) in blocks.iter().enumerate() {
+        for (c, &b) in bits.iter().enumerate() {
+            sees[c * words + w] = b;
+        }
+    }
+    sees
+}
+
 /// All-pairs path distances between the corners (corner-major, ∞: none), over the
 /// straight legs between corners that see each other both ways.
 fn corner_distances(corners: &[[f64; 2]], cells: &[usize], seen: &[Vec<u32>]) -> Vec<f64> {
@@ -768,6 +908,33 @@ mod tests {
         only.weights[across] = -100.0;
         let f = field.force(p, &only, 1.0, &mut s);
         assert!(f[1] > 0.0 && f[1] > 3.0 * f[0].abs(), "{f:?}");
+    }
+
+    #[test]
+    fn a_believed_field_of_the_whole_map_measures_what_the_known_one_does() {
+        let (cfg, grid, gens) = walled();
+        let silent = inside(&cfg, &gens);
+        let known = PathField::new(&grid, &gens, &silent);
+        let believed = PathField::believed(&grid, Cells::of(&grid), &gens, &silent);
+        assert_eq!(believed.corners(), known.corners());
+        let before = believed.memory();
+        let mut s = PathScratch::default();
+        let (mut a, mut b) = (vec![0.0; gens.interior], vec![0.0; gens.interior]);
+        let mut worst = 0.0f64;
+        for p in [[3.1, 3.3], [8.0, 4.0], [9.5, 17.0], [15.0, 2.0], [10.0, 19.0]] {
+            known.distances(p, &gens, &mut s, &mut a);
+            believed.distances(p, &gens, &mut s, &mut b);
+            for (j, (&a, &b)) in a.iter().zip(&b).enumerate() {
+                assert_eq!(a.is_finite(), b.is_finite(), "{p:?} to {j}");
+                if a.is_finite() {
+                    worst = worst.max((a - b).abs());
+                }
+            }
+        }
+        // The views are swept from the cell, not from the generator: the same to a cell.
+        assert!(worst <= grid.cell(), "{worst}");
+        assert!(believed.memory() > before, "each cell's view is kept once found");
+        assert!(believed.memory_at_most() >= believed.memory());
     }
 
     #[test]

@@ -175,6 +175,54 @@ impl MapBelief {
         Obstacle::Box { center, size: [self.cell, self.cell] }
     }
 
+    /// The distance from `p` to the nearest cell known occupied (a box one cell across), or
+    /// `bound` when none lies nearer: a search ring by ring outward from `p`'s cell, which
+    /// stops once a ring can hold nothing nearer.
+    pub fn clearance(&self, p: [f64; 2], bound: f64) -> f64 {
+        let (nx, ny) = (self.cells.0 as i64, self.cells.1 as i64);
+        let h = self.cell / 2.0;
+        let at = |v: f64, n: i64| ((v / self.cell).max(0.0) as i64).min(n - 1);
+        let (px, py) = (at(p[0], nx), at(p[1], ny));
+        let mut best = bound;
+        let look = |ix: i64, iy: i64, best: &mut f64| {
+            if ix < 0 || iy < 0 || ix >= nx || iy >= ny {
+                return;
+            }
+            let i = (ix * ny + iy) as usize;
+            if self.state[i] == Known::Occupied {
+                let c = [(ix as f64 + 0.5) * self.cell, (iy as f64 + 0.5) * self.cell];
+                let dx = ((p[0] - c[0]).abs() - h).max(0.0);
+                let dy = ((p[1] - c[1]).abs() - h).max(0.0);
+                *best = best.min(libm::hypot(dx, dy));
+            }
+        };
+        let last = px.max(nx - 1 - px).max(py).max(ny - 1 - py);
+        for r in 0..=last {
+            // A cell r rings out lies at least (r − 1) cells from any point of the centre cell.
+            if (r - 1) as f64 * self.cell >= best {
+                break;
+            }
+            if r == 0 {
+                look(px, py, &mut best);
+                continue;
+            }
+            for d in -r..=r {
+                look(px + d, py - r, &mut best);
+                look(px + d, py + r, &mut best);
+            }
+            for d in (1 - r)..r {
+                look(px - r, py + d, &mut best);
+                look(px + r, py + d, &mut best);
+            }
+        }
+        best
+    }
+
+    /// The number of cells known occupied: what a cache of the map's shape is checked by.
+    pub fn occupied_count(&self) -> usize {
+        self.occupied.len()
+    }
+
     /// The known-occupied cells within `reach` of `p` (each axis), as boxes: the obstacles
     /// a reactive controller steers by.
     pub fn obstacles_near(&self, p: [f64; 2], reach: f64) -> Vec<Obstacle> {

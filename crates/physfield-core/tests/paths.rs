@@ -1,8 +1,11 @@
 //! Path distance (`field.distance = "path"`): the field sees walls, and keeps the house's
 //! promises: a tiled episode is the lone episode, any thread count gives the same scores,
-//! and local comms that reach everyone at once fly the global episode.
+//! and local comms that reach everyone at once fly the global episode. On a sensed map it
+//! goes round the walls the team has found.
 
-use physfield_core::config::{CommsMode, ControllerKind, FieldDistance, PolicyInput::*};
+use physfield_core::config::{
+    CommsMode, ControllerKind, FieldDistance, PolicyInput::*, SensedObstacles,
+};
 use physfield_core::episode::run_tile;
 use physfield_core::{evaluate, policies, run_episode, Config, EpisodeResult, Obstacle, Scenario};
 use std::sync::Arc;
@@ -61,9 +64,32 @@ fn the_path_field_finds_the_door_the_straight_one_presses_against_the_wall() {
 }
 
 #[test]
+fn on_a_sensed_map_the_path_field_goes_round_the_walls_it_has_found() {
+    let covered = |distance, sensing| {
+        let mut cfg = three_rooms(ControllerKind::CoverageField, distance);
+        (cfg.episode.duration, cfg.sensing.obstacles) = (120.0, sensing);
+        let scn = Scenario::new(cfg).unwrap();
+        (0..4).map(|s| run_episode(&scn, None, s, false).unwrap().coverage_fraction).sum::<f64>()
+            / 4.0
+    };
+    let sensed = SensedObstacles::Sensed;
+    let straight = covered(FieldDistance::Euclidean, sensed);
+    let path = covered(FieldDistance::Path, sensed);
+    let known = covered(FieldDistance::Path, SensedObstacles::Known);
+    // Measured: 0.209 straight and 0.592 by path, sensed; 0.597 by path, known.
+    assert!(path > straight + 0.25, "path {path:.3} against straight {straight:.3}");
+    assert!(path > known - 0.05, "sensed {path:.3} against known {known:.3}");
+}
+
+#[test]
 fn tiles_and_threads_change_no_bit_in_path_mode() {
-    for kind in [ControllerKind::Physfield, ControllerKind::CoverageField] {
+    for (kind, sensing) in [
+        (ControllerKind::Physfield, SensedObstacles::Known),
+        (ControllerKind::CoverageField, SensedObstacles::Known),
+        (ControllerKind::Physfield, SensedObstacles::Sensed),
+    ] {
         let mut cfg = three_rooms(kind, FieldDistance::Path);
+        cfg.sensing.obstacles = sensing;
         cfg.episode.duration = 10.0;
         cfg.agents.start_positions = None;
         cfg.agents.failures = 1;

@@ -3,7 +3,7 @@
 //! shows the belief, and what is not built yet is refused by name.
 
 use physfield_core::config::{
-    CommsMode, ControllerKind, Obstacle, PolicyInput, RandomObstacles, SensedObstacles,
+    CommsMode, ControllerKind, Obstacle, RandomObstacles, SensedObstacles,
 };
 use physfield_core::controllers::Steered;
 use physfield_core::stepping::{AgentView, Episodes};
@@ -89,11 +89,6 @@ fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
     };
     let err = refused(|c| c.comms.mode = CommsMode::Local);
     assert!(err.starts_with("config sensing.obstacles:"), "{err}");
-    let err = refused(|c| c.policy.inputs = vec![PolicyInput::ObstacleDistance]);
-    assert!(
-        err.starts_with("config policy.inputs: \"obstacle_distance\" reads the obstacles"),
-        "{err}"
-    );
     let err = refused(|c| c.sensing.range = -1.0);
     assert!(err.starts_with("config sensing.range: must be in [0, 10000], got -1"), "{err}");
     let err = refused(|c| c.sensing.range = f64::NAN);

@@ -182,11 +182,7 @@ pub static RULES: &[(&str, &str)] = &[
          fixed starts",
     ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
-    (
-        "sensing.obstacles",
-        "\"sensed\": with global comms, any controller but the lawnmower, and no obstacle or \
-         path input",
-    ),
+    ("sensing.obstacles", "\"sensed\" needs comms.mode = \"global\" (one team map belief)"),
 ];
 
 /// The variants serde reads for the enum `T`, found by asking its `Deserialize` (which

@@ -155,35 +155,14 @@ impl Config {
         self.validate_sensing()
     }
 
-    /// What sensed obstacles work with so far: global comms (one team belief), and no
-    /// input or kernel that reads the obstacles.
+    /// What sensed obstacles work with so far: global comms (one team belief).
     fn validate_sensing(&self) -> Result<()> {
-        if !self.senses_obstacles() {
-            return Ok(());
-        }
-        let refuse = |key: &str, why: String| Err(Error::config(key, why));
-        if self.comms.mode == CommsMode::Local {
-            return refuse(
+        if self.senses_obstacles() && self.comms.mode == CommsMode::Local {
+            return Err(Error::config(
                 "sensing.obstacles",
-                "\"sensed\" needs comms.mode = \"global\" (one team map belief, for now)".into(),
-            );
-        }
-        if self.field.distance == FieldDistance::Path {
-            return refuse(
-                "field.distance",
-                "\"path\" reads the obstacles: it needs sensing.obstacles = \"known\"".into(),
-            );
-        }
-        for input in &self.policy.inputs {
-            if matches!(input, PolicyInput::ObstacleDistance | PolicyInput::Coverable)
-                || input.is_path()
-            {
-                let name = serde_json::to_string(input).expect("an input serializes");
-                return refuse(
-                    "policy.inputs",
-                    format!("{name} reads the obstacles: it needs sensing.obstacles = \"known\""),
-                );
-            }
+                "\"sensed\" needs comms.mode = \"global\" (one team map belief, for now)"
+                    .to_string(),
+            ));
         }
         Ok(())
     }

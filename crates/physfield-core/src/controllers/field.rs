@@ -19,7 +19,7 @@ use crate::config::{CommsMode, FieldDistance, PolicyInput, VISIT_AGE_SCALE, WEIG
 use crate::field::{Generators, SplitField};
 use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
-use crate::paths::{GridSearch, PathField, PathScratch};
+use crate::paths::{Cells, GridSearch, PathField, PathScratch};
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 use crate::streams::{stream, STREAM_WEIGHTS};
@@ -64,6 +64,20 @@ pub struct FieldController<'a> {
     scratch: PathScratch,
     search: GridSearch,
     distances: Vec<f64>,
+    /// The map as the team believes it, with sensed obstacles.
+    believed: BelievedMap,
+}
+
+/// The map as the team believes it, with sensed obstacles (docs/maps.md#unknown-maps):
+/// what the obstacle inputs and the path distances read, renewed at a field update when
+/// cells were found occupied since the last renewal (unknown cells count as free).
+#[derive(Default)]
+struct BelievedMap {
+    /// The cells known occupied at the last renewal (`None`: never renewed).
+    occupied: Option<usize>,
+    paths: Option<Arc<PathField>>,
+    obstacle_distance: Vec<f64>,
+    coverable: Vec<f64>,
 }
 
 /// Every agent's interior weights (local comms), and the team as one agent believes it.
@@ -147,17 +161,65 @@ impl<'a> FieldController<'a> {
             scratch: PathScratch::default(),
             search: GridSearch::default(),
             distances: Vec::new(),
+            believed: BelievedMap::default(),
         }
     }
 
-    /// Covered fraction of generator `i`'s own square (1 when it holds no coverable cell).
+    /// Renews the believed map when cells were found occupied since its last renewal: at a
+    /// field update, or the first time it is asked for. Nothing without sensed obstacles.
+    fn renew_believed(&mut self, view: &View) {
+        let Some(belief) = view.map_belief else { return };
+        let occupied = belief.occupied_count();
+        let due = view.step % self.scn.steps_per_update == 0;
+        if self.believed.occupied.is_some_and(|seen| seen == occupied || !due) {
+            return;
+        }
+        let (cfg, gens) = (&self.scn.config, &self.scn.generators);
+        let b = &mut self.believed;
+        b.occupied = Some(occupied);
+        view.map.believed_obstacle_inputs(
+            cfg,
+            gens,
+            belief,
+            &mut b.obstacle_distance,
+            &mut b.coverable,
+        );
+        if cfg.uses_paths() {
+            let grid = view.map.grid();
+            let free = (0..grid.visits().len()).map(|i| !belief.is_occupied(i)).collect();
+            let cells = Cells { nx: grid.cells_x, ny: grid.cells_y, cell: grid.cell(), free };
+            // Without influence: the fixed rings at weight 0 (a generator in a cell known
+            // occupied has none either).
+            let silent: Vec<bool> =
+                (0..gens.len()).map(|i| i >= gens.interior && gens.weights[i] == 0.0).collect();
+            b.paths = Some(Arc::new(PathField::believed(grid, cells, gens, &silent)));
+        }
+    }
+
+    /// The path field the field steers by: the map's, or the believed map's.
+    fn paths<'m>(&self, map: &'m Map) -> PathsRef<'m> {
+        match &self.believed.paths {
+            Some(paths) => PathsRef::Believed(Arc::clone(paths)),
+            None => PathsRef::Map(path_field(map, &self.scn.generators)),
+        }
+    }
+
+    /// Covered fraction of generator `i`'s own square (1 when it holds no coverable cell);
+    /// on a sensed map, of its cells not known occupied.
     fn covered(&self, i: usize, view: &View) -> f64 {
         let cells = view.map.own_cells.of(i);
-        if cells.is_empty() {
+        let visits = view.coverage.visits();
+        let (done, all) = match view.map_belief {
+            None => (cells.iter().filter(|&&c| visits[c] > 0).count(), cells.len()),
+            Some(b) => cells
+                .iter()
+                .filter(|&&c| !b.is_occupied(c))
+                .fold((0, 0), |(d, a), &c| (d + usize::from(visits[c] > 0), a + 1)),
+        };
+        if all == 0 {
             return 1.0;
         }
-        let visits = view.coverage.visits();
-        cells.iter().filter(|&&c| visits[c] > 0).count() as f64 / cells.len() as f64
+        done as f64 / all as f64
     }
 
     /// The target belief's mass in each interior generator's square over the largest
@@ -233,19 +295,32 @@ impl<'a> FieldController<'a> {
                 }
             }
             PolicyInput::UncoveredNearby => {
-                // Unsensed cells before each index, so a run's count is one difference.
+                // Unsensed cells before each index, so a run's count is one difference; on a
+                // sensed map, of the cells not known occupied, counted the same way.
                 let visits = view.coverage.visits();
+                let free = |c: usize| view.map_belief.is_none_or(|b| !b.is_occupied(c));
                 let mut before = Vec::with_capacity(visits.len() + 1);
+                let mut free_before = Vec::with_capacity(visits.len() + 1);
                 before.push(0u32);
-                let mut open = 0u32;
-                for &v in visits {
-                    open += u32::from(v == 0);
+                free_before.push(0u32);
+                let (mut open, mut free_so_far) = (0u32, 0u32);
+                for (c, &v) in visits.iter().enumerate() {
+                    let f = free(c);
+                    open += u32::from(v == 0 && f);
+                    free_so_far += u32::from(f);
                     before.push(open);
+                    free_before.push(free_so_far);
                 }
+                let count = |prefix: &[u32], runs: &[[u32; 2]]| -> u32 {
+                    runs.iter().map(|&[a, b]| prefix[b as usize] - prefix[a as usize]).sum()
+                };
                 for (i, o) in out.iter_mut().enumerate() {
                     let (runs, cells) = view.map.nearby_cells.of(i);
-                    let open: u32 =
-                        runs.iter().map(|&[a, b]| before[b as usize] - before[a as usize]).sum();
+                    let open = count(&before, runs);
+                    let cells = match view.map_belief {
+                        Some(_) => count(&free_before, runs) as usize,
+                        None => cells,
+                    };
                     *o = if cells == 0 { 0.0 } else { open as f64 / cells as f64 };
                 }
             }
@@ -262,10 +337,16 @@ impl<'a> FieldController<'a> {
                     };
                 }
             }
-            PolicyInput::ObstacleDistance => out.copy_from_slice(&view.map.obstacle_distance),
-            PolicyInput::Coverable => out.copy_from_slice(&view.map.coverable),
+            PolicyInput::ObstacleDistance => out.copy_from_slice(match view.map_belief {
+                Some(_) => &self.believed.obstacle_distance,
+                None => &view.map.obstacle_distance,
+            }),
+            PolicyInput::Coverable => out.copy_from_slice(match view.map_belief {
+                Some(_) => &self.believed.coverable,
+                None => &view.map.coverable,
+            }),
             PolicyInput::PathNearestDistance => {
-                let paths = path_field(view.map, &self.scn.generators);
+                let paths = self.paths(view.map);
                 out.fill(f64::INFINITY);
                 let mut d = std::mem::take(&mut self.distances);
                 d.resize(g, 0.0);
@@ -277,10 +358,11 @@ impl<'a> FieldController<'a> {
                 out.iter_mut().for_each(|o| *o = (*o / self.diagonal).min(1.0));
             }
             PolicyInput::PathUncovered => {
-                let paths = path_field(view.map, &self.scn.generators);
+                let paths = self.paths(view.map);
                 let grid = view.coverage;
+                // Free as the paths know it: coverable, or not known occupied.
                 let open = (0..grid.visits().len())
-                    .filter(|&c| grid.visits()[c] == 0 && grid.is_coverable(c));
+                    .filter(|&c| grid.visits()[c] == 0 && paths.cells.free[c]);
                 self.search.run(&paths.cells, open);
                 for (i, o) in out.iter_mut().enumerate() {
                     let d = paths
@@ -419,7 +501,7 @@ impl FieldController<'_> {
     fn force(&mut self, p: [f64; 2], map: &Map) -> [f64; 2] {
         let k = self.scn.config.field.k;
         if self.path_kernel {
-            let paths = path_field(map, &self.scn.generators);
+            let paths = self.paths(map);
             return paths.force(p, &self.generators, k, &mut self.scratch);
         }
         match (&self.scn.split, &self.split) {
@@ -431,6 +513,7 @@ impl FieldController<'_> {
 
 impl Controller for FieldController<'_> {
     fn before_step(&mut self, view: &View) -> bool {
+        self.renew_believed(view);
         let changed = self.reshape(view);
         self.stale |= changed;
         changed
@@ -446,6 +529,7 @@ impl Controller for FieldController<'_> {
 
     /// What `update_field` would write, the same bits, into `out` instead.
     fn decide(&mut self, policy: &Policy, view: &View, out: &mut [f64]) -> bool {
+        self.renew_believed(view);
         self.gather_inputs(view);
         let g = self.generators.interior;
         policy.new_weights_batch(&self.batch, g, &mut out[..g], &mut self.work);
@@ -454,6 +538,7 @@ impl Controller for FieldController<'_> {
 
     /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed.
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], noise: &mut ChaCha8Rng) {
+        self.renew_believed(view);
         self.refresh_split();
         let scn = Arc::clone(&self.scn);
         let a = &scn.config.agents;
@@ -478,6 +563,23 @@ impl Controller for FieldController<'_> {
         match &self.own {
             Some(own) => Some(&own.weights[0]),
             None => Some(self.generators.interior_weights()),
+        }
+    }
+}
+
+/// A path field borrowed from the map, or shared with the believed map.
+enum PathsRef<'m> {
+    Map(&'m PathField),
+    Believed(Arc<PathField>),
+}
+
+impl std::ops::Deref for PathsRef<'_> {
+    type Target = PathField;
+
+    fn deref(&self) -> &PathField {
+        match self {
+            PathsRef::Map(paths) => paths,
+            PathsRef::Believed(paths) => paths,
         }
     }
 }
@@ -602,5 +704,66 @@ mod path_tests {
         // A generator inside the wall has neither path: as far as can be.
         assert_eq!(input(0, index(10.5, 4.5)), 1.0);
         assert_eq!(input(1, index(10.5, 4.5)), 1.0);
+    }
+}
+
+#[cfg(test)]
+mod believed_tests {
+    use super::*;
+    use crate::config::{Config, Obstacle, PolicyInput::*, SensedObstacles};
+    use crate::sensing::MapBelief;
+
+    #[test]
+    fn on_a_sensed_map_the_obstacle_and_path_inputs_read_the_belief() {
+        // The default area, a 1.2 m wall across x = 10 (y < 16), 0.5 m cells, sensed at 3 m.
+        let mut cfg = Config::default();
+        cfg.coverage.cell = 0.5;
+        cfg.area.obstacles = vec![Obstacle::Box { center: [10.0, 8.0], size: [1.2, 16.0] }];
+        cfg.policy.inputs = vec![PathNearestDistance, ObstacleDistance, Coverable, Covered];
+        cfg.sensing.obstacles = SensedObstacles::Sensed;
+        let scn = Scenario::new(cfg.clone()).unwrap();
+        let map = Map::new(&cfg, &scn.generators, cfg.area.obstacles.clone());
+        let mut field = FieldController::new(&scn, None, 0);
+        let mut belief = MapBelief::new(&cfg, &map.grid);
+        // The two free cells of the square of the generator at (9.5, 4.5) are covered; its
+        // other two lie in the wall.
+        let mut grid = map.grid.clone();
+        grid.observe([9.25, 4.25], None, 0.0);
+        grid.observe([9.25, 4.75], None, 0.0);
+        let at = [[3.5, 4.5]];
+        let diagonal = 20f64.hypot(20.0);
+        let index = |x: f64, y: f64| ((x - 0.5) * 20.0 + (y - 0.5)) as usize;
+        let (across, beside, in_wall) = (index(12.5, 4.5), index(8.5, 4.5), index(9.5, 4.5));
+        let mut inputs = |step: usize, belief: &MapBelief| {
+            let mut view = View::of_team(step, 0.0, &at, &[true], &grid, &map);
+            view.map_belief = Some(belief);
+            field.renew_believed(&view);
+            field.gather_inputs(&view);
+            let g = field.generators.interior;
+            let b = &field.batch;
+            [across, beside, in_wall].map(|i| [b[i], b[g + i], b[2 * g + i], b[3 * g + i]])
+        };
+        // Nothing known: straight lines, the walls of the area, every cell free.
+        let [a, b, w] = inputs(0, &belief);
+        assert!((a[0] * diagonal - 9.0).abs() < 1e-9, "straight across: {}", a[0] * diagonal);
+        assert!((b[1] * diagonal - 4.5).abs() < 1e-9, "to the area's wall");
+        assert_eq!(w[2], 1.0, "nothing known occupied");
+        assert_eq!(w[3], 0.5, "covered: 2 of the 4 cells not known occupied");
+        // The wall's near face seen from along it; the inputs change at the next update.
+        for y in 0..20 {
+            belief.sense(&map.grid, [8.5, y as f64 + 0.5]);
+        }
+        let update = scn.steps_per_update;
+        // The obstacle and path inputs wait for an update; `covered` reads the belief as is.
+        let between = inputs(update - 1, &belief);
+        let renewed = |v: [[f64; 4]; 3]| v.map(|x| [x[0], x[1], x[2]]);
+        assert_eq!(renewed(between), renewed([a, b, w]), "not renewed between updates");
+        assert_eq!(between[2][3], 1.0);
+        let [a, b, w] = inputs(update, &belief);
+        let path = a[0] * diagonal;
+        assert!(path > 23.0 && path < 27.0, "round the wall's end: {path}");
+        assert!((b[1] * diagonal - 1.0).abs() < 1e-9, "to the face's cells (the truth: 0.9)");
+        assert_eq!(w[2], 0.5, "half its square known occupied");
+        assert_eq!(w[3], 1.0, "covered: both cells not known occupied");
     }
 }
