@@ -57,7 +57,7 @@ def test_compare_shows_the_map_columns_only_for_sensed_maps() -> None:
     [
         ({"sensing.range": -1.0}, "sensing.range"),
         ({"sensing.obstacles": "guessed"}, "sensing.obstacles"),
-        ({"comms.mode": "local"}, "sensing.obstacles"),
+        ({"comms.mode": "local", "controller.kind": "lawnmower"}, "sensing.obstacles"),
     ],
 )
 def test_what_is_not_built_for_sensed_maps_is_refused_by_name(
@@ -78,6 +78,16 @@ def test_on_sensed_floor_plans_the_field_goes_round_the_walls_it_has_found() -> 
         np.mean([pf.simulate(c, seed=s).coverage_fraction for s in (5, 6)]) for c in (cfg, straight)
     ]
     assert covered[0] > covered[1] + 0.1, covered
+
+
+def test_with_local_comms_each_agent_holds_its_own_map_and_its_bytes_are_counted() -> None:
+    local = {"comms.mode": "local", "comms.range": 3.0, "controller.kind": "frontier"}
+    sensed = pf.simulate(_sensed(**local), seed=2)
+    known = pf.simulate(_sensed(**local, **{"sensing.obstacles": "known"}), seed=2)
+    cells = sensed.visits.size
+    assert sensed.comms["message_bytes"] >= sensed.comms["messages"] * cells // 4
+    assert sensed.comms["message_bytes"] > known.comms["message_bytes"]
+    assert 0.0 < sensed.known_fraction < 1.0
 
 
 def test_the_obstacle_inputs_run_on_a_sensed_map() -> None:

@@ -14,10 +14,10 @@ use crate::controllers::{self, Controller, ControllerStats, Steered, View};
 use crate::coverage::CoverageGrid;
 use crate::error::Result;
 use crate::map::Map;
+use crate::map_beliefs::MapBeliefs;
 use crate::policy::Policy;
 use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
-use crate::sensing::MapBelief;
 use crate::streams::{stream, STREAM_NOISE};
 use crate::targets::Targets;
 
@@ -36,7 +36,8 @@ macro_rules! team_view {
             beliefs: $beliefs.as_ref(),
             targets: $targets.as_ref().map(|t| &t.beliefs),
             believer: None,
-            map_belief: $map_belief.as_ref(),
+            map_belief: $map_belief.as_ref().map(MapBeliefs::team),
+            map_beliefs: $map_belief.as_ref(),
         }
     };
 }
@@ -121,7 +122,7 @@ pub(crate) struct Run<'a> {
     /// The targets to find and the team's belief, when the config has targets.
     pub(crate) targets: Option<Targets>,
     /// What the team has sensed of the map, when obstacles are found in flight.
-    pub(crate) map_belief: Option<MapBelief>,
+    pub(crate) map_belief: Option<MapBeliefs>,
     /// The moving obstacles now (shape, speed), and their centres at the end of the step.
     pub(crate) moving: Vec<(Obstacle, f64)>,
     moving_next: Vec<[f64; 2]>,
@@ -292,7 +293,7 @@ impl<'a> Run<'a> {
             run.grid.observe(*p, None, 0.0);
         }
         if scn.config.senses_obstacles() {
-            run.map_belief = Some(MapBelief::new(&scn.config, &run.map.grid));
+            run.map_belief = Some(MapBeliefs::new(&scn.config, &run.map.grid));
         }
         run.sense_map();
         run.fail_due(world, 0, 0.0);
@@ -377,6 +378,11 @@ impl<'a> Run<'a> {
                 targets.exchange(b.deliveries());
                 let senders = working.iter().filter(|&&ok| ok).count() as u64;
                 b.count_bytes(senders * targets.message_bytes());
+            }
+            if let Some(maps) = map_belief.as_mut() {
+                maps.exchange(b.deliveries());
+                let senders = working.iter().filter(|&&ok| ok).count() as u64;
+                b.count_bytes(senders * maps.message_bytes());
             }
         }
         let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
@@ -474,16 +480,14 @@ impl<'a> Run<'a> {
 
     /// The fraction of the map the team knows (1 with known obstacles).
     fn known_fraction(&self) -> f64 {
-        self.map_belief.as_ref().map_or(1.0, MapBelief::known_fraction)
+        self.map_belief.as_ref().map_or(1.0, |b| b.team().known_fraction())
     }
 
     /// With sensed obstacles, every working agent looks round (at the start and every
     /// control interval).
     fn sense_map(&mut self) {
-        if let Some(belief) = self.map_belief.as_mut() {
-            for (p, _) in self.positions.iter().zip(&self.working).filter(|(_, &ok)| ok) {
-                belief.sense(&self.map.grid, *p);
-            }
+        if let Some(beliefs) = self.map_belief.as_mut() {
+            beliefs.sense(&self.map.grid, &self.positions, &self.working);
         }
     }
 
@@ -491,7 +495,7 @@ impl<'a> Run<'a> {
     /// obstacles not known to be occupied (an unknown cell is believed free).
     pub(crate) fn seems_free(&self, i: usize) -> bool {
         match &self.map_belief {
-            Some(belief) => !belief.is_occupied(i),
+            Some(beliefs) => !beliefs.team().is_occupied(i),
             None => self.grid.is_coverable(i),
         }
     }

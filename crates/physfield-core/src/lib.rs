@@ -24,6 +24,7 @@ pub mod episode;
 pub mod error;
 pub mod field;
 pub mod map;
+pub mod map_beliefs;
 mod neighbours;
 pub mod paths;
 pub mod pilot;

@@ -506,21 +506,24 @@ impl PathField {
 
     /// What `cell` sees, swept the first time it is asked for.
     fn view<'v>(&self, lazy: &'v LazyViews, cell: usize) -> &'v CellView {
-        lazy.views[cell].get_or_init(|| {
-            let mut sees = vec![0u64; self.words];
-            let mut corners = Vec::new();
-            self.cells.sweep(cell, &mut Light::default(), |c| {
-                let (from, to) = (lazy.generator_offsets[c], lazy.generator_offsets[c + 1]);
-                for &j in &lazy.generators_in[from as usize..to as usize] {
-                    sees[j as usize / 64] |= 1 << (j % 64);
-                }
-                if lazy.corner_at[c] != NONE {
-                    corners.push(lazy.corner_at[c]);
-                }
-            });
-            corners.sort_unstable();
-            CellView { sees: sees.into_boxed_slice(), corners: corners.into_boxed_slice() }
-        })
+        lazy.views[cell].get_or_init(|| self.sweep_view(lazy, cell))
+    }
+
+    /// What `cell` sees, by a sweep from its centre.
+    fn sweep_view(&self, lazy: &LazyViews, cell: usize) -> CellView {
+        let mut sees = vec![0u64; self.words];
+        let mut corners = Vec::new();
+        self.cells.sweep(cell, &mut Light::default(), |c| {
+            let (from, to) = (lazy.generator_offsets[c], lazy.generator_offsets[c + 1]);
+            for &j in &lazy.generators_in[from as usize..to as usize] {
+                sees[j as usize / 64] |= 1 << (j % 64);
+            }
+            if lazy.corner_at[c] != NONE {
+                corners.push(lazy.corner_at[c]);
+            }
+        });
+        corners.sort_unstable();
+        CellView { sees: sees.into_boxed_slice(), corners: corners.into_boxed_slice() }
     }
 
     /// The free cell of an agent at `p` (see `Cells::free_at`).

@@ -10,7 +10,7 @@
 use crate::config::{Config, Obstacle};
 use crate::coverage::CoverageGrid;
 
-/// What the team believes of one cell.
+/// What is believed of one cell.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Known {
     Unknown,
@@ -141,6 +141,21 @@ impl MapBelief {
             }
             None => true,
         }
+    }
+
+    /// Takes in what `other` (a teammate's belief of the same map) knows and this one does
+    /// not, cell by cell in index order. Commutative and idempotent in what is known.
+    pub fn merge_from(&mut self, other: &MapBelief) {
+        for (i, &theirs) in other.state.iter().enumerate() {
+            if theirs != Known::Unknown && self.state[i] == Known::Unknown {
+                self.learn(i, theirs == Known::Free);
+            }
+        }
+    }
+
+    /// Bytes a message spends on this belief: two bits per cell (known, occupied).
+    pub fn message_bytes(&self) -> u64 {
+        self.state.len().div_ceil(4) as u64
     }
 
     /// The fraction of the map's cells the team knows.

@@ -87,8 +87,11 @@ fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
         change(&mut cfg);
         cfg.validate().unwrap_err().to_string()
     };
-    let err = refused(|c| c.comms.mode = CommsMode::Local);
-    assert!(err.starts_with("config sensing.obstacles:"), "{err}");
+    let err = refused(|c| {
+        c.comms.mode = CommsMode::Local;
+        c.controller.kind = ControllerKind::Lawnmower;
+    });
+    assert!(err.starts_with("config sensing.obstacles:") && err.contains("lawnmower"), "{err}");
     let err = refused(|c| c.sensing.range = -1.0);
     assert!(err.starts_with("config sensing.range: must be in [0, 10000], got -1"), "{err}");
     let err = refused(|c| c.sensing.range = f64::NAN);
@@ -175,4 +178,71 @@ fn a_repeating_lawnmower_on_a_sensed_map_sweeps_again() {
         ep.visits.iter().zip(&ep.coverable).filter(|(_, &c)| c).map(|(&v, _)| v).collect();
     let twice = coverable.iter().filter(|&&v| v >= 2).count() as f64 / coverable.len() as f64;
     assert!(twice > 0.8, "{twice}");
+}
+
+/// `cfg` with local comms that reach everyone at every control interval, losing nothing.
+fn told_everything_at_once(mut cfg: Config) -> Config {
+    cfg.comms.mode = CommsMode::Local;
+    cfg.comms.range = 1.0e6;
+    cfg.comms.loss = 0.0;
+    cfg.comms.interval = cfg.episode.control_interval;
+    cfg.comms.failure_timeout = 1.0;
+    cfg
+}
+
+/// What an episode flew, exactly (Debug prints floats exactly, NaN equal to itself).
+fn flown(scn: &std::sync::Arc<Scenario>, seed: u64) -> String {
+    let policy = scn.policy(&vec![0.3; scn.config.genome_size()]).unwrap();
+    let policy = (scn.config.controller.kind == ControllerKind::Physfield).then_some(&policy);
+    let ep = run_episode(scn, policy, seed, true).unwrap();
+    let rec = ep.recording.unwrap();
+    format!("{:?} {:?} {:?}", rec.trajectory, rec.known_curve, ep.visits)
+}
+
+#[test]
+fn local_comms_that_reach_everyone_at_once_fly_the_global_sensed_episode() {
+    // (Not `frontier`: with local comms a claim is heard an exchange late, known map or not.)
+    for kind in [
+        ControllerKind::Physfield,
+        ControllerKind::CoverageField,
+        ControllerKind::CorrelatedWalk,
+        ControllerKind::Stico,
+    ] {
+        let mut cfg = maps(kind, true);
+        cfg.episode.duration = 12.0;
+        if kind == ControllerKind::Physfield {
+            use physfield_core::config::PolicyInput::*;
+            cfg.policy.inputs = vec![Covered, ObstacleDistance, Coverable, UncoveredNearby, Known];
+        }
+        if kind == ControllerKind::CoverageField {
+            // The walls and obstacles as paths see them, on the belief.
+            cfg.field.distance = physfield_core::config::FieldDistance::Path;
+        }
+        let global = Scenario::new(cfg.clone()).unwrap();
+        let local = Scenario::new(told_everything_at_once(cfg)).unwrap();
+        assert!(flown(&local, 3) == flown(&global, 3), "{kind:?}");
+    }
+}
+
+#[test]
+fn with_local_comms_each_agent_acts_on_the_map_it_has_seen_or_been_told() {
+    let mut cfg = maps(ControllerKind::Frontier, true);
+    cfg.comms.mode = CommsMode::Local;
+    cfg.comms.range = 2.0;
+    let sensed = Scenario::new(cfg.clone()).unwrap();
+    cfg.sensing.obstacles = SensedObstacles::Known;
+    let known = Scenario::new(cfg).unwrap();
+    let (mut map_bytes, mut covered) = (0i64, [0.0f64; 2]);
+    for seed in 0..4 {
+        let s = run_episode(&sensed, None, seed, false).unwrap();
+        let k = run_episode(&known, None, seed, false).unwrap();
+        // A message carries two bits per cell of the map (400 cells) besides the rest.
+        assert!(s.comms.bytes >= 100 * s.comms.messages, "{:?}", s.comms);
+        map_bytes += s.comms.bytes as i64 - k.comms.bytes as i64;
+        covered[0] += s.coverage_fraction / 4.0;
+        covered[1] += k.coverage_fraction / 4.0;
+    }
+    assert!(map_bytes > 0, "the map beliefs' bytes are counted");
+    // Measured: 0.557 sensed against 0.500 known.
+    assert!(covered[0] > covered[1] - 0.05, "{covered:?}");
 }

@@ -182,7 +182,10 @@ pub static RULES: &[(&str, &str)] = &[
          fixed starts",
     ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
-    ("sensing.obstacles", "\"sensed\" needs comms.mode = \"global\" (one team map belief)"),
+    (
+        "sensing.obstacles",
+        "\"sensed\" with comms.mode = \"local\": any controller but the lawnmower",
+    ),
 ];
 
 /// The variants serde reads for the enum `T`, found by asking its `Deserialize` (which

@@ -155,12 +155,16 @@ impl Config {
         self.validate_sensing()
     }
 
-    /// What sensed obstacles work with so far: global comms (one team belief).
+    /// What sensed obstacles work with so far: any controller but the lawnmower with local
+    /// comms (each agent its own map belief).
     fn validate_sensing(&self) -> Result<()> {
-        if self.senses_obstacles() && self.comms.mode == CommsMode::Local {
+        if self.senses_obstacles()
+            && self.comms.mode == CommsMode::Local
+            && self.controller.kind == ControllerKind::Lawnmower
+        {
             return Err(Error::config(
                 "sensing.obstacles",
-                "\"sensed\" needs comms.mode = \"global\" (one team map belief, for now)"
+                "\"sensed\" with comms.mode = \"local\" is not built for the lawnmower yet"
                     .to_string(),
             ));
         }

@@ -170,6 +170,7 @@ const MOVES: [(i64, i64); 8] =
 /// `margin` from every obstacle and wall, moving only along segments that keep it too (a
 /// wall thinner than a cell can stand between two free cells), then shortened by line of
 /// sight.
+#[derive(Clone)]
 pub struct PathFinder {
     cells_y: usize,
     cell: f64,

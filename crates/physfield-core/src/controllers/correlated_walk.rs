@@ -91,7 +91,7 @@ impl Controller for CorrelatedWalk {
             } else {
                 self.turn(i);
             }
-            let obstacles = view.obstacles_near(p, self.margin);
+            let obstacles = view.obstacles_near(i, p, self.margin);
             self.headings[i] =
                 reflect_off_walls(&self.scn.config, &obstacles, p, self.headings[i], self.margin);
             let [hx, hy] = self.headings[i];

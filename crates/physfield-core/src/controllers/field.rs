@@ -22,6 +22,7 @@ use crate::neighbours::NeighbourGrid;
 use crate::paths::{Cells, GridSearch, PathField, PathScratch};
 use crate::policy::Policy;
 use crate::scenario::Scenario;
+use crate::sensing::MapBelief;
 use crate::streams::{stream, STREAM_WEIGHTS};
 
 /// How the field is reshaped at each update.
@@ -64,8 +65,9 @@ pub struct FieldController<'a> {
     scratch: PathScratch,
     search: GridSearch,
     distances: Vec<f64>,
-    /// The map as the team believes it, with sensed obstacles.
-    believed: BelievedMap,
+    /// The map as believed, with sensed obstacles: the team's; with local comms each
+    /// agent's, then the team's last.
+    believed: Vec<BelievedMap>,
 }
 
 /// The map as the team believes it, with sensed obstacles (docs/maps.md#unknown-maps):
@@ -140,7 +142,8 @@ impl<'a> FieldController<'a> {
         }
         let batch = vec![0.0; scn.config.policy.inputs.len() * generators.interior];
         let diagonal = libm::hypot(scn.config.area.width, scn.config.area.height);
-        let own = (scn.config.comms.mode == CommsMode::Local).then(|| OwnFields {
+        let local = scn.config.comms.mode == CommsMode::Local;
+        let own = local.then(|| OwnFields {
             weights: vec![generators.interior_weights().to_vec(); scn.config.agents.count],
             positions: Vec::new(),
             working: Vec::new(),
@@ -161,21 +164,53 @@ impl<'a> FieldController<'a> {
             scratch: PathScratch::default(),
             search: GridSearch::default(),
             distances: Vec::new(),
-            believed: BelievedMap::default(),
+            believed: (0..if local { scn.config.agents.count + 1 } else { 1 })
+                .map(|_| BelievedMap::default())
+                .collect(),
         }
     }
 
-    /// Renews the believed map when cells were found occupied since its last renewal: at a
-    /// field update, or the first time it is asked for. Nothing without sensed obstacles.
-    fn renew_believed(&mut self, view: &View) {
-        let Some(belief) = view.map_belief else { return };
+    /// Which believed map a view's believer reads: its own with local comms, else the
+    /// team's.
+    fn slot(&self, believer: Option<usize>) -> usize {
+        // (Not `self.own`, which a reshape takes out while it runs.)
+        match (self.believed.len() > 1, believer) {
+            (true, Some(a)) => a,
+            _ => self.believed.len() - 1,
+        }
+    }
+
+    /// Renews the believed maps the field steers by (with local comms each agent's, and
+    /// the team's when `team`) whose belief found cells occupied since their last renewal:
+    /// at a field update, or the first time one is asked for. Nothing without sensed
+    /// obstacles.
+    fn renew_believed(&mut self, view: &View, team: bool) {
+        if view.map_beliefs.is_none() && view.map_belief.is_none() {
+            return;
+        }
+        if self.believed.len() > 1 {
+            for a in 0..view.positions.len() {
+                self.renew_one(a, view.map_belief_of(a), view);
+            }
+            if !team {
+                return;
+            }
+        }
+        let team = self.believed.len() - 1;
+        let belief = view.map_beliefs.map(|m| m.team()).or(view.map_belief);
+        self.renew_one(team, belief, view);
+    }
+
+    /// Renews believed map `slot` from `belief` when it is due.
+    fn renew_one(&mut self, slot: usize, belief: Option<&MapBelief>, view: &View) {
+        let Some(belief) = belief else { return };
         let occupied = belief.occupied_count();
         let due = view.step % self.scn.steps_per_update == 0;
-        if self.believed.occupied.is_some_and(|seen| seen == occupied || !due) {
+        if self.believed[slot].occupied.is_some_and(|seen| seen == occupied || !due) {
             return;
         }
         let (cfg, gens) = (&self.scn.config, &self.scn.generators);
-        let b = &mut self.believed;
+        let b = &mut self.believed[slot];
         b.occupied = Some(occupied);
         view.map.believed_obstacle_inputs(
             cfg,
@@ -196,9 +231,9 @@ impl<'a> FieldController<'a> {
         }
     }
 
-    /// The path field the field steers by: the map's, or the believed map's.
-    fn paths<'m>(&self, map: &'m Map) -> PathsRef<'m> {
-        match &self.believed.paths {
+    /// The path field `believer`'s field steers by: the map's, or the believed map's.
+    fn paths<'m>(&self, map: &'m Map, believer: Option<usize>) -> PathsRef<'m> {
+        match &self.believed[self.slot(believer)].paths {
             Some(paths) => PathsRef::Believed(Arc::clone(paths)),
             None => PathsRef::Map(path_field(map, &self.scn.generators)),
         }
@@ -338,15 +373,15 @@ impl<'a> FieldController<'a> {
                 }
             }
             PolicyInput::ObstacleDistance => out.copy_from_slice(match view.map_belief {
-                Some(_) => &self.believed.obstacle_distance,
+                Some(_) => &self.believed[self.slot(view.believer)].obstacle_distance,
                 None => &view.map.obstacle_distance,
             }),
             PolicyInput::Coverable => out.copy_from_slice(match view.map_belief {
-                Some(_) => &self.believed.coverable,
+                Some(_) => &self.believed[self.slot(view.believer)].coverable,
                 None => &view.map.coverable,
             }),
             PolicyInput::PathNearestDistance => {
-                let paths = self.paths(view.map);
+                let paths = self.paths(view.map, view.believer);
                 out.fill(f64::INFINITY);
                 let mut d = std::mem::take(&mut self.distances);
                 d.resize(g, 0.0);
@@ -358,7 +393,7 @@ impl<'a> FieldController<'a> {
                 out.iter_mut().for_each(|o| *o = (*o / self.diagonal).min(1.0));
             }
             PolicyInput::PathUncovered => {
-                let paths = self.paths(view.map);
+                let paths = self.paths(view.map, view.believer);
                 let grid = view.coverage;
                 // Free as the paths know it: coverable, or not known occupied.
                 let open = (0..grid.visits().len())
@@ -498,10 +533,10 @@ impl FieldController<'_> {
     }
 
     /// F at `p` on `map`, by the config's distance and solver (after `refresh_split`).
-    fn force(&mut self, p: [f64; 2], map: &Map) -> [f64; 2] {
+    fn force(&mut self, p: [f64; 2], map: &Map, agent: usize) -> [f64; 2] {
         let k = self.scn.config.field.k;
         if self.path_kernel {
-            let paths = self.paths(map);
+            let paths = self.paths(map, Some(agent));
             return paths.force(p, &self.generators, k, &mut self.scratch);
         }
         match (&self.scn.split, &self.split) {
@@ -513,7 +548,7 @@ impl FieldController<'_> {
 
 impl Controller for FieldController<'_> {
     fn before_step(&mut self, view: &View) -> bool {
-        self.renew_believed(view);
+        self.renew_believed(view, false);
         let changed = self.reshape(view);
         self.stale |= changed;
         changed
@@ -529,7 +564,7 @@ impl Controller for FieldController<'_> {
 
     /// What `update_field` would write, the same bits, into `out` instead.
     fn decide(&mut self, policy: &Policy, view: &View, out: &mut [f64]) -> bool {
-        self.renew_believed(view);
+        self.renew_believed(view, true);
         self.gather_inputs(view);
         let g = self.generators.interior;
         policy.new_weights_batch(&self.batch, g, &mut out[..g], &mut self.work);
@@ -538,7 +573,7 @@ impl Controller for FieldController<'_> {
 
     /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed.
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], noise: &mut ChaCha8Rng) {
-        self.renew_believed(view);
+        self.renew_believed(view, false);
         self.refresh_split();
         let scn = Arc::clone(&self.scn);
         let a = &scn.config.agents;
@@ -549,7 +584,7 @@ impl Controller for FieldController<'_> {
             if let Some(own) = &self.own {
                 self.generators.weights[..g].copy_from_slice(&own.weights[i]);
             }
-            let f = self.force(*p, view.map);
+            let f = self.force(*p, view.map, i);
             let repulsion =
                 self.repulsion.at(positions, view.working, i, a.repulsion_radius, a.repulsion_gain);
             let mut v = add(scale(f, a.velocity_scale), repulsion);
@@ -737,7 +772,7 @@ mod believed_tests {
         let mut inputs = |step: usize, belief: &MapBelief| {
             let mut view = View::of_team(step, 0.0, &at, &[true], &grid, &map);
             view.map_belief = Some(belief);
-            field.renew_believed(&view);
+            field.renew_believed(&view, true);
             field.gather_inputs(&view);
             let g = field.generators.interior;
             let b = &field.batch;

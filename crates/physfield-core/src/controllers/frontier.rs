@@ -22,7 +22,8 @@
 //! On a map sensed in flight (`sensing.obstacles = "sensed"`) the search runs on what is
 //! known, unknown cells taken as free: a cell may be a target unless known to be occupied,
 //! each newly found obstacle is taken out of the grid as it is seen, and an agent whose
-//! path it blocks chooses again at once (a replan).
+//! path it blocks chooses again at once (a replan). With local comms each agent plans on a
+//! grid of its own, from its own map belief.
 //!
 //! The greedy searcher (`greedy-search`) is the same machine with another worth: a cell's
 //! target probability over the belief's largest, `W(t) = p(t)/p_max` (cells under
@@ -87,10 +88,11 @@ enum Goal {
 
 pub struct Frontier {
     goal: Goal,
-    paths: PathFinder,
-    /// On a sensed map: how many of the known-occupied cells the grid has taken in, and
+    /// The team's path grid; on a sensed map with local comms, each agent's own.
+    paths: Vec<PathFinder>,
+    /// On a sensed map: how many of the known-occupied cells each grid has taken in, and
     /// the paths given up since.
-    blocked: usize,
+    blocked: Vec<usize>,
     replans: u32,
     search: Search,
     plans: Vec<Plan>,
@@ -136,6 +138,7 @@ impl Frontier {
         let paths = PathFinder::new(cfg, grid, known, cfg.agents.radius + PLAN_SLACK);
         let n = cfg.agents.count;
         let local = cfg.comms.mode == CommsMode::Local;
+        let grids = if local && cfg.senses_obstacles() { n } else { 1 };
         let sure = (cfg.coverage.sensor_radius - arrival_radius).max(0.0);
         let reach = (sure / grid.cell()).ceil() as i64;
         let r2 = sure * sure;
@@ -145,8 +148,8 @@ impl Frontier {
             .collect();
         Self {
             goal,
-            paths,
-            blocked: 0,
+            paths: vec![paths; grids],
+            blocked: vec![0; grids],
             replans: 0,
             search: Search::default(),
             plans: vec![Plan::default(); n],
@@ -163,12 +166,17 @@ impl Frontier {
         }
     }
 
-    /// Whether an agent arriving at passable cell `c` would sense an uncovered cell.
-    fn is_target(&self, c: usize, grid: &CoverageGrid, view: &View) -> bool {
+    /// The path grid agent `a` plans on.
+    fn finder(&self, a: usize) -> &PathFinder {
+        &self.paths[a.min(self.paths.len() - 1)]
+    }
+
+    /// Whether agent `a` arriving at passable cell `c` would sense an uncovered cell.
+    fn is_target(&self, c: usize, a: usize, grid: &CoverageGrid, view: &View) -> bool {
         let (nx, ny) = self.cells;
         let (ix, iy) = (c as i64 / ny, c as i64 % ny);
         // On a sensed map, a cell not known to be occupied may be covered.
-        let open = |j: usize| match view.map_belief {
+        let open = |j: usize| match view.map_belief_of(a) {
             Some(belief) => !belief.is_occupied(j),
             None => grid.is_coverable(j),
         };
@@ -179,31 +187,38 @@ impl Frontier {
         })
     }
 
-    /// On a sensed map: takes the newly found obstacles out of the grid, and has every
-    /// agent whose path one now blocks choose again.
+    /// On a sensed map: takes the newly found obstacles out of each grid (the team's, or
+    /// each agent's from its own belief), and has every agent whose path one now blocks
+    /// choose again.
     fn take_in_new_obstacles(&mut self, view: &View) {
-        let Some(belief) = view.map_belief else { return };
-        let new = belief.occupied_since(self.blocked);
-        if new.is_empty() {
-            return;
-        }
-        for &c in new {
-            self.paths.block(&belief.cell_box(c));
-        }
-        self.blocked += new.len();
-        for (a, plan) in self.plans.iter_mut().enumerate() {
-            if plan.target.is_none() {
+        let own = self.paths.len() > 1;
+        for k in 0..self.paths.len() {
+            let belief = if own { view.map_belief_of(k) } else { view.map_belief };
+            let Some(belief) = belief else { return };
+            let new = belief.occupied_since(self.blocked[k]);
+            if new.is_empty() {
                 continue;
             }
-            let mut from = view.positions[a];
-            let mut clear = true;
-            for &w in &plan.points[plan.next.min(plan.points.len())..] {
-                clear &= self.paths.is_clear(from, w);
-                from = w;
+            for &c in new {
+                self.paths[k].block(&belief.cell_box(c));
             }
-            if !clear {
-                *plan = Plan::default();
-                self.replans += 1;
+            self.blocked[k] += new.len();
+            let planners = if own { k..k + 1 } else { 0..self.plans.len() };
+            for a in planners {
+                let plan = &mut self.plans[a];
+                if plan.target.is_none() {
+                    continue;
+                }
+                let mut from = view.positions[a];
+                let mut clear = true;
+                for &w in &plan.points[plan.next.min(plan.points.len())..] {
+                    clear &= self.paths[k].is_clear(from, w);
+                    from = w;
+                }
+                if !clear {
+                    *plan = Plan::default();
+                    self.replans += 1;
+                }
             }
         }
     }
@@ -212,7 +227,7 @@ impl Frontier {
     /// goal).
     fn worth(&self, c: usize, a: usize, view: &View, grid: &CoverageGrid) -> Option<f64> {
         match self.goal {
-            Goal::Uncovered => self.is_target(c, grid, view).then_some(1.0),
+            Goal::Uncovered => self.is_target(c, a, grid, view).then_some(1.0),
             Goal::Probable { .. } => {
                 let belief = view.target_belief(Some(a))?;
                 let w = belief.probability(c) / belief.max_probability();
@@ -227,7 +242,7 @@ impl Frontier {
         (0..row.len())
             .filter(|&j| j != a && row[j].cell != NONE && view.working[j])
             .filter(|&j| view.beliefs.is_none_or(|b| !b.believes_failed(a, j, view.t)))
-            .map(|j| self.paths.centre(row[j].cell as usize))
+            .map(|j| self.finder(a).centre(row[j].cell as usize))
             .collect()
     }
 
@@ -237,15 +252,16 @@ impl Frontier {
         let others = self.held_by_others(a, view);
         let mut search = std::mem::take(&mut self.search);
         let mut best: Option<(usize, f64)> = None;
-        if let Some(from) = self.paths.cell_near(p) {
+        let paths = self.finder(a);
+        if let Some(from) = paths.cell_near(p) {
             let (beta, diagonal, radius) = (self.cost_weight, self.diagonal, self.claim_radius);
-            self.paths.explore(from, &mut search, |c, cost| {
+            paths.explore(from, &mut search, |c, cost| {
                 let cost = beta * cost / diagonal;
                 if best.is_some_and(|(_, u)| 1.0 - cost <= u) {
                     return true; // nothing farther can do better
                 }
                 if let Some(worth) = self.worth(c, a, view, grid) {
-                    let at = self.paths.centre(c);
+                    let at = paths.centre(c);
                     let near = others
                         .iter()
                         .map(|q| libm::hypot(q[0] - at[0], q[1] - at[1]))
@@ -258,12 +274,13 @@ impl Frontier {
                 false
             });
         }
+        let route = best.map(|(target, _)| (target, self.finder(a).route(&search, p, target)));
         let plan = &mut self.plans[a];
         *plan = Plan { idle_until: view.t + IDLE_SECONDS, ..Plan::default() };
-        let claim = match best {
-            Some((target, _)) => {
+        let claim = match route {
+            Some((target, points)) => {
                 plan.target = Some(target);
-                plan.points = self.paths.route(&search, p, target);
+                plan.points = points;
                 (plan.watched, plan.best, plan.since) = (0, f64::INFINITY, view.t);
                 Claim { cell: target as u32, t: view.t }
             }
@@ -291,7 +308,7 @@ impl Frontier {
             return true;
         }
         match self.goal {
-            Goal::Uncovered => !self.is_target(target, grid, view),
+            Goal::Uncovered => !self.is_target(target, a, grid, view),
             Goal::Probable { replan } => {
                 let since = self.claims[if self.local { a } else { 0 }][a].t;
                 view.t - since >= replan - 1e-9

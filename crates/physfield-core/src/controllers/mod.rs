@@ -25,6 +25,7 @@ use crate::config::Obstacle;
 use crate::config::{Config, ControllerKind};
 use crate::coverage::CoverageGrid;
 use crate::map::Map;
+use crate::map_beliefs::MapBeliefs;
 use crate::neighbours::NeighbourGrid;
 use crate::policy::Policy;
 use crate::scenario::Scenario;
@@ -75,9 +76,12 @@ pub struct View<'a> {
     pub targets: Option<&'a TargetBeliefs>,
     /// Whose belief this view is (`believed`), or `None`: the team's.
     pub believer: Option<usize>,
-    /// What the team has sensed of the obstacles, when they are found in flight
-    /// (`sensing.obstacles = "sensed"`): controllers then steer by it, not by `map`.
+    /// What the team (or, in a `believed` view, the believer) has sensed of the obstacles,
+    /// when they are found in flight (`sensing.obstacles = "sensed"`): controllers then
+    /// steer by it, not by `map`.
     pub map_belief: Option<&'a MapBelief>,
+    /// Every agent's map belief, with sensed obstacles (each its own with local comms).
+    pub map_beliefs: Option<&'a MapBeliefs>,
 }
 
 impl<'a> View<'a> {
@@ -102,6 +106,7 @@ impl<'a> View<'a> {
             targets: None,
             believer: None,
             map_belief: None,
+            map_beliefs: None,
         }
     }
 
@@ -114,13 +119,20 @@ impl<'a> View<'a> {
         working: &'b [bool],
         coverage: &'b CoverageGrid,
     ) -> View<'b> {
-        View { positions, working, coverage, believer: Some(agent), ..*self }
+        let map_belief = self.map_belief_of(agent);
+        View { positions, working, coverage, believer: Some(agent), map_belief, ..*self }
     }
 
-    /// The obstacles a controller may steer by near `p` (within `reach`, each axis): the
-    /// map's, or with sensed obstacles the known-occupied cells, as boxes.
-    pub fn obstacles_near(&self, p: [f64; 2], reach: f64) -> Cow<'a, [Obstacle]> {
-        match self.map_belief {
+    /// What `agent` has sensed of the obstacles: its own belief with local comms, or the
+    /// team's (`None` with known obstacles).
+    pub fn map_belief_of(&self, agent: usize) -> Option<&'a MapBelief> {
+        self.map_beliefs.map(|m| m.of(Some(agent))).or(self.map_belief)
+    }
+
+    /// The obstacles `agent` may steer by near `p` (within `reach`, each axis): the map's,
+    /// or with sensed obstacles the cells it knows to be occupied, as boxes.
+    pub fn obstacles_near(&self, agent: usize, p: [f64; 2], reach: f64) -> Cow<'a, [Obstacle]> {
+        match self.map_belief_of(agent) {
             Some(belief) => Cow::Owned(belief.obstacles_near(p, reach)),
             None => Cow::Borrowed(&self.map.obstacles),
         }

@@ -49,7 +49,7 @@ impl Controller for Repulsive {
             for wall in [[0.0, p[1]], [self.width, p[1]], [p[0], 0.0], [p[0], self.height]] {
                 self.push_from(p, wall, &mut f);
             }
-            for o in view.obstacles_near(p, self.params.range).iter() {
+            for o in view.obstacles_near(i, p, self.params.range).iter() {
                 self.push_from(p, o.nearest_point(p), &mut f);
             }
             let v = [self.params.velocity_scale * f[0], self.params.velocity_scale * f[1]];

@@ -165,7 +165,7 @@ impl Controller for Stico {
         for (i, &p) in positions.iter().enumerate() {
             self.headings[i] += self.turns[i] * speed / self.radius * dt;
             let h = [libm::cos(self.headings[i]), libm::sin(self.headings[i])];
-            let obstacles = view.obstacles_near(p, self.margin);
+            let obstacles = view.obstacles_near(i, p, self.margin);
             let back = reflect_off_walls(&self.scn.config, &obstacles, p, h, self.margin);
             if back != h {
                 self.headings[i] = libm::atan2(back[1], back[0]);
