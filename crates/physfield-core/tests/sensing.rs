@@ -90,8 +90,9 @@ fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
     let err = refused(|c| {
         c.comms.mode = CommsMode::Local;
         c.controller.kind = ControllerKind::Lawnmower;
+        c.controller.lawnmower.replan = true;
     });
-    assert!(err.starts_with("config sensing.obstacles:") && err.contains("lawnmower"), "{err}");
+    assert!(err.starts_with("config controller.lawnmower.replan:"), "{err}");
     let err = refused(|c| c.sensing.range = -1.0);
     assert!(err.starts_with("config sensing.range: must be in [0, 10000], got -1"), "{err}");
     let err = refused(|c| c.sensing.range = f64::NAN);
@@ -207,6 +208,7 @@ fn local_comms_that_reach_everyone_at_once_fly_the_global_sensed_episode() {
         ControllerKind::CoverageField,
         ControllerKind::CorrelatedWalk,
         ControllerKind::Stico,
+        ControllerKind::Lawnmower,
     ] {
         let mut cfg = maps(kind, true);
         cfg.episode.duration = 12.0;

@@ -183,8 +183,8 @@ pub static RULES: &[(&str, &str)] = &[
     ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
     (
-        "sensing.obstacles",
-        "\"sensed\" with comms.mode = \"local\": any controller but the lawnmower",
+        "controller.lawnmower.replan",
+        "true with comms.mode = \"local\" and sensing.obstacles = \"sensed\" is not built yet",
     ),
 ];
 

@@ -155,17 +155,17 @@ impl Config {
         self.validate_sensing()
     }
 
-    /// What sensed obstacles work with so far: any controller but the lawnmower with local
-    /// comms (each agent its own map belief).
+    /// What sensed obstacles work with so far: with local comms (each agent its own map
+    /// belief), every controller but the lawnmower that replans after failures.
     fn validate_sensing(&self) -> Result<()> {
         if self.senses_obstacles()
             && self.comms.mode == CommsMode::Local
             && self.controller.kind == ControllerKind::Lawnmower
+            && self.controller.lawnmower.replan
         {
             return Err(Error::config(
-                "sensing.obstacles",
-                "\"sensed\" with comms.mode = \"local\" is not built for the lawnmower yet"
-                    .to_string(),
+                "controller.lawnmower.replan",
+                "true with comms.mode = \"local\" on a sensed map is not built yet".to_string(),
             ));
         }
         Ok(())

@@ -15,16 +15,17 @@
 //!
 //! With `replan = true` a failed agent's pieces (its lane in progress whole) go to the
 //! working agents as the lawnmower's own replanning gives them out; with `repeat = true`
-//! an agent that is done sweeps all its lanes again, cut by what is known by then.
+//! an agent that is done sweeps all its lanes again, cut by what is known by then. With
+//! local comms each agent plans on a path grid of its own and cuts its pieces by its own
+//! map belief (failures would have to be inferred: `replan = true` is refused there).
 
 use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{line_of_sight, Lane, PathFinder, Search};
 use super::lawnmower::{ease_toward, Lawnmower, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
-use crate::config::{Config, Obstacle};
+use crate::config::{CommsMode, Config, Obstacle};
 use crate::map::Map;
-use crate::sensing::MapBelief;
 
 /// A teammate whose body is this near a stalled agent's may be what holds it, metres.
 const CROWD_SLACK: f64 = 0.5;
@@ -53,9 +54,10 @@ impl Sweeper {
 pub struct OnlineLawnmower {
     /// The open-area plan: where each agent's own lanes lie, for handing out lanes.
     plan: Lawnmower,
-    paths: PathFinder,
-    /// How many of the known-occupied cells the path grid and the pieces have taken in.
-    blocked: usize,
+    /// The team's path grid; with local comms each agent's own.
+    paths: Vec<PathFinder>,
+    /// How many of the known-occupied cells each path grid and its pieces have taken in.
+    blocked: Vec<usize>,
     sweepers: Vec<Sweeper>,
     search: Search,
     margin: f64,
@@ -83,10 +85,11 @@ impl OnlineLawnmower {
             })
             .collect();
         let lm = &cfg.controller.lawnmower;
+        let grids = if cfg.comms.mode == CommsMode::Local { starts.len() } else { 1 };
         Self {
             plan,
-            paths: PathFinder::new(cfg, map.grid(), &[], margin),
-            blocked: 0,
+            paths: vec![PathFinder::new(cfg, map.grid(), &[], margin); grids],
+            blocked: vec![0; grids],
             sweepers,
             search: Search::default(),
             margin,
@@ -101,26 +104,44 @@ impl OnlineLawnmower {
         }
     }
 
-    /// Takes the obstacles the team found since the last call into the path grid and
-    /// every agent's pieces.
-    fn take_in_new_obstacles(&mut self, positions: &[[f64; 2]], belief: &MapBelief) {
-        let new: Vec<Obstacle> =
-            belief.occupied_since(self.blocked).iter().map(|&c| belief.cell_box(c)).collect();
-        self.blocked += new.len();
-        self.take_in(positions, &new);
+    /// Which path grid agent `a` plans on.
+    fn grid_of(&self, a: usize) -> usize {
+        a.min(self.paths.len() - 1)
     }
 
-    /// Takes obstacles `new` into the path grid and every agent's pieces; an agent whose
-    /// leg one of them blocks replans.
-    fn take_in(&mut self, positions: &[[f64; 2]], new: &[Obstacle]) {
+    /// Takes the obstacles found since the last call (by the team, or with local comms by
+    /// each agent as it believes the map) into the path grids and the pieces.
+    fn take_in_new_obstacles(&mut self, view: &View) {
+        for k in 0..self.paths.len() {
+            let own = self.paths.len() > 1;
+            let Some(belief) = (if own { view.map_belief_of(k) } else { view.map_belief }) else {
+                return;
+            };
+            let new: Vec<Obstacle> = belief
+                .occupied_since(self.blocked[k])
+                .iter()
+                .map(|&c| belief.cell_box(c))
+                .collect();
+            self.blocked[k] += new.len();
+            self.take_in(k, view.positions, &new);
+        }
+    }
+
+    /// Takes obstacles `new` into path grid `k` and the pieces of the agents planning on
+    /// it; an agent whose leg one of them blocks replans.
+    fn take_in(&mut self, k: usize, positions: &[[f64; 2]], new: &[Obstacle]) {
         if new.is_empty() {
             return;
         }
         for o in new {
-            self.paths.block(o);
+            self.paths[k].block(o);
         }
         let margin = self.margin;
+        let shared = self.paths.len() == 1;
         for (a, s) in self.sweepers.iter_mut().enumerate() {
+            if !shared && a != k {
+                continue;
+            }
             s.todo = s.todo.iter().flat_map(|&l| free_pieces(l, new, margin)).collect();
             let Some(lane) = s.lane else { continue };
             let p = positions[a];
@@ -151,13 +172,14 @@ impl OnlineLawnmower {
         if s.todo.is_empty() {
             return;
         }
-        let Some(from) = self.paths.cell_near(p) else {
+        let paths = &self.paths[a.min(self.paths.len() - 1)];
+        let Some(from) = paths.cell_near(p) else {
             s.todo.clear();
             return;
         };
         let ends: Vec<Option<usize>> =
-            s.todo.iter().flat_map(|l| l.map(|e| self.paths.cell_near(e))).collect();
-        let mut wanted = vec![false; self.paths.cells()];
+            s.todo.iter().flat_map(|l| l.map(|e| paths.cell_near(e))).collect();
+        let mut wanted = vec![false; paths.cells()];
         for &c in ends.iter().flatten() {
             wanted[c] = true;
         }
@@ -168,7 +190,7 @@ impl OnlineLawnmower {
                 wanted[c] = true;
             }
         }
-        let reached = reach(&self.paths, &mut self.search, from, |c| wanted[c]);
+        let reached = reach(paths, &mut self.search, from, |c| wanted[c]);
         let Some(cell) = reached else {
             s.todo.clear(); // nothing left that a path reaches
             return;
@@ -179,7 +201,7 @@ impl OnlineLawnmower {
         let (piece, end) = (k / 2, k % 2);
         let lane = s.todo.remove(piece);
         let lane = if end == 0 { lane } else { [lane[1], lane[0]] };
-        let mut leg = self.paths.route(&self.search, p, cell);
+        let mut leg = paths.route(&self.search, p, cell);
         leg.pop(); // the cell's centre: the lane's end lies in the cell
         leg.extend(lane);
         (s.leg, s.lane) = (leg, Some(lane));
@@ -242,17 +264,19 @@ impl OnlineLawnmower {
             // A box as wide as the agent, just in front of it.
             let r = self.radius;
             let center = [p[0] + 2.0 * r * d[0] / dist, p[1] + 2.0 * r * d[1] / dist];
-            self.take_in(view.positions, &[Obstacle::Box { center, size: [2.0 * r, 2.0 * r] }]);
+            let bump = Obstacle::Box { center, size: [2.0 * r, 2.0 * r] };
+            self.take_in(self.grid_of(a), view.positions, &[bump]);
             if self.sweepers[a].lane.is_none() {
                 return [0.0, 0.0]; // a new leg is chosen next control step
             }
         }
+        let paths = &self.paths[a.min(self.paths.len() - 1)];
         let s = &mut self.sweepers[a];
         let w = s.leg[s.next];
-        match (self.paths.is_clear(p, w), self.paths.cell_near(p), self.paths.cell_near(w)) {
+        match (paths.is_clear(p, w), paths.cell_near(p), paths.cell_near(w)) {
             (false, Some(from), Some(to)) => {
-                if reach(&self.paths, &mut self.search, from, |c| c == to).is_some() {
-                    let mut detour = self.paths.route(&self.search, p, to);
+                if reach(paths, &mut self.search, from, |c| c == to).is_some() {
+                    let mut detour = paths.route(&self.search, p, to);
                     detour.pop();
                     s.leg.splice(s.next..s.next, detour);
                 } else {
@@ -349,9 +373,7 @@ impl Controller for OnlineLawnmower {
     }
 
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
-        if let Some(belief) = view.map_belief {
-            self.take_in_new_obstacles(view.positions, belief);
-        }
+        self.take_in_new_obstacles(view);
         let first = !self.started;
         self.started = true;
         for (a, &p) in view.positions.iter().enumerate() {
@@ -363,7 +385,7 @@ impl Controller for OnlineLawnmower {
             if s.next >= s.leg.len() {
                 if s.todo.is_empty() && self.repeat && !s.own.is_empty() {
                     let known: Vec<Obstacle> = view
-                        .map_belief
+                        .map_belief_of(a)
                         .map(|b| b.occupied_since(0).iter().map(|&c| b.cell_box(c)).collect())
                         .unwrap_or_default();
                     s.own.reverse();
