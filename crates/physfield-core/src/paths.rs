@@ -17,6 +17,7 @@
 //! asked for), the path's first leg running from `p` to that corner. A generator in a
 //! blocked cell, or one no path reaches, has no influence.
 
+use std::cell::RefCell;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 use std::sync::OnceLock;
@@ -214,6 +215,12 @@ impl Cells {
 #[derive(Default)]
 struct Light {
     level: Vec<f32>,
+}
+
+thread_local! {
+    /// The light of the views swept on first use, kept from sweep to sweep (dark between
+    /// them), so that a view allocates no map-sized buffer.
+    static VIEW_LIGHT: RefCell<Light> = RefCell::new(Light::default());
 }
 
 /// A range of positions along one side of a sweep's ring (empty when `lo > hi`).
@@ -513,14 +520,16 @@ impl PathField {
     fn sweep_view(&self, lazy: &LazyViews, cell: usize) -> CellView {
         let mut sees = vec![0u64; self.words];
         let mut corners = Vec::new();
-        self.cells.sweep(cell, &mut Light::default(), |c| {
-            let (from, to) = (lazy.generator_offsets[c], lazy.generator_offsets[c + 1]);
-            for &j in &lazy.generators_in[from as usize..to as usize] {
-                sees[j as usize / 64] |= 1 << (j % 64);
-            }
-            if lazy.corner_at[c] != NONE {
-                corners.push(lazy.corner_at[c]);
-            }
+        VIEW_LIGHT.with_borrow_mut(|light| {
+            self.cells.sweep(cell, light, |c| {
+                let (from, to) = (lazy.generator_offsets[c], lazy.generator_offsets[c + 1]);
+                for &j in &lazy.generators_in[from as usize..to as usize] {
+                    sees[j as usize / 64] |= 1 << (j % 64);
+                }
+                if lazy.corner_at[c] != NONE {
+                    corners.push(lazy.corner_at[c]);
+                }
+            })
         });
         corners.sort_unstable();
         CellView { sees: sees.into_boxed_slice(), corners: corners.into_boxed_slice() }
@@ -546,26 +555,32 @@ impl PathField {
     fn first_corners(&self, cell: usize) -> &[u8] {
         self.first_corners[cell].get_or_init(|| {
             let g = self.generators;
-            let mut best = vec![f64::INFINITY; g];
-            let mut via = vec![NO_SLOT; g];
             let centre = self.centres[cell];
             // A cell seeing more corners than a slot can name keeps the first 255.
-            for (slot, &k) in self.corners_of(cell).iter().enumerate().take(NO_SLOT as usize) {
-                let leg = distance(centre, self.corners[k as usize]);
-                let row = &self.corner_paths[k as usize * g..(k as usize + 1) * g];
-                for ((best, via), &rest) in best.iter_mut().zip(via.iter_mut()).zip(row) {
-                    if leg + rest < *best {
-                        *best = leg + rest;
-                        *via = slot as u8;
+            let slots: Vec<(f64, &[f64])> = (self.corners_of(cell).iter().take(NO_SLOT as usize))
+                .map(|&k| {
+                    let k = k as usize;
+                    (distance(centre, self.corners[k]), &self.corner_paths[k * g..(k + 1) * g])
+                })
+                .collect();
+            let sees = self.sees_of(cell);
+            // Generator by generator, the first slot of the shortest path (a cell's few
+            // corners in the inner loop, the generators it sees passed over).
+            (0..g)
+                .map(|j| {
+                    if sees[j / 64] >> (j % 64) & 1 == 1 {
+                        return NO_SLOT;
                     }
-                }
-            }
-            for (j, v) in via.iter_mut().enumerate() {
-                if self.seen(cell, j) {
-                    *v = NO_SLOT;
-                }
-            }
-            via.into_boxed_slice()
+                    let (mut best, mut via) = (f64::INFINITY, NO_SLOT);
+                    for (slot, &(leg, row)) in slots.iter().enumerate() {
+                        let d = leg + row[j];
+                        if d < best {
+                            (best, via) = (d, slot as u8);
+                        }
+                    }
+                    via
+                })
+                .collect()
         })
     }
 
