@@ -94,6 +94,17 @@ def test_frontier_sweeps_floor_plans_faster_than_the_walk() -> None:
     assert frontier.mean() > 1.3 * walk.mean(), (frontier, walk)
 
 
+def test_the_lawnmower_gives_up_a_lane_end_beside_a_wall_instead_of_pressing_on_it() -> None:
+    # Plan 1000 puts a decomposition lane 2.5 cm from a wall, its end in a corner no agent
+    # can reach: two agents used to press against that wall from the first minute to the
+    # end (0.83 covered, 11 wall contacts per agent-minute). They now give the lane end up
+    # and sweep on.
+    cfg = pf.Config.preset("rooms").with_overrides({"controller.kind": "lawnmower"})
+    ep = pf.simulate(cfg, None, seed=1000)
+    assert ep.obstacle_contacts_per_agent_minute() < 2.0
+    assert ep.coverage_fraction > 0.9
+
+
 def test_the_weight_range_bounds_what_the_network_sets() -> None:
     cfg = pf.Config.preset("rooms").with_overrides({"policy.weight_range": [-100.0, 0.0]})
     genome = np.random.default_rng(1).standard_normal(pf.genome_size(cfg)) * 3

@@ -44,6 +44,21 @@ impl Route {
 struct Planner {
     obstacles: Vec<Obstacle>,
     paths: PathFinder,
+    /// The least clearance from walls and obstacles a waypoint needs to be reached: the
+    /// agent's radius, less the arrival radius.
+    reach: f64,
+    /// The area's size, whose walls count in that clearance.
+    area: [f64; 2],
+}
+
+impl Planner {
+    /// Whether no agent can come within arrival of `p`: it lies nearer a wall or an
+    /// obstacle than `reach` (a lane the decomposition put beside a wall, say).
+    fn out_of_reach(&self, p: [f64; 2]) -> bool {
+        let [w, h] = self.area;
+        let walls = p[0].min(w - p[0]).min(p[1]).min(h - p[1]);
+        walls < self.reach || self.obstacles.iter().any(|o| o.distance(p) < self.reach)
+    }
 }
 
 /// How long an agent may gain nothing on its waypoint before it flies a path around what
@@ -69,8 +84,9 @@ pub struct Lawnmower {
     /// Sweep the route again, backwards, each time it is done.
     repeat: bool,
     planner: Option<Planner>,
-    /// Per agent: the watch on its progress.
+    /// Per agent: the watch on its progress, and the waypoint it last flew a detour to.
     stall: Vec<StallWatch>,
+    detoured: Vec<Option<[f64; 2]>>,
     /// With local comms: the plan as made at the start (what every agent knows of the
     /// others' routes), and which teammates each agent believes failed.
     local: Option<LocalReplan>,
@@ -182,6 +198,7 @@ impl Lawnmower {
             repeat: cfg.controller.lawnmower.repeat,
             planner: None,
             stall: vec![StallWatch::NEW; n],
+            detoured: vec![None; n],
             local: None,
         }
     }
@@ -297,6 +314,8 @@ impl Lawnmower {
         let planner = Planner {
             paths: PathFinder::new(cfg, grid, &map.obstacles, margin),
             obstacles: map.obstacles.clone(),
+            reach: cfg.agents.radius - cfg.controller.lawnmower.arrival_radius,
+            area: [cfg.area.width, cfg.area.height],
         };
         for (share, &agent) in shares.into_iter().zip(&by_start_x(starts)) {
             self.home_x[agent] = mean_x(&share);
@@ -510,9 +529,16 @@ impl Controller for Lawnmower {
             if let (Some(planner), true) = (&self.planner, self.next[i] < route.len()) {
                 if self.stall[i].stalled(self.next[i], dist, view.t) {
                     let target = route[self.next[i]];
-                    let path = planner.paths.path(&planner.obstacles, p, target);
+                    // A waypoint out of reach, or one the agent stalls on again after a
+                    // detour to it, is given up (flying round again would pin it there).
+                    let give_up = planner.out_of_reach(target) || self.detoured[i] == Some(target);
+                    let path = match give_up {
+                        true => Vec::new(),
+                        false => planner.paths.path(&planner.obstacles, p, target),
+                    };
                     let route = &mut self.routes[i];
                     if path.len() > 1 {
+                        self.detoured[i] = Some(target);
                         let (at, lane) = (self.next[i], route.lane_of[self.next[i]]);
                         let detour = path.len() - 1;
                         route.points.splice(at..at, path[..detour].iter().copied());
