@@ -101,7 +101,7 @@ def test_the_lawnmower_gives_up_a_lane_end_beside_a_wall_instead_of_pressing_on_
     # and sweep on.
     cfg = pf.Config.preset("rooms").with_overrides({"controller.kind": "lawnmower"})
     ep = pf.simulate(cfg, None, seed=1000)
-    assert ep.obstacle_contacts_per_agent_minute() < 2.0
+    assert ep.obstacle_contacts_per_agent_minute < 2.0
     assert ep.coverage_fraction > 0.9
 
 
