@@ -57,17 +57,9 @@ def test_compare_shows_the_map_columns_only_for_sensed_maps() -> None:
     [
         ({"sensing.range": -1.0}, "sensing.range"),
         ({"sensing.obstacles": "guessed"}, "sensing.obstacles"),
-        (
-            {
-                "comms.mode": "local",
-                "controller.kind": "lawnmower",
-                "controller.lawnmower.replan": True,
-            },
-            "controller.lawnmower.replan",
-        ),
     ],
 )
-def test_what_is_not_built_for_sensed_maps_is_refused_by_name(
+def test_bad_sensing_is_refused_by_name(
     overrides: dict[str, object], named: str
 ) -> None:
     with pytest.raises(ConfigError) as err:

@@ -1,6 +1,6 @@
 //! Obstacles found in flight (`sensing.obstacles = "sensed"`): the team learns the map by
 //! line of sight, reactive controllers steer by what is known, the RL obstacle channel
-//! shows the belief, and what is not built yet is refused by name.
+//! shows the belief, and bad sensing is refused by name.
 
 use physfield_core::config::{
     CommsMode, ControllerKind, Obstacle, RandomObstacles, SensedObstacles,
@@ -81,18 +81,12 @@ fn a_zero_range_knows_only_the_cells_agents_stand_in() {
 }
 
 #[test]
-fn what_sensed_maps_do_not_support_yet_is_refused_by_name() {
+fn bad_sensing_is_refused_by_name() {
     let refused = |change: fn(&mut Config)| {
         let mut cfg = maps(ControllerKind::CorrelatedWalk, true);
         change(&mut cfg);
         cfg.validate().unwrap_err().to_string()
     };
-    let err = refused(|c| {
-        c.comms.mode = CommsMode::Local;
-        c.controller.kind = ControllerKind::Lawnmower;
-        c.controller.lawnmower.replan = true;
-    });
-    assert!(err.starts_with("config controller.lawnmower.replan:"), "{err}");
     let err = refused(|c| c.sensing.range = -1.0);
     assert!(err.starts_with("config sensing.range: must be in [0, 10000], got -1"), "{err}");
     let err = refused(|c| c.sensing.range = f64::NAN);
@@ -156,18 +150,28 @@ fn a_lawnmower_that_bumps_into_what_it_cannot_see_sweeps_on_beyond_it() {
 
 #[test]
 fn on_a_sensed_map_the_lawnmowers_survivors_take_over_a_failed_agents_lanes() {
-    let run = |replan: bool| {
-        let mut cfg = maps(ControllerKind::Lawnmower, true);
-        (cfg.episode.duration, cfg.agents.failures) = (120.0, 2);
-        cfg.controller.lawnmower.replan = replan;
-        let scn = Scenario::new(cfg).unwrap();
-        (0..6)
-            .map(|seed| run_episode(&scn, None, seed, false).unwrap().coverage_fraction)
-            .sum::<f64>()
-            / 6.0
-    };
-    let (kept, replanned) = (run(false), run(true));
-    assert!(replanned > kept + 0.05, "{replanned} against {kept}");
+    // With global comms a failure is seen; with local comms (5 m radios losing 20% of
+    // messages) each survivor infers it from a teammate's silence.
+    for local in [false, true] {
+        let run = |replan: bool| {
+            let mut cfg = maps(ControllerKind::Lawnmower, true);
+            (cfg.episode.duration, cfg.agents.failures) = (120.0, 2);
+            cfg.controller.lawnmower.replan = replan;
+            if local {
+                cfg.comms.mode = CommsMode::Local;
+            }
+            let scn = Scenario::new(cfg).unwrap();
+            (0..6)
+                .map(|seed| run_episode(&scn, None, seed, false).unwrap().coverage_fraction)
+                .sum::<f64>()
+                / 6.0
+        };
+        // (Inferred, a failure is taken over later, after the timeout, and from where the
+        // teammate was last heard of: the known-map lawnmower gains about 4.6 points so.)
+        let gain = if local { 0.03 } else { 0.05 };
+        let (kept, replanned) = (run(false), run(true));
+        assert!(replanned > kept + gain, "local {local}: {replanned} against {kept}");
+    }
 }
 
 #[test]

@@ -182,10 +182,6 @@ pub static RULES: &[(&str, &str)] = &[
          fixed starts",
     ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
-    (
-        "controller.lawnmower.replan",
-        "true with comms.mode = \"local\" and sensing.obstacles = \"sensed\" is not built yet",
-    ),
 ];
 
 /// The variants serde reads for the enum `T`, found by asking its `Deserialize` (which

@@ -151,24 +151,7 @@ impl Config {
             ));
         }
         self.validate_comms()?;
-        self.validate_targets()?;
-        self.validate_sensing()
-    }
-
-    /// What sensed obstacles work with so far: with local comms (each agent its own map
-    /// belief), every controller but the lawnmower that replans after failures.
-    fn validate_sensing(&self) -> Result<()> {
-        if self.senses_obstacles()
-            && self.comms.mode == CommsMode::Local
-            && self.controller.kind == ControllerKind::Lawnmower
-            && self.controller.lawnmower.replan
-        {
-            return Err(Error::config(
-                "controller.lawnmower.replan",
-                "true with comms.mode = \"local\" on a sensed map is not built yet".to_string(),
-            ));
-        }
-        Ok(())
+        self.validate_targets()
     }
 
     /// A moving obstacle: a positive size, a speed, and a loop that keeps it inside the

@@ -17,7 +17,9 @@
 //! working agents as the lawnmower's own replanning gives them out; with `repeat = true`
 //! an agent that is done sweeps all its lanes again, cut by what is known by then. With
 //! local comms each agent plans on a path grid of its own and cuts its pieces by its own
-//! map belief (failures would have to be inferred: `replan = true` is refused there).
+//! map belief; with `replan = true` too, an agent that has not heard of a teammate for
+//! `comms.failure_timeout` believes it failed and takes over its share of the teammate's
+//! plan from where it was last heard of, as the known-map lawnmower does.
 
 use rand_chacha::ChaCha8Rng;
 
@@ -72,6 +74,8 @@ pub struct OnlineLawnmower {
     /// Whether the agents have taken their first legs (the plan's first lanes).
     started: bool,
     replans: u32,
+    /// With local comms and `replan`: which teammates each agent believes failed.
+    believed_failed: Option<Vec<Vec<bool>>>,
 }
 
 impl OnlineLawnmower {
@@ -101,6 +105,8 @@ impl OnlineLawnmower {
             repeat: lm.repeat,
             started: false,
             replans: 0,
+            believed_failed: (cfg.comms.mode == CommsMode::Local && lm.replan)
+                .then(|| vec![vec![false; starts.len()]; starts.len()]),
         }
     }
 
@@ -230,6 +236,52 @@ impl OnlineLawnmower {
                 }
             }
         }
+    }
+
+    /// With local comms no agent sees a failure: each working agent that newly believes a
+    /// teammate failed (unheard of for `comms.failure_timeout`) takes over its share, by
+    /// the rule `reassign` follows over the teammates it believes working, of that
+    /// teammate's plan from the lane nearest where it was last heard of, cut round the
+    /// obstacles it knows.
+    fn infer_failures(&mut self, view: &View) {
+        let (Some(mut failed), Some(beliefs)) = (self.believed_failed.take(), view.beliefs) else {
+            return;
+        };
+        let n = self.sweepers.len();
+        for a in (0..n).filter(|&a| view.working[a]) {
+            for j in 0..n {
+                if failed[a][j] || !beliefs.believes_failed(a, j, view.t) {
+                    continue;
+                }
+                failed[a][j] = true;
+                let planned = self.plan.lanes_of(j);
+                let at = beliefs.heard(a, j).at;
+                let dist = |e: [f64; 2]| libm::hypot(e[0] - at[0], e[1] - at[1]);
+                let near = |l: &Lane| dist(l[0]).min(dist(l[1]));
+                let Some(from) = (0..planned.len())
+                    .min_by(|&x, &y| near(&planned[x]).total_cmp(&near(&planned[y])))
+                else {
+                    continue;
+                };
+                let working: Vec<bool> = (0..n).map(|k| !failed[a][k]).collect();
+                let known: Vec<Obstacle> = view
+                    .map_belief_of(a)
+                    .map(|b| b.occupied_since(0).iter().map(|&c| b.cell_box(c)).collect())
+                    .unwrap_or_default();
+                for &lane in &planned[from..] {
+                    let nearest = (0..n).filter(|&i| working[i]).min_by(|&x, &y| {
+                        let d = |i| self.plan.home_distance(i, &lane);
+                        d(x).total_cmp(&d(y))
+                    });
+                    if nearest == Some(a) {
+                        let s = &mut self.sweepers[a];
+                        s.todo.extend(free_pieces(lane, &known, self.margin));
+                        s.own.push(lane);
+                    }
+                }
+            }
+        }
+        self.believed_failed = Some(failed);
     }
 
     /// The command that flies agent `a` along its leg. An agent that has gained nothing
@@ -367,13 +419,15 @@ fn free_pieces(lane: Lane, boxes: &[Obstacle], margin: f64) -> Vec<Lane> {
 
 impl Controller for OnlineLawnmower {
     fn on_failure(&mut self, agent: usize, view: &View) {
-        if self.replan {
+        // With local comms, no agent sees the failure; it infers it (`infer_failures`).
+        if self.replan && self.believed_failed.is_none() {
             self.reassign(agent, view.working);
         }
     }
 
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
         self.take_in_new_obstacles(view);
+        self.infer_failures(view);
         let first = !self.started;
         self.started = true;
         for (a, &p) in view.positions.iter().enumerate() {
