@@ -163,16 +163,22 @@ def comms_cost_ratios(repeats: int = 9) -> dict[str, tuple[float, float]]:
 
 
 def interleaved_medians(
-    pair: tuple[pf.Config, pf.Config], genes: np.ndarray | None, seeds: list[int], repeats: int
+    pair: tuple[pf.Config, pf.Config],
+    genes: np.ndarray | None,
+    seeds: list[int],
+    repeats: int,
+    fresh: bool = False,
 ) -> tuple[float, float]:
     """The median one-core cost per episode of ``evaluate`` on ``seeds`` for each config of
     ``pair``, timed in turn ``repeats`` times after a warm-up round, so that the
-    machine's noise falls on both alike."""
+    machine's noise falls on both alike. ``fresh``: each round on seeds of its own (a map
+    drawn for a seed, and its path field, is kept for that seed's next episodes)."""
     times: tuple[list[float], list[float]] = ([], [])
-    for _ in range(repeats + 1):
+    for r in range(repeats + 1):
+        round_seeds = [s + 1000 * r for s in seeds] if fresh else seeds
         for cfg, spent in zip(pair, times, strict=True):
             start = time.perf_counter()
-            pf.evaluate(cfg, genes, seeds, threads=1)
+            pf.evaluate(cfg, genes, round_seeds, threads=1)
             spent.append((time.perf_counter() - start) / len(seeds))
     return statistics.median(times[0][1:]), statistics.median(times[1][1:])
 
@@ -190,10 +196,12 @@ SENSED_KINDS = (
 
 
 def sensing_cost_ratios(
-    preset: str, repeats: int = 5, seeds: tuple[int, ...] = (1, 2)
+    preset: str, repeats: int = 5, seeds: tuple[int, ...] = (1, 2), fresh: bool = False
 ) -> dict[str, tuple[float, float]]:
     """Per controller, the median one-core cost of an episode of ``preset`` with its
-    obstacles sensed in flight and of the same episode with them known, interleaved."""
+    obstacles sensed in flight and of the same episode with them known, interleaved: the
+    same maps flown round after round (as a generation's genomes fly them), or with
+    ``fresh`` maps flown once each (as held-out tests fly them)."""
     sensed = pf.Config.preset(preset).with_overrides({"sensing.obstacles": "sensed"})
     genome = np.random.default_rng(3).standard_normal((1, pf.genome_size(sensed)))
     out = {}
@@ -201,19 +209,21 @@ def sensing_cost_ratios(
         mine = sensed.with_overrides({"controller.kind": kind})
         pair = (mine, mine.with_overrides({"sensing.obstacles": "known"}))
         genes = genome if kind == "physfield" else None
-        out[kind] = interleaved_medians(pair, genes, list(seeds), repeats)
+        out[kind] = interleaved_medians(pair, genes, list(seeds), repeats, fresh)
     return out
 
 
 def sensing_figures() -> None:
     """A sensed episode against a known one, per controller, on random maps and floor
-    plans (the budget: at most 2x)."""
-    for preset in ("unknown-maps", "unknown-rooms"):
-        for kind, (sensed, known) in sensing_cost_ratios(preset).items():
-            print(
-                f"{preset} episode ({kind}), one core: sensed {sensed * 1e3:.0f} ms, "
-                f"known {known * 1e3:.0f} ms ({sensed / known:.2f}x)"
-            )
+    plans (the budget: at most 2x), on maps flown again and on maps flown once."""
+    for fresh in (False, True):
+        maps = "maps flown once" if fresh else "the same maps again"
+        for preset in ("unknown-maps", "unknown-rooms"):
+            for kind, (sensed, known) in sensing_cost_ratios(preset, fresh=fresh).items():
+                print(
+                    f"{preset} episode ({kind}, {maps}), one core: sensed "
+                    f"{sensed * 1e3:.0f} ms, known {known * 1e3:.0f} ms ({sensed / known:.2f}x)"
+                )
 
 
 def path_figures(repeats: int = 5) -> None:

@@ -32,7 +32,7 @@ from physfield.scale import SIDES
     "--sensing",
     is_flag=True,
     help="Time episodes on maps sensed in flight against the same maps known, per controller, "
-    "on unknown-maps and unknown-rooms instead.",
+    "on unknown-maps and unknown-rooms, on maps flown again and on maps flown once, instead.",
 )
 @click.option(
     "--scale",
