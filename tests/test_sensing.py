@@ -59,9 +59,7 @@ def test_compare_shows_the_map_columns_only_for_sensed_maps() -> None:
         ({"sensing.obstacles": "guessed"}, "sensing.obstacles"),
     ],
 )
-def test_bad_sensing_is_refused_by_name(
-    overrides: dict[str, object], named: str
-) -> None:
+def test_bad_sensing_is_refused_by_name(overrides: dict[str, object], named: str) -> None:
     with pytest.raises(ConfigError) as err:
         _sensed(**overrides)
     assert named in str(err.value) and "\n" not in str(err.value)
