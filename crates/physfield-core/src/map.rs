@@ -274,9 +274,14 @@ impl Map {
 
 /// Distance from `p` to the nearest wall or obstacle surface (0 inside an obstacle).
 pub fn clearance_at(cfg: &Config, obstacles: &[Obstacle], p: [f64; 2]) -> f64 {
-    let (w, h) = (cfg.area.width, cfg.area.height);
-    let walls = p[0].min(w - p[0]).min(p[1]).min(h - p[1]).max(0.0);
-    obstacles.iter().fold(walls, |d, o| d.min(o.distance(p).max(0.0)))
+    signed_clearance([cfg.area.width, cfg.area.height], obstacles, p).max(0.0)
+}
+
+/// Distance from `p` to the nearest wall of a `[width, height]` area or obstacle surface,
+/// negative outside the area or inside an obstacle.
+pub fn signed_clearance([w, h]: [f64; 2], obstacles: &[Obstacle], p: [f64; 2]) -> f64 {
+    let walls = p[0].min(w - p[0]).min(p[1]).min(h - p[1]);
+    obstacles.iter().fold(walls, |d, o| d.min(o.distance(p)))
 }
 
 /// The obstacles of episode `seed`: the config's fixed ones; then, under

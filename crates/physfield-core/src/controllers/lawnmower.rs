@@ -20,8 +20,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{decompose, lanes_of, Cell, Lane, PathFinder};
 use super::{Controller, View};
+use crate::comms::Beliefs;
 use crate::config::{CommsMode, Config, Obstacle, Partition};
-use crate::map::Map;
+use crate::map::{signed_clearance, Map};
 
 /// One agent's plan: the waypoints it flies in order, and for each the lane it sweeps or
 /// flies to (an index into `lanes`, its lanes in the order it takes them).
@@ -33,6 +34,13 @@ struct Route {
 }
 
 impl Route {
+    /// Its lanes from the one its point nearest `at` belongs to on (none: an empty route).
+    fn lanes_from(&self, at: [f64; 2]) -> &[Lane] {
+        let nearest = (0..self.points.len())
+            .min_by(|&x, &y| dist(self.points[x], at).total_cmp(&dist(self.points[y], at)));
+        nearest.map_or(&[], |point| &self.lanes[self.lane_of[point]..])
+    }
+
     /// The same sweep, flown back from its end (a repeating lawnmower's next pass).
     fn reverse(&mut self) {
         self.points.reverse();
@@ -55,9 +63,7 @@ impl Planner {
     /// Whether no agent can come within arrival of `p`: it lies nearer a wall or an
     /// obstacle than `reach` (a lane the decomposition put beside a wall, say).
     fn out_of_reach(&self, p: [f64; 2]) -> bool {
-        let [w, h] = self.area;
-        let walls = p[0].min(w - p[0]).min(p[1]).min(h - p[1]);
-        walls < self.reach || self.obstacles.iter().any(|o| o.distance(p) < self.reach)
+        signed_clearance(self.area, &self.obstacles, p) < self.reach
     }
 }
 
@@ -346,7 +352,7 @@ impl Lawnmower {
     }
 
     /// Each lane to the `working` agent whose own lanes lie nearest it.
-    fn share_out(&self, lanes: Vec<Lane>, working: &[bool]) -> Vec<Vec<Lane>> {
+    pub(super) fn share_out(&self, lanes: Vec<Lane>, working: &[bool]) -> Vec<Vec<Lane>> {
         let mut taken: Vec<Vec<Lane>> = vec![Vec::new(); self.routes.len()];
         for lane in lanes {
             let nearest = (0..working.len()).filter(|&i| working[i]).min_by(|&a, &b| {
@@ -379,26 +385,40 @@ impl Lawnmower {
         let (Some(mut local), Some(beliefs)) = (self.local.take(), view.beliefs) else {
             return;
         };
-        let n = self.routes.len();
-        for a in (0..n).filter(|&a| view.working[a]) {
-            for j in 0..n {
-                if local.believed_failed[a][j] || !beliefs.believes_failed(a, j, view.t) {
-                    continue;
-                }
-                local.believed_failed[a][j] = true;
-                let planned = &local.planned[j];
-                let at = beliefs.heard(a, j).at;
-                let nearest = (0..planned.points.len()).min_by(|&x, &y| {
-                    dist(planned.points[x], at).total_cmp(&dist(planned.points[y], at))
-                });
-                let Some(point) = nearest else { continue };
-                let lanes = planned.lanes[planned.lane_of[point]..].to_vec();
-                let working: Vec<bool> = (0..n).map(|k| !local.believed_failed[a][k]).collect();
-                let mine = self.share_out(lanes, &working).swap_remove(a);
-                self.append_lanes(a, mine);
-            }
-        }
+        let planned = &local.planned;
+        on_newly_believed_failed(&mut local.believed_failed, view, beliefs, |a, j, working| {
+            let lanes = planned[j].lanes_from(beliefs.heard(a, j).at).to_vec();
+            let mine = self.share_out(lanes, working).swap_remove(a);
+            self.append_lanes(a, mine);
+        });
         self.local = Some(local);
+    }
+
+    /// Agent `agent`'s lanes of this plan from the one nearest `at` on.
+    pub(super) fn lanes_from(&self, agent: usize, at: [f64; 2]) -> &[Lane] {
+        self.routes[agent].lanes_from(at)
+    }
+}
+
+/// With local comms: for each working agent `a` that newly believes teammate `j` failed
+/// (unheard of for `comms.failure_timeout`), marks it and calls `take_over(a, j, working)`,
+/// `working` the teammates `a` believes working now.
+pub(super) fn on_newly_believed_failed(
+    believed_failed: &mut [Vec<bool>],
+    view: &View,
+    beliefs: &Beliefs,
+    mut take_over: impl FnMut(usize, usize, &[bool]),
+) {
+    let n = believed_failed.len();
+    for a in (0..n).filter(|&a| view.working[a]) {
+        for j in 0..n {
+            if believed_failed[a][j] || !beliefs.believes_failed(a, j, view.t) {
+                continue;
+            }
+            believed_failed[a][j] = true;
+            let working: Vec<bool> = believed_failed[a].iter().map(|&f| !f).collect();
+            take_over(a, j, &working);
+        }
     }
 }
 

@@ -24,7 +24,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{line_of_sight, Lane, PathFinder, Search};
-use super::lawnmower::{ease_toward, Lawnmower, StallWatch, PLAN_SLACK};
+use super::lawnmower::{ease_toward, on_newly_believed_failed, Lawnmower, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::config::{CommsMode, Config, Obstacle};
 use crate::map::Map;
@@ -220,67 +220,34 @@ impl OnlineLawnmower {
         lanes.extend(s.lane.take());
         (s.leg, s.next) = (Vec::new(), 0);
         let own = std::mem::take(&mut s.own);
-        for (lanes, into_own) in [(lanes, false), (own, true)] {
-            for lane in lanes {
-                let nearest = (0..working.len()).filter(|&i| working[i]).min_by(|&a, &b| {
-                    let d = |i| self.plan.home_distance(i, &lane);
-                    d(a).total_cmp(&d(b))
-                });
-                if let Some(agent) = nearest {
-                    let s = &mut self.sweepers[agent];
-                    if into_own {
-                        s.own.push(lane)
-                    } else {
-                        s.todo.push(lane)
-                    }
-                }
-            }
+        let (todo, own) = (self.plan.share_out(lanes, working), self.plan.share_out(own, working));
+        for ((s, todo), own) in self.sweepers.iter_mut().zip(todo).zip(own) {
+            s.todo.extend(todo);
+            s.own.extend(own);
         }
     }
 
     /// With local comms no agent sees a failure: each working agent that newly believes a
-    /// teammate failed (unheard of for `comms.failure_timeout`) takes over its share, by
-    /// the rule `reassign` follows over the teammates it believes working, of that
-    /// teammate's plan from the lane nearest where it was last heard of, cut round the
-    /// obstacles it knows.
+    /// teammate failed (unheard of for `comms.failure_timeout`) takes over its share
+    /// (`Lawnmower::share_out`, over the teammates it believes working) of that teammate's
+    /// plan from the lane nearest where it was last heard of, cut round the obstacles it
+    /// knows.
     fn infer_failures(&mut self, view: &View) {
         let (Some(mut failed), Some(beliefs)) = (self.believed_failed.take(), view.beliefs) else {
             return;
         };
-        let n = self.sweepers.len();
-        for a in (0..n).filter(|&a| view.working[a]) {
-            for j in 0..n {
-                if failed[a][j] || !beliefs.believes_failed(a, j, view.t) {
-                    continue;
-                }
-                failed[a][j] = true;
-                let planned = self.plan.lanes_of(j);
-                let at = beliefs.heard(a, j).at;
-                let dist = |e: [f64; 2]| libm::hypot(e[0] - at[0], e[1] - at[1]);
-                let near = |l: &Lane| dist(l[0]).min(dist(l[1]));
-                let Some(from) = (0..planned.len())
-                    .min_by(|&x, &y| near(&planned[x]).total_cmp(&near(&planned[y])))
-                else {
-                    continue;
-                };
-                let working: Vec<bool> = (0..n).map(|k| !failed[a][k]).collect();
-                let known: Vec<Obstacle> = view
-                    .map_belief_of(a)
-                    .map(|b| b.occupied_since(0).iter().map(|&c| b.cell_box(c)).collect())
-                    .unwrap_or_default();
-                for &lane in &planned[from..] {
-                    let nearest = (0..n).filter(|&i| working[i]).min_by(|&x, &y| {
-                        let d = |i| self.plan.home_distance(i, &lane);
-                        d(x).total_cmp(&d(y))
-                    });
-                    if nearest == Some(a) {
-                        let s = &mut self.sweepers[a];
-                        s.todo.extend(free_pieces(lane, &known, self.margin));
-                        s.own.push(lane);
-                    }
-                }
+        on_newly_believed_failed(&mut failed, view, beliefs, |a, j, working| {
+            let lanes = self.plan.lanes_from(j, beliefs.heard(a, j).at).to_vec();
+            let known: Vec<Obstacle> = view
+                .map_belief_of(a)
+                .map(|b| b.occupied_since(0).iter().map(|&c| b.cell_box(c)).collect())
+                .unwrap_or_default();
+            let s = &mut self.sweepers[a];
+            for lane in self.plan.share_out(lanes, working).swap_remove(a) {
+                s.todo.extend(free_pieces(lane, &known, self.margin));
+                s.own.push(lane);
             }
-        }
+        });
         self.believed_failed = Some(failed);
     }
 
