@@ -1,12 +1,39 @@
-"""Which addresses a process's sockets are bound to: tests check that every server they
-start listens on 127.0.0.1 only."""
+"""The sockets of the servers tests start: free ports for them, and which addresses a
+process's sockets are bound to (every server listens on 127.0.0.1 only)."""
 
 from __future__ import annotations
 
 import os
+import random
+import socket
 import subprocess
 import time
 from pathlib import Path
+
+
+def free_ports(count: int = 1) -> int:
+    """A first port with ``count`` ports from it free on 127.0.0.1 for TCP and UDP (each
+    checked), drawn below the kernel's ephemeral range: no socket bound to port 0 (this
+    process's, a server's, another program's on a shared machine) can take one of them
+    between this check and the server's own bind. Drawn afresh, never seeded: suites
+    running side by side draw different ports."""
+    low = int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0])
+    draw = random.SystemRandom()
+    for _ in range(200):
+        first = draw.randrange(10_000, low - count)
+        if all(_free(port) for port in range(first, first + count)):
+            return first
+    raise RuntimeError(f"no {count} free ports in a row below {low}")
+
+
+def _free(port: int) -> bool:
+    for kind in (socket.SOCK_STREAM, socket.SOCK_DGRAM):
+        with socket.socket(socket.AF_INET, kind) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                return False
+    return True
 
 
 def local_addresses(pid: int) -> set[str]:

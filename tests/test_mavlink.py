@@ -22,35 +22,14 @@ import physfield as pf
 pytest.importorskip("pymavlink")
 os.environ.setdefault("MAVLINK20", "1")
 
-from loopback import assert_loopback
+from loopback import assert_loopback, free_ports
 from pymavlink import mavutil
-from test_robots import finished, free_port, started
+from test_robots import finished, started
 
 from physfield.errors import ArgumentError
 from physfield.robots.mavlink import FRAME_LOCAL_NED, VELOCITY_ONLY, robot_urls
 
 WORLD = ["--preset", "coverage-30s", "--set", "controller.kind=coverage-field", "--seed", "4"]
-
-
-def free_ports(count: int) -> int:
-    """A first port with ``count`` free UDP ports from it (each checked)."""
-    import socket
-
-    for _ in range(50):
-        first = free_port()
-        try:
-            held = []
-            for i in range(count):
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                held.append(s)
-                s.bind(("127.0.0.1", first + i))
-            return first
-        except OSError:
-            continue
-        finally:
-            for s in held:
-                s.close()
-    raise RuntimeError("no run of free ports")
 
 
 @pytest.mark.parametrize("shared", [False, True], ids=["a-link-each", "one-shared-link"])
@@ -113,9 +92,13 @@ class Vehicles:
                 self.setpoints[i].append(msg)
                 msg = link.recv_match(type="SET_POSITION_TARGET_LOCAL_NED", blocking=False)
 
-    def wait(self, count: int, timeout: float = 30.0) -> None:
+    def wait(self, count: int, flyer: subprocess.Popen[str], timeout: float = 30.0) -> None:
+        """Until every vehicle has had ``count`` setpoints from ``flyer``, which must not
+        stop first (its stderr says why it did)."""
         deadline = time.monotonic() + timeout
         while min(len(s) for s in self.setpoints) < count:
+            if flyer.poll() is not None:
+                raise AssertionError(f"fly stopped ({flyer.returncode}): {flyer.communicate()[1]}")
             assert time.monotonic() < deadline, [len(s) for s in self.setpoints]
             time.sleep(0.02)
 
@@ -143,7 +126,7 @@ def test_setpoints_are_velocity_only_and_zero_for_a_silent_vehicle_and_after_ctr
     with vehicles(port) as team:
         fly = ["fly", *WORLD, "--mavlink", f"udpin:127.0.0.1:{port}", "--stale-after", "0.3"]
         with started(*fly) as flyer:
-            team.wait(5)
+            team.wait(5, flyer)
             first = team.setpoints[1][2]
             assert first.type_mask == VELOCITY_ONLY == 3527  # type: ignore[attr-defined]
             assert first.coordinate_frame == FRAME_LOCAL_NED == 1  # type: ignore[attr-defined]
@@ -151,7 +134,7 @@ def test_setpoints_are_velocity_only_and_zero_for_a_silent_vehicle_and_after_ctr
             team.silent.add(3)
             time.sleep(1.5)
             silent = len(team.setpoints[3])
-            team.wait(silent + 5)
+            team.wait(silent + 5, flyer)
             late = team.setpoints[3][-5:]
             assert all(m.vx == 0.0 and m.vy == 0.0 for m in late)  # type: ignore[attr-defined]
             moving = team.setpoints[0][-5:]
@@ -174,7 +157,7 @@ def test_a_killed_vehicle_side_stops_the_flight_in_a_few_lines() -> None:
         vehicles(port) as side,
         started("fly", *world, "--mavlink", f"udpin:127.0.0.1:{port}") as flyer,
     ):
-        side.wait(3)  # flying: every vehicle has had setpoints
+        side.wait(3, flyer)  # flying: every vehicle has had setpoints
         side.close()  # then the vehicle side is gone, sockets and all
         code, _, err = finished(flyer, 60)
     assert code == 1, err

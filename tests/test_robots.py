@@ -7,7 +7,6 @@ starts is stopped, even on failure, and every socket it opens is checked to be l
 from __future__ import annotations
 
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -23,7 +22,7 @@ import physfield as pf
 
 zenoh = pytest.importorskip("zenoh")
 
-from loopback import assert_loopback  # noqa: E402
+from loopback import assert_loopback, free_ports  # noqa: E402
 
 from physfield.robots import ros  # noqa: E402
 from physfield.robots.link import Link  # noqa: E402
@@ -106,12 +105,6 @@ def test_the_hand_laid_cdr_is_rosbags_byte_for_byte() -> None:
     assert ros.encode_twist(0.5, -1.0) == bytes(store.serialize_cdr(twist, ros.TWIST))
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @contextmanager
 def started(*args: str) -> Iterator[subprocess.Popen[str]]:
     """``python -m physfield.cli ARGS`` in the background, stopped on the way out."""
@@ -139,7 +132,7 @@ WORLD = ["--preset", "coverage-30s", "--set", "episode.duration=8", "--seed", "4
 
 
 def test_robots_and_fly_in_lockstep_are_simulate_bit_for_bit(tmp_path: Path) -> None:
-    port = free_port()
+    port = free_ports()
     genome = tmp_path / "genome.npy"
     cfg = pf.Config.preset("coverage-30s").with_overrides({"episode.duration": 8.0})
     np.save(genome, np.linspace(-1, 1, pf.genome_size(cfg)))
@@ -214,7 +207,7 @@ REALTIME = ["--preset", "coverage-30s", "--set", "controller.kind=coverage-field
 
 
 def test_a_stale_pose_gets_zero_and_a_malformed_one_a_logged_line() -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_ports()}"
     with team(endpoint) as robots:
         args = ["fly", *REALTIME, "--set", "episode.duration=3", "--connect", endpoint]
         with started(*args, "--stale-after", "0.3") as flyer:
@@ -233,7 +226,7 @@ def test_a_stale_pose_gets_zero_and_a_malformed_one_a_logged_line() -> None:
 
 
 def test_ctrl_c_sends_zero_commands_to_every_robot() -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_ports()}"
     with team(endpoint) as robots:
         with started("fly", *REALTIME, "--connect", endpoint) as flyer:
             robots.wait_commands(4)
@@ -247,7 +240,7 @@ def test_ctrl_c_sends_zero_commands_to_every_robot() -> None:
 
 
 def test_a_killed_router_stops_the_flight_with_zero_commands() -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_ports()}"
     router = subprocess.Popen(
         [sys.executable, "-c", ROUTER, endpoint], stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
@@ -272,7 +265,7 @@ def test_a_killed_router_stops_the_flight_with_zero_commands() -> None:
 
 
 def test_a_stale_storm_is_a_line_per_event() -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_ports()}"
     world = ["--set", "agents.count=50", "--set", "episode.duration=3"]
     with team(endpoint, robots=50) as robots:
         args = ["fly", *REALTIME, *world, "--connect", endpoint, "--fail-after", "0.8"]
@@ -286,7 +279,7 @@ def test_a_stale_storm_is_a_line_per_event() -> None:
 
 
 def test_no_robot_matched_stops_before_anything_is_sent() -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_ports()}"
     args = ["fly", *REALTIME, "--listen", endpoint, "--match-timeout", "0.5"]
     with started(*args) as flyer:
         code, _out, err = finished(flyer, 60)
@@ -297,7 +290,7 @@ def test_no_robot_matched_stops_before_anything_is_sent() -> None:
 
 def test_humble_keys_reach_a_humble_subscriber() -> None:
     """A subscriber on Humble's exact key (no type hash) hears fly --distro humble."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_ports()}"
     with team(endpoint) as robots:
         key = ros.topic_key(0, "/uav0/cmd_vel", ros.TWIST, distro="humble")
         heard: list[bytes] = []
