@@ -43,18 +43,23 @@ pub(crate) struct Cells {
     pub(crate) nx: usize,
     pub(crate) ny: usize,
     pub(crate) cell: f64,
+    /// x-major (`ix * ny + iy`), as the coverage grid.
     pub(crate) free: Vec<bool>,
+    /// The same, y-major (`iy * nx + ix`): a sweep reads a ring's rows in order.
+    free_by_row: Vec<bool>,
 }
 
 impl Cells {
+    /// `nx` × `ny` cells of side `cell`, `free` x-major.
+    pub(crate) fn new(nx: usize, ny: usize, cell: f64, free: Vec<bool>) -> Self {
+        let free_by_row = (0..nx * ny).map(|i| free[(i % nx) * ny + i / nx]).collect();
+        Self { nx, ny, cell, free, free_by_row }
+    }
+
     /// The coverable cells of `grid`.
     pub(crate) fn of(grid: &CoverageGrid) -> Self {
-        Self {
-            nx: grid.cells_x,
-            ny: grid.cells_y,
-            cell: grid.cell(),
-            free: (0..grid.cells_x * grid.cells_y).map(|i| grid.is_coverable(i)).collect(),
-        }
+        let free = (0..grid.cells_x * grid.cells_y).map(|i| grid.is_coverable(i)).collect();
+        Self::new(grid.cells_x, grid.cells_y, grid.cell(), free)
     }
 
     fn is_free(&self, ix: i64, iy: i64) -> bool {
@@ -96,32 +101,32 @@ impl Cells {
     /// crosses, dark where blocked or where a diagonal ray would squeeze between two
     /// blocked cells. A cell is seen when at least half lit. Light only dims outward, so
     /// each side of a ring is swept only where the side before it was lit, one cell wider,
-    /// and the sweep stops at the first ring with no cell half lit. `light` is all dark
-    /// before and after.
-    fn sweep(&self, source: usize, light: &mut Light, mut seen: impl FnMut(usize)) {
+    /// and the sweep stops at the first ring with no cell half lit.
+    ///
+    /// With `only`, `seen` is called for the source and the seen cells `only` marks.
+    ///
+    /// A ring's light depends on the ring before only, so `light` keeps just those two
+    /// rings, each side a short run of its own: the sweep reads and writes them in order,
+    /// whichever way the side runs through the map.
+    fn sweep(
+        &self,
+        source: usize,
+        light: &mut Light,
+        only: Option<&CellMarks>,
+        mut seen: impl FnMut(usize),
+    ) {
         let (nx, ny) = (self.nx as i64, self.ny as i64);
-        light.level.resize(self.free.len(), 0.0);
         if source == usize::MAX || !self.free[source] {
             return; // a generator in an obstacle, or in a blocked cell
         }
-        light.level[source] = 1.0;
         seen(source);
         let (si, sj) = ((source / self.ny) as i64, (source % self.ny) as i64);
         let last = si.max(nx - 1 - si).max(sj).max(ny - 1 - sj);
-        // Cell `i` lit from `a` (its neighbour one step back along the ray's major axis)
-        // and `b` (one step back diagonally), `t` the ray's slope toward `b`; whether lit.
-        let mut light_up = |i: i64, a: i64, b: i64, t: f32, brightest: &mut f32| {
-            let v = (1.0 - t) * light.level[a as usize] + t * light.level[b as usize];
-            if v < DARK {
-                return false;
-            }
-            light.level[i as usize] = v;
-            *brightest = brightest.max(v);
-            if v >= SEEN {
-                seen(i as usize);
-            }
-            true
-        };
+        light.start(last as usize);
+        let stride = light.stride;
+        // Side `side`'s run of a ring, and offset `d`'s place in it.
+        let run = |side: usize| side * stride..(side + 1) * stride;
+        let at = |d: i64| (d + last) as usize;
         // The lit part of each side of the ring before: rows (bottom, top) by x, corners
         // included; columns (left, right) by y, corners excluded.
         let mut rows = [Span::at(si); 2];
@@ -129,37 +134,60 @@ impl Cells {
         // [row][column side]: whether the ring before's corner there is lit (the source is
         // every corner of ring 0).
         let mut corners = [[true; 2]; 2];
-        let mut reached = 0;
         for r in 1..=last {
-            reached = r;
             let inv = 1.0 / r as f32;
-            let mut brightest = 0.0f32;
+            let mut bright = false;
             let before = std::mem::take(&mut corners);
+            let (was, now, written) = light.rings(r as usize);
             for (side, (iy, sy)) in [(sj - r, -1), (sj + r, 1)].into_iter().enumerate() {
                 let wide = rows[side].widened();
                 rows[side] = Span::EMPTY;
                 if iy < 0 || iy >= ny {
                     continue;
                 }
-                for ix in wide.lo.max(si - r).max(0)..=wide.hi.min(si + r).min(nx - 1) {
-                    let i = ix * ny + iy;
-                    if !self.free[i as usize] {
+                let (lo, hi) = (wide.lo.max(si - r).max(0), wide.hi.min(si + r).min(nx - 1));
+                if lo > hi {
+                    continue;
+                }
+                let (lo, hi) = (lo - si, hi - si);
+                let (was_row, now_row) = (&was[run(side)], &mut now[run(side)]);
+                let free_row = &self.free_by_row[(iy * nx) as usize..((iy + 1) * nx) as usize];
+                shade_run(was_row, now_row, free_row, last, si, lo.max(1 - r), hi.min(r - 1), inv);
+                written[side].include(at(lo) as i64);
+                written[side].include(at(hi) as i64);
+                // The ring's corners: back along y is this ring's column, still dark; and a
+                // diagonal ray does not squeeze between two blocked cells.
+                for d in [-r, r] {
+                    let (ix, sx) = (si + d, d.signum());
+                    if d < lo
+                        || d > hi
+                        || !free_row[ix as usize]
+                        || !self.is_free(ix - sx, iy) && !self.is_free(ix, iy - sy)
+                    {
                         continue;
                     }
-                    let (sx, ax) = ((ix - si).signum(), (ix - si).abs());
-                    // A diagonal ray does not squeeze between two blocked cells.
-                    if ax == r && !self.is_free(ix - sx, iy) && !self.is_free(ix, iy - sy) {
-                        continue;
-                    }
-                    if light_up(i, i - sy, i - sx * ny - sy, ax as f32 * inv, &mut brightest) {
-                        rows[side].include(ix);
-                        if ax == r {
-                            corners[side][usize::from(sx > 0)] = true;
-                        }
+                    now_row[at(d)] = shade(0.0, was_row[at(d - sx)], r as f32 * inv);
+                }
+                let from = si + lo;
+                let marks = only.map(|m| (m.row(iy as usize), from));
+                let lit = &now_row[at(lo)..=at(hi)];
+                if let Some((first, end, seen_any)) =
+                    scan_run(lit, marks, |k| seen(((from + k as i64) * ny + iy) as usize))
+                {
+                    rows[side] = Span { lo: from + first as i64, hi: from + end as i64 };
+                    bright |= seen_any;
+                }
+                let ends = [-r, r].map(|d| if d < lo || d > hi { 0.0 } else { now_row[at(d)] });
+                for (end, v) in ends.into_iter().enumerate() {
+                    if v > 0.0 {
+                        // A corner is its column's end, too, for the ring after.
+                        now[run(2 + end)][at(sy * r)] = v;
+                        written[2 + end].include(at(sy * r) as i64);
+                        corners[side][end] = true;
                     }
                 }
             }
-            for (side, (ix, sx)) in [(si - r, -1), (si + r, 1)].into_iter().enumerate() {
+            for (side, (ix, _)) in [(si - r, -1), (si + r, 1)].into_iter().enumerate() {
                 let mut wide = columns[side].widened();
                 // Fed by the ring before's corners on this side, too.
                 if before[0][side] {
@@ -172,26 +200,32 @@ impl Cells {
                 if ix < 0 || ix >= nx {
                     continue;
                 }
-                for iy in wide.lo.max(sj - r + 1).max(0)..=wide.hi.min(sj + r - 1).min(ny - 1) {
-                    let i = ix * ny + iy;
-                    if !self.free[i as usize] {
-                        continue;
-                    }
-                    let (sy, ay) = ((iy - sj).signum(), (iy - sj).abs());
-                    if light_up(i, i - sx * ny, i - sx * ny - sy, ay as f32 * inv, &mut brightest) {
-                        columns[side].include(iy);
-                    }
+                let (lo, hi) =
+                    (wide.lo.max(sj - r + 1).max(0), wide.hi.min(sj + r - 1).min(ny - 1));
+                if lo > hi {
+                    continue;
+                }
+                let (lo, hi) = (lo - sj, hi - sj);
+                let (was_col, now_col) = (&was[run(2 + side)], &mut now[run(2 + side)]);
+                let free_col = &self.free[(ix * ny) as usize..((ix + 1) * ny) as usize];
+                shade_run(was_col, now_col, free_col, last, sj, lo, hi, inv);
+                written[2 + side].include(at(lo) as i64);
+                written[2 + side].include(at(hi) as i64);
+                let from = sj + lo;
+                let marks = only.map(|m| (m.column(ix as usize), from));
+                let lit = &now_col[at(lo)..=at(hi)];
+                if let Some((first, end, seen_any)) =
+                    scan_run(lit, marks, |k| seen((ix * ny + from + k as i64) as usize))
+                {
+                    columns[side] = Span { lo: from + first as i64, hi: from + end as i64 };
+                    bright |= seen_any;
                 }
             }
-            if brightest < SEEN {
+            if !bright {
                 break;
             }
         }
-        // Dark again: every cell lit lies within the last ring reached (a row at a time).
-        let (y0, y1) = ((sj - reached).max(0), (sj + reached).min(ny - 1));
-        for ix in (si - reached).max(0)..=(si + reached).min(nx - 1) {
-            light.level[(ix * ny + y0) as usize..=(ix * ny + y1) as usize].fill(0.0);
-        }
+        light.finish();
     }
 
     /// Free cells diagonal to a convex corner of the blocked region: a blocked diagonal
@@ -211,16 +245,63 @@ impl Cells {
     }
 }
 
-/// A sweep's light per cell: dark everywhere between sweeps.
+/// A sweep's light on two rings, the one before and the one being lit: four sides each
+/// (bottom and top rows, left and right columns), a side `stride` long, its middle the
+/// source's row or column. Dark between sweeps; within one, only the places a ring's light
+/// was written to are darkened again for the ring after next.
 #[derive(Default)]
 struct Light {
-    level: Vec<f32>,
+    rings: [Vec<f32>; 2],
+    /// Per ring and side, the places written to since the ring was last dark.
+    written: [[Span; 4]; 2],
+    stride: usize,
+}
+
+impl Light {
+    /// Dark, but for ring 0 (the source, on every side): for sweeps of `last` rings.
+    fn start(&mut self, last: usize) {
+        self.stride = 2 * last + 1;
+        for ring in &mut self.rings {
+            if ring.len() < 4 * self.stride {
+                ring.resize(4 * self.stride, 0.0);
+            }
+        }
+        for side in 0..4 {
+            self.rings[0][side * self.stride + last] = 1.0;
+            self.written[0][side] = Span::at(last as i64);
+        }
+    }
+
+    /// Ring `r - 1`'s light, and ring `r`'s (dark), with what is written to it.
+    fn rings(&mut self, r: usize) -> (&[f32], &mut [f32], &mut [Span; 4]) {
+        let (was, now) = (1 - r % 2, r % 2);
+        self.darken(now);
+        let [even, odd] = &mut self.rings;
+        let (was_ring, now_ring) = if was == 0 { (&*even, odd) } else { (&*odd, even) };
+        (was_ring, now_ring, &mut self.written[now])
+    }
+
+    /// Dark again, for the next sweep.
+    fn finish(&mut self) {
+        self.darken(0);
+        self.darken(1);
+    }
+
+    fn darken(&mut self, ring: usize) {
+        for (side, span) in self.written[ring].iter_mut().enumerate() {
+            if span.lo <= span.hi {
+                let at = side * self.stride;
+                self.rings[ring][at + span.lo as usize..=at + span.hi as usize].fill(0.0);
+            }
+            *span = Span::EMPTY;
+        }
+    }
 }
 
 thread_local! {
-    /// The light of the views swept on first use, kept from sweep to sweep (dark between
-    /// them), so that a view allocates no map-sized buffer.
-    static VIEW_LIGHT: RefCell<Light> = RefCell::new(Light::default());
+    /// The light of the views swept on first use, and the marked cells each sees, kept from
+    /// sweep to sweep, so that a view allocates only what it keeps.
+    static VIEW_LIGHT: RefCell<(Light, Vec<u32>)> = RefCell::new(Default::default());
 }
 
 /// A range of positions along one side of a sweep's ring (empty when `lo > hi`).
@@ -228,6 +309,12 @@ thread_local! {
 struct Span {
     lo: i64,
     hi: i64,
+}
+
+impl Default for Span {
+    fn default() -> Self {
+        Span::EMPTY
+    }
 }
 
 impl Span {
@@ -250,6 +337,85 @@ impl Span {
             Span { lo: self.lo - 1, hi: self.hi + 1 }
         }
     }
+}
+
+/// A sweep's light at a cell from `a` (its neighbour one step back toward the source along
+/// the ray's major axis) and `b` (one step back diagonally), `t` the ray's slope toward `b`.
+fn shade(a: f32, b: f32, t: f32) -> f32 {
+    (1.0 - t) * a + t * b
+}
+
+/// A lit run of a ring side, read back: its first and last lit places (`None`: none
+/// lit), and whether any is seen; `seen(k)` for each seen place `k`, in order (only the
+/// places `marked` lists, when given: the marked cells' places along the run's line of
+/// the map, ascending, and the line's place of the run's start).
+fn scan_run(
+    lit: &[f32],
+    marked: Option<(&[u32], i64)>,
+    mut seen: impl FnMut(usize),
+) -> Option<(usize, usize, bool)> {
+    // Dark is 0: a lit cell has at least `DARK`.
+    let first = lit.iter().position(|&v| v > 0.0)?;
+    let end = lit.iter().rposition(|&v| v > 0.0).unwrap_or(first);
+    let seen_any = lit[first..=end].iter().any(|&v| v >= SEEN);
+    if seen_any {
+        match marked {
+            None => {
+                for (k, &v) in lit.iter().enumerate().take(end + 1).skip(first) {
+                    if v >= SEEN {
+                        seen(k);
+                    }
+                }
+            }
+            Some((line, from)) => {
+                let (lo, hi) = (from + first as i64, from + end as i64);
+                let start = line.partition_point(|&p| i64::from(p) < lo);
+                for &p in line[start..].iter().take_while(|&&p| i64::from(p) <= hi) {
+                    let k = (i64::from(p) - from) as usize;
+                    if lit[k] >= SEEN {
+                        seen(k);
+                    }
+                }
+            }
+        }
+    }
+    Some((first, end, seen_any))
+}
+
+/// Ring `r`'s light at offsets `from..=to` along one side (none a corner of the ring:
+/// `|d| < r`), from the ring before's on the same side, into `now`: kept where the cell is
+/// free and at least `DARK`, dark (0) elsewhere. A ring side is indexed by `mid + d`, the
+/// map's line of cells along it by `at + d`. The step back diagonally is toward the middle,
+/// so each half is one straight pass over contiguous runs.
+#[allow(clippy::too_many_arguments)]
+fn shade_run(
+    was: &[f32],
+    now: &mut [f32],
+    free: &[bool],
+    mid: i64,
+    at: i64,
+    from: i64,
+    to: i64,
+    inv: f32,
+) {
+    let mut pass = |first: i64, last: i64, toward: i64| {
+        if first > last {
+            return;
+        }
+        let len = (last - first + 1) as usize;
+        let w = (mid + first) as usize;
+        let b = (mid + first + toward) as usize;
+        let (was_a, was_b) = (&was[w..w + len], &was[b..b + len]);
+        let free = &free[(at + first) as usize..(at + first) as usize + len];
+        let (start, step) = (first as i32, if toward > 0 { -1.0f32 } else { 1.0 });
+        for (k, out) in now[w..w + len].iter_mut().enumerate() {
+            let t = step * (start + k as i32) as f32 * inv;
+            let v = shade(was_a[k], was_b[k], t);
+            *out = if free[k] && v >= DARK { v } else { 0.0 };
+        }
+    };
+    pass(from, to.min(-1), 1);
+    pass(from.max(0), to, -1);
 }
 
 /// The eight neighbours: the four sides, then the four diagonals.
@@ -294,7 +460,51 @@ struct LazyViews {
     generators_in: Vec<u32>,
     /// Per cell, the index of its corner (`NONE`: not a corner).
     corner_at: Vec<u32>,
+    /// The cells any generator is seen from, and the corners: most cells are neither, and
+    /// a view's sweep passes them by.
+    marks: CellMarks,
     views: Vec<OnceLock<CellView>>,
+}
+
+/// The marked cells of a map, by line in both of a sweep's orders: per column (x) the y
+/// of each, per row (y) the x of each, ascending.
+#[derive(Clone, Debug)]
+struct CellMarks {
+    column_offsets: Vec<u32>,
+    in_columns: Vec<u32>,
+    row_offsets: Vec<u32>,
+    in_rows: Vec<u32>,
+}
+
+impl CellMarks {
+    /// The cells `marked` (x-major) of an `nx` × `ny` grid.
+    fn new(nx: usize, ny: usize, marked: impl Fn(usize) -> bool) -> Self {
+        let lines = |lines: usize, along: usize, cell: &dyn Fn(usize, usize) -> usize| {
+            let mut offsets = vec![0u32];
+            let mut places = Vec::new();
+            for line in 0..lines {
+                places.extend((0..along).filter(|&k| marked(cell(line, k))).map(|k| k as u32));
+                offsets.push(places.len() as u32);
+            }
+            (offsets, places)
+        };
+        let (column_offsets, in_columns) = lines(nx, ny, &|x, y| x * ny + y);
+        let (row_offsets, in_rows) = lines(ny, nx, &|y, x| x * ny + y);
+        Self { column_offsets, in_columns, row_offsets, in_rows }
+    }
+
+    fn column(&self, x: usize) -> &[u32] {
+        &self.in_columns[self.column_offsets[x] as usize..self.column_offsets[x + 1] as usize]
+    }
+
+    fn row(&self, y: usize) -> &[u32] {
+        &self.in_rows[self.row_offsets[y] as usize..self.row_offsets[y + 1] as usize]
+    }
+
+    fn bytes(&self) -> usize {
+        4 * (self.column_offsets.len() + self.in_columns.len())
+            + 4 * (self.row_offsets.len() + self.in_rows.len())
+    }
 }
 
 /// What one cell sees, from a sweep from its centre.
@@ -365,12 +575,16 @@ impl PathField {
             .par_iter()
             .map_init(Light::default, |light, &s| {
                 let mut list = Vec::new();
-                cells.sweep(s, light, |c| list.push(c as u32));
+                cells.sweep(s, light, None, |c| list.push(c as u32));
                 list
             })
             .collect();
         let corners: Vec<[f64; 2]> = corner_cells.iter().map(|&c| centres[c]).collect();
-        let between = corner_distances(&corners, &corner_cells, &seen);
+        let mut corner_at = vec![NONE; n];
+        for (i, &c) in corner_cells.iter().enumerate() {
+            corner_at[c] = i as u32;
+        }
+        let between = corner_distances(&corners, &corner_at, &seen);
         let k = corners.len();
         let valid = |c: usize| c != usize::MAX && cells.free[c];
         // Per corner, the generators it sees (`k` rows of `words`).
@@ -390,12 +604,11 @@ impl PathField {
                     }
                 }
             }
-            let mut corner_at = vec![NONE; n];
-            for (i, &c) in corner_cells.iter().enumerate() {
-                corner_at[c] = i as u32;
-            }
             let views = (0..n).map(|_| OnceLock::new()).collect();
-            let lazy = LazyViews { generator_offsets, generators_in, corner_at, views };
+            let marks = CellMarks::new(cells.nx, cells.ny, |c| {
+                generator_offsets[c] < generator_offsets[c + 1] || corner_at[c] != NONE
+            });
+            let lazy = LazyViews { generator_offsets, generators_in, corner_at, marks, views };
             (corner_sees, Vec::new(), Vec::new(), Some(lazy))
         } else {
             let corner_sees = corner_cells
@@ -418,7 +631,9 @@ impl PathField {
                     }
                     let leg = distance(at, corners[first]);
                     for (r, &d) in row.iter_mut().zip(&between[first * k..(first + 1) * k]) {
-                        *r = r.min(leg + d);
+                        // (No NaN here: a plain comparison, which vectorises.)
+                        let through = leg + d;
+                        *r = if through < *r { through } else { *r };
                     }
                 }
                 row
@@ -489,6 +704,7 @@ impl PathField {
             .map(|v| 8 * v.sees.len() + 4 * v.corners.len())
             .sum();
         4 * (lazy.generator_offsets.len() + lazy.generators_in.len() + lazy.corner_at.len())
+            + lazy.marks.bytes()
             + std::mem::size_of::<OnceLock<CellView>>() * lazy.views.len()
             + found
     }
@@ -520,8 +736,12 @@ impl PathField {
     fn sweep_view(&self, lazy: &LazyViews, cell: usize) -> CellView {
         let mut sees = vec![0u64; self.words];
         let mut corners = Vec::new();
-        VIEW_LIGHT.with_borrow_mut(|light| {
-            self.cells.sweep(cell, light, |c| {
+        VIEW_LIGHT.with_borrow_mut(|(light, marked)| {
+            // The sweep only notes the few seen cells that matter; they are read after.
+            marked.clear();
+            self.cells.sweep(cell, light, Some(&lazy.marks), |c| marked.push(c as u32));
+            for &c in marked.iter() {
+                let c = c as usize;
                 let (from, to) = (lazy.generator_offsets[c], lazy.generator_offsets[c + 1]);
                 for &j in &lazy.generators_in[from as usize..to as usize] {
                     sees[j as usize / 64] |= 1 << (j % 64);
@@ -529,7 +749,7 @@ impl PathField {
                 if lazy.corner_at[c] != NONE {
                     corners.push(lazy.corner_at[c]);
                 }
-            })
+            }
         });
         corners.sort_unstable();
         CellView { sees: sees.into_boxed_slice(), corners: corners.into_boxed_slice() }
@@ -563,24 +783,14 @@ impl PathField {
                     (distance(centre, self.corners[k]), &self.corner_paths[k * g..(k + 1) * g])
                 })
                 .collect();
+            let mut row = first_slots(&slots, g);
             let sees = self.sees_of(cell);
-            // Generator by generator, the first slot of the shortest path (a cell's few
-            // corners in the inner loop, the generators it sees passed over).
-            (0..g)
-                .map(|j| {
-                    if sees[j / 64] >> (j % 64) & 1 == 1 {
-                        return NO_SLOT;
-                    }
-                    let (mut best, mut via) = (f64::INFINITY, NO_SLOT);
-                    for (slot, &(leg, row)) in slots.iter().enumerate() {
-                        let d = leg + row[j];
-                        if d < best {
-                            (best, via) = (d, slot as u8);
-                        }
-                    }
-                    via
-                })
-                .collect()
+            for (j, via) in row.iter_mut().enumerate() {
+                if sees[j / 64] >> (j % 64) & 1 == 1 {
+                    *via = NO_SLOT; // seen: the straight line
+                }
+            }
+            row.into_boxed_slice()
         })
     }
 
@@ -664,6 +874,72 @@ impl PathField {
         }
         f
     }
+}
+
+/// For each of `g` generators, the first of `slots` (a corner's leg from a cell's centre,
+/// and its path distances to every generator) whose path to it is shortest (`NO_SLOT`:
+/// none reaches it). Dispatches at run time to an AVX2 build of the same comparisons,
+/// four generators at a time: the same sums and the same strict `<`, so the same slots.
+fn first_slots(slots: &[(f64, &[f64])], g: usize) -> Vec<u8> {
+    let mut out = vec![NO_SLOT; g];
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            let done = unsafe { first_slots_avx2(slots, &mut out) };
+            first_slots_portable(slots, &mut out[done..], done);
+            return out;
+        }
+    }
+    first_slots_portable(slots, &mut out, 0);
+    out
+}
+
+/// `first_slots` for generators `from..from + out.len()`, one at a time.
+fn first_slots_portable(slots: &[(f64, &[f64])], out: &mut [u8], from: usize) {
+    for (j, via) in (from..).zip(out.iter_mut()) {
+        let mut best = f64::INFINITY;
+        for (slot, &(leg, row)) in slots.iter().enumerate() {
+            let d = leg + row[j];
+            if d < best {
+                (best, *via) = (d, slot as u8);
+            }
+        }
+    }
+}
+
+/// `first_slots` for the generators in whole blocks of sixteen (four vectors at once, so
+/// that each comparison waits on no other); how many it did.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn first_slots_avx2(slots: &[(f64, &[f64])], out: &mut [u8]) -> usize {
+    use std::arch::x86_64::*;
+    const BLOCK: usize = 16;
+    let full = out.len() / BLOCK * BLOCK;
+    assert!(slots.iter().all(|&(_, row)| row.len() >= full), "a corner's row is too short");
+    for j in (0..full).step_by(BLOCK) {
+        let mut best = [_mm256_set1_pd(f64::INFINITY); BLOCK / 4];
+        let mut via = [_mm256_set1_pd(f64::from(NO_SLOT)); BLOCK / 4];
+        for (slot, &(leg, row)) in slots.iter().enumerate() {
+            let (leg, slot) = (_mm256_set1_pd(leg), _mm256_set1_pd(slot as f64));
+            for (v, (best, via)) in best.iter_mut().zip(&mut via).enumerate() {
+                // SAFETY: j + 4v + 3 < full <= every row's length, asserted above.
+                let d = _mm256_add_pd(leg, unsafe { _mm256_loadu_pd(row.as_ptr().add(j + 4 * v)) });
+                let shorter = _mm256_cmp_pd::<_CMP_LT_OQ>(d, *best);
+                *best = _mm256_blendv_pd(*best, d, shorter);
+                *via = _mm256_blendv_pd(*via, slot, shorter);
+            }
+        }
+        let mut lanes = [0.0f64; BLOCK];
+        for (v, via) in via.iter().enumerate() {
+            // SAFETY: `lanes` holds BLOCK / 4 vectors of 4 lanes.
+            unsafe { _mm256_storeu_pd(lanes.as_mut_ptr().add(4 * v), *via) };
+        }
+        for (o, lane) in out[j..j + BLOCK].iter_mut().zip(lanes) {
+            *o = lane as u8;
+        }
+    }
+    full
 }
 
 /// Grid-search steps, in fifths of a cell: a side step and a diagonal one (7/5 for √2:
@@ -795,7 +1071,7 @@ fn sweep_generators(cells: &Cells, sources: &[usize], words: usize) -> Vec<u64> 
         .map_init(Light::default, |light, block| {
             let mut bits = vec![0u64; n];
             for (j, &s) in block.iter().enumerate() {
-                cells.sweep(s, light, |c| bits[c] |= 1 << j);
+                cells.sweep(s, light, None, |c| bits[c] |= 1 << j);
             }
             bits
         })
@@ -810,18 +1086,16 @@ fn sweep_generators(cells: &Cells, sources: &[usize], words: usize) -> Vec<u64> 
 }
 
 /// All-pairs path distances between the corners (corner-major, ∞: none), over the
-/// straight legs between corners that see each other both ways.
-fn corner_distances(corners: &[[f64; 2]], cells: &[usize], seen: &[Vec<u32>]) -> Vec<f64> {
+/// straight legs between corners that see each other both ways (`corner_at`: each cell's
+/// corner, `NONE` where it is none).
+fn corner_distances(corners: &[[f64; 2]], corner_at: &[u32], seen: &[Vec<u32>]) -> Vec<f64> {
     let k = corners.len();
-    let mut index = std::collections::HashMap::with_capacity(k);
-    for (i, &c) in cells.iter().enumerate() {
-        index.insert(c as u32, i);
-    }
     let mut sees = vec![false; k * k];
     for (a, list) in seen.iter().enumerate() {
-        for c in list {
-            if let Some(&b) = index.get(c) {
-                sees[a * k + b] = true;
+        for &c in list {
+            let b = corner_at[c as usize];
+            if b != NONE {
+                sees[a * k + b as usize] = true;
             }
         }
     }
@@ -1029,8 +1303,7 @@ mod tests {
         for at in [[6.1, 6.1], [11.3, 15.5], [9.5, 18.3]] {
             let source = cells.index_of(at);
             let mut seen = Vec::new();
-            cells.sweep(source, &mut light, |c| seen.push(c as u32));
-            assert!(light.level.iter().all(|&v| v == 0.0), "dark again after");
+            cells.sweep(source, &mut light, None, |c| seen.push(c as u32));
             let lit: std::collections::HashSet<u32> = seen.iter().copied().collect();
             let from = grid.centre_of(source);
             let obstacles = &cfg.area.obstacles;
@@ -1046,6 +1319,153 @@ mod tests {
                 }
             }
             assert_eq!(wrong, 0, "from {at:?}");
+        }
+    }
+
+    /// The sweep as first written, its light kept over the whole map (darkened after): the
+    /// two-ring sweep must see what it sees, cell for cell and in the same order.
+    fn map_sized_sweep(
+        cells: &Cells,
+        source: usize,
+        light: &mut Vec<f32>,
+        mut seen: impl FnMut(usize),
+    ) {
+        let (nx, ny) = (cells.nx as i64, cells.ny as i64);
+        light.resize(cells.free.len(), 0.0);
+        if source == usize::MAX || !cells.free[source] {
+            return; // a generator in an obstacle, or in a blocked cell
+        }
+        light[source] = 1.0;
+        seen(source);
+        let (si, sj) = ((source / cells.ny) as i64, (source % cells.ny) as i64);
+        let last = si.max(nx - 1 - si).max(sj).max(ny - 1 - sj);
+        // Cell `i` lit from `a` (its neighbour one step back along the ray's major axis)
+        // and `b` (one step back diagonally), `t` the ray's slope toward `b`; whether lit.
+        let mut light_up = |i: i64, a: i64, b: i64, t: f32, brightest: &mut f32| {
+            let v = (1.0 - t) * light[a as usize] + t * light[b as usize];
+            if v < DARK {
+                return false;
+            }
+            light[i as usize] = v;
+            *brightest = brightest.max(v);
+            if v >= SEEN {
+                seen(i as usize);
+            }
+            true
+        };
+        // The lit part of each side of the ring before: rows (bottom, top) by x, corners
+        // included; columns (left, right) by y, corners excluded.
+        let mut rows = [Span::at(si); 2];
+        let mut columns = [Span::EMPTY; 2];
+        // [row][column side]: whether the ring before's corner there is lit (the source is
+        // every corner of ring 0).
+        let mut corners = [[true; 2]; 2];
+        let mut reached = 0;
+        for r in 1..=last {
+            reached = r;
+            let inv = 1.0 / r as f32;
+            let mut brightest = 0.0f32;
+            let before = std::mem::take(&mut corners);
+            for (side, (iy, sy)) in [(sj - r, -1), (sj + r, 1)].into_iter().enumerate() {
+                let wide = rows[side].widened();
+                rows[side] = Span::EMPTY;
+                if iy < 0 || iy >= ny {
+                    continue;
+                }
+                for ix in wide.lo.max(si - r).max(0)..=wide.hi.min(si + r).min(nx - 1) {
+                    let i = ix * ny + iy;
+                    if !cells.free[i as usize] {
+                        continue;
+                    }
+                    let (sx, ax) = ((ix - si).signum(), (ix - si).abs());
+                    // A diagonal ray does not squeeze between two blocked cells.
+                    if ax == r && !cells.is_free(ix - sx, iy) && !cells.is_free(ix, iy - sy) {
+                        continue;
+                    }
+                    if light_up(i, i - sy, i - sx * ny - sy, ax as f32 * inv, &mut brightest) {
+                        rows[side].include(ix);
+                        if ax == r {
+                            corners[side][usize::from(sx > 0)] = true;
+                        }
+                    }
+                }
+            }
+            for (side, (ix, sx)) in [(si - r, -1), (si + r, 1)].into_iter().enumerate() {
+                let mut wide = columns[side].widened();
+                // Fed by the ring before's corners on this side, too.
+                if before[0][side] {
+                    wide.include(sj - (r - 1));
+                }
+                if before[1][side] {
+                    wide.include(sj + (r - 1));
+                }
+                columns[side] = Span::EMPTY;
+                if ix < 0 || ix >= nx {
+                    continue;
+                }
+                for iy in wide.lo.max(sj - r + 1).max(0)..=wide.hi.min(sj + r - 1).min(ny - 1) {
+                    let i = ix * ny + iy;
+                    if !cells.free[i as usize] {
+                        continue;
+                    }
+                    let (sy, ay) = ((iy - sj).signum(), (iy - sj).abs());
+                    if light_up(i, i - sx * ny, i - sx * ny - sy, ay as f32 * inv, &mut brightest) {
+                        columns[side].include(iy);
+                    }
+                }
+            }
+            if brightest < SEEN {
+                break;
+            }
+        }
+        // Dark again: every cell lit lies within the last ring reached (a row at a time).
+        let (y0, y1) = ((sj - reached).max(0), (sj + reached).min(ny - 1));
+        for ix in (si - reached).max(0)..=(si + reached).min(nx - 1) {
+            light[(ix * ny + y0) as usize..=(ix * ny + y1) as usize].fill(0.0);
+        }
+    }
+
+    /// Walls of a floor plan of rooms with doors, on 24 × 16 m.
+    fn rooms() -> Config {
+        let mut cfg = Config::default();
+        (cfg.area.width, cfg.area.height, cfg.coverage.cell) = (24.0, 16.0, 0.2);
+        let wall = |center: [f64; 2], size: [f64; 2]| Obstacle::Box { center, size };
+        cfg.area.obstacles = vec![
+            wall([6.5, 2.5], [0.2, 5.0]),
+            wall([6.5, 11.1], [0.2, 9.8]),
+            wall([12.5, 0.8], [0.2, 1.6]),
+            wall([12.5, 9.4], [0.2, 13.2]),
+            wall([14.95, 6.5], [4.9, 0.2]),
+            wall([21.3, 6.5], [5.4, 0.2]),
+            Obstacle::Circle { center: [3.0, 13.0], radius: 0.7 },
+            Obstacle::Box { center: [18.0, 12.0], size: [1.0, 0.6] },
+        ];
+        cfg
+    }
+
+    #[test]
+    fn the_two_ring_sweep_sees_what_a_map_sized_one_does() {
+        for cfg in [walled().0, rooms()] {
+            let cells = Cells::of(&CoverageGrid::new(&cfg));
+            let marked = |c: usize| c % 7 == 0 || c % 11 == 3;
+            let marks = CellMarks::new(cells.nx, cells.ny, marked);
+            let (mut light, mut map_light) = (Light::default(), Vec::new());
+            for source in (0..cells.free.len()).step_by(5) {
+                let (mut two_rings, mut map_sized, mut only) = (vec![], vec![], vec![]);
+                cells.sweep(source, &mut light, None, |c| two_rings.push(c));
+                map_sized_sweep(&cells, source, &mut map_light, |c| map_sized.push(c));
+                assert_eq!(two_rings, map_sized, "from {source}");
+                cells.sweep(source, &mut light, Some(&marks), |c| only.push(c));
+                // The marked cells among those seen (the source is always called first).
+                let expected: Vec<usize> = map_sized
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, &c)| k == 0 || marked(c))
+                    .map(|(_, &c)| c)
+                    .collect();
+                assert_eq!(only, expected, "from {source}, marked only");
+            }
+            assert!(light.rings.iter().flatten().all(|&v| v == 0.0), "dark again after");
         }
     }
 }

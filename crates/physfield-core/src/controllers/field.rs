@@ -222,7 +222,7 @@ impl<'a> FieldController<'a> {
         if cfg.uses_paths() {
             let grid = view.map.grid();
             let free = (0..grid.visits().len()).map(|i| !belief.is_occupied(i)).collect();
-            let cells = Cells { nx: grid.cells_x, ny: grid.cells_y, cell: grid.cell(), free };
+            let cells = Cells::new(grid.cells_x, grid.cells_y, grid.cell(), free);
             // Without influence: the fixed rings at weight 0 (a generator in a cell known
             // occupied has none either).
             let silent: Vec<bool> =
