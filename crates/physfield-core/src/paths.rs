@@ -33,6 +33,8 @@ const SEEN: f32 = 0.5;
 const DARK: f32 = 1.0 / 64.0;
 /// "Blocked": the sentinel of a generator's cell.
 const NONE: u32 = u32::MAX;
+/// "More than one generator": a believed field's cell (`LazyViews::sole_generator`).
+const SEVERAL: u32 = u32::MAX - 1;
 /// "No path (or seen)": the sentinel of a generator's first corner from a cell.
 const NO_SLOT: u8 = u8::MAX;
 
@@ -458,6 +460,9 @@ struct LazyViews {
     /// `generators_in[generator_offsets[c]..generator_offsets[c + 1]]`.
     generator_offsets: Vec<u32>,
     generators_in: Vec<u32>,
+    /// Per cell, the one generator seen from it (`NONE`: none, `SEVERAL`: look them up):
+    /// nearly every generator's cell holds only it.
+    sole_generator: Vec<u32>,
     /// Per cell, the index of its corner (`NONE`: not a corner).
     corner_at: Vec<u32>,
     /// The cells any generator is seen from, and the corners: most cells are neither, and
@@ -468,7 +473,7 @@ struct LazyViews {
 
 /// The marked cells of a map, by line in both of a sweep's orders: per column (x) the y
 /// of each, per row (y) the x of each, ascending.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct CellMarks {
     column_offsets: Vec<u32>,
     in_columns: Vec<u32>,
@@ -504,6 +509,22 @@ impl CellMarks {
     fn bytes(&self) -> usize {
         4 * (self.column_offsets.len() + self.in_columns.len())
             + 4 * (self.row_offsets.len() + self.in_rows.len())
+    }
+}
+
+impl LazyViews {
+    /// Sets the bits in `sees` of the generators seen from cell `c`.
+    fn light_up_generators(&self, c: usize, sees: &mut [u64]) {
+        match self.sole_generator[c] {
+            NONE => {}
+            SEVERAL => {
+                let (from, to) = (self.generator_offsets[c], self.generator_offsets[c + 1]);
+                for &j in &self.generators_in[from as usize..to as usize] {
+                    sees[j as usize / 64] |= 1 << (j % 64);
+                }
+            }
+            j => sees[j as usize / 64] |= 1 << (j % 64),
+        }
     }
 }
 
@@ -594,21 +615,32 @@ impl PathField {
                 .map(|&c| if valid(c) { vec![c as u32] } else { vec![] })
                 .collect();
             let (generator_offsets, generators_in) = transpose(n, &at);
+            let sole_generator = (0..n)
+                .map(|c| match generator_offsets[c + 1] - generator_offsets[c] {
+                    0 => NONE,
+                    1 => generators_in[generator_offsets[c] as usize],
+                    _ => SEVERAL,
+                })
+                .collect();
+            let mut lazy = LazyViews {
+                generator_offsets,
+                generators_in,
+                sole_generator,
+                corner_at,
+                marks: CellMarks::default(),
+                views: Vec::new(),
+            };
             let mut corner_sees = vec![0u64; k * words];
             for (first, list) in seen.iter().enumerate() {
+                let sees = &mut corner_sees[first * words..(first + 1) * words];
                 for &c in list {
-                    let (from, to) =
-                        (generator_offsets[c as usize], generator_offsets[c as usize + 1]);
-                    for &j in &generators_in[from as usize..to as usize] {
-                        corner_sees[first * words + j as usize / 64] |= 1 << (j % 64);
-                    }
+                    lazy.light_up_generators(c as usize, sees);
                 }
             }
-            let views = (0..n).map(|_| OnceLock::new()).collect();
-            let marks = CellMarks::new(cells.nx, cells.ny, |c| {
-                generator_offsets[c] < generator_offsets[c + 1] || corner_at[c] != NONE
+            lazy.views = (0..n).map(|_| OnceLock::new()).collect();
+            lazy.marks = CellMarks::new(cells.nx, cells.ny, |c| {
+                lazy.sole_generator[c] != NONE || lazy.corner_at[c] != NONE
             });
-            let lazy = LazyViews { generator_offsets, generators_in, corner_at, marks, views };
             (corner_sees, Vec::new(), Vec::new(), Some(lazy))
         } else {
             let corner_sees = corner_cells
@@ -704,6 +736,7 @@ impl PathField {
             .map(|v| 8 * v.sees.len() + 4 * v.corners.len())
             .sum();
         4 * (lazy.generator_offsets.len() + lazy.generators_in.len() + lazy.corner_at.len())
+            + 4 * lazy.sole_generator.len()
             + lazy.marks.bytes()
             + std::mem::size_of::<OnceLock<CellView>>() * lazy.views.len()
             + found
@@ -742,10 +775,7 @@ impl PathField {
             self.cells.sweep(cell, light, Some(&lazy.marks), |c| marked.push(c as u32));
             for &c in marked.iter() {
                 let c = c as usize;
-                let (from, to) = (lazy.generator_offsets[c], lazy.generator_offsets[c + 1]);
-                for &j in &lazy.generators_in[from as usize..to as usize] {
-                    sees[j as usize / 64] |= 1 << (j % 64);
-                }
+                lazy.light_up_generators(c, &mut sees);
                 if lazy.corner_at[c] != NONE {
                     corners.push(lazy.corner_at[c]);
                 }

@@ -33,6 +33,10 @@ pub struct MapBelief {
     /// For a cell not yet seen, the occupied cell that last hid it from an agent
     /// (`NOT_HIDDEN`: none yet).
     hidden_by: Vec<u32>,
+    /// Per column (x), a bit per cell (y) still unknown, `column_words` words a column: a
+    /// look passes the known cells over a word at a time.
+    unknown: Vec<u64>,
+    column_words: usize,
 }
 
 const NOT_HIDDEN: u32 = u32::MAX;
@@ -44,6 +48,11 @@ impl MapBelief {
     /// Nothing known yet, on the grid of `truth` (the episode's true map).
     pub fn new(cfg: &Config, truth: &CoverageGrid) -> Self {
         let n = truth.cells_x * truth.cells_y;
+        let column_words = truth.cells_y.div_ceil(64);
+        let mut column = vec![u64::MAX; column_words];
+        if truth.cells_y % 64 != 0 {
+            column[column_words - 1] = (1 << (truth.cells_y % 64)) - 1;
+        }
         Self {
             state: vec![Known::Unknown; n],
             cells: (truth.cells_x, truth.cells_y),
@@ -53,6 +62,8 @@ impl MapBelief {
             version: 0,
             occupied: Vec::new(),
             hidden_by: vec![NOT_HIDDEN; n],
+            unknown: column.repeat(truth.cells_x),
+            column_words,
         }
     }
 
@@ -67,14 +78,19 @@ impl MapBelief {
         let (x0, x1) = (index(p[0] - self.range, nx), index(p[0] + self.range, nx));
         let (y0, y1) = (index(p[1] - self.range, ny), index(p[1] + self.range, ny));
         for ix in x0..=x1 {
-            for iy in y0..=y1 {
-                let i = ix * ny + iy;
-                if self.state[i] != Known::Unknown {
-                    continue;
-                }
-                let c = truth.cell_centre(ix, iy);
-                if self.within_range(p, c) && self.in_sight(truth, p, i, c) {
-                    self.learn(i, truth.is_coverable(i));
+            for word in y0 / 64..=y1 / 64 {
+                // The unknown cells of this word within y0..=y1, ascending.
+                let (lo, hi) = (y0.max(64 * word) - 64 * word, y1.min(64 * word + 63) - 64 * word);
+                let within = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                let mut unknown = self.unknown[ix * self.column_words + word] & within;
+                while unknown != 0 {
+                    let iy = 64 * word + unknown.trailing_zeros() as usize;
+                    unknown &= unknown - 1;
+                    let i = ix * ny + iy;
+                    let c = truth.cell_centre(ix, iy);
+                    if self.within_range(p, c) && self.in_sight(truth, p, i, c) {
+                        self.learn(i, truth.is_coverable(i));
+                    }
                 }
             }
         }
@@ -83,6 +99,8 @@ impl MapBelief {
     fn learn(&mut self, i: usize, free: bool) {
         if self.state[i] == Known::Unknown {
             self.state[i] = if free { Known::Free } else { Known::Occupied };
+            let (ix, iy) = (i / self.cells.1, i % self.cells.1);
+            self.unknown[ix * self.column_words + iy / 64] &= !(1 << (iy % 64));
             if !free {
                 self.occupied.push(i);
             }
