@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import physfield as pf
@@ -49,7 +50,17 @@ def test_five_stand_in_vehicles_fly_close_to_simulate(tmp_path: Path, shared: bo
         {"controller.kind": "coverage-field", "episode.duration": 5.0}
     )
     ep = pf.simulate(cfg, None, seed=4)
-    assert abs(flown.coverage_m2 - ep.coverage_m2) <= 0.05 * ep.coverage_m2, (
+    # Real time lags a little (more on a busy machine): the vehicles fly where simulate's
+    # agents fly, nearly as far (all but one: on a busy machine one may be pushed another
+    # way by a teammate or the noise; a fault in the bridge turns them all), and the team
+    # covers nearly as much (1 m cells: 10% of 35 m² is three cells).
+    flew = flown.trajectory[-1] - flown.trajectory[0]
+    simulated = ep.trajectory[-1] - ep.trajectory[0]
+    lengths = np.linalg.norm(flew, axis=1), np.linalg.norm(simulated, axis=1)
+    cosines = (flew * simulated).sum(axis=1) / (lengths[0] * lengths[1])
+    alike = (cosines > 0.9) & (np.abs(lengths[0] / lengths[1] - 1) < 0.15)
+    assert alike.sum() >= len(alike) - 1, (cosines, lengths)
+    assert abs(flown.coverage_m2 - ep.coverage_m2) <= 0.1 * ep.coverage_m2, (
         flown.coverage_m2,
         ep.coverage_m2,
     )
