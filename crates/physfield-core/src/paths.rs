@@ -473,7 +473,7 @@ struct LazyViews {
 
 /// The marked cells of a map, by line in both of a sweep's orders: per column (x) the y
 /// of each, per row (y) the x of each, ascending.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 struct CellMarks {
     column_offsets: Vec<u32>,
     in_columns: Vec<u32>,
@@ -615,20 +615,23 @@ impl PathField {
                 .map(|&c| if valid(c) { vec![c as u32] } else { vec![] })
                 .collect();
             let (generator_offsets, generators_in) = transpose(n, &at);
-            let sole_generator = (0..n)
+            let sole_generator: Vec<u32> = (0..n)
                 .map(|c| match generator_offsets[c + 1] - generator_offsets[c] {
                     0 => NONE,
                     1 => generators_in[generator_offsets[c] as usize],
                     _ => SEVERAL,
                 })
                 .collect();
-            let mut lazy = LazyViews {
+            let marks = CellMarks::new(cells.nx, cells.ny, |c| {
+                sole_generator[c] != NONE || corner_at[c] != NONE
+            });
+            let lazy = LazyViews {
                 generator_offsets,
                 generators_in,
                 sole_generator,
                 corner_at,
-                marks: CellMarks::default(),
-                views: Vec::new(),
+                marks,
+                views: (0..n).map(|_| OnceLock::new()).collect(),
             };
             let mut corner_sees = vec![0u64; k * words];
             for (first, list) in seen.iter().enumerate() {
@@ -637,10 +640,6 @@ impl PathField {
                     lazy.light_up_generators(c as usize, sees);
                 }
             }
-            lazy.views = (0..n).map(|_| OnceLock::new()).collect();
-            lazy.marks = CellMarks::new(cells.nx, cells.ny, |c| {
-                lazy.sole_generator[c] != NONE || lazy.corner_at[c] != NONE
-            });
             (corner_sees, Vec::new(), Vec::new(), Some(lazy))
         } else {
             let corner_sees = corner_cells
