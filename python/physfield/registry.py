@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from physfield import _core
 
-__all__ = ["ControllerInfo", "controller", "controllers", "kinds", "markdown_table"]
+__all__ = ["ControllerInfo", "applies", "controller", "controllers", "kinds", "markdown_table"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +30,8 @@ class ControllerInfo:
     replans: bool
     #: Steers by the target belief: it needs ``targets.count > 0``.
     needs_targets: bool
+    #: Plans on the map known in advance: refused where obstacles are sensed in flight.
+    known_map: bool
     note: str | None
 
     @property
@@ -57,17 +59,24 @@ def controller(kind: str) -> ControllerInfo:
     raise KeyError(f"{kind!r} is not a controller kind; choose from {list(kinds())}")
 
 
+def applies(info: ControllerInfo, has_targets: bool, senses_obstacles: bool) -> bool:
+    """Whether kind ``info`` runs in a world with (or without) targets and obstacles sensed
+    in flight: a target searcher needs targets, a planner on the known map a known map."""
+    return (has_targets or not info.needs_targets) and not (info.known_map and senses_obstacles)
+
+
 def markdown_table() -> str:
     """The registry as a markdown table (docs/baselines.md holds exactly this)."""
     lines = [
-        "| kind | what it is | section | genome | sweeps | marks | replans | targets |",
-        "|---|---|---|---|---|---|---|---|",
+        "| kind | what it is | section | genome | sweeps | marks | replans | targets | known map |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     yes = {True: "yes", False: "—"}
     for c in controllers():
         section = f"`[controller.{c.section}]`" if c.section else "—"
         lines.append(
             f"| `{c.kind}` | {c.summary} | {section} | {yes[c.needs_genome]} | {yes[c.sweeps]} "
-            f"| {yes[c.drops_marks]} | {yes[c.replans]} | {yes[c.needs_targets]} |"
+            f"| {yes[c.drops_marks]} | {yes[c.replans]} | {yes[c.needs_targets]} "
+            f"| {yes[c.known_map]} |"
         )
     return "\n".join(lines) + "\n"

@@ -337,6 +337,15 @@ class GreedySearchConfig(Section):
     replan_interval: float = 1.0
 
 
+class CyclicPatrolConfig(Section):
+    """The cyclic patrol (Chevaleyre 2004): one closed tour of every cell, its lanes
+    ``lane_spacing`` metres apart (0: the sensor's width), waypoints reached within
+    ``arrival_radius``."""
+
+    lane_spacing: float = 0.0
+    arrival_radius: float = 0.2
+
+
 class ControllerConfig(Section):
     """What drives the agents: the paper's field controller, or a baseline."""
 
@@ -350,6 +359,7 @@ class ControllerConfig(Section):
     frontier: FrontierConfig = Field(default_factory=FrontierConfig)
     probability_field: ProbabilityFieldConfig = Field(default_factory=ProbabilityFieldConfig)
     greedy_search: GreedySearchConfig = Field(default_factory=GreedySearchConfig)
+    cyclic_patrol: CyclicPatrolConfig = Field(default_factory=CyclicPatrolConfig)
 
 
 class CommsConfig(Section):

@@ -273,3 +273,61 @@ fn frontier_works_under_failures_and_on_local_beliefs() {
     assert!(local.coverage_m2 > 120.0, "{}", local.coverage_m2);
     assert!(local.comms.bytes > 0 && local.comms.messages > 0);
 }
+
+/// The patrol world: the default square, a place seen from within its cell, for `seconds`.
+fn patrol(kind: ControllerKind, seconds: f64, edit: impl FnOnce(&mut Config)) -> Arc<Scenario> {
+    scenario(kind, |c| {
+        c.episode.duration = seconds;
+        c.controller.lawnmower.repeat = true;
+        edit(c);
+    })
+}
+
+#[test]
+fn cyclic_patrol_leaves_no_place_unseen_much_longer_than_its_tour_takes_the_team() {
+    // 400 one-metre cells in a comb tour of 400 m, 5 agents at 1 m/s: L/(k·v) = 80 s, plus
+    // the flight to the slots and the slow-downs at the turns.
+    let worst = |kind: ControllerKind, seed: u64| {
+        let scn = patrol(kind, 300.0, |_| {});
+        run_episode(&scn, None, seed, false).unwrap().idleness_worst
+    };
+    for seed in 0..3 {
+        let cyclic = worst(ControllerKind::CyclicPatrol, seed);
+        assert!(cyclic > 80.0 && cyclic < 110.0, "seed {seed}: {cyclic}");
+        // The repeating lawnmower's back-and-forth leaves its strips' ends twice as long.
+        let lawnmower = worst(ControllerKind::Lawnmower, seed);
+        assert!(lawnmower > 1.4 * cyclic, "seed {seed}: {lawnmower} against {cyclic}");
+    }
+}
+
+#[test]
+fn cyclic_patrol_spaces_the_survivors_out_again_after_failures() {
+    // Two of five fail by 60 s; from 240 s on the three left are L/3 apart: no place waits
+    // much more than 400/3 s ≈ 133 s (140 with the turns). Without re-spacing the gaps the
+    // failed ones leave behind would stay two and three spacings long (160 and 240 s).
+    let scn = patrol(ControllerKind::CyclicPatrol, 420.0, |c| {
+        c.agents.failures = 2;
+        c.agents.failure_window = [20.0, 60.0];
+    });
+    for seed in 0..3 {
+        let ep = run_episode(&scn, None, seed, true).unwrap();
+        let rec = ep.recording.unwrap();
+        let (n, cells) = (scn.config.agents.count, 20usize);
+        // Each cell's longest wait between visits from 240 s on, from the trajectory.
+        let mut last = vec![240.0; cells * cells];
+        let mut longest = vec![0.0f64; cells * cells];
+        for (k, &t) in rec.times.iter().enumerate().filter(|(_, &t)| t >= 240.0) {
+            for a in 0..n {
+                let (x, y) = (rec.trajectory[(k * n + a) * 2], rec.trajectory[(k * n + a) * 2 + 1]);
+                if x.is_nan() {
+                    continue;
+                }
+                let c = (x as usize).min(cells - 1) * cells + (y as usize).min(cells - 1);
+                longest[c] = longest[c].max(t - last[c]);
+                last[c] = t;
+            }
+        }
+        let worst = longest.iter().copied().fold(0.0, f64::max);
+        assert!(worst < 155.0, "seed {seed}: {worst}");
+    }
+}

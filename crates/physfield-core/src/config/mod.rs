@@ -255,6 +255,24 @@ pub struct ControllerConfig {
     pub frontier: FrontierConfig,
     pub probability_field: ProbabilityFieldConfig,
     pub greedy_search: GreedySearchConfig,
+    pub cyclic_patrol: CyclicPatrolConfig,
+}
+
+/// The cyclic patrol (`cyclic-patrol`): one closed tour through every coverable cell, the
+/// agents spaced evenly along it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CyclicPatrolConfig {
+    /// The tour's lane spacing, metres; 0 = the sensor width (as the lawnmower's).
+    pub lane_spacing: f64,
+    /// A waypoint is reached within this distance, metres.
+    pub arrival_radius: f64,
+}
+
+impl Default for CyclicPatrolConfig {
+    fn default() -> Self {
+        Self { lane_spacing: 0.0, arrival_radius: 0.2 }
+    }
 }
 
 /// The hand-set search field (`probability-field`): a generator's weight falls from

@@ -124,6 +124,8 @@ ranges! {
     "controller.stico.cooldown" at(0.0), 1.0e4, "seconds, not negative", |c| c.controller.stico.cooldown;
     "controller.lawnmower.lane_spacing" at(0.0), 1.0e3, "metres; 0: the sensor's width", |c| c.controller.lawnmower.lane_spacing;
     "controller.lawnmower.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.lawnmower.arrival_radius;
+    "controller.cyclic_patrol.lane_spacing" at(0.0), 1.0e3, "metres; 0: the sensor's width", |c| c.controller.cyclic_patrol.lane_spacing;
+    "controller.cyclic_patrol.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.cyclic_patrol.arrival_radius;
     "controller.frontier.cost_weight" at(0.0), 1.0e3, "a cost: not negative", |c| c.controller.frontier.cost_weight;
     "controller.frontier.claim_radius" above(0.0), 1.0e4, METRE, |c| c.controller.frontier.claim_radius;
     "controller.frontier.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.frontier.arrival_radius;

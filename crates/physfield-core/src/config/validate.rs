@@ -218,6 +218,15 @@ impl Config {
                 format!("\"{}\" searches for targets: set targets.count > 0", kind.info().kind),
             ));
         }
+        if kind.info().known_map && self.senses_obstacles() {
+            return Err(Error::config(
+                "controller.kind",
+                format!(
+                    "\"{}\" plans on a map known in advance: set sensing.obstacles = \"known\"",
+                    kind.info().kind
+                ),
+            ));
+        }
         if self.episode.stop == EpisodeStop::AllFound && t.count == 0 {
             return Err(Error::config(
                 "episode.stop",

@@ -49,7 +49,7 @@ impl Route {
 }
 
 /// Planning around obstacles: the map, and how to fly across it.
-struct Planner {
+pub(super) struct Planner {
     obstacles: Vec<Obstacle>,
     paths: PathFinder,
     /// The least clearance from walls and obstacles a waypoint needs to be reached: the
@@ -62,9 +62,28 @@ struct Planner {
 impl Planner {
     /// Whether no agent can come within arrival of `p`: it lies nearer a wall or an
     /// obstacle than `reach` (a lane the decomposition put beside a wall, say).
-    fn out_of_reach(&self, p: [f64; 2]) -> bool {
+    pub(super) fn out_of_reach(&self, p: [f64; 2]) -> bool {
         signed_clearance(self.area, &self.obstacles, p) < self.reach
     }
+
+    /// Waypoints from `a` to `b` that keep clear of obstacles, `b` last, `a` not counted.
+    pub(super) fn path(&self, a: [f64; 2], b: [f64; 2]) -> Vec<[f64; 2]> {
+        self.paths.path(&self.obstacles, a, b)
+    }
+}
+
+/// The route one agent sweeps the whole map by, from its first lane's start on, and the
+/// planner that flies it between places (none in an open area): the lawnmower's plan for a
+/// team of one, which `cyclic-patrol` closes into its tour.
+pub(super) fn whole_sweep(cfg: &Config, map: &Map) -> (Vec<[f64; 2]>, Option<Planner>) {
+    let mut mower = Lawnmower::new(cfg, &[[0.0, 0.0]], map);
+    let route = mower.routes.swap_remove(0);
+    // What comes before the first lane is the flight from the corner it was planned from.
+    let first = route
+        .lanes
+        .first()
+        .map_or(0, |lane| route.points.iter().position(|&p| p == lane[0]).unwrap_or(0));
+    (route.points[first..].to_vec(), mower.planner.take())
 }
 
 /// How long an agent may gain nothing on its waypoint before it flies a path around what
@@ -137,7 +156,7 @@ fn block_waypoints(
 }
 
 /// The sensor width the lanes are spaced by.
-fn lane_spacing(cfg: &Config) -> f64 {
+pub(super) fn lane_spacing(cfg: &Config) -> f64 {
     let lm = &cfg.controller.lawnmower;
     let spacing = if lm.lane_spacing > 0.0 {
         lm.lane_spacing

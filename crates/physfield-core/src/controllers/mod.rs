@@ -5,6 +5,7 @@
 mod boustrophedon;
 mod commanded;
 mod correlated_walk;
+mod cyclic_patrol;
 mod field;
 mod frontier;
 mod lawnmower;
@@ -34,6 +35,7 @@ use crate::targets::{TargetBelief, TargetBeliefs};
 
 pub use commanded::Commanded;
 pub use correlated_walk::CorrelatedWalk;
+pub use cyclic_patrol::CyclicPatrol;
 pub use field::FieldController;
 pub use frontier::Frontier;
 pub use lawnmower::Lawnmower;
@@ -230,6 +232,7 @@ pub fn build<'a>(
         ControllerKind::Frontier => Box::new(Frontier::new(&scn.config, map)),
         ControllerKind::ProbabilityField => Box::new(FieldController::probability_field(scn, seed)),
         ControllerKind::GreedySearch => Box::new(Frontier::greedy(&scn.config, map)),
+        ControllerKind::CyclicPatrol => Box::new(CyclicPatrol::new(&scn.config, starts, map)),
     }
 }
 
