@@ -13,6 +13,7 @@ import pytest
 
 import physfield as pf
 from physfield.compare import (
+    COMMS_METRICS,
     CONTROLLER_NOTES,
     METRICS,
     SENSING_METRICS,
@@ -105,8 +106,8 @@ def test_compare_cli_writes_csv_table_and_figure(tmp_path: Path) -> None:
     assert md.index("sensor_radius = 0") < md.index("sensor_radius = 1 m")
     with open(out / "compare.csv") as f:
         rows = list(csv.DictReader(f))
-    # A known world without targets or traffic has none of their columns.
-    left_out = (*DETECTION_METRICS, "moving_contacts", *SENSING_METRICS)
+    # A known world without targets, traffic or radios has none of their columns.
+    left_out = (*DETECTION_METRICS, "moving_contacts", *SENSING_METRICS, *COMMS_METRICS)
     columns = {m for m in METRICS if m not in left_out}
     assert len(rows) == 12 and set(rows[0]) == {"controller", "sensor_radius", "seed", *columns}
     by_radius = {r: [x for x in rows if float(x["sensor_radius"]) == r] for r in (0.0, 1.0)}

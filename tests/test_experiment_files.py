@@ -184,7 +184,12 @@ controllers = ["lawnmower"]
         ),
         (
             'base = "paper"\ncontrollers = [{ label = "x", kind = "physfield" }]\n',
-            "x: kind must be a baseline",
+            "x: a genome (genome = FILE_OR_RUN) for physfield alone",
+        ),
+        (
+            'base = "paper"\n'
+            'controllers = [{ label = "x", kind = "physfield", genome = "shipped:nope" }]\n',
+            "controllers: shipped:nope: no genome ships for that recipe",
         ),
     ],
 )

@@ -19,12 +19,12 @@ from physfield.backend import Backend, LocalBackend, Progress
 from physfield.config import CONTROLLERS, Config
 from physfield.episode import DETECTION_METRICS, Episode, atomic_write, coverage_curves
 from physfield.errors import ArgumentError
-from physfield.files import read_genome
+from physfield.genomes import GenomeSource, genome_of, network_of, parse_source
 from physfield.registry import controller, controllers
-from physfield.rundir import RunDir
 from physfield.stats import describe
 
 __all__ = [
+    "COMMS_METRICS",
     "CONTROLLER_NOTES",
     "METRICS",
     "SENSING_METRICS",
@@ -65,6 +65,8 @@ METRICS = (
 
 #: The metrics of sensed maps (docs/maps.md#unknown-maps), shown only where obstacles were.
 SENSING_METRICS = ("known_fraction", "obstacle_contacts", "replans")
+#: The metrics of local comms (docs/comms.md), zero without radios.
+COMMS_METRICS = ("messages", "message_bytes", "belief_staleness", "stale_redundant_m2")
 
 # What a reader must know to read a row fairly: the registry's notes on the methods that
 # do not sweep.
@@ -82,8 +84,9 @@ class ControllerSpec:
     overrides: tuple[tuple[str, object], ...] = ()
 
 
-def parse_controllers(text: str) -> list[ControllerSpec]:
-    """``physfield:FILE,static-field,...``: a genome file (or run directory) after a colon."""
+def parse_controllers(text: str, cfg: Config | None = None) -> list[ControllerSpec]:
+    """``physfield:FILE,static-field,...``: a genome file, run directory or
+    ``shipped:RECIPE`` after a colon, run on its own network (``field_spec``)."""
     specs = []
     for item in filter(None, (part.strip() for part in text.split(","))):
         kind, _, source = item.partition(":")
@@ -93,8 +96,10 @@ def parse_controllers(text: str) -> list[ControllerSpec]:
             )
         if controller(kind).needs_genome and not source:
             raise ArgumentError("controllers", kind, f"needs a genome: {kind}:FILE_OR_RUN")
-        genome = read_genome(Path(source)) if source else None
-        specs.append(ControllerSpec(label=item if source else kind, kind=kind, genome=genome))
+        if source:
+            specs.append(field_spec(item, parse_source(source, "controllers"), cfg))
+        else:
+            specs.append(ControllerSpec(label=kind, kind=kind))
     if not specs:
         raise ArgumentError("controllers", repr(text), "name at least one controller")
     return specs
@@ -122,14 +127,12 @@ def replanning_spec(kind: str) -> ControllerSpec:
     return ControllerSpec(f"{kind} (replan)", kind, None, ((key, True),))
 
 
-def field_spec(label: str, source: Path, cfg: Config) -> ControllerSpec:
+def field_spec(label: str, source: GenomeSource, cfg: Config | None) -> ControllerSpec:
     """The field of the genome at ``source``, run beside other controllers: a run
-    directory brings its own network (inputs, hidden layers) as overrides; a file runs on
-    ``cfg``'s."""
-    run = RunDir(source)
-    own = run.config() if run.has_config else cfg
-    policy = tuple((f"policy.{k}", v) for k, v in own.policy.model_dump(mode="json").items())
-    return ControllerSpec(label, "physfield", read_genome(source), policy)
+    directory or a shipped genome brings its own network (inputs, hidden layers) as
+    overrides; a file runs on ``cfg``'s (on the world's own, with no ``cfg``)."""
+    network = tuple(network_of(source, cfg).items())
+    return ControllerSpec(label, "physfield", genome_of(source), network)
 
 
 def csv_bytes(header: list[str], rows: Iterable[list[object]]) -> bytes:
@@ -190,16 +193,18 @@ def _cell(values: np.ndarray) -> str:
     return text if len(finite) == len(values) else f"{text} ({len(finite)}/{len(values)})"
 
 
-def metrics_of(results: dict[str, list[Episode]]) -> tuple[str, ...]:
+def metrics_of(results: dict[str, list[Episode]], comms: bool = False) -> tuple[str, ...]:
     """The metrics the results have: the target metrics only where the episodes had
-    targets, contacts with moving obstacles only where there were any, and the sensed-map
-    metrics only where obstacles were sensed."""
+    targets, contacts with moving obstacles only where there were any, the sensed-map
+    metrics only where obstacles were sensed, and the comms metrics only where radios were
+    local (always, with ``comms``: an experiment's episodes.csv keeps its columns)."""
     episodes = [ep for eps in results.values() for ep in eps]
     targets = any(ep.config.targets.count > 0 for ep in episodes)
     moving = any(ep.config.area.moving_obstacles for ep in episodes)
     sensed = any(ep.config.sensing.obstacles == "sensed" for ep in episodes)
+    radios = comms or any(ep.config.comms.mode == "local" for ep in episodes)
     left_out = (() if targets else DETECTION_METRICS) + (() if moving else ("moving_contacts",))
-    left_out += () if sensed else SENSING_METRICS
+    left_out += (() if sensed else SENSING_METRICS) + (() if radios else COMMS_METRICS)
     return tuple(m for m in METRICS if m not in left_out)
 
 

@@ -235,6 +235,13 @@ class Episode:
         reached = np.nonzero(self.coverage_curve >= fraction * self.coverable_m2 - 1e-9)[0]
         return float(self.times[reached[0]]) if len(reached) else float("nan")
 
+    @property
+    def time_to_99(self) -> float:
+        """The time to 99% of the coverable area, seconds; an episode that never gets
+        there counts as twice its duration (a measure that ranks full coverage by speed)."""
+        t = self.time_to(0.99)
+        return t if math.isfinite(t) else 2.0 * self.config.episode.duration
+
     def targets_found(self, t: float) -> int:
         """How many targets have been found by time ``t``."""
         return int(self.found_by(np.array([t]))[0])
@@ -274,6 +281,7 @@ class Episode:
             "coverage_fraction": self.coverage_fraction,
             "time_to_50": self.time_to(0.5),
             "time_to_90": self.time_to(0.9),
+            "time_to_99": self.time_to_99,
             "redundancy": self.redundancy,
             "contacts": float(self.collisions),
             "moving_contacts": self.moving_contacts_per_agent_minute,

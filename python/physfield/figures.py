@@ -25,12 +25,14 @@ def is_run(path: Path) -> bool:
 def episode_figures(
     ep: Episode, out: Path, stem: str = "episode", against: str | None = None
 ) -> list[Path]:
-    """Heatmap, trajectories, field snapshots, and the response of its genome."""
+    """Heatmap, trajectories, field snapshots (of a controller with a field), and the
+    response of its genome."""
     files = [
         plot.coverage_heatmap(ep, out / f"{stem}_heatmap"),
         plot.trajectories(ep, out / f"{stem}_trajectories"),
-        plot.field_snapshots(ep, out / f"{stem}_field"),
     ]
+    if len(ep.field_weights):
+        files.append(plot.field_snapshots(ep, out / f"{stem}_field"))
     if ep.genome is not None:
         path = out / f"{stem}_response"
         files.append(plot.weight_response(ep.config, ep.genome, path, against=against))

@@ -149,9 +149,10 @@ def trajectories(ep: Episode, path: Path) -> Path:
     """Every agent's path over the final field weights; start ○, end ×; an agent that
     failed ends in a grey ⊗ where it failed."""
     fig, ax = plt.subplots(figsize=(6, 5))
-    image = _field_image(ax, ep, -1)
-    fig.colorbar(image, ax=ax, label="generator weight")
-    ax.scatter(*ep.generators.T, s=4, c="k", marker="D", alpha=0.3)
+    if len(ep.field_weights):  # a controller with no field (a planner, a walk) has none
+        image = _field_image(ax, ep, -1)
+        fig.colorbar(image, ax=ax, label="generator weight")
+        ax.scatter(*ep.generators.T, s=4, c="k", marker="D", alpha=0.3)
     for a in range(ep.trajectory.shape[1]):
         xy = ep.trajectory[:, a]
         (line,) = ax.plot(*xy.T, lw=1.2)
@@ -166,7 +167,10 @@ def trajectories(ep: Episode, path: Path) -> Path:
     if not np.isnan(ep.failure_times).all():
         ax.legend(loc="upper right", fontsize=7)
     draw_area(ax, ep.config, ep.obstacles)
-    ax.set_title(f"trajectories over the final field (t = {ep.field_times[-1]:g} s)")
+    if len(ep.field_times):
+        ax.set_title(f"trajectories over the final field (t = {ep.field_times[-1]:g} s)")
+    else:
+        ax.set_title(f"trajectories ({ep.config.controller.kind})")
     return save(fig, path)
 
 

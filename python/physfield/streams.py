@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "BENCHMARK",
     "COMMS",
     "COMPARE",
     "EXPERIMENT_FILE",
@@ -47,6 +48,9 @@ ROOMS = 9
 EXPERIMENT_FILE = 10
 #: The targets experiment's held-out seeds.
 TARGETS = 11
+#: The benchmark's held-out seeds (``physfield benchmark``): no evolution, test or other
+#: experiment draws from it.
+BENCHMARK = 12
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:

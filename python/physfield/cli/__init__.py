@@ -7,6 +7,7 @@ import click
 
 from physfield.cli import (
     bench,
+    benchmark,
     compare,
     evolve,
     experiment,
@@ -32,6 +33,7 @@ for verb in (
     figures.animate_command,
     experiment.group,
     bench.command,
+    benchmark.command,
     compare.command,
     evolve.command,
     export.command,

@@ -15,19 +15,29 @@ from physfield.cli.options import (
     with_cluster_options,
     with_config_options,
 )
-from physfield.registry import controllers
+from physfield.config import Config
+from physfield.genomes import shipped_for
+from physfield.registry import applies, controllers
 
 
-def default_controllers(has_targets: bool) -> str:
-    """Every registered controller that runs without a genome (the target searchers only
-    in a world with targets)."""
-    return ",".join(
-        c.kind for c in controllers() if not c.needs_genome and (has_targets or not c.needs_targets)
-    )
+def default_controllers(cfg: Config, preset: str | None) -> str:
+    """The preset's shipped field, when one ships, and every registered controller that
+    runs without a genome and applies to the world (the target searchers only where there
+    are targets, the planners on the known map only where it is known)."""
+    kinds = [
+        c.kind
+        for c in controllers()
+        if not c.needs_genome
+        and applies(c, cfg.targets.count > 0, cfg.sensing.obstacles == "sensed")
+    ]
+    field = shipped_for(preset)
+    return ",".join(([f"physfield:{field}"] if field else []) + kinds)
 
 
-ALL_CONTROLLERS = default_controllers(has_targets=True)
-GENOME_KINDS = ", ".join(f"{c.kind}:FILE_OR_RUN" for c in controllers() if c.needs_genome)
+ALL_CONTROLLERS = ",".join(c.kind for c in controllers() if not c.needs_genome)
+GENOME_KINDS = ", ".join(
+    f"{c.kind}:FILE_OR_RUN (or {c.kind}:shipped:RECIPE)" for c in controllers() if c.needs_genome
+)
 
 
 @click.command("compare")
@@ -36,7 +46,9 @@ GENOME_KINDS = ", ".join(f"{c.kind}:FILE_OR_RUN" for c in controllers() if c.nee
     "--controllers",
     default=None,
     help=f"Comma-separated kinds; {GENOME_KINDS} runs a genome (e.g. runs/demo/best.npz). "
-    f"Default: {ALL_CONTROLLERS} (the target searchers only in a world with targets).",
+    f"Default: the preset's shipped field, where one ships, and {ALL_CONTROLLERS} (the "
+    "target searchers only in a world with targets, the planners on a known map only where "
+    "the map is known).",
 )
 @click.option(
     "--seeds",
@@ -78,7 +90,7 @@ def command(
     from physfield.compare import compare_sensors, markdown_report, parse_controllers, write_results
 
     cfg = load_config(preset, config_file, sets)
-    specs = parse_controllers(controllers or default_controllers(cfg.targets.count > 0))
+    specs = parse_controllers(controllers or default_controllers(cfg, preset), cfg)
     episode_seeds = [int(s) for s in streams.seeds(seed, streams.COMPARE, seeds)]
     radii = list(dict.fromkeys([cfg.coverage.sensor_radius, sensor_radius]))
     with backend_for(scheduler, worker_wait) as backend:

@@ -19,8 +19,7 @@ from physfield.cli.options import (
     with_cluster_options,
     with_config_options,
 )
-from physfield.files import read_genome
-from physfield.rundir import RunDir
+from physfield.genomes import GenomeSource, genome_of, own_config
 
 if TYPE_CHECKING:
     from physfield.compare import ControllerSpec
@@ -47,7 +46,7 @@ def field_with_own_network(label: str, source: Path, cfg: Config) -> ControllerS
 
 GENOME_HELP = (
     "a run directory (whose config is used unless --preset or --config is given), best.npz, "
-    ".npy or policy.json."
+    ".npy, policy.json, or shipped:RECIPE (a genome shipped with PhysField)."
 )
 
 
@@ -88,7 +87,7 @@ def failures(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path,
+    genome: GenomeSource,
     seeds: int,
     out: Path,
     scheduler: str | None,
@@ -101,7 +100,7 @@ def failures(
     from physfield.experiments.failures import run_failures
 
     cfg = load_config(preset, config_file, sets, run=genome)
-    genes = read_genome(genome)
+    genes = genome_of(genome)
     with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
         run_failures(cfg, genes, seeds, out, backend=backend, progress=bar.progress)
     click.echo((out / "failures.md").read_text(), nl=False)
@@ -126,7 +125,7 @@ def maps(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path,
+    genome: GenomeSource,
     without_maps: Path | None,
     seeds: int,
     out: Path,
@@ -144,13 +143,14 @@ def maps(
         raise click.ClickException(
             "the maps experiment needs random maps: use --preset maps, or set area.random_obstacles"
         )
-    run = RunDir(genome)
-    train = training_seeds(run.config(), seeds) if run.has_config else None
+    # A run's training maps give the generalization gap (a shipped genome's: its recipe's).
+    own = own_config(genome)
+    train = training_seeds(own, seeds) if own is not None else None
     others = None
     if without_maps:
         others = [field_with_own_network("evolved without maps", without_maps, cfg)]
     with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
-        genes = read_genome(genome)
+        genes = genome_of(genome)
         run_maps(
             cfg,
             genes,
@@ -181,7 +181,7 @@ def rooms(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path,
+    genome: GenomeSource,
     office: bool,
     seeds: int,
     out: Path,
@@ -201,7 +201,7 @@ def rooms(
             "the rooms experiment needs floor plans: use --preset rooms, or set area.random_rooms"
         )
     with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
-        genes = read_genome(genome)
+        genes = genome_of(genome)
         run_rooms(cfg, genes, seeds, out, backend=backend, office=office, progress=bar.progress)
     click.echo((out / "rooms.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (rooms.csv, rooms.md, rooms.png, rooms_gallery.png, report.html)")
@@ -225,8 +225,8 @@ def comms(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path,
-    global_genome: Path | None,
+    genome: GenomeSource,
+    global_genome: GenomeSource | None,
     seeds: int,
     out: Path,
     scheduler: str | None,
@@ -240,7 +240,7 @@ def comms(
     from physfield.experiments.comms import run_comms
 
     cfg = load_config(preset, config_file, sets, run=genome)
-    fields = [ControllerSpec("field (trained local)", "physfield", read_genome(genome))]
+    fields = [ControllerSpec("field (trained local)", "physfield", genome_of(genome))]
     if global_genome:
         fields.append(field_with_own_network("field (trained global)", global_genome, cfg))
     with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
@@ -262,7 +262,7 @@ def targets(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path,
+    genome: GenomeSource,
     seeds: int,
     out: Path,
     scheduler: str | None,
@@ -300,7 +300,7 @@ def unknown(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path,
+    genome: GenomeSource,
     seeds: int,
     out: Path,
     scheduler: str | None,

@@ -13,6 +13,7 @@ import click
 import numpy as np
 
 from physfield.cli.options import (
+    flown_genome,
     genome_option,
     live_port_option,
     load_config,
@@ -20,7 +21,7 @@ from physfield.cli.options import (
     seed_option,
     with_config_options,
 )
-from physfield.files import read_genome
+from physfield.genomes import GenomeSource
 
 if TYPE_CHECKING:
     from physfield.robots.link import LinkOptions
@@ -178,8 +179,9 @@ def _link_options(**values: Any) -> Any:
 @click.command("fly")
 @with_config_options
 @genome_option(
-    "The evolved field: a run directory (whose config is used), best.npz, .npy or "
-    "policy.json. Without it, the config's controller (--set controller.kind=...).",
+    "The evolved field: a run directory (whose config is used), best.npz, .npy, "
+    "policy.json or shipped:RECIPE. Without it, the preset's shipped field where one ships, "
+    "else the config's controller (--set controller.kind=...).",
     required=False,
 )
 @seed_option("Episode seed: the map, the initial field and the noise.", 0, maximum=2**64 - 1)
@@ -209,7 +211,7 @@ def fly_command(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path | None,
+    genome: GenomeSource | None,
     seed: int,
     link: LinkOptions | MavlinkOptions,
     fail_after: float,
@@ -228,8 +230,7 @@ def fly_command(
         require_extra("viz", "--live")
     from physfield.robots.fly import fly
 
-    cfg = load_config(preset, config_file, sets, run=genome)
-    genes = read_genome(genome) if genome else None
+    cfg, genes, _ = flown_genome(load_config(preset, config_file, sets, run=genome), preset, genome)
     team: Any
     if isinstance(link, MavlinkOptions):
         from physfield.robots.mavlink import MavlinkTeam

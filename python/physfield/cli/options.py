@@ -11,15 +11,25 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
 from physfield.backend import Backend, LocalBackend
 from physfield.config import Config, presets
-from physfield.errors import MissingExtra
-from physfield.rundir import RunDir
+from physfield.errors import ArgumentError, MissingExtra
+from physfield.genomes import (
+    GenomeSource,
+    Shipped,
+    genome_of,
+    own_config,
+    parse_source,
+    shipped_for,
+)
 
 __all__ = [
     "DEFAULTS",
+    "GenomeSourceType",
     "backend_for",
+    "flown_genome",
     "genome_option",
     "load_config",
     "out_option",
@@ -81,13 +91,29 @@ def load_config(
     else the ``paper`` preset. Each ``--set`` is then applied to it."""
     if preset and config:
         raise click.UsageError("give --preset or --config, not both")
+    own = own_config(run) if run is not None and not preset and not config else None
     if config:
         cfg = Config.from_toml(config)
-    elif preset or run is None or not RunDir(run).has_config:
-        cfg = Config.preset(preset or "paper")
+    elif own is not None:
+        cfg = own
     else:
-        cfg = RunDir(run).config()
+        cfg = Config.preset(preset or "paper")
     return cfg.with_overrides(parse_sets(sets)) if sets else cfg
+
+
+def flown_genome(
+    cfg: Config, preset: str | None, genome: GenomeSource | None
+) -> tuple[Config, np.ndarray | None, str]:
+    """What a verb flies: the genome named, or, for the evolved field with none named, the
+    shipped field of ``preset`` where one ships (else the static field); a shipped genome
+    on its own network. The config to fly it on, its genes, and what it is, in words."""
+    if genome is None and cfg.controller.kind == "physfield":
+        genome = shipped_for(preset)
+    if genome is None:
+        return cfg, None, "static field" if cfg.controller.kind == "physfield" else "no genome"
+    if isinstance(genome, Shipped):
+        return cfg.with_overrides(genome.network()), genome_of(genome), str(genome)
+    return cfg, genome_of(genome), "genome"
 
 
 def stacked(options: list[Callable[[Any], Any]]) -> Callable[[Any], Any]:
@@ -170,11 +196,24 @@ def out_option(default: str | None, what: str, *, file: bool = False) -> Callabl
     )
 
 
+class GenomeSourceType(click.ParamType):
+    """A genome file, a run directory (which brings its own config) or ``shipped:RECIPE``
+    (a genome shipped with the package, which brings its recipe's)."""
+
+    name = "FILE|RUN|shipped:RECIPE"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if isinstance(value, Path | Shipped):
+            return value
+        try:
+            return parse_source(str(value))
+        except ArgumentError as err:
+            self.fail(f"{err.value}: {err.problem}", param, ctx)
+
+
 def genome_option(what: str, *, required: bool = True) -> Callable[[Any], Any]:
-    """``--genome``: a genome file or a run directory (which brings its own config)."""
-    return click.option(
-        "--genome", type=click.Path(exists=True, path_type=Path), required=required, help=what
-    )
+    """``--genome``: a genome file, a run directory or ``shipped:RECIPE``."""
+    return click.option("--genome", type=GenomeSourceType(), required=required, help=what)
 
 
 def seed_option(what: str, default: int | None, maximum: int = 2**63 - 1) -> Callable[[Any], Any]:

@@ -9,6 +9,7 @@ import numpy as np
 
 from physfield.cli.figures import try_figures
 from physfield.cli.options import (
+    flown_genome,
     genome_option,
     live_port_option,
     load_config,
@@ -17,15 +18,23 @@ from physfield.cli.options import (
     seed_option,
     with_config_options,
 )
-from physfield.files import read_genome
+from physfield.genomes import GenomeSource
+from physfield.registry import kinds
 from physfield.simulation import genome_size, simulate
 
 
 @click.command("simulate")
 @with_config_options
+@click.option(
+    "--controller",
+    type=click.Choice(kinds()),
+    default=None,
+    help="The controller to fly (default: the config's controller.kind, the evolved field).",
+)
 @genome_option(
     "Genome: a .npy, an .npz with a 'genome' array (a run's best.npz), a run directory "
-    "(whose config is used), or an exported policy.json.",
+    "(whose config is used), an exported policy.json, or shipped:RECIPE (a genome shipped "
+    "with PhysField). Default: the preset's shipped field, where one ships.",
     required=False,
 )
 @click.option(
@@ -54,7 +63,8 @@ def command(
     preset: str | None,
     config_file: Path | None,
     sets: tuple[str, ...],
-    genome: Path | None,
+    controller: str | None,
+    genome: GenomeSource | None,
     random_genome: bool,
     seed: int,
     out: Path,
@@ -64,19 +74,21 @@ def command(
 ) -> None:
     """Run one episode and save it as OUT/episode.npz.
 
-    Without --genome or --random the field is static: the random initial weights are
-    never updated.
+    The evolved field flies --genome, --random, or else the preset's shipped field where
+    one ships; with none of them the field is static: the random initial weights are never
+    updated.
     """
     if genome and random_genome:
         raise click.UsageError("give --genome or --random, not both")
     if live:
         require_extra("viz", "--live")
     cfg = load_config(preset, config_file, sets, run=genome)
-    genes = None
-    if genome:
-        genes = read_genome(genome)
-    elif random_genome:
-        genes = np.random.default_rng(seed).standard_normal(genome_size(cfg))
+    if controller is not None:
+        cfg = cfg.with_overrides({"controller.kind": controller})
+    if random_genome:
+        genes, kind = np.random.default_rng(seed).standard_normal(genome_size(cfg)), "random genome"
+    else:
+        cfg, genes, kind = flown_genome(cfg, preset, genome)
     ep = simulate(cfg, genes, seed)
     path = ep.save(out / "episode.npz")
 
@@ -86,7 +98,8 @@ def command(
         return episode_figures(ep, out / "figures")
 
     made = try_figures(figures)
-    kind = "static field" if genes is None else ("random genome" if random_genome else "genome")
+    if cfg.controller.kind != "physfield":
+        kind = cfg.controller.kind
     click.echo(
         f"coverage {ep.coverage_m2:.1f} m² ({100 * ep.coverage_fraction:.1f}%) in "
         f"{cfg.episode.duration:g} s, {kind}, seed {seed}"

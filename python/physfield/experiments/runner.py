@@ -33,6 +33,7 @@ from physfield.backend import Backend
 from physfield.compare import (
     METRICS,
     ControllerSpec,
+    baseline_specs,
     compare,
     csv_bytes,
     field_spec,
@@ -41,15 +42,17 @@ from physfield.compare import (
 )
 from physfield.config import Config, presets
 from physfield.episode import Episode, atomic_write
-from physfield.errors import PhysFieldError
+from physfield.errors import ArgumentError, PhysFieldError
 from physfield.files import FileFormatError, read_text
-from physfield.registry import controller, kinds
+from physfield.genomes import GenomeSource, parse_source
+from physfield.registry import applies, controller, controllers, kinds
 from physfield.stats import describe, verdict
 
 __all__ = [
     "Experiment",
     "ExperimentProgress",
     "described",
+    "every_baseline",
     "failure_conditions",
     "load_experiment",
     "nested",
@@ -59,8 +62,13 @@ __all__ = [
 ]
 
 KEYS = ("base", "seeds", "stream", "duration", "controllers", "conditions", "sweep")
-MORE_KEYS = ("measures", "against", "with_failures", "seed_stream")
+MORE_KEYS = ("measures", "against", "with_failures", "seed_stream", "benchmark")
 DEFAULT_MEASURES = ("coverage_fraction", "time_to_90")
+#: Measures a file may ask for beyond the comparison metrics: the time to 99% (never
+#: reached: twice the duration), which ranks methods that all cover everything.
+MORE_MEASURES = ("time_to_99",)
+#: A controllers entry standing for every registered baseline that applies to the world.
+EVERY_BASELINE = "*"
 #: The seed streams a file may draw its held-out seeds from (``seed_stream``).
 SEED_STREAMS = {
     "experiment-file": streams.EXPERIMENT_FILE,
@@ -69,6 +77,7 @@ SEED_STREAMS = {
     "comms": streams.COMMS,
     "rooms": streams.ROOMS,
     "targets": streams.TARGETS,
+    "benchmark": streams.BENCHMARK,
 }
 
 
@@ -157,8 +166,11 @@ def load_experiment(
             configs[key] = ccfg
             parts[key] = (name, failing) if with_failures else (name,)
     measures = data.get("measures", list(DEFAULT_MEASURES))
-    if not isinstance(measures, list) or not measures or not set(measures) <= set(METRICS):
-        raise bad(f"measures: must be a list from {list(METRICS)}, got {measures!r}")
+    allowed = [*METRICS, *MORE_MEASURES]
+    if not isinstance(measures, list) or not measures or not set(measures) <= set(allowed):
+        raise bad(f"measures: must be a list from {allowed}, got {measures!r}")
+    if not isinstance(data.get("benchmark", {}), dict):
+        raise bad("benchmark: must be a table (read by physfield benchmark)")
     against = data.get("against")
     if against is not None and against not in labels:
         raise bad(f"against: {against!r} is not one of the controllers {labels}")
@@ -254,13 +266,16 @@ def _controllers(
     value: object, base: Config, folder: Path, bad: Callable[[str], FileFormatError]
 ) -> list[ControllerSpec]:
     """Each entry: a kind; ``KIND (replan)``, for a controller that replans; ``KIND:RUN``,
-    a genome; or a table ``{label, kind, set = {key = value}}``."""
+    a genome; a table ``{label, kind, set = {key = value}}``; or ``"*"``, every baseline
+    that applies to the world and is not named otherwise (``every_baseline``)."""
     if not isinstance(value, list) or not value:
         raise bad("controllers: must be a list of kinds, or physfield:RUN for a genome")
     specs = []
     for item in value:
+        if item == EVERY_BASELINE:
+            continue
         if isinstance(item, dict):
-            specs.append(_controller_table(item, bad))
+            specs.append(_controller_table(item, base, folder, bad))
             continue
         if not isinstance(item, str):
             raise bad(f"controllers: {item!r} is neither a kind nor a table")
@@ -275,24 +290,64 @@ def _controllers(
         if replan and info.replan_key is None:
             raise bad(f"controllers: {kind} does not replan")
         if source:
-            specs.append(field_spec(item, folder / source, base))
+            specs.append(field_spec(item, _genome_source(source, folder, bad), base))
         elif replan:
             specs.append(replanning_spec(kind))
         else:
             specs.append(ControllerSpec(item, kind))
+    if EVERY_BASELINE in value:
+        named = {spec.label for spec in specs}
+        specs += [spec for spec in every_baseline(base) if spec.label not in named]
     return specs
 
 
+def every_baseline(cfg: Config) -> list[ControllerSpec]:
+    """Every registered kind that sweeps, runs without a genome and applies to world ``cfg``
+    (the registry's capabilities), in the registry's order; a kind that replans also with
+    replanning, where agents fail."""
+    kinds = [
+        info.kind
+        for info in controllers()
+        if info.sweeps
+        and not info.needs_genome
+        and applies(info, cfg.targets.count > 0, cfg.sensing.obstacles == "sensed")
+    ]
+    specs = baseline_specs(kinds)
+    if cfg.agents.failures == 0:
+        specs = [spec for spec in specs if not spec.overrides]
+    return specs
+
+
+def _genome_source(
+    source: str, folder: Path, bad: Callable[[str], FileFormatError]
+) -> GenomeSource:
+    """``shipped:RECIPE``, or a genome file or run directory beside the experiment file."""
+    if not source.startswith("shipped:"):
+        return folder / source
+    try:
+        return parse_source(source)
+    except ArgumentError as err:
+        raise bad(f"controllers: {err.value}: {err.problem}") from None
+
+
 def _controller_table(
-    item: dict[str, Any], bad: Callable[[str], FileFormatError]
+    item: dict[str, Any], base: Config, folder: Path, bad: Callable[[str], FileFormatError]
 ) -> ControllerSpec:
+    """``{label, kind, set}``: a baseline with overrides of its own; ``{label, kind =
+    "physfield", genome, set}``: a genome's field."""
     label, kind, overrides = item.get("label"), item.get("kind"), item.get("set", {})
-    if set(item) - {"label", "kind", "set"} or not isinstance(label, str):
-        raise bad(f"controllers: a table holds label, kind and set, got {item!r}")
-    if kind not in kinds() or controller(kind).needs_genome:
-        raise bad(f"controllers: {label}: kind must be a baseline, got {kind!r}")
+    genome = item.get("genome")
+    if set(item) - {"label", "kind", "set", "genome"} or not isinstance(label, str):
+        raise bad(f"controllers: a table holds label, kind, genome and set, got {item!r}")
+    if kind not in kinds():
+        raise bad(f"controllers: {label}: kind {kind!r} is unknown, choose from {list(kinds())}")
+    if controller(kind).needs_genome != isinstance(genome, str):
+        raise bad(f"controllers: {label}: a genome (genome = FILE_OR_RUN) for {kind} alone")
     if not isinstance(overrides, dict):
         raise bad(f"controllers: {label}: set must be a table of overrides")
+    if isinstance(genome, str):
+        field = field_spec(label, _genome_source(genome, folder, bad), base)
+        return dataclasses.replace(field, overrides=(*field.overrides, *overrides.items()))
     return ControllerSpec(label, kind, None, tuple(overrides.items()))
 
 
@@ -421,7 +476,8 @@ def write_results(
                 row += [float(s["mean"]), float(s["ci95"][0]), float(s["ci95"][1]), s["n"]]
             rows.append(row)
     every = [ep for by_label in results.values() for eps in by_label.values() for ep in eps]
-    metrics = metrics_of({"every episode": every})
+    metrics = metrics_of({"every episode": every}, comms=True)
+    metrics += tuple(m for m in exp.measures if m not in metrics)
     episodes = (
         [name, label, ep.seed, *(ep.metrics()[m] for m in metrics)]
         for name, by_label in results.items()
