@@ -172,7 +172,12 @@ class AreaConfig(Section):
 
 class FieldConfig(Section):
     """The generator grid and the potential k·w/(d²+1); d is the straight line, or with
-    ``distance = "path"`` the shortest path round obstacles (docs/model.md#path-distance)."""
+    ``distance = "path"`` the shortest path round obstacles (docs/model.md#path-distance).
+    How agents read it (docs/model.md#how-agents-read-the-field): ``combine = "sum"``, the
+    paper's force, or ``"sharpened"``, the attracting pulls' directions weighted by pull to
+    the power ``sharpness``; ``speed = "scaled"`` (``velocity_scale`` times it) or ``"full"``
+    (``max_speed`` along it); ``endgame`` > 0: a square at least that covered gives its pull
+    to its uncovered cells, each at ``endgame_weight``."""
 
     generator_spacing: float = 1.0
     border_weight: float = 300.0
@@ -181,6 +186,11 @@ class FieldConfig(Section):
     split_radius: float = 6.0
     split_order: int = 6
     distance: Literal["euclidean", "path"] = "euclidean"
+    combine: Literal["sum", "sharpened"] = "sum"
+    sharpness: float = 4.0
+    speed: Literal["scaled", "full"] = "scaled"
+    endgame: float = 0.0
+    endgame_weight: float = -20.0
 
 
 class AgentsConfig(Section):

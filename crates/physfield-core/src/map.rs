@@ -144,6 +144,7 @@ impl Map {
             || uses(VisitAge)
             || uses(TargetProbability)
             || field_kind
+            || cfg.field.endgame > 0.0
         {
             CellLists::build(g, |i| {
                 let keep = |c| in_square(at(i), c);

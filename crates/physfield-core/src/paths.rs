@@ -862,6 +862,38 @@ impl PathField {
         }
     }
 
+    /// Each generator's path distance from `p` and the unit direction of the path's first
+    /// leg, told to `visit(j, d, u)` for the generators `want` picks that a path reaches
+    /// (none from a point in no free cell; `u` is zero where `p` is on its first corner).
+    pub(crate) fn each_leg(
+        &self,
+        p: [f64; 2],
+        gens: &Generators,
+        s: &mut PathScratch,
+        want: impl Fn(usize) -> bool,
+        mut visit: impl FnMut(usize, f64, [f64; 2]),
+    ) {
+        let Some(cell) = self.legs(p, s) else {
+            return;
+        };
+        let (corners, first) = (self.corners_of(cell), self.first_corners(cell));
+        let g = self.generators;
+        let words = self.sees_of(cell);
+        for j in (0..gens.weights.len()).filter(|&j| want(j)) {
+            if words[j / 64] >> (j % 64) & 1 == 1 {
+                let (dx, dy) = (gens.xs[j] - p[0], gens.ys[j] - p[1]);
+                let d = (dx * dx + dy * dy).sqrt();
+                visit(j, d, if d > 0.0 { [dx / d, dy / d] } else { [0.0, 0.0] });
+            } else if first[j] != NO_SLOT {
+                let slot = first[j] as usize;
+                let [dx, dy, leg] = s.legs[slot];
+                let d = leg + self.corner_paths[corners[slot] as usize * g + j];
+                // The leg runs from the corner to `p`: the way on is back along it.
+                visit(j, d, if leg > 0.0 { [-dx / leg, -dy / leg] } else { [0.0, 0.0] });
+            }
+        }
+    }
+
     /// F(p) with path distances: the straight-line kernel over the generators `p`'s cell
     /// sees, plus, for every other generator a path reaches, 2·k·w·d/(d² + 1)² along the
     /// path's first leg, away from its corner (summed per corner, then turned along it).

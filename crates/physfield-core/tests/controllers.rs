@@ -331,3 +331,30 @@ fn cyclic_patrol_spaces_the_survivors_out_again_after_failures() {
         assert!(worst < 155.0, "seed {seed}: {worst}");
     }
 }
+
+#[test]
+fn the_field_read_sharpened_at_full_speed_keeps_covering_when_agents_fail() {
+    use physfield_core::config::{FieldCombine, FieldSpeed};
+    // The hand rule's weights (uncovered squares attract by how much is left, covered ones
+    // not at all), 2 of 5 agents failing in [20, 60] s, 2 minutes.
+    let world = |sharpened: bool| {
+        scenario(ControllerKind::CoverageField, |c| {
+            let f = &mut c.controller.coverage_field;
+            (f.covered_weight, f.uncovered_weight, f.scale_uncovered) = (0.0, -100.0, true);
+            c.agents.failures = 2;
+            if sharpened {
+                c.field.combine = FieldCombine::Sharpened;
+                c.field.speed = FieldSpeed::Full;
+                c.agents.noise = 0.2;
+                c.policy.field_update_interval = 0.1;
+            }
+        })
+    };
+    let mean = |scn: &Arc<Scenario>| {
+        (0..4).map(|s| run_episode(scn, None, s, false).unwrap().coverage_fraction).sum::<f64>()
+            / 4.0
+    };
+    let (read_as_force, sharpened) = (mean(&world(false)), mean(&world(true)));
+    assert!(sharpened > 0.97, "{sharpened}");
+    assert!(read_as_force < 0.9, "{read_as_force}");
+}

@@ -83,6 +83,9 @@ ranges! {
     "field.generator_spacing" above(0.0), 1.0e3, METRE, |c| c.field.generator_spacing;
     "field.border_weight" at(-1.0e6), 1.0e6, "a weight of either sign", |c| c.field.border_weight;
     "field.k" at(0.0), 1.0e6, "the kernel's constant: not negative", |c| c.field.k;
+    "field.sharpness" at(0.0), 64.0, "β, the power of each pull: 0 averages the directions", |c| c.field.sharpness;
+    "field.endgame" at(0.0), 1.0, "a covered fraction of a square; 0: off", |c| c.field.endgame;
+    "field.endgame_weight" at(-100.0), 0.0, "an attracting weight (-100 to 0)", |c| c.field.endgame_weight;
     "agents.count" at(1.0), 10_000.0, "a team of at least one", |c| c.agents.count;
     "agents.radius" above(0.0), 100.0, "a body: positive", |c| c.agents.radius;
     "agents.mass" above(0.0), 1.0e6, "a body: positive", |c| c.agents.mass;
@@ -234,6 +237,8 @@ pub fn enums() -> Vec<(&'static str, &'static [&'static str])> {
     vec![
         ("field.solver", variants::<FieldSolver>()),
         ("field.distance", variants::<FieldDistance>()),
+        ("field.combine", variants::<FieldCombine>()),
+        ("field.speed", variants::<FieldSpeed>()),
         ("comms.mode", variants::<CommsMode>()),
         ("controller.kind", variants::<ControllerKind>()),
         ("controller.lawnmower.partition", variants::<Partition>()),

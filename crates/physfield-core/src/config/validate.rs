@@ -51,6 +51,12 @@ impl Config {
                 format!("gives {generators} generators, at most {MAX_GRID_CELLS} allowed"),
             ));
         }
+        if f.endgame > 0.0 && f.combine != FieldCombine::Sharpened {
+            return Err(Error::config(
+                "field.endgame",
+                "the end game is part of the sharpened sum: set field.combine = \"sharpened\"",
+            ));
+        }
         if f.solver == FieldSolver::Split {
             let side = a.width.min(a.height);
             if !(f.split_radius.is_finite()
@@ -71,6 +77,13 @@ impl Config {
                     "field.distance",
                     "\"path\" needs field.solver = \"direct\" (the split solver's far field is \
                      straight-line)",
+                ));
+            }
+            if f.combine == FieldCombine::Sharpened {
+                return Err(Error::config(
+                    "field.combine",
+                    "\"sharpened\" needs field.solver = \"direct\" (it weighs each generator's \
+                     pull, which the far field sums away)",
                 ));
             }
             if ![4, 6, 8].contains(&f.split_order) {

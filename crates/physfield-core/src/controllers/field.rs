@@ -12,10 +12,13 @@ use std::sync::Arc;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use super::pulls::Pulls;
 use super::{
     add, clip, scale, uniform_noise, Controller, Repulsion, Steering, View, NEIGHBOUR_GRID_FROM,
 };
-use crate::config::{CommsMode, FieldDistance, PolicyInput, VISIT_AGE_SCALE, WEIGHT_LIMIT};
+use crate::config::{
+    CommsMode, FieldCombine, FieldDistance, FieldSpeed, PolicyInput, VISIT_AGE_SCALE, WEIGHT_LIMIT,
+};
 use crate::field::{Generators, SplitField};
 use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
@@ -68,6 +71,8 @@ pub struct FieldController<'a> {
     /// The map as believed, with sensed obstacles: the team's; with local comms each
     /// agent's, then the team's last.
     believed: Vec<BelievedMap>,
+    /// The sharpened sum's working state (`field.combine = "sharpened"`).
+    pulls: Pulls,
 }
 
 /// The map as the team believes it, with sensed obstacles (docs/maps.md#unknown-maps):
@@ -167,6 +172,7 @@ impl<'a> FieldController<'a> {
             believed: (0..if local { scn.config.agents.count + 1 } else { 1 })
                 .map(|_| BelievedMap::default())
                 .collect(),
+            pulls: Pulls::default(),
         }
     }
 
@@ -532,6 +538,13 @@ impl FieldController<'_> {
         }
     }
 
+    /// The sharpened heading of `agent` at `p` on `map` (after `Pulls::find_endgame`).
+    fn heading(&mut self, p: [f64; 2], map: &Map, agent: usize) -> [f64; 2] {
+        let paths = self.path_kernel.then(|| self.paths(map, Some(agent)));
+        let cfg = &self.scn.config;
+        self.pulls.heading(cfg, p, &self.generators, paths.as_deref(), &mut self.scratch)
+    }
+
     /// F at `p` on `map`, by the config's distance and solver (after `refresh_split`).
     fn force(&mut self, p: [f64; 2], map: &Map, agent: usize) -> [f64; 2] {
         let k = self.scn.config.field.k;
@@ -571,23 +584,48 @@ impl Controller for FieldController<'_> {
         true
     }
 
-    /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed.
+    /// v_cmd = scale·F(p) + Coulomb repulsion + zero-mean noise, clipped to max_speed; or,
+    /// as `field.combine` and `field.speed` ask, the sharpened heading and full speed.
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], noise: &mut ChaCha8Rng) {
         self.renew_believed(view, false);
         self.refresh_split();
         let scn = Arc::clone(&self.scn);
-        let a = &scn.config.agents;
+        let (a, field) = (&scn.config.agents, &scn.config.field);
         let positions = view.positions;
         self.repulsion.prepare(positions, view.working, a.repulsion_radius);
         let g = self.generators.interior;
+        let sharpened = field.combine == FieldCombine::Sharpened;
+        if sharpened && self.own.is_none() {
+            self.pulls.find_endgame(&scn.config, view.map, view.coverage, view.map_belief, g);
+        }
         for (i, p) in positions.iter().enumerate() {
             if let Some(own) = &self.own {
                 self.generators.weights[..g].copy_from_slice(&own.weights[i]);
+                if let (true, Some(beliefs)) = (sharpened, view.beliefs) {
+                    let belief = view.map_belief_of(i);
+                    self.pulls.find_endgame(&scn.config, view.map, beliefs.grid(i), belief, g);
+                }
             }
-            let f = self.force(*p, view.map, i);
+            let f = match sharpened {
+                true => self.heading(*p, view.map, i),
+                false => self.force(*p, view.map, i),
+            };
             let repulsion =
                 self.repulsion.at(positions, view.working, i, a.repulsion_radius, a.repulsion_gain);
-            let mut v = add(scale(f, a.velocity_scale), repulsion);
+            let along = match (field.speed, sharpened) {
+                (FieldSpeed::Scaled, false) => scale(f, a.velocity_scale),
+                // The sharpened heading is at most a unit long: shorter where pulls disagree.
+                (FieldSpeed::Scaled, true) => scale(f, a.max_speed),
+                (FieldSpeed::Full, _) => {
+                    let length = (f[0] * f[0] + f[1] * f[1]).sqrt();
+                    if length > 0.0 {
+                        scale(f, a.max_speed / length)
+                    } else {
+                        [0.0, 0.0]
+                    }
+                }
+            };
+            let mut v = add(along, repulsion);
             v = add(v, uniform_noise(noise, a.noise));
             commands[i] = clip(v, a.max_speed);
         }

@@ -12,6 +12,7 @@ mod lawnmower;
 mod marks;
 mod online_lawnmower;
 mod pherphys;
+mod pulls;
 mod random_walk;
 mod repulsive;
 mod stico;
