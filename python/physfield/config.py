@@ -101,6 +101,14 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("controller", "lawnmower", "repeat"): False,
     ("episode", "stop"): "duration",
     ("area", "moving_obstacles"): [],
+    ("field", "combine"): "sum",
+    ("field", "sharpness"): 4.0,
+    ("field", "speed"): "scaled",
+    ("field", "endgame"): 0.0,
+    ("field", "endgame_weight"): -20.0,
+    ("evolution", "aggregate"): "mean",
+    ("evolution", "cvar_fraction"): 0.25,
+    ("evolution", "duration_schedule"): [],
 }
 
 #: Sections added after checkpoints were first written: left out of `Config.fingerprint`
@@ -110,6 +118,7 @@ _LATER_SECTIONS: tuple[tuple[str, ...], ...] = (
     ("controller", "greedy_search"),
     ("targets",),
     ("sensing",),
+    ("controller", "cyclic_patrol"),
 )
 
 
@@ -210,6 +219,13 @@ class Config(Section):
 
     def model_post_init(self, context: Any, /) -> None:
         _reject_non_finite(self.model_dump(mode="python"), "")
+        stages = self.evolution.duration_schedule
+        if stages and stages[-1][1] != self.episode.duration:
+            raise ConfigError(
+                "config evolution.duration_schedule: its last stage must be episode.duration "
+                f"({self.episode.duration:g} s), on which the best genome is chosen; got "
+                f"{stages[-1][1]:g} s"
+            )
         self.core()
 
     def core(self) -> _core.CoreConfig:

@@ -2,11 +2,18 @@
 
 The (genome, seed) grid is cut into blocks of about a second of work; each block is one
 Dask task that calls the Rust batch on the worker with all of the worker's threads and the
-GIL released. Genomes are scattered once per call (one generation), not sent per task.
-Episodes draw only from their own seeds, so the result is bit-identical to a local
-``evaluate`` whatever the cluster does: a task whose worker dies simply runs again
-elsewhere. A cluster with no worker, or a lost scheduler, is waited for ``worker_wait``
-seconds and then reported in one line (``ClusterError``).
+GIL released. A task carries its own genomes (a few hundred bytes each) and seeds, so it
+is a pure function of its arguments: whatever the cluster loses, Dask or this client can
+run it again anywhere, with no scattered data to lose with a worker. Episodes draw only
+from their own seeds, so the result is bit-identical to a local ``evaluate`` whatever the
+cluster does (docs/clusters.md):
+
+- a task whose worker dies runs again elsewhere (Dask's own recovery);
+- a task Dask cancels or loses while its scheduler lives is submitted again;
+- a task with no result for ``stall_seconds`` while workers are connected is submitted
+  again, the first of the two results kept;
+- a cluster with no worker, or a lost scheduler, is waited for ``worker_wait`` seconds and
+  then reported in one line (``ClusterError``).
 """
 
 from __future__ import annotations
@@ -34,6 +41,14 @@ __all__ = ["DaskBackend", "identity"]
 #: About this much work per task: long enough that Dask's per-task cost (a few ms) is
 #: noise, short enough that progress moves and a lost worker costs little.
 TASK_SECONDS = 1.0
+
+#: How long the cluster may give no result while workers are connected before the tasks
+#: still out are submitted again: a backstop for a task Dask lost track of.
+STALL_SECONDS = 120.0
+
+#: How many times a task Dask gave up on as killing its workers is submitted again (each
+#: time Dask tries it on a few workers) before it is reported.
+KILLED_RESUBMITS = 10
 
 #: Rough core time of one agent-step of the tiled batch on a current x86-64 core
 #: (docs/performance.md); only used to size tasks.
@@ -112,13 +127,13 @@ def _evaluate_block(
     config_text: str,
     fingerprint: str,
     genomes: np.ndarray | None,
-    rows: tuple[int, int],
     seeds: np.ndarray,
 ) -> np.ndarray:
-    """One task: a block of rows × seeds of the grid, on all of the worker's threads."""
+    """One task: a block of the grid (its genomes × its seeds), on all of the worker's
+    threads."""
     cfg = _checked(expected, config_text, fingerprint)
     # Arrays Dask deserializes may sit at unaligned offsets of a frame: copy where needed.
-    block = None if genomes is None else np.require(genomes[rows[0] : rows[1]], None, "CA")
+    block = None if genomes is None else np.require(genomes, None, "CA")
     seeds = np.require(seeds, None, "CA")
     return _core.evaluate(cfg.core(), block, seeds, _worker_threads(), None)
 
@@ -160,14 +175,21 @@ class DaskBackend:
     ``distributed.Client``). ``worker_wait``: seconds to wait for a worker (or the
     scheduler) before giving up with ``ClusterError``. ``task_seconds``: about how much
     work goes into one task (smaller: finer progress and cheaper lost workers, more
-    per-task overhead; 0: one episode per task)."""
+    per-task overhead; 0: one episode per task). ``stall_seconds``: how long the cluster
+    may give no result, with workers connected, before the tasks still out are submitted
+    again (at least 50 times what a task's episodes should take)."""
 
     def __init__(
-        self, scheduler: Any, worker_wait: float = 60.0, task_seconds: float = TASK_SECONDS
+        self,
+        scheduler: Any,
+        worker_wait: float = 60.0,
+        task_seconds: float = TASK_SECONDS,
+        stall_seconds: float = STALL_SECONDS,
     ) -> None:
         client_type = _client_type()
         self.worker_wait = float(worker_wait)
         self.task_seconds = float(task_seconds)
+        self.stall_seconds = float(stall_seconds)
         self._own_client = not isinstance(scheduler, client_type)
         if self._own_client:
             _check_address(scheduler)
@@ -246,22 +268,22 @@ class DaskBackend:
             return out
         blocks = _blocks(rows, len(seed_array), self._per_task(cfg, out.size))
         text, fingerprint = self._config(cfg)
-        shared = None if genes is None else self._broadcast(genes)
-        futures = [
-            self.client.submit(
+        self._wait_for_workers()
+        tasks = [
+            (
                 _evaluate_block,
                 self._identity,
                 text,
                 fingerprint,
-                shared,
-                r,
-                seed_array[c[0] : c[1]],
-                pure=False,
+                None if genes is None else genes[r[0] : r[1]].copy(),
+                seed_array[c[0] : c[1]].copy(),
             )
             for r, c in blocks
         ]
         sizes = [(r[1] - r[0]) * (c[1] - c[0]) for r, c in blocks]
-        for (r, c), block in zip(blocks, self._gather(futures, sizes, progress), strict=True):
+        stall = self._stall_seconds(cfg, max(sizes))
+        results = self._gather(tasks, sizes, progress, stall)
+        for (r, c), block in zip(blocks, results, strict=True):
             out[r[0] : r[1], c[0] : c[1]] = block
         return out
 
@@ -282,29 +304,26 @@ class DaskBackend:
                 last[2].append(int(seed))
             else:
                 groups.append((cfg, genome, [int(seed)]))
-        futures = []
+        tasks = []
         for cfg, genome, seeds in groups:
             text, fingerprint = self._config(cfg)
-            futures.append(
-                self.client.submit(
-                    _simulate_jobs, self._identity, text, fingerprint, genome, seeds, pure=False
-                )
-            )
-        results = self._gather(futures, [len(g[2]) for g in groups], progress)
+            tasks.append((_simulate_jobs, self._identity, text, fingerprint, genome, seeds))
+        sizes = [len(g[2]) for g in groups]
+        stall = max((self._stall_seconds(g[0], len(g[2])) for g in groups), default=0.0)
+        self._wait_for_workers()
+        results = self._gather(tasks, sizes, progress, stall)
         return [ep for episodes in results for ep in episodes]
 
-    def _broadcast(self, genes: np.ndarray) -> Any:
-        """The genomes, sent once to every worker (a scattered future). Scheduling is then
-        free of data locality: with the genomes on one worker only, Dask would run every
-        task there."""
+    def _stall_seconds(self, cfg: Config, episodes: int) -> float:
+        """How long a task may give no result, while workers are connected, before it is
+        submitted again: far beyond what its episodes should take on a slow, busy core."""
+        return max(self.stall_seconds, 50.0 * episodes * episode_seconds(cfg))
+
+    def _wait_for_workers(self) -> None:
+        """Returns once a worker is connected, or raises ``ClusterError`` after
+        ``worker_wait`` seconds without one (or without the scheduler)."""
         waited = time.monotonic()
-        while True:
-            problem = self._problem()
-            if problem is None:
-                try:
-                    return self.client.scatter(genes, hash=False, broadcast=True, timeout=30)
-                except (OSError, ValueError) as err:  # the workers left in between
-                    problem = f"{self._problem() or 'cannot send the genomes'} ({err})"
+        while (problem := self._problem()) is not None:
             if time.monotonic() - waited >= self.worker_wait:
                 raise ClusterError(f"{problem} (waited {self.worker_wait:g} s)")
             time.sleep(0.25)
@@ -320,39 +339,74 @@ class DaskBackend:
             return f"lost the Dask scheduler at {self.address}"
         return None
 
-    def _gather(self, futures: list[Any], sizes: list[int], progress: Progress | None) -> list[Any]:
-        """The futures' results in order, counting finished episodes into ``progress``;
-        raises the first task's error as it was raised on the worker."""
+    def _submit(self, task: tuple[Any, ...]) -> Any:
+        return self.client.submit(*task, pure=False)
+
+    def _gather(
+        self,
+        tasks: list[tuple[Any, ...]],
+        sizes: list[int],
+        progress: Progress | None,
+        stall: float,
+    ) -> list[Any]:
+        """Each task's result in order, counting finished episodes into ``progress``: a
+        task Dask cancels or loses while its scheduler lives, or one that gives nothing for
+        ``stall`` seconds, is submitted again; the first error a task raises on a worker is
+        raised here as it was."""
         from distributed.scheduler import KilledWorker
 
         # Futures report here as they finish (from the client's thread), so a result is
         # seen at once, and the wait between reports checks the cluster's health.
-        finished_queue: queue.SimpleQueue[int] = queue.SimpleQueue()
-        for i, future in enumerate(futures):
-            future.add_done_callback(lambda _, i=i: finished_queue.put(i))
-        results: list[Any] = [None] * len(futures)
-        remaining = set(range(len(futures)))
+        finished_queue: queue.SimpleQueue[tuple[int, Any]] = queue.SimpleQueue()
+
+        def submit(i: int) -> Any:
+            future = self._submit(tasks[i])
+            future.add_done_callback(lambda f, i=i: finished_queue.put((i, f)))
+            return future
+
+        futures: list[list[Any]] = [[submit(i)] for i in range(len(tasks))]
+        results: list[Any] = [None] * len(tasks)
+        remaining = set(range(len(tasks)))
         finished = 0
         stuck_since: float | None = None
+        last_news = time.monotonic()
         try:
             while remaining:
                 try:
-                    i = finished_queue.get(timeout=0.25)
+                    i, future = finished_queue.get(timeout=0.25)
                 except queue.Empty:
                     problem = self._problem()
+                    now = time.monotonic()
                     if problem is None:
                         stuck_since = None
+                        if now - last_news >= stall:
+                            # No word for far too long with workers there: ask again.
+                            for k in sorted(remaining):
+                                futures[k].append(submit(k))
+                            last_news = now
                     elif stuck_since is None:
-                        stuck_since = time.monotonic()
-                    elif time.monotonic() - stuck_since >= self.worker_wait:
+                        stuck_since = now
+                    elif now - stuck_since >= self.worker_wait:
                         raise ClusterError(f"{problem} (waited {self.worker_wait:g} s)") from None
                     continue
-                future = futures[i]
-                if future.status == "cancelled":
-                    raise ClusterError(f"lost the Dask scheduler at {self.address}")
+                if i not in remaining:
+                    continue  # a task asked for twice: the first result is kept
+                last_news = time.monotonic()
+                if future.status in ("cancelled", "lost") or _was_cancelled(future):
+                    if self.client.status != "running":
+                        raise ClusterError(f"lost the Dask scheduler at {self.address}")
+                    # Dask gave the task up (its worker left with what it needed): again.
+                    futures[i].append(submit(i))
+                    continue
                 try:
                     results[i] = future.result()
                 except KilledWorker as err:
+                    # Dask gives a task up once its workers died under it a few times: under
+                    # churn that is bad luck, and it runs again; a task that kills every
+                    # worker it meets, again and again, is reported.
+                    if len(futures[i]) <= KILLED_RESUBMITS:
+                        futures[i].append(submit(i))
+                        continue
                     raise ClusterError(
                         f"a task killed every worker it ran on ({err}); see the workers' logs"
                     ) from None
@@ -362,6 +416,23 @@ class DaskBackend:
                 if progress is not None:
                     progress(finished)
         finally:
-            if remaining and self.client.status == "running":
-                self.client.cancel([futures[i] for i in remaining])
+            if self.client.status == "running":
+                spare = [f for k in range(len(tasks)) for f in futures[k] if f.status == "pending"]
+                if spare:
+                    self.client.cancel(spare)
         return results
+
+
+def _was_cancelled(future: Any) -> bool:
+    """Whether a finished future's error is Dask's cancellation (not the task's own)."""
+    from concurrent.futures import CancelledError
+
+    if future.status != "error":
+        return False
+    try:
+        error = future.exception(timeout=0)
+    except CancelledError:
+        return True
+    except Exception:
+        return False
+    return isinstance(error, CancelledError) or type(error).__name__ == "FutureCancelledError"

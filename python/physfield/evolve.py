@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -35,10 +36,13 @@ __all__ = [
     "GenerationRecord",
     "Interrupted",
     "RunError",
+    "aggregate",
     "evolve",
     "generation_best",
     "generation_seeds",
     "make_optimizer",
+    "stage_config",
+    "stage_seconds",
     "test_seeds",
 ]
 
@@ -75,6 +79,31 @@ def generation_seeds(run_seed: int, generation: int, count: int) -> np.ndarray:
 def test_seeds(run_seed: int, count: int) -> np.ndarray:
     """Fresh seeds for the final comparison, disjoint in stream from every training seed."""
     return streams.seeds(run_seed, streams.TEST, count)
+
+
+def stage_seconds(cfg: Config, generation: int) -> float:
+    """The episode length generation ``generation`` is scored on: the duration schedule's
+    stage (``evolution.duration_schedule``), else ``episode.duration``."""
+    seconds = cfg.episode.duration
+    for first, stage in cfg.evolution.duration_schedule:
+        if generation >= first:
+            seconds = stage
+    return seconds
+
+
+def stage_config(cfg: Config, seconds: float) -> Config:
+    """``cfg`` with ``seconds``-long episodes (and no schedule, which that length would
+    contradict)."""
+    return cfg.with_overrides({"episode.duration": seconds, "evolution.duration_schedule": []})
+
+
+def aggregate(scores: np.ndarray, how: str, fraction: float) -> np.ndarray:
+    """Each genome's fitness from its episodes' scores (genomes × episodes): their mean, or
+    (``cvar``) the mean of its worst ``fraction`` of them, at least one."""
+    if how == "mean":
+        return scores.mean(axis=1)
+    worst = max(1, math.ceil(fraction * scores.shape[1] - 1e-9))
+    return np.sort(scores, axis=1)[:, :worst].mean(axis=1)
 
 
 def make_optimizer(cfg: Config) -> Optimizer:
@@ -296,6 +325,7 @@ def _summary(cfg: Config, best_genome: np.ndarray, backend: Backend) -> dict[str
 FITNESS_UNITS = {
     "coverage": ("coverage", "m²"),
     "idleness": ("minus mean idleness", "s"),
+    "idleness_worst": ("minus worst idleness", "s"),
     "detection": ("minus mean time to detection", "s"),
 }
 
@@ -381,13 +411,22 @@ def _evolve_locked(
         before = g * e.population * e.episodes_per_eval
         progress = None if on_episodes is None else (lambda n, b=before: on_episodes(b + n))
         seeds = generation_seeds(e.seed, g, e.episodes_per_eval)
-        scores = backend.evaluate(cfg, population, seeds, progress=progress)
-        fitness = scores.mean(axis=1)
+        seconds = stage_seconds(cfg, g)
+        staged = cfg if seconds == cfg.episode.duration else stage_config(cfg, seconds)
+        scores = backend.evaluate(staged, population, seeds, progress=progress)
+        fitness = aggregate(scores, e.aggregate, e.cvar_fraction)
         optimizer.tell(population, fitness)
         top = int(np.argmax(fitness))
         state["generation_bests"].append(
             {"genome": population[top].copy(), "fitness": float(fitness[top])}
         )
+        if g > 0 and seconds != stage_seconds(cfg, g - 1):
+            # A longer stage's fitness is on another scale: the best starts again there.
+            state["best"] = {
+                "genome": state["best"]["genome"],
+                "fitness": -np.inf,
+                "generation": -1,
+            }
         if fitness[top] > state["best"]["fitness"]:
             state["best"] = {
                 "genome": population[top].copy(),

@@ -32,6 +32,7 @@ __all__ = [
     "Shipped",
     "genome_of",
     "network_of",
+    "reading_of",
     "own_config",
     "parse_source",
     "shipped",
@@ -42,6 +43,16 @@ __all__ = [
 
 SHIPPED_FORMAT = "physfield-shipped-genome/1"
 PREFIX = "shipped:"
+#: How a genome's field is read (docs/model.md#how-agents-read-the-field): keys a genome
+#: brings with it, beside its network, since it was evolved to be read that way.
+READING = (
+    "field.combine",
+    "field.sharpness",
+    "field.speed",
+    "field.endgame",
+    "field.endgame_weight",
+    "agents.noise",
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +64,8 @@ class Shipped:
     genome: np.ndarray
     #: Its recipe's ``[policy]`` section: the network the genes are the weights of.
     policy: dict[str, Any]
+    #: How its recipe reads the field (``READING``'s keys).
+    reading: dict[str, Any]
     #: Its fitness on its last generation's seeds, as ``best.npz`` holds it.
     fitness: float
     generation: int
@@ -67,8 +80,8 @@ class Shipped:
         return Config.preset(self.recipe).with_overrides(self.network())
 
     def network(self) -> dict[str, Any]:
-        """Its ``[policy]`` section as overrides."""
-        return {f"policy.{k}": v for k, v in self.policy.items()}
+        """Its ``[policy]`` section and how its field is read, as overrides."""
+        return {**{f"policy.{k}": v for k, v in self.policy.items()}, **self.reading}
 
 
 #: Where a genome comes from: a file (``.npy``, ``.npz``, ``policy.json``) or a run
@@ -117,6 +130,7 @@ def shipped(recipe: str) -> Shipped:
         recipe=recipe,
         genome=np.array(genes, dtype=np.float64),
         policy=dict(data["policy"]),
+        reading=dict(data.get("reading", {})),
         fitness=float(data["fitness"]),
         generation=int(data["generation"]),
         serves=_index()[recipe],
@@ -162,16 +176,23 @@ def own_config(source: GenomeSource) -> Config | None:
     return run.config() if run.has_config else None
 
 
+def reading_of(cfg: Config) -> dict[str, Any]:
+    """How ``cfg`` reads its field (``READING``'s keys), as overrides."""
+    data = cfg.model_dump(mode="json")
+    return {key: data[key.split(".")[0]][key.split(".")[1]] for key in READING}
+
+
 def network_of(source: GenomeSource, cfg: Config | None = None) -> dict[str, Any]:
     """The config keys a genome's field runs with, as overrides: the ``[policy]`` section
-    it was evolved with (its own config's, else ``cfg``'s; none for a bare file and no
-    ``cfg``)."""
+    it was evolved with and how it read the field (its own config's, else ``cfg``'s; none
+    for a bare file and no ``cfg``)."""
     if isinstance(source, Shipped):
         return source.network()
     own = own_config(source) or cfg
     if own is None:
         return {}
-    return {f"policy.{k}": v for k, v in own.policy.model_dump(mode="json").items()}
+    policy = {f"policy.{k}": v for k, v in own.policy.model_dump(mode="json").items()}
+    return {**policy, **reading_of(own)}
 
 
 def shipped_record(recipe: str, run: Path) -> dict[str, Any]:
@@ -191,4 +212,5 @@ def shipped_record(recipe: str, run: Path) -> dict[str, Any]:
         "fitness": float(best["fitness"]),
         "generation": int(best["generation"]),
         "policy": cfg.policy.model_dump(mode="json"),
+        "reading": reading_of(cfg),
     }

@@ -419,9 +419,10 @@ class EvolutionConfig(Section):
 
     optimizer: Literal["ga", "cma"] = "ga"
     #: What evolution maximises: the area covered (the paper's), minus the mean idleness
-    #: (``idleness``: a patrol that leaves no place unseen for long), or minus the mean
-    #: time to detection (``detection``: a search that finds targets fast).
-    fitness: Literal["coverage", "idleness", "detection"] = "coverage"
+    #: (``idleness``: a patrol that leaves no place unseen for long), minus the worst
+    #: (``idleness_worst``: the place it neglects most), or minus the mean time to
+    #: detection (``detection``: a search that finds targets fast).
+    fitness: Literal["coverage", "idleness", "idleness_worst", "detection"] = "coverage"
     population: int = Field(50, ge=2, le=100_000)
     generations: int = Field(20, ge=1, le=100_000)
     episodes_per_eval: int = Field(1, ge=1, le=10_000)
@@ -431,6 +432,30 @@ class EvolutionConfig(Section):
     cma_sigma: float = Field(1.0, gt=0.0, le=1.0e3)
     test_seeds: int = Field(20, ge=2, le=100_000)
     seed: int = Field(0, ge=0, lt=2**63)
+    #: How a genome's episodes make its fitness: their ``mean`` (the paper's), or ``cvar``,
+    #: the mean of its worst ``cvar_fraction`` of them (a field not tuned to easy maps).
+    aggregate: Literal["mean", "cvar"] = "mean"
+    cvar_fraction: float = Field(0.25, gt=0.0, le=1.0)
+    #: Shorter episodes for the first generations: ``[[generation, seconds], ...]``, each
+    #: from its generation on, ascending, the last at ``episode.duration``; the best genome
+    #: is chosen among the generations scored on ``episode.duration``.
+    duration_schedule: tuple[tuple[int, float], ...] = ()
+
+    @model_validator(mode="after")
+    def _schedule_ascends(self) -> EvolutionConfig:
+        stages = self.duration_schedule
+        for k, (generation, seconds) in enumerate(stages):
+            if generation < 0 or (k and generation <= stages[k - 1][0]):
+                raise ValueError(
+                    "config evolution.duration_schedule: generations must ascend from 0 on, "
+                    f"got {[list(s) for s in stages]}"
+                )
+            if not 0 < seconds <= 1e6:
+                raise ValueError(
+                    "config evolution.duration_schedule: seconds must be in (0, 1e6], got "
+                    f"{seconds}"
+                )
+        return self
 
 
 @functools.lru_cache(maxsize=32)

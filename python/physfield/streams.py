@@ -20,6 +20,7 @@ __all__ = [
     "SHAPES",
     "TARGETS",
     "TEST",
+    "VALIDATION",
     "rng",
     "seeds",
 ]
@@ -51,6 +52,9 @@ TARGETS = 11
 #: The benchmark's held-out seeds (``physfield benchmark``): no evolution, test or other
 #: experiment draws from it.
 BENCHMARK = 12
+#: The seeds recipes and options are chosen on (``scripts/ablate.py``): never the
+#: benchmark's, which only score.
+VALIDATION = 13
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:

@@ -55,21 +55,28 @@ pub enum Score {
     Coverage,
     /// Minus the mean idleness, seconds: a patrol that leaves no place unseen for long.
     Idleness,
+    /// Minus the worst idleness, seconds: a patrol judged by the place it neglects most.
+    IdlenessWorst,
     /// Minus the mean time to detection, seconds (a target never found counts the
     /// episode's end plus `targets.miss_penalty`): a search that finds targets fast.
     Detection,
 }
 
 impl Score {
-    /// The score named `name` (`"coverage"`, `"idleness"` or `"detection"`).
+    /// The score named `name` (`"coverage"`, `"idleness"`, `"idleness_worst"` or
+    /// `"detection"`).
     pub fn named(name: &str) -> Result<Self> {
         match name {
             "coverage" => Ok(Score::Coverage),
             "idleness" => Ok(Score::Idleness),
+            "idleness_worst" => Ok(Score::IdlenessWorst),
             "detection" => Ok(Score::Detection),
             other => Err(crate::Error::input(
                 "fitness",
-                format!("must be \"coverage\", \"idleness\" or \"detection\", got {other:?}"),
+                format!(
+                    "must be \"coverage\", \"idleness\", \"idleness_worst\" or \"detection\", \
+                     got {other:?}"
+                ),
             )),
         }
     }
@@ -78,6 +85,7 @@ impl Score {
         match self {
             Score::Coverage => ep.coverage_m2,
             Score::Idleness => -ep.idleness_mean,
+            Score::IdlenessWorst => -ep.idleness_worst,
             Score::Detection => -ep.detection_cost,
         }
     }

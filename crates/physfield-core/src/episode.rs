@@ -159,6 +159,11 @@ impl Idleness {
         self.sum_of_means
     }
 
+    /// The worst idleness seen so far.
+    pub(crate) fn worst(&self) -> f64 {
+        self.worst
+    }
+
     fn mean(&self) -> f64 {
         if self.samples > 0 {
             self.sum_of_means / self.samples as f64

@@ -136,6 +136,8 @@ impl Episodes {
         match score {
             Score::Coverage => run.grid.covered_m2(),
             Score::Idleness => -run.idleness.sum_of_means() / samples,
+            // Minus the worst so far: rewards are its growth, summing to the episode's.
+            Score::IdlenessWorst => -run.idleness.worst(),
             Score::Detection => run.targets.as_ref().map_or(0.0, |targets| {
                 let t = run.ended_at.unwrap_or(t);
                 -targets.detection_cost(t, run.is_over())

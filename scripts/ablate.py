@@ -1,0 +1,122 @@
+"""The ablations behind docs/evolution.md: each option of the field's reading and of
+evolution, on and off, on validation seeds (``streams.VALIDATION``, never the benchmark's),
+as markdown tables of the mean and 95% interval.
+
+    python scripts/ablate.py reading            # the hand rule, read each way
+    python scripts/ablate.py fields RUN ...     # evolved fields (run directories) on their worlds
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import numpy as np
+
+import physfield as pf
+from physfield import streams
+from physfield.genomes import genome_of, network_of, parse_source
+from physfield.stats import describe
+
+#: The hand rule the prototypes used: uncovered squares attract by what is left of them,
+#: covered ones not at all.
+RULE = {
+    "controller.kind": "coverage-field",
+    "controller.coverage_field.covered_weight": 0.0,
+    "controller.coverage_field.uncovered_weight": -100.0,
+    "controller.coverage_field.scale_uncovered": True,
+}
+SHARP = {"field.combine": "sharpened", "field.sharpness": 4.0}
+FULL = {"field.speed": "full", "agents.noise": 0.2}
+EVERY_STEP = {"policy.field_update_interval": 0.1}
+
+#: Each row of the reading table: a label and its overrides on the world.
+READINGS: list[tuple[str, dict[str, Any]]] = [
+    ("force, 2 s (today's reading)", {**RULE}),
+    ("force, 0.1 s", {**RULE, **EVERY_STEP}),
+    ("force at full speed, 0.1 s", {**RULE, **EVERY_STEP, **FULL}),
+    ("sharpened, 2 s", {**RULE, **SHARP, **FULL}),
+    (
+        "sharpened β = 1, full speed, 0.1 s",
+        {**RULE, **SHARP, **FULL, **EVERY_STEP, "field.sharpness": 1.0},
+    ),
+    ("sharpened, scaled speed, 0.1 s", {**RULE, **SHARP, **EVERY_STEP, "agents.noise": 0.2}),
+    ("**sharpened, full speed, 0.1 s**", {**RULE, **SHARP, **FULL, **EVERY_STEP}),
+    ("  with noise ±0.5", {**RULE, **SHARP, **FULL, **EVERY_STEP, "agents.noise": 0.5}),
+    ("  with the end game (0.8)", {**RULE, **SHARP, **FULL, **EVERY_STEP, "field.endgame": 0.8}),
+    ("  with 0.5-s weights", {**RULE, **SHARP, **FULL, "policy.field_update_interval": 0.5}),
+    ("frontier (reference)", {"controller.kind": "frontier"}),
+]
+WORLDS = [
+    "coverage",
+    "coverage-failures",
+    "local",
+    "maps",
+    "rooms",
+    "rooms-failures",
+    "unknown-rooms",
+    "office",
+]
+
+
+def cell(values: np.ndarray, fraction: bool = True) -> str:
+    s = describe(values)
+    lo, hi = s.get("ci95", [np.nan, np.nan])
+    fmt = "{:.3f}" if fraction else "{:.0f}"
+    return f"{fmt.format(s['mean'])} [{fmt.format(lo)}, {fmt.format(hi)}]"
+
+
+def scores(cfg: pf.Config, seeds: list[int], genome: np.ndarray | None = None) -> np.ndarray:
+    """Coverage fraction and time to 99% of each seed's episode."""
+    eps = [pf.simulate(cfg, genome, seed=s) for s in seeds]
+    return np.array([[e.coverage_fraction, e.time_to_99] for e in eps])
+
+
+def reading(seeds: list[int]) -> None:
+    print(
+        f"Coverage of the hand rule read each way, {len(seeds)} validation seeds; mean [95% CI]"
+        " (time to 99% where the world's best reach it: never counts as twice the duration)"
+    )
+    print("\n| reading | " + " | ".join(WORLDS) + " |")
+    print("|---|" + "---|" * len(WORLDS))
+    for label, overrides in READINGS:
+        row = []
+        for world in WORLDS:
+            v = scores(pf.Config.preset(world).with_overrides(overrides), seeds)
+            text = cell(v[:, 0])
+            if world in ("coverage", "coverage-failures", "local", "maps"):
+                text += f"; {cell(v[:, 1], fraction=False)} s"
+            row.append(text)
+        print(f"| {label} | " + " | ".join(row) + " |")
+        sys.stdout.flush()
+
+
+def fields(seeds: list[int], runs: list[str], worlds: list[str]) -> None:
+    print(f"Evolved fields, {len(seeds)} validation seeds; coverage fraction, time to 99%")
+    for run in runs:
+        source = parse_source(run)
+        for world in worlds:
+            base = pf.Config.preset(world)
+            cfg = base.with_overrides({"controller.kind": "physfield", **network_of(source, base)})
+            v = scores(cfg, seeds, genome_of(source))
+            print(f"| {run} | {world} | {cell(v[:, 0])} | {cell(v[:, 1], fraction=False)} s |")
+            sys.stdout.flush()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("table", choices=["reading", "fields"])
+    parser.add_argument("runs", nargs="*")
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--worlds", default=",".join(WORLDS))
+    args = parser.parse_args()
+    seeds = [int(s) for s in streams.seeds(0, streams.VALIDATION, args.seeds)]
+    if args.table == "reading":
+        reading(seeds)
+    else:
+        fields(seeds, args.runs, args.worlds.split(","))
+
+
+if __name__ == "__main__":
+    main()

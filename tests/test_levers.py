@@ -1,0 +1,111 @@
+"""The options evolution that wins is built from (docs/evolution.md): how agents read the
+field, the worst idleness as fitness, a risk-aware aggregate over seeds and a schedule of
+episode lengths; each off by default, each refused by name where it cannot hold."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import physfield as pf
+from physfield.evolve import aggregate, evolve, stage_seconds
+from physfield.rundir import RunDir
+
+RULE = {
+    "controller.kind": "coverage-field",
+    "controller.coverage_field.covered_weight": 0.0,
+    "controller.coverage_field.uncovered_weight": -100.0,
+    "controller.coverage_field.scale_uncovered": True,
+}
+SHARP = {
+    "field.combine": "sharpened",
+    "field.speed": "full",
+    "agents.noise": 0.2,
+    "policy.field_update_interval": 0.1,
+}
+
+
+def test_the_field_read_sharpened_keeps_covering_floor_plans() -> None:
+    # The hand rule's weights read as the paper's force and read sharpened, 3 plans.
+    cfg = pf.Config.preset("rooms").with_overrides({**RULE, "episode.duration": 120.0})
+    force = [pf.simulate(cfg, None, seed=s).coverage_fraction for s in range(3)]
+    sharp = [
+        pf.simulate(cfg.with_overrides(SHARP), None, seed=s).coverage_fraction for s in range(3)
+    ]
+    assert np.mean(sharp) > np.mean(force) + 0.03, (sharp, force)
+
+
+def test_the_defaults_read_the_field_as_the_paper_does() -> None:
+    f = pf.Config().field
+    assert (f.combine, f.speed, f.endgame) == ("sum", "scaled", 0.0)
+    e = pf.Config().evolution
+    assert (e.aggregate, e.duration_schedule, e.fitness) == ("mean", (), "coverage")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "words"),
+    [
+        ({"field.combine": "blend"}, "field.combine"),
+        ({"field.sharpness": -1.0}, "field.sharpness: must be in [0, 64]"),
+        ({"field.endgame": 0.8}, "field.endgame: the end game is part of the sharpened sum"),
+        ({"field.endgame": 1.5, "field.combine": "sharpened"}, "field.endgame: must be in [0, 1]"),
+        ({"field.endgame_weight": 5.0}, "field.endgame_weight: must be in [-100, 0]"),
+        ({"field.combine": "sharpened", "field.solver": "split"}, "field.combine"),
+        ({"evolution.fitness": "worst"}, "evolution.fitness"),
+        ({"evolution.aggregate": "median"}, "evolution.aggregate"),
+        ({"evolution.cvar_fraction": 0.0}, "evolution.cvar_fraction"),
+        ({"evolution.duration_schedule": [[0, 10.0], [0, 30.0]]}, "generations must ascend"),
+        ({"evolution.duration_schedule": [[0, 10.0], [5, 20.0]]}, "its last stage must be"),
+    ],
+)
+def test_a_bad_lever_is_refused_by_name(overrides: dict[str, object], words: str) -> None:
+    with pytest.raises(pf.ConfigError) as err:
+        pf.Config.preset("paper-30s").with_overrides(overrides)
+    assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_worst_idleness_is_a_fitness_and_scores_minus_the_worst() -> None:
+    cfg = pf.Config.preset("patrol").with_overrides(
+        {"episode.duration": 60.0, "evolution.fitness": "idleness_worst"}
+    )
+    genome = np.random.default_rng(1).standard_normal(pf.genome_size(cfg))
+    scores = pf.evaluate(cfg, genome[None], seeds=[4, 5])[0]
+    worst = [pf.simulate(cfg, genome, seed=s).idleness_worst for s in (4, 5)]
+    assert np.array_equal(scores, -np.array(worst))
+
+
+def test_cvar_is_the_mean_of_the_worst_share_of_a_genomes_episodes() -> None:
+    scores = np.array([[1.0, 5.0, 3.0, 2.0], [4.0, 4.0, 4.0, 0.0]])
+    assert np.array_equal(aggregate(scores, "mean", 0.25), scores.mean(axis=1))
+    assert np.array_equal(aggregate(scores, "cvar", 0.25), [1.0, 0.0])
+    assert np.array_equal(aggregate(scores, "cvar", 0.5), [1.5, 2.0])
+    assert np.array_equal(aggregate(scores, "cvar", 1.0), scores.mean(axis=1))
+
+
+def test_a_schedule_scores_the_first_generations_on_shorter_episodes(tmp_path: Path) -> None:
+    cfg = pf.Config.preset("paper-30s").with_overrides(
+        {
+            "evolution.population": 6,
+            "evolution.generations": 4,
+            "evolution.test_seeds": 2,
+            "evolution.duration_schedule": [[0, 5.0], [2, 30.0]],
+        }
+    )
+    assert [stage_seconds(cfg, g) for g in range(4)] == [5.0, 5.0, 30.0, 30.0]
+    evolve(cfg, tmp_path / "run")
+    history = (tmp_path / "run" / "history.csv").read_text().splitlines()[1:]
+    best = [float(line.split(",")[6]) for line in history]
+    # Five-second episodes cover a few m², thirty-second ones many more; the best is one
+    # of the generations scored on the whole episode.
+    assert max(best[:2]) < min(best[2:])
+    genome = RunDir(tmp_path / "run").best_genome()
+    bests = np.load(tmp_path / "run" / "history.npz")["genomes"]
+    assert any(np.array_equal(genome, bests[g]) for g in (2, 3))
+    # The same run stopped in its first stage and resumed gives the same best genome.
+    again = tmp_path / "again"
+    with pytest.raises(pf.Interrupted):
+        evolve(cfg, again, should_stop=lambda: True)
+    evolve(cfg, again, resume=True)
+    assert (again / "best.npz").read_bytes() == (tmp_path / "run" / "best.npz").read_bytes()
