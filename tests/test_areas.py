@@ -287,15 +287,16 @@ def test_the_rl_environments_run_on_a_real_area() -> None:
 
     cfg = pf.Config.preset("field-30s").with_overrides({"episode.duration": 4.0})
     env = FieldEnv(config=cfg)
-    obs, _ = env.reset(seed=1)
+    obs, info = env.reset(seed=1)
     assert obs.shape[1:] == (math.ceil(cfg.area.width), math.ceil(cfg.area.height))
     # The obstacles channel marks the pond and the corner outside the L.
     assert obs[3].sum() > 0
-    total = 0.0
+    start, total = info["covered_m2"], 0.0
     for _ in range(2):
-        obs, reward, *_ = env.step(env.action_space.sample())
+        obs, reward, *_, info = env.step(env.action_space.sample())
         total += reward
-    assert total >= 0
+    # The rewards are the area covered on the real area's coverable cells, step by step.
+    assert total > 0 and total == pytest.approx(info["covered_m2"] - start)
     par = coverage_v0.parallel_env(config=cfg)
     par.reset(seed=2)
     _, rewards, *_ = par.step({a: np.zeros(2, np.float32) for a in par.agents})

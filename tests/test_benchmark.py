@@ -113,7 +113,7 @@ def test_every_world_runs_every_sweeping_baseline_that_applies_and_its_shipped_f
     for world in select(None, quick=False):
         exp = load_world(world, None, False, [])
         labels = [spec.label for spec in exp.controllers]
-        assert labels[0] == "evolved field", world.name
+        assert labels[0].startswith("evolved field"), world.name
         cfg = next(iter(exp.configs.values()))
         kinds = {spec.kind for spec in exp.controllers}
         assert "frontier" in kinds and "correlated-walk" in kinds, world.name

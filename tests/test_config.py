@@ -114,7 +114,7 @@ def _literals(annotation: object) -> set[object]:
 
 
 def test_pydantic_enums_are_the_cores_and_it_repeats_no_range() -> None:
-    from physfield.schema import schema
+    from physfield.core_schema import schema
 
     core = schema()
     for key, variants in core.enums.items():

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import physfield as pf
-from physfield.evolve import aggregate, evolve, stage_seconds
+from physfield.evolve import evolve
+from physfield.fitness import aggregate, stage_seconds
 from physfield.rundir import RunDir
 
 RULE = {
@@ -109,3 +110,33 @@ def test_a_schedule_scores_the_first_generations_on_shorter_episodes(tmp_path: P
         evolve(cfg, again, should_stop=lambda: True)
     evolve(cfg, again, resume=True)
     assert (again / "best.npz").read_bytes() == (tmp_path / "run" / "best.npz").read_bytes()
+
+
+def test_a_mixture_of_worlds_scores_each_against_its_reference(tmp_path: Path) -> None:
+    from physfield.fitness import mixture, mixture_fitness, normalised
+
+    cfg = pf.Config.preset("coverage-sharp").with_overrides(
+        {
+            "episode.duration": 20.0,
+            "evolution.population": 4,
+            "evolution.generations": 2,
+            "evolution.test_seeds": 2,
+            "evolution.episodes_per_eval": 2,
+            "evolution.worlds": [{"preset": "paper-30s", "weight": 1.0}, {"preset": "patrol"}],
+        }
+    )
+    worlds = mixture(cfg)
+    assert [w.episode.duration for w, _ in worlds] == [30.0, 600.0]
+    assert all(w.field.combine == "sharpened" and w.policy == cfg.policy for w, _ in worlds)
+    assert worlds[1][0].evolution.fitness == "idleness"  # each world keeps its own measure
+    assert np.array_equal(normalised(np.array([50.0, 200.0]), 100.0), [0.5, 2.0])
+    assert np.array_equal(normalised(np.array([-50.0, -200.0]), -100.0), [2.0, 0.5])
+    population = np.random.default_rng(3).standard_normal((4, pf.genome_size(cfg)))
+    fitness = mixture_fitness(cfg, population, 0, pf.backend.LocalBackend())
+    assert fitness.shape == (4,) and np.isfinite(fitness).all() and (fitness > 0).all()
+    evolve(cfg, tmp_path / "mix")
+    assert (tmp_path / "mix" / "best.npz").exists()
+    with pytest.raises(pf.ConfigError, match=r"evolution\.worlds: preset 'attic'"):
+        cfg.with_overrides({"evolution.worlds": [{"preset": "attic"}]})
+    with pytest.raises(pf.ConfigError, match=r"evolution\.reference"):
+        cfg.with_overrides({"evolution.reference": "physfield"})

@@ -189,3 +189,10 @@ def test_failed_agents_are_drawn_where_they_fell(tmp_path: Path, captured) -> No
 
     path, frames = animate(pf.Episode.load(tmp_path / "sim"), tmp_path / "a.gif", speed=30)
     assert path.exists() and frames == 11
+
+
+def test_a_long_seed_is_shortened_in_a_figure_title_and_a_short_one_kept() -> None:
+    from physfield.plot import seed_text
+
+    assert seed_text(12204779488828829237) == "1220…9237"
+    assert seed_text(3) == "3" and seed_text(12345678) == "12345678"

@@ -21,15 +21,14 @@ from pydantic import Field, PrivateAttr, ValidationError
 from pydantic.fields import FieldInfo
 
 from physfield import _core
+from physfield.controller_sections import CONTROLLERS, ControllerConfig
+from physfield.core_schema import schema
 from physfield.errors import ConfigError, PhysFieldError
-from physfield.schema import schema
 from physfield.sections import (
-    CONTROLLERS,
     POLICY_INPUTS,
     AgentsConfig,
     AreaConfig,
     CommsConfig,
-    ControllerConfig,
     CoverageConfig,
     EpisodeConfig,
     EvolutionConfig,
@@ -41,7 +40,8 @@ from physfield.sections import (
     TargetsConfig,
 )
 
-# The sections live in ``sections.py``; these names are re-exported for the package.
+# The sections live in ``sections.py`` and ``controller_sections.py``; these names are
+# re-exported for the package.
 __all__ = ["CONTROLLERS", "POLICY_INPUTS", "Config", "Obstacle", "presets", "reference_markdown"]
 
 
@@ -109,6 +109,8 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("evolution", "aggregate"): "mean",
     ("evolution", "cvar_fraction"): 0.25,
     ("evolution", "duration_schedule"): [],
+    ("evolution", "worlds"): [],
+    ("evolution", "reference"): "frontier",
 }
 
 #: Sections added after checkpoints were first written: left out of `Config.fingerprint`
@@ -137,8 +139,17 @@ def _allowed(key: str) -> str:
         return "; ".join(f"`{k[len(key) :]}` {span}: {reason}" for k, span, reason in elements)
     section, _, name = key.partition(".")
     if section == "evolution":
-        return _pydantic_range(EvolutionConfig.model_fields[name])
+        return _EVOLUTION_SHAPES.get(name) or _pydantic_range(EvolutionConfig.model_fields[name])
     return ""
+
+
+#: What the evolution keys that hold lists or names may hold.
+_EVOLUTION_SHAPES = {
+    "duration_schedule": "`[[generation, seconds], ...]`, generations ascending from 0, the "
+    "last at `episode.duration`; not with `worlds`",
+    "worlds": "`[{preset, weight}, ...]`: presets, weights in (0, 1e6]",
+    "reference": "a baseline kind (`controller.kind`), e.g. `frontier`",
+}
 
 
 def _pydantic_range(field: FieldInfo) -> str:
@@ -219,7 +230,24 @@ class Config(Section):
 
     def model_post_init(self, context: Any, /) -> None:
         _reject_non_finite(self.model_dump(mode="python"), "")
-        stages = self.evolution.duration_schedule
+        e = self.evolution
+        for world in e.worlds:
+            if world.preset not in presets():
+                raise ConfigError(
+                    f"config evolution.worlds: preset {world.preset!r} is unknown, choose from "
+                    f"{presets()}"
+                )
+        if e.reference not in CONTROLLERS or e.reference == "physfield":
+            raise ConfigError(
+                f"config evolution.reference: must be a baseline of {list(CONTROLLERS)[1:]}, "
+                f"got {e.reference!r}"
+            )
+        if e.worlds and e.duration_schedule:
+            raise ConfigError(
+                "config evolution.duration_schedule: not with evolution.worlds (each world "
+                "keeps its own episode length)"
+            )
+        stages = e.duration_schedule
         if stages and stages[-1][1] != self.episode.duration:
             raise ConfigError(
                 "config evolution.duration_schedule: its last stage must be episode.duration "

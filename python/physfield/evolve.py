@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -27,6 +26,7 @@ from physfield.config import Config
 from physfield.episode import atomic_write
 from physfield.errors import ClusterError, Interrupted, RunError
 from physfield.files import FileFormatError, read_npz
+from physfield.fitness import generation_fitness, stage_seconds
 from physfield.optimizers import CMAES, GeneticAlgorithm, Optimizer
 from physfield.rundir import RunDir
 from physfield.simulation import genome_size
@@ -36,13 +36,10 @@ __all__ = [
     "GenerationRecord",
     "Interrupted",
     "RunError",
-    "aggregate",
     "evolve",
     "generation_best",
     "generation_seeds",
     "make_optimizer",
-    "stage_config",
-    "stage_seconds",
     "test_seeds",
 ]
 
@@ -79,31 +76,6 @@ def generation_seeds(run_seed: int, generation: int, count: int) -> np.ndarray:
 def test_seeds(run_seed: int, count: int) -> np.ndarray:
     """Fresh seeds for the final comparison, disjoint in stream from every training seed."""
     return streams.seeds(run_seed, streams.TEST, count)
-
-
-def stage_seconds(cfg: Config, generation: int) -> float:
-    """The episode length generation ``generation`` is scored on: the duration schedule's
-    stage (``evolution.duration_schedule``), else ``episode.duration``."""
-    seconds = cfg.episode.duration
-    for first, stage in cfg.evolution.duration_schedule:
-        if generation >= first:
-            seconds = stage
-    return seconds
-
-
-def stage_config(cfg: Config, seconds: float) -> Config:
-    """``cfg`` with ``seconds``-long episodes (and no schedule, which that length would
-    contradict)."""
-    return cfg.with_overrides({"episode.duration": seconds, "evolution.duration_schedule": []})
-
-
-def aggregate(scores: np.ndarray, how: str, fraction: float) -> np.ndarray:
-    """Each genome's fitness from its episodes' scores (genomes × episodes): their mean, or
-    (``cvar``) the mean of its worst ``fraction`` of them, at least one."""
-    if how == "mean":
-        return scores.mean(axis=1)
-    worst = max(1, math.ceil(fraction * scores.shape[1] - 1e-9))
-    return np.sort(scores, axis=1)[:, :worst].mean(axis=1)
 
 
 def make_optimizer(cfg: Config) -> Optimizer:
@@ -411,16 +383,13 @@ def _evolve_locked(
         before = g * e.population * e.episodes_per_eval
         progress = None if on_episodes is None else (lambda n, b=before: on_episodes(b + n))
         seeds = generation_seeds(e.seed, g, e.episodes_per_eval)
-        seconds = stage_seconds(cfg, g)
-        staged = cfg if seconds == cfg.episode.duration else stage_config(cfg, seconds)
-        scores = backend.evaluate(staged, population, seeds, progress=progress)
-        fitness = aggregate(scores, e.aggregate, e.cvar_fraction)
+        fitness = generation_fitness(cfg, population, g, seeds, backend, progress)
         optimizer.tell(population, fitness)
         top = int(np.argmax(fitness))
         state["generation_bests"].append(
             {"genome": population[top].copy(), "fitness": float(fitness[top])}
         )
-        if g > 0 and seconds != stage_seconds(cfg, g - 1):
+        if g > 0 and stage_seconds(cfg, g) != stage_seconds(cfg, g - 1):
             # A longer stage's fitness is on another scale: the best starts again there.
             state["best"] = {
                 "genome": state["best"]["genome"],
@@ -436,7 +405,7 @@ def _evolve_locked(
         state["wall_seconds"] = time.perf_counter() - started
         record = GenerationRecord(
             generation=g,
-            evaluations=(g + 1) * e.population * e.episodes_per_eval,
+            evaluations=(g + 1) * e.population * e.episodes_per_eval * max(1, len(e.worlds)),
             min=float(fitness.min()),
             mean=float(fitness.mean()),
             max=float(fitness.max()),

@@ -23,12 +23,16 @@ def is_run(path: Path) -> bool:
 
 
 def episode_figures(
-    ep: Episode, out: Path, stem: str = "episode", against: str | None = None
+    ep: Episode,
+    out: Path,
+    stem: str = "episode",
+    against: str | None = None,
+    seed_label: str | None = None,
 ) -> list[Path]:
     """Heatmap, trajectories, field snapshots (of a controller with a field), and the
     response of its genome."""
     files = [
-        plot.coverage_heatmap(ep, out / f"{stem}_heatmap"),
+        plot.coverage_heatmap(ep, out / f"{stem}_heatmap", seed_label),
         plot.trajectories(ep, out / f"{stem}_trajectories"),
     ]
     if len(ep.field_weights):
@@ -76,6 +80,8 @@ def run_figures(
         return files
     genome = RunDir(run).best_genome()
     seeds = test_seeds(cfg.evolution.seed, COMPARISON_SEEDS)
-    files += episode_figures(simulate(cfg, genome, int(seeds[0])), out, "best", against)
+    first = f"the first of its test seeds ({plot.seed_text(int(seeds[0]))})"
+    episode = simulate(cfg, genome, int(seeds[0]))
+    files += episode_figures(episode, out, "best", against, first)
     files.append(coverage_comparison(cfg, genome, seeds, out / "coverage_over_time"))
     return files

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from physfield.config import Config
-from physfield.schema import schema
+from physfield.core_schema import schema
 
 __all__ = ["INPUTS", "InputInfo", "held_inputs", "sample_inputs"]
 

@@ -15,6 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Patch, Rectangle
@@ -84,8 +85,16 @@ def _field_image(ax: plt.Axes, ep: Episode, row: int) -> matplotlib.image.AxesIm
     )
 
 
-def coverage_heatmap(ep: Episode, path: Path) -> Path:
-    """Visits per cell, obstacle cells greyed, coverage in the title."""
+def seed_text(seed: int) -> str:
+    """A seed as a figure shows it: whole when short, else its first and last digits (a
+    stream's seeds are 20-digit numbers; the files hold them whole)."""
+    text = str(seed)
+    return text if len(text) <= 8 else f"{text[:4]}…{text[-4:]}"
+
+
+def coverage_heatmap(ep: Episode, path: Path, seed_label: str | None = None) -> Path:
+    """Visits per cell, obstacle cells greyed, coverage in the title (on two lines, so that
+    it fits the figure)."""
     cfg = ep.config
     fig, ax = plt.subplots(figsize=(6, 5))
     visits = np.ma.masked_where(~ep.coverable | (ep.visits == 0), ep.visits).T
@@ -96,7 +105,8 @@ def coverage_heatmap(ep: Episode, path: Path) -> Path:
     draw_area(ax, cfg, ep.obstacles)
     ax.set_title(
         f"coverage {ep.coverage_m2:.0f} m² ({100 * ep.coverage_fraction:.1f}%) "
-        f"in {cfg.episode.duration:g} s, seed {ep.seed}"
+        f"in {cfg.episode.duration:g} s\n{seed_label or 'seed ' + seed_text(ep.seed)}",
+        fontsize=11,
     )
     return save(fig, path)
 
@@ -292,6 +302,8 @@ def learning_curve(runs: Sequence[Path], path: Path) -> Path:
             label=f"{Path(run).name}: best of generation",
         )
     ax.set_xlabel("generation")
+    # Generations are whole: ticks between them (1.25, 1.5) would name none.
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.set_ylabel(_fitness_label(runs))
     ax.set_title("learning curve: population mean ± std, and best")
     ax.legend(fontsize=8)

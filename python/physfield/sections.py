@@ -9,12 +9,10 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
+from physfield.core_schema import schema
 from physfield.errors import ConfigError
-from physfield.registry import kinds
-from physfield.schema import schema
 
 __all__ = [
-    "CONTROLLERS",
     "PAPER_INPUTS",
     "POLICY_INPUTS",
     "AgentsConfig",
@@ -22,29 +20,19 @@ __all__ = [
     "BoxObstacle",
     "CircleObstacle",
     "CommsConfig",
-    "ControllerConfig",
-    "CorrelatedWalkConfig",
     "CoverageConfig",
-    "CoverageFieldConfig",
     "EpisodeConfig",
     "EvolutionConfig",
     "FieldConfig",
-    "FrontierConfig",
-    "GreedySearchConfig",
-    "LawnmowerConfig",
     "MovingObstacle",
     "Obstacle",
-    "PherphysConfig",
     "PolicyConfig",
     "PolicyInput",
     "PolygonObstacle",
-    "ProbabilityFieldConfig",
     "RandomObstaclesConfig",
     "RandomRoomsConfig",
-    "RepulsiveConfig",
     "Section",
     "SensingConfig",
-    "SticoConfig",
     "TargetsConfig",
     "read_area_file",
 ]
@@ -248,130 +236,6 @@ class EpisodeConfig(Section):
     stop: Literal["duration", "all_found"] = "duration"
 
 
-class RepulsiveConfig(Section):
-    """Howard, Matarić & Sukhatme (2002) deployment: 1/r² repulsion within ``range``."""
-
-    agent_gain: float = 10.0
-    wall_gain: float = 1.0
-    range: float = 10.0
-    velocity_scale: float = 1.0
-
-
-class PherphysConfig(Section):
-    """Virtual pheromones with physics: drop interval, weight, half-life, evaporation."""
-
-    drop_interval: float = 1.0
-    initial_weight: float = 100.0
-    half_life: float = 20.0
-    min_weight: float = 1.0
-    sense_range: float = 0.0
-
-
-class SticoConfig(Section):
-    """StiCo: circle radius (0 = tile the area), trail marks, two antennas, a cooldown."""
-
-    circle_radius: float = 0.0
-    drop_interval: float = 0.2
-    trail_lifetime: float = 60.0
-    sense_distance: float = 0.6
-    antenna_angle: float = 45.0
-    sense_radius: float = 0.3
-    cooldown: float = 1.0
-
-
-class LawnmowerConfig(Section):
-    """Boustrophedon: lane spacing (0 = the sensor width), waypoint arrival radius,
-    replanning after failures, and how an empty area is divided (strips or blocks)."""
-
-    lane_spacing: float = 0.0
-    arrival_radius: float = 0.2
-    replan: bool = False
-    partition: Literal["strips", "blocks"] = "strips"
-    repeat: bool = False
-
-
-class CorrelatedWalkConfig(Section):
-    """Full speed, heading jittered by N(0, turn_sigma°) per control interval; or Lévy."""
-
-    turn_sigma: float = 4.0
-    levy: bool = False
-    levy_mu: float = 2.0
-    levy_min_flight: float = 1.0
-
-
-# The kinds the core registers (`physfield.controllers()`), checked as a Literal so that a
-# misspelt kind gets pydantic's own message listing them.
-CONTROLLERS: tuple[str, ...] = kinds()
-if TYPE_CHECKING:
-    ControllerKind = str
-else:
-    ControllerKind = Literal[CONTROLLERS]
-
-
-class CoverageFieldConfig(Section):
-    """The hand-set field: covered generators get covered_weight, the rest uncovered_weight
-    (with ``scale_uncovered``, times the uncovered fraction of their square)."""
-
-    covered_weight: float = 100.0
-    uncovered_weight: float = -100.0
-    scale_uncovered: bool = False
-
-
-class FrontierConfig(Section):
-    """Frontier coverage (Burgard et al. 2005): a target's utility less ``cost_weight``
-    times its path length over the area's diagonal; a cell within ``claim_radius`` metres
-    of a teammate's target is worth less; waypoints reached within ``arrival_radius``."""
-
-    cost_weight: float = 1.0
-    claim_radius: float = 6.0
-    arrival_radius: float = 0.2
-
-
-class ProbabilityFieldConfig(Section):
-    """The hand-set search field: a generator's weight goes from ``improbable_weight`` (no
-    target belief in its square) to ``probable_weight`` (the most probable square)."""
-
-    probable_weight: float = -100.0
-    improbable_weight: float = 100.0
-
-
-class GreedySearchConfig(Section):
-    """The greedy searcher: each agent heads for the cell with the most target probability
-    (over the largest) less ``cost_weight`` times its path over the diagonal, a teammate's
-    goal discounting cells within ``claim_radius``; it chooses again every
-    ``replan_interval`` seconds."""
-
-    cost_weight: float = 1.0
-    claim_radius: float = 4.0
-    arrival_radius: float = 0.2
-    replan_interval: float = 1.0
-
-
-class CyclicPatrolConfig(Section):
-    """The cyclic patrol (Chevaleyre 2004): one closed tour of every cell, its lanes
-    ``lane_spacing`` metres apart (0: the sensor's width), waypoints reached within
-    ``arrival_radius``."""
-
-    lane_spacing: float = 0.0
-    arrival_radius: float = 0.2
-
-
-class ControllerConfig(Section):
-    """What drives the agents: the paper's field controller, or a baseline."""
-
-    kind: ControllerKind = "physfield"
-    repulsive: RepulsiveConfig = Field(default_factory=RepulsiveConfig)
-    pherphys: PherphysConfig = Field(default_factory=PherphysConfig)
-    stico: SticoConfig = Field(default_factory=SticoConfig)
-    lawnmower: LawnmowerConfig = Field(default_factory=LawnmowerConfig)
-    correlated_walk: CorrelatedWalkConfig = Field(default_factory=CorrelatedWalkConfig)
-    coverage_field: CoverageFieldConfig = Field(default_factory=CoverageFieldConfig)
-    frontier: FrontierConfig = Field(default_factory=FrontierConfig)
-    probability_field: ProbabilityFieldConfig = Field(default_factory=ProbabilityFieldConfig)
-    greedy_search: GreedySearchConfig = Field(default_factory=GreedySearchConfig)
-    cyclic_patrol: CyclicPatrolConfig = Field(default_factory=CyclicPatrolConfig)
-
-
 class CommsConfig(Section):
     """What each agent knows of the others (docs/comms.md): ``global``, one shared map
     read at once; ``local``, each agent's own belief, exchanged every ``interval`` seconds
@@ -414,6 +278,13 @@ class TargetsConfig(Section):
     miss_penalty: float = 60.0
 
 
+class EvolutionWorld(Section):
+    """One world of a mixture (``evolution.worlds``): a preset, and its weight."""
+
+    preset: str
+    weight: float = Field(1.0, gt=0.0, le=1.0e6)
+
+
 class EvolutionConfig(Section):
     """The search (docs/model.md): the paper's GA by default, or CMA-ES."""
 
@@ -440,6 +311,11 @@ class EvolutionConfig(Section):
     #: from its generation on, ascending, the last at ``episode.duration``; the best genome
     #: is chosen among the generations scored on ``episode.duration``.
     duration_schedule: tuple[tuple[int, float], ...] = ()
+    #: Score each genome on a mixture of worlds instead of this config's own: each a
+    #: preset flown with this config's network and reading of the field, its fitness over
+    #: the mean of a reference controller's (``reference``) on the same seeds, weighted.
+    worlds: tuple[EvolutionWorld, ...] = ()
+    reference: str = "frontier"
 
     @model_validator(mode="after")
     def _schedule_ascends(self) -> EvolutionConfig:

@@ -958,8 +958,10 @@ impl ValidConfig {
     /// Parses JSON and validates it, naming the key path of any error.
     pub fn from_json(text: &str) -> Result<Self> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        let cfg: Config = serde_path_to_error::deserialize(de)
-            .map_err(|e| Error::config(e.path().to_string(), e.inner().to_string()))?;
+        let cfg: Config = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            Error::config(&key, worded(&key, e.inner()))
+        })?;
         Self::new(cfg)
     }
 
@@ -975,6 +977,32 @@ impl std::ops::Deref for ValidConfig {
     }
 }
 
+/// What serde found wrong with `key`'s value, as every other refusal says it: the range
+/// (the schema's, where the key has one) and the value, not a place in a document no user
+/// wrote. serde's own words stay for what this does not recognise.
+fn worded(key: &str, err: &serde_json::Error) -> String {
+    let text = err.to_string();
+    let place = format!(" at line {} column {}", err.line(), err.column());
+    let text = text.strip_suffix(&place).unwrap_or(&text);
+    let parsed = ["invalid value: ", "invalid type: "].iter().find_map(|head| {
+        let rest = text.strip_prefix(head)?;
+        let (got, expected) = rest.split_once(", expected ")?;
+        Some((got.replace('`', ""), expected))
+    });
+    let Some((got, expected)) = parsed else {
+        return text.to_string();
+    };
+    let got = got.trim_start_matches("integer ").trim_start_matches("floating point ");
+    let range = schema::RANGES.iter().find(|r| r.key == key).map(|r| r.text());
+    let whole = matches!(expected, "usize" | "u32" | "u64" | "u8" | "u16");
+    match (range, whole) {
+        (Some(range), true) => format!("must be a whole number in {range}, got {got}"),
+        (Some(range), false) => format!("must be a number in {range}, got {got}"),
+        (None, true) => format!("must be a whole number, 0 or more, got {got}"),
+        (None, false) => format!("must be {expected}, got {got}"),
+    }
+}
+
 /// Number of genes of an `inputs` → `hidden` → 1 network: per layer W (inputs × outputs)
 /// and b (docs/model.md).
 pub fn genome_size(inputs: usize, hidden: &[usize]) -> usize {
@@ -987,6 +1015,22 @@ pub fn genome_size(inputs: usize, hidden: &[usize]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_value_of_the_wrong_type_is_refused_with_its_range_not_a_place_in_the_json() {
+        let mut json: serde_json::Value = serde_json::from_str(&Config::default().to_json()).unwrap();
+        json["targets"]["count"] = serde_json::json!(-1);
+        let err = ValidConfig::from_json(&json.to_string()).unwrap_err().to_string();
+        assert_eq!(err, "config targets.count: must be a whole number in [0, 10000], got -1");
+        json["targets"]["count"] = serde_json::json!(2.5);
+        let err = ValidConfig::from_json(&json.to_string()).unwrap_err().to_string();
+        assert_eq!(err, "config targets.count: must be a whole number in [0, 10000], got 2.5");
+        json["targets"]["count"] = serde_json::json!(1);
+        json["agents"]["radius"] = serde_json::json!("wide");
+        let err = ValidConfig::from_json(&json.to_string()).unwrap_err().to_string();
+        assert!(err.starts_with("config agents.radius: must be a number in ("), "{err}");
+        assert!(err.ends_with("got string \"wide\""), "{err}");
+    }
 
     #[test]
     fn defaults_are_the_spec_defaults_and_valid() {
