@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 
-.PHONY: build evolve demo test lint docs wheel chromium fmt bench fuzz crash-trials clean
+.PHONY: build evolve demo test test-dask-oldest lint docs wheel chromium fmt bench benchmark genomes fuzz crash-trials clean
 
 # pyproject.toml is the one list of dependencies: this prints the runtime ones and those of
 # the extras named in $(1).
@@ -67,12 +67,32 @@ test: build lint docs wheel chromium $(VENV)/.torch
 	python -m mypy.stubtest physfield._core
 	pytest -q
 
+# The cluster tests on the oldest Dask the distributed extra allows (make test runs them on
+# the newest a fresh install resolves): a venv of its own, the package from this tree.
+DASK_OLDEST := 2024.8.0
+test-dask-oldest: build
+	test -x .venv-dask-oldest/bin/python || $(PYTHON) -m venv .venv-dask-oldest
+	.venv-dask-oldest/bin/python -m pip install --quiet "dask==$(DASK_OLDEST)" \
+		"distributed==$(DASK_OLDEST)" pytest hypothesis psutil \
+		$$($(PY) -c "import tomllib; print(' '.join(tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']))")
+	echo "$(abspath python)" > $$(.venv-dask-oldest/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")/physfield-tree.pth
+	.venv-dask-oldest/bin/python -m pytest -q -p no:cacheprovider tests/test_distributed.py tests/test_churn.py
+
 bench: build
 	cargo bench -p physfield-core --bench core
 	physfield bench
 	physfield bench --evolve
 	physfield bench --cluster
 	physfield bench --envs
+
+# The shipped genomes (python/physfield/genomes/): every recipe evolved again, each best
+# genome written back; deterministic, so an unchanged recipe gives the same file.
+genomes: build
+	python scripts/ship_genomes.py
+
+# The benchmark's full leaderboard (docs/benchmark.md) into runs/benchmark.
+benchmark: build
+	physfield benchmark --out runs/benchmark --resume
 
 # Reliability trials (README "Reliability"): 10 000 fuzzed configs, and 20 SIGKILLed runs.
 fuzz: build

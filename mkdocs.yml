@@ -14,6 +14,8 @@ nav:
   - Configuration: configuration.md
   - Command line: cli.md
   - The paper's experiments, and yours: experiments.md
+  - Benchmark: benchmark.md
+  - Evolution that wins: evolution.md
   - Baselines: baselines.md
   - Beyond the paper: beyond.md
   - Maps: maps.md

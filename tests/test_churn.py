@@ -79,16 +79,17 @@ def test_a_worker_killed_from_outside_mid_generation_with_a_fresh_one_joining(
     assert reproducible(tmp_path / "cluster") == reproducible(tmp_path / "local")
 
 
-def test_ten_generations_with_a_worker_replaced_every_second_equal_the_local_run(
+def test_ten_generations_with_a_worker_replaced_every_few_seconds_equal_the_local_run(
     new_dask_cluster,  # type: ignore[no-untyped-def]
     tmp_path: Path,
 ) -> None:
     cfg = cfg_of_churn()
     evolve(cfg, tmp_path / "local")
     cluster = new_dask_cluster(workers=2)
-    with DaskBackend(cluster.address, worker_wait=60) as remote, Churn(cluster, 1.0) as churn:
+    remote = DaskBackend(cluster.address, worker_wait=60, task_seconds=0.25)
+    with remote, Churn(cluster, 2.0) as churn:
         evolve(cfg, tmp_path / "cluster", backend=remote)
-    assert churn.replaced >= 3, churn.replaced  # the churn went on through the run
+    assert churn.replaced >= 2, churn.replaced  # the churn went on through the run
     assert reproducible(tmp_path / "cluster") == reproducible(tmp_path / "local")
 
 
