@@ -204,3 +204,21 @@ def test_bad_input_is_one_line_naming_the_flag_and_writes_nothing(
 def test_select_names_the_unknown_world() -> None:
     with pytest.raises(ArgumentError, match="attic"):
         select(["square", "attic"], quick=False)
+
+
+def test_a_profiled_episode_splits_its_time_into_stages() -> None:
+    import physfield as pf
+    from physfield import _core
+    from physfield.world_costs import compared, measure
+
+    cfg = pf.Config.preset("rooms").with_overrides({"episode.duration": 10.0})
+    genome = np.random.default_rng(2).standard_normal(pf.genome_size(cfg))
+    total, stages = _core.profile_episode(cfg.core(), genome, 5)
+    names = [name for name, _ in stages]
+    assert names == ["rapier", "policy", "field", "controller", "coverage", "sensing"]
+    assert all(s >= 0 for _, s in stages) and sum(s for _, s in stages) <= total
+    assert dict(stages)["field"] > 0 and dict(stages)["rapier"] > 0
+    m = measure(cfg, genome, [5])
+    assert m["ms_per_agent_minute"] > 0 and abs(sum(m["shares"].values()) - 1.0) < 1e-9
+    now = {"w": {"field": m}}
+    assert compared(now, now) == {"w": {"field": 1.0}}

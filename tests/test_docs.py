@@ -40,7 +40,7 @@ def test_every_relative_link_resolves(page: Path) -> None:
 
 def test_the_readme_is_a_front_page() -> None:
     readme = (ROOT / "README.md").read_text()
-    assert len(readme.splitlines()) <= 300
+    assert len(readme.splitlines()) <= 250
     commands = re.search(r"```sh\n(.*?)```", readme, re.S)
     assert commands is not None
     assert [line.split()[:2] for line in commands.group(1).splitlines()] == [

@@ -18,6 +18,7 @@ use crate::map_beliefs::MapBeliefs;
 use crate::policy::Policy;
 use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
+use crate::stages::{self, Stage};
 use crate::streams::{stream, STREAM_NOISE};
 use crate::targets::Targets;
 
@@ -377,6 +378,7 @@ impl<'a> Run<'a> {
         // Messages carry the state at their instant: the beliefs before the controller
         // acts on them, and the marks it drops at this step.
         let exchange = beliefs.is_some() && step % self.scn.steps_per_exchange == 0;
+        let clock = stages::start();
         if let (Some(b), true) = (beliefs.as_mut(), exchange) {
             b.exchange(t, positions, working);
             if let Some(targets) = targets.as_mut() {
@@ -390,8 +392,12 @@ impl<'a> Run<'a> {
                 b.count_bytes(senders * maps.message_bytes());
             }
         }
+        clock.stop(Stage::Sensing);
         let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
-        if controller.before_step(&view) {
+        let clock = stages::start();
+        let reshaped = controller.before_step(&view);
+        clock.stop(Stage::Policy);
+        if reshaped {
             if let Some(rec) = recording.as_mut() {
                 rec.field(t, controller.as_ref());
             }
@@ -403,7 +409,9 @@ impl<'a> Run<'a> {
         }
         let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
         if step % self.scn.steps_per_control == 0 {
+            let clock = stages::start();
             controller.command(&view, commands, noise);
+            clock.stop(Stage::Controller);
         }
         let cfg = &self.scn.config;
         if !cfg.area.moving_obstacles.is_empty() {
@@ -424,13 +432,17 @@ impl<'a> Run<'a> {
             self.moving_next.extend(cfg.area.moving_obstacles.iter().map(|m| m.center(next)));
             world.move_obstacles(self.arena, &self.moving_next);
         }
+        let clock = stages::start();
         world.track(self.arena, &self.commands);
+        clock.stop(Stage::Rapier);
     }
 
     /// After physics step `step`: the working agents sense and fly, failures fall due, and
     /// every control interval (and at the end) a sample is recorded.
     fn after_physics(&mut self, step: usize, world: &mut World) {
+        let clock = stages::start();
         world.positions(self.arena, &mut self.positions);
+        clock.stop(Stage::Rapier);
         self.sense(step, world);
     }
 
@@ -439,6 +451,7 @@ impl<'a> Run<'a> {
     pub(crate) fn sense(&mut self, step: usize, world: &mut World) {
         let done = step + 1;
         let t = done as f64 * self.scn.config.episode.physics_dt;
+        let clock = stages::start();
         if let Some(beliefs) = self.beliefs.as_mut() {
             // Against the team's grid before this step: what it already held is redundant.
             for (i, (p, q)) in self.positions.iter().zip(&self.previous).enumerate() {
@@ -447,6 +460,8 @@ impl<'a> Run<'a> {
                 }
             }
         }
+        clock.stop(Stage::Sensing);
+        let clock = stages::start();
         for ((p, q), &ok) in self.positions.iter().zip(&self.previous).zip(&self.working) {
             if !ok {
                 continue;
@@ -456,6 +471,8 @@ impl<'a> Run<'a> {
             self.distance_flown += (dx * dx + dy * dy).sqrt();
         }
         self.previous.copy_from_slice(&self.positions);
+        clock.stop(Stage::Coverage);
+        let clock = stages::start();
         if let Some(targets) = self.targets.as_mut() {
             targets.sense(&self.grid, &self.positions, &self.working, t);
         }
@@ -470,6 +487,7 @@ impl<'a> Run<'a> {
             }
             self.sense_map();
         }
+        clock.stop(Stage::Sensing);
         let found = self.scn.config.episode.stop == EpisodeStop::AllFound
             && self.targets.as_ref().is_some_and(Targets::all_found);
         if done % self.scn.steps_per_control == 0 || done == self.scn.steps || found {
@@ -600,7 +618,9 @@ pub(crate) fn step_tile(runs: &mut [Run<'_>], world: &mut World, steps: std::ops
         for run in runs.iter_mut().filter(|r| !r.is_over()) {
             run.before_physics(step, world);
         }
+        let clock = stages::start();
         world.step();
+        clock.stop(Stage::Rapier);
         for run in runs.iter_mut().filter(|r| !r.is_over()) {
             run.after_physics(step, world);
         }

@@ -33,6 +33,7 @@ pub mod rooms;
 pub mod scenario;
 pub mod sensing;
 pub mod sigmoid;
+pub mod stages;
 pub mod stepping;
 mod streams;
 pub mod targets;

@@ -122,6 +122,29 @@ pub fn simulate<'py>(
     EpisodeRecord::new(py, scn, ep)
 }
 
+/// Where one unrecorded episode's time goes on this thread: its seconds, and each stage's
+/// (`core::stages::STAGES`, by name), for `physfield bench --worlds`.
+#[pyfunction]
+#[pyo3(signature = (config, genome, seed))]
+pub fn profile_episode<'py>(
+    py: Python<'py>,
+    config: &CoreConfig,
+    genome: Option<PyReadonlyArray1<'py, f64>>,
+    seed: u64,
+) -> PyResult<(f64, Vec<(&'static str, f64)>)> {
+    let scn = config.scenario();
+    let policy = match &genome {
+        Some(g) => Some(scn.policy(contiguous("genome", g)?).map_err(py_err)?),
+        None => None,
+    };
+    let (ep, total, seconds) = detached(py, "profile_episode", || {
+        Ok(core::stages::profiled(|| core::run_episode(scn, policy.as_ref(), seed, false)))
+    })?;
+    ep.map_err(py_err)?;
+    let named = core::stages::STAGES.iter().zip(seconds).map(|(s, v)| (s.name(), v)).collect();
+    Ok((total, named))
+}
+
 /// What building the path field of episode `seed`'s map costs: seconds (on a pool of
 /// `threads`, or the global one), the bytes it can grow to, and its corners.
 #[pyfunction]

@@ -34,5 +34,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(functions::draw_maps, m)?)?;
     m.add_function(wrap_pyfunction!(functions::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(functions::path_field_cost, m)?)?;
+    m.add_function(wrap_pyfunction!(functions::profile_episode, m)?)?;
     Ok(())
 }

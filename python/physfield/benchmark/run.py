@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+import physfield
 from physfield.backend import Backend
 from physfield.benchmark.leaderboard import Leaderboard, cells_of
 from physfield.benchmark.page import write_page
@@ -34,13 +35,12 @@ __all__ = ["BenchmarkProgress", "run_benchmark", "world_fingerprint"]
 #: Told after every episode: the world's place, the world, the episodes done and its total.
 BenchmarkProgress = Callable[[int, World, int, int], None]
 WORLD_FILE = "world.json"
-FILES = ("leaderboard.csv", "leaderboard.md", "report.html")
 
 
 def world_fingerprint(exp: Experiment) -> str:
-    """What a world runs: its file's text, its controllers (kind, overrides, genome bits)
-    and its seeds."""
-    h = hashlib.sha256(exp.text.encode())
+    """What a world runs: its file's text, its controllers (kind, overrides, genome bits),
+    its seeds, and the PhysField that runs them."""
+    h = hashlib.sha256(f"{physfield.__version__}\n{exp.text}".encode())
     for spec in exp.controllers:
         h.update(json.dumps([spec.label, spec.kind, list(map(list, spec.overrides))]).encode())
         if spec.genome is not None:

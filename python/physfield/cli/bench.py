@@ -35,6 +35,26 @@ from physfield.scale import SIDES
     "on unknown-maps and unknown-rooms, on maps flown again and on maps flown once, instead.",
 )
 @click.option(
+    "--worlds",
+    is_flag=True,
+    help="Time every benchmark world instead: its evolved field and its planner, ms per "
+    "agent-minute and each stage's share (Rapier, policy, field, controller, coverage, "
+    "sensing), from counters in the core, on one core.",
+)
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="With --worlds: write the figures to this JSON file.",
+)
+@click.option(
+    "--against",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="With --worlds: also print each figure over the one in this saved JSON file.",
+)
+@click.option(
     "--scale",
     is_flag=True,
     help="Time 30 s episodes on squares of 20 to 320 m at the paper's density instead: "
@@ -60,6 +80,9 @@ def command(
     envs: bool,
     paths: bool,
     sensing: bool,
+    worlds: bool,
+    json_out: Path | None,
+    against: Path | None,
     scale: bool,
     sides: str,
     repeats: int,
@@ -68,6 +91,22 @@ def command(
     """Print the speed figures: field kernel per pair, one paper episode on one core, local
     comms against global, and evaluate throughput on one core versus all (criterion has
     the same in cargo bench)."""
+    if worlds:
+        import json
+
+        from physfield.files import read_text
+        from physfield.world_costs import print_table, world_costs
+
+        saved = None
+        if against is not None:
+            try:
+                saved = json.loads(read_text(against, "saved figures"))
+            except json.JSONDecodeError as err:
+                raise click.BadParameter(
+                    f"is not JSON ({err.msg})", param_hint="--against"
+                ) from None
+        print_table(world_costs(), saved, json_out)
+        return
     if scale:
         from physfield import scale as scaling
 

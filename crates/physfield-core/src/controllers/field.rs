@@ -606,10 +606,12 @@ impl Controller for FieldController<'_> {
                     self.pulls.find_endgame(&scn.config, view.map, beliefs.grid(i), belief, g);
                 }
             }
+            let clock = crate::stages::start();
             let f = match sharpened {
                 true => self.heading(*p, view.map, i),
                 false => self.force(*p, view.map, i),
             };
+            clock.stop(crate::stages::Stage::Field);
             let repulsion =
                 self.repulsion.at(positions, view.working, i, a.repulsion_radius, a.repulsion_gain);
             let along = match (field.speed, sharpened) {
