@@ -222,3 +222,14 @@ def test_a_profiled_episode_splits_its_time_into_stages() -> None:
     assert m["ms_per_agent_minute"] > 0 and abs(sum(m["shares"].values()) - 1.0) < 1e-9
     now = {"w": {"field": m}}
     assert compared(now, now) == {"w": {"field": 1.0}}
+
+
+def test_a_world_no_controller_finished_ranks_all_of_them_and_nan_last() -> None:
+    nan = float("nan")
+    intervals = {
+        "a": Interval(nan, nan, nan),
+        "b": Interval(3.0, 2.0, 4.0),
+        "c": Interval(nan, nan, nan),
+    }
+    places = rank(intervals, higher=False)
+    assert places["b"] == 1 and places["a"] == 2 and places["c"] == 3

@@ -52,13 +52,19 @@ def rank(
     then_higher: bool = True,
 ) -> dict[str, int]:
     """Each label's place (1 is first) by the intervals, as the module says; ``then``
-    breaks the ties of a shared place."""
-    remaining = sorted(intervals, key=lambda k: -intervals[k].mean if higher else intervals[k].mean)
+    breaks the ties of a shared place. A mean that is not a number ranks last."""
+
+    def key(k: str) -> tuple[bool, float]:
+        m = intervals[k].mean
+        return (math.isnan(m), -m if higher else m)
+
+    remaining = sorted(intervals, key=key)
     places: dict[str, int] = {}
     placed = 0
     while remaining:
-        lead = intervals[remaining[0]]
-        group = [k for k in remaining if intervals[k].overlaps(lead)]
+        first = remaining[0]
+        lead = intervals[first]
+        group = [first, *(k for k in remaining[1:] if intervals[k].overlaps(lead))]
         if then is not None and len(group) > 1:
             inner = rank({k: then[k] for k in group}, then_higher)
             places |= {k: placed + inner[k] for k in group}

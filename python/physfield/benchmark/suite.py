@@ -80,7 +80,7 @@ def _world(name: str, text: str) -> World:
         measure=measures[0],
         beside=tuple(m for m in measures[1:]),
         then=then,
-        quick_duration=float(meta.get("quick_duration", 30.0)),
+        quick_duration=float(meta.get("quick_duration", 60.0)),
         full_only=bool(meta.get("full_only", False)),
     )
 

@@ -42,7 +42,7 @@ def parse_genome(text: str) -> tuple[str, GenomeSource]:
 @click.option(
     "--quick",
     is_flag=True,
-    help="A first look: 3 seeds, 30-s episodes, the swarm left out.",
+    help="A first look: 3 seeds, episodes of a minute at most, the swarm left out.",
 )
 @click.option(
     "--genome",
