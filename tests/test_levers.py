@@ -140,3 +140,17 @@ def test_a_mixture_of_worlds_scores_each_against_its_reference(tmp_path: Path) -
         cfg.with_overrides({"evolution.worlds": [{"preset": "attic"}]})
     with pytest.raises(pf.ConfigError, match=r"evolution\.reference"):
         cfg.with_overrides({"evolution.reference": "physfield"})
+
+
+def test_coverage_mean_is_the_covered_area_averaged_over_the_episode_each_second() -> None:
+    cfg = pf.Config.preset("paper-30s").with_overrides(
+        {"episode.duration": 10.0, "evolution.fitness": "coverage_mean"}
+    )
+    genome = np.random.default_rng(4).standard_normal(pf.genome_size(cfg))
+    score = pf.evaluate(cfg, genome[None], seeds=[7])[0, 0]
+    ep = pf.simulate(cfg, genome, seed=7)
+    # Sampled every whole second.
+    at = range(1, 11)
+    samples = [ep.coverage_curve[int(np.argmin(np.abs(ep.times - t)))] for t in at]
+    assert score == pytest.approx(np.mean(samples))
+    assert 0 < score < ep.coverage_m2  # covering takes time: the mean is below the end

@@ -147,7 +147,8 @@ def _allowed(key: str) -> str:
 _EVOLUTION_SHAPES = {
     "duration_schedule": "`[[generation, seconds], ...]`, generations ascending from 0, the "
     "last at `episode.duration`; not with `worlds`",
-    "worlds": "`[{preset, weight}, ...]`: presets, weights in (0, 1e6]",
+    "worlds": "`[{preset, weight, fitness}, ...]`: presets, weights in (0, 1e6], each scored "
+    "by `fitness` (its preset's own unless given)",
     "reference": "a baseline kind (`controller.kind`), e.g. `frontier`",
 }
 

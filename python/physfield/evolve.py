@@ -296,6 +296,7 @@ def _summary(cfg: Config, best_genome: np.ndarray, backend: Backend) -> dict[str
 #: Each fitness's name and unit, as the CLI, the figures and the report word it.
 FITNESS_UNITS = {
     "coverage": ("coverage", "m²"),
+    "coverage_mean": ("coverage averaged over the episode", "m²"),
     "idleness": ("minus mean idleness", "s"),
     "idleness_worst": ("minus worst idleness", "s"),
     "detection": ("minus mean time to detection", "s"),

@@ -73,7 +73,7 @@ def aggregate(scores: np.ndarray, how: str, fraction: float) -> np.ndarray:
 
 def mixture(cfg: Config) -> list[tuple[Config, float]]:
     """The worlds of ``evolution.worlds``: each preset flown by the evolved field on
-    ``cfg``'s network and reading of the field, with its weight."""
+    ``cfg``'s network and reading of the field, scored by its fitness, with its weight."""
     network = {f"policy.{k}": v for k, v in cfg.policy.model_dump(mode="json").items()}
     network |= reading_of(cfg) | {"controller.kind": "physfield"}
     return [

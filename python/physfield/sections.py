@@ -279,21 +279,29 @@ class TargetsConfig(Section):
 
 
 class EvolutionWorld(Section):
-    """One world of a mixture (``evolution.worlds``): a preset, and its weight."""
+    """One world of a mixture (``evolution.worlds``): a preset, its weight, and the fitness
+    it is scored by (its preset's own, unless named)."""
 
     preset: str
     weight: float = Field(1.0, gt=0.0, le=1.0e6)
+    fitness: (
+        Literal["coverage", "coverage_mean", "idleness", "idleness_worst", "detection"] | None
+    ) = None
 
 
 class EvolutionConfig(Section):
     """The search (docs/model.md): the paper's GA by default, or CMA-ES."""
 
     optimizer: Literal["ga", "cma"] = "ga"
-    #: What evolution maximises: the area covered (the paper's), minus the mean idleness
+    #: What evolution maximises: the area covered (the paper's), the area covered averaged
+    #: over the episode (``coverage_mean``: among teams that cover it all, the sooner),
+    #: minus the mean idleness
     #: (``idleness``: a patrol that leaves no place unseen for long), minus the worst
     #: (``idleness_worst``: the place it neglects most), or minus the mean time to
     #: detection (``detection``: a search that finds targets fast).
-    fitness: Literal["coverage", "idleness", "idleness_worst", "detection"] = "coverage"
+    fitness: Literal["coverage", "coverage_mean", "idleness", "idleness_worst", "detection"] = (
+        "coverage"
+    )
     population: int = Field(50, ge=2, le=100_000)
     generations: int = Field(20, ge=1, le=100_000)
     episodes_per_eval: int = Field(1, ge=1, le=10_000)

@@ -53,6 +53,9 @@ pub enum Score {
     /// The area covered, m² (the paper's).
     #[default]
     Coverage,
+    /// The area covered, averaged over the episode (sampled every second), m²: among teams
+    /// that cover everything, the sooner scores more.
+    CoverageMean,
     /// Minus the mean idleness, seconds: a patrol that leaves no place unseen for long.
     Idleness,
     /// Minus the worst idleness, seconds: a patrol judged by the place it neglects most.
@@ -63,19 +66,20 @@ pub enum Score {
 }
 
 impl Score {
-    /// The score named `name` (`"coverage"`, `"idleness"`, `"idleness_worst"` or
-    /// `"detection"`).
+    /// The score named `name` (`"coverage"`, `"coverage_mean"`, `"idleness"`,
+    /// `"idleness_worst"` or `"detection"`).
     pub fn named(name: &str) -> Result<Self> {
         match name {
             "coverage" => Ok(Score::Coverage),
+            "coverage_mean" => Ok(Score::CoverageMean),
             "idleness" => Ok(Score::Idleness),
             "idleness_worst" => Ok(Score::IdlenessWorst),
             "detection" => Ok(Score::Detection),
             other => Err(crate::Error::input(
                 "fitness",
                 format!(
-                    "must be \"coverage\", \"idleness\", \"idleness_worst\" or \"detection\", \
-                     got {other:?}"
+                    "must be \"coverage\", \"coverage_mean\", \"idleness\", \"idleness_worst\" \
+                     or \"detection\", got {other:?}"
                 ),
             )),
         }
@@ -84,6 +88,7 @@ impl Score {
     fn of(self, ep: &crate::EpisodeResult) -> f64 {
         match self {
             Score::Coverage => ep.coverage_m2,
+            Score::CoverageMean => ep.coverage_mean,
             Score::Idleness => -ep.idleness_mean,
             Score::IdlenessWorst => -ep.idleness_worst,
             Score::Detection => -ep.detection_cost,

@@ -76,6 +76,9 @@ pub struct EpisodeResult {
     /// mean over cells and samples, and the worst any cell reached, seconds.
     pub idleness_mean: f64,
     pub idleness_worst: f64,
+    /// The covered area over the episode, sampled every second, averaged, m²: the area
+    /// under the coverage curve over its length (covering sooner scores more).
+    pub coverage_mean: f64,
     /// The fraction of the map the team knew at the end (1 with known obstacles).
     pub known_fraction: f64,
     /// When each target was found, seconds (NaN: never; empty without targets).
@@ -133,14 +136,16 @@ pub(crate) struct Run<'a> {
     recording: Option<Recording>,
 }
 
-/// Idleness sampled once a simulated second (cheap on large grids, and enough for a
-/// patrol measured in minutes).
+/// Idleness and the covered area, sampled once a simulated second (cheap on large grids,
+/// and enough for a patrol measured in minutes).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Idleness {
     sum_of_means: f64,
     samples: usize,
     worst: f64,
     next_at: f64,
+    /// The covered m² summed over the samples (the `coverage_mean` fitness).
+    sum_of_covered: f64,
 }
 
 impl Idleness {
@@ -150,6 +155,7 @@ impl Idleness {
         }
         let (mean, worst) = grid.idleness(t);
         self.sum_of_means += mean;
+        self.sum_of_covered += grid.covered_m2();
         self.samples += 1;
         self.worst = self.worst.max(worst);
         self.next_at += 1.0;
@@ -163,6 +169,19 @@ impl Idleness {
     /// The worst idleness seen so far.
     pub(crate) fn worst(&self) -> f64 {
         self.worst
+    }
+
+    /// The covered m² summed over the samples so far (an RL reward's running total).
+    pub(crate) fn sum_of_covered(&self) -> f64 {
+        self.sum_of_covered
+    }
+
+    fn mean_covered(&self) -> f64 {
+        if self.samples > 0 {
+            self.sum_of_covered / self.samples as f64
+        } else {
+            0.0
+        }
     }
 
     fn mean(&self) -> f64 {
@@ -546,6 +565,7 @@ impl<'a> Run<'a> {
             distance_flown: self.distance_flown,
             idleness_mean: self.idleness.mean(),
             idleness_worst: self.idleness.worst,
+            coverage_mean: self.idleness.mean_covered(),
             known_fraction: self.known_fraction(),
             detection_times: self
                 .targets

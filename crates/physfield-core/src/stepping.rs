@@ -135,6 +135,7 @@ impl Episodes {
     fn total(score: Score, run: &Run, samples: f64, t: f64) -> f64 {
         match score {
             Score::Coverage => run.grid.covered_m2(),
+            Score::CoverageMean => run.idleness.sum_of_covered() / samples,
             Score::Idleness => -run.idleness.sum_of_means() / samples,
             // Minus the worst so far: rewards are its growth, summing to the episode's.
             Score::IdlenessWorst => -run.idleness.worst(),

@@ -25,6 +25,7 @@ __all__ = [
     "World",
     "higher_is_better",
     "load_world",
+    "named",
     "select",
     "worlds",
 ]
@@ -33,6 +34,25 @@ __all__ = [
 QUICK_SEEDS = 3
 #: The measures where more is better; every other (times, idleness, contacts) is less.
 HIGHER = frozenset({"coverage_m2", "coverage_fraction", "found_fraction", "known_fraction"})
+
+
+#: How a table names the measures.
+NAMES = {
+    "coverage_fraction": "coverage",
+    "time_to_99": "time to 99%",
+    "time_to_90": "time to 90%",
+    "time_to_50": "time to 50%",
+    "time_to_all": "time to find all",
+    "found_fraction": "fraction found",
+    "idleness_worst": "worst idleness",
+    "idleness_mean": "mean idleness",
+    "detection_mean": "mean time to detection",
+}
+
+
+def named(measure: str) -> str:
+    """A measure as a table names it."""
+    return NAMES.get(measure, measure.replace("_", " "))
 
 
 def higher_is_better(measure: str) -> bool:
@@ -57,9 +77,9 @@ class World:
 
     def describe(self) -> str:
         """The measure in words, with its direction."""
-        direction = "higher" if higher_is_better(self.measure) else "lower"
-        text = f"{self.measure.replace('_', ' ')} ({direction} is better)"
-        return text + (f", then {self.then.replace('_', ' ')}" if self.then else "")
+        direction = "more" if higher_is_better(self.measure) else "less"
+        text = f"{named(self.measure)} ({direction} is better)"
+        return text + (f", then {named(self.then)}" if self.then else "")
 
 
 def _folder() -> Any:
