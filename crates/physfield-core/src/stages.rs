@@ -24,8 +24,14 @@ pub enum Stage {
 }
 
 /// Every stage, in the order `profiled` reports them.
-pub const STAGES: [Stage; 6] =
-    [Stage::Rapier, Stage::Policy, Stage::Field, Stage::Controller, Stage::Coverage, Stage::Sensing];
+pub const STAGES: [Stage; 6] = [
+    Stage::Rapier,
+    Stage::Policy,
+    Stage::Field,
+    Stage::Controller,
+    Stage::Coverage,
+    Stage::Sensing,
+];
 
 impl Stage {
     /// As the bench names it.

@@ -1018,7 +1018,8 @@ mod tests {
 
     #[test]
     fn a_value_of_the_wrong_type_is_refused_with_its_range_not_a_place_in_the_json() {
-        let mut json: serde_json::Value = serde_json::from_str(&Config::default().to_json()).unwrap();
+        let mut json: serde_json::Value =
+            serde_json::from_str(&Config::default().to_json()).unwrap();
         json["targets"]["count"] = serde_json::json!(-1);
         let err = ValidConfig::from_json(&json.to_string()).unwrap_err().to_string();
         assert_eq!(err, "config targets.count: must be a whole number in [0, 10000], got -1");
