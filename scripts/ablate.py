@@ -68,9 +68,11 @@ def cell(values: np.ndarray, fraction: bool = True) -> str:
 
 
 def scores(cfg: pf.Config, seeds: list[int], genome: np.ndarray | None = None) -> np.ndarray:
-    """Coverage fraction and time to 99% of each seed's episode."""
+    """Coverage fraction, time to 99%, worst and mean idleness of each seed's episode."""
     eps = [pf.simulate(cfg, genome, seed=s) for s in seeds]
-    return np.array([[e.coverage_fraction, e.time_to_99] for e in eps])
+    return np.array(
+        [[e.coverage_fraction, e.time_to_99, e.idleness_worst, e.idleness_mean] for e in eps]
+    )
 
 
 def reading(seeds: list[int]) -> None:
@@ -93,14 +95,21 @@ def reading(seeds: list[int]) -> None:
 
 
 def fields(seeds: list[int], runs: list[str], worlds: list[str]) -> None:
-    print(f"Evolved fields, {len(seeds)} validation seeds; coverage fraction, time to 99%")
+    print(
+        f"Evolved fields, {len(seeds)} validation seeds; coverage fraction, time to 99%"
+        " (patrol worlds: worst and mean idleness)"
+    )
     for run in runs:
         source = parse_source(run)
         for world in worlds:
             base = pf.Config.preset(world)
             cfg = base.with_overrides({"controller.kind": "physfield", **network_of(source, base)})
             v = scores(cfg, seeds, genome_of(source))
-            print(f"| {run} | {world} | {cell(v[:, 0])} | {cell(v[:, 1], fraction=False)} s |")
+            if world.startswith("patrol"):
+                text = f"{cell(v[:, 2], fraction=False)} s | {cell(v[:, 3], fraction=False)} s"
+            else:
+                text = f"{cell(v[:, 0])} | {cell(v[:, 1], fraction=False)} s"
+            print(f"| {run} | {world} | {text} |")
             sys.stdout.flush()
 
 

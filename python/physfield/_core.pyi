@@ -24,6 +24,7 @@ __all__ = [
     "field_force",
     "path_field_cost",
     "policy_forward",
+    "profile_episode",
     "simulate",
 ]
 
