@@ -129,6 +129,10 @@ def test_a_mixture_of_worlds_scores_each_against_its_reference(tmp_path: Path) -
     assert [w.episode.duration for w, _ in worlds] == [30.0, 600.0]
     assert all(w.field.combine == "sharpened" and w.policy == cfg.policy for w, _ in worlds)
     assert worlds[1][0].evolution.fitness == "idleness"  # each world keeps its own measure
+    named = cfg.with_overrides(
+        {"evolution.worlds": [{"preset": "patrol", "fitness": "idleness_worst"}]}
+    )
+    assert mixture(named)[0][0].evolution.fitness == "idleness_worst"  # unless it names one
     assert np.array_equal(normalised(np.array([50.0, 200.0]), 100.0), [0.5, 2.0])
     assert np.array_equal(normalised(np.array([-50.0, -200.0]), -100.0), [2.0, 0.5])
     population = np.random.default_rng(3).standard_normal((4, pf.genome_size(cfg)))

@@ -62,8 +62,9 @@ def test_without_targets_the_target_metrics_are_left_out_of_compare() -> None:
     ep = pf.simulate(pf.Config().with_overrides({"episode.duration": 2.0}), seed=1)
     assert all(math.isnan(ep.metrics()[k]) for k in DETECTION_METRICS)
     assert not set(DETECTION_METRICS) & set(metrics_of({"x": [ep]}))
-    assert "greedy-search" not in default_controllers(has_targets=False).split(",")
-    assert "greedy-search" in default_controllers(has_targets=True).split(",")
+    assert "greedy-search" not in default_controllers(pf.Config(), None).split(",")
+    with_targets = pf.Config.preset("targets")
+    assert "greedy-search" in default_controllers(with_targets, None).split(",")
 
 
 def test_compare_scores_the_searchers_on_the_same_targets() -> None:

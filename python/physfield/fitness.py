@@ -73,11 +73,18 @@ def aggregate(scores: np.ndarray, how: str, fraction: float) -> np.ndarray:
 
 def mixture(cfg: Config) -> list[tuple[Config, float]]:
     """The worlds of ``evolution.worlds``: each preset flown by the evolved field on
-    ``cfg``'s network and reading of the field, scored by its fitness, with its weight."""
+    ``cfg``'s network and reading of the field, scored by the fitness the world names (its
+    preset's own where it names none), with its weight."""
     network = {f"policy.{k}": v for k, v in cfg.policy.model_dump(mode="json").items()}
     network |= reading_of(cfg) | {"controller.kind": "physfield"}
     return [
-        (Config.preset(w.preset).with_overrides(network), w.weight) for w in cfg.evolution.worlds
+        (
+            Config.preset(w.preset).with_overrides(
+                network | ({"evolution.fitness": w.fitness} if w.fitness else {})
+            ),
+            w.weight,
+        )
+        for w in cfg.evolution.worlds
     ]
 
 
