@@ -96,8 +96,8 @@ def reading(seeds: list[int]) -> None:
 
 def fields(seeds: list[int], runs: list[str], worlds: list[str]) -> None:
     print(
-        f"Evolved fields, {len(seeds)} validation seeds; coverage fraction, time to 99%"
-        " (patrol worlds: worst and mean idleness)"
+        f"Evolved fields, {len(seeds)} validation seeds; coverage fraction, its mean over the"
+        " worst quarter of seeds, time to 99% (patrol worlds: worst and mean idleness)"
     )
     for run in runs:
         source = parse_source(run)
@@ -108,7 +108,8 @@ def fields(seeds: list[int], runs: list[str], worlds: list[str]) -> None:
             if world.startswith("patrol"):
                 text = f"{cell(v[:, 2], fraction=False)} s | {cell(v[:, 3], fraction=False)} s"
             else:
-                text = f"{cell(v[:, 0])} | {cell(v[:, 1], fraction=False)} s"
+                worst = np.sort(v[:, 0])[: max(1, len(seeds) // 4)].mean()
+                text = f"{cell(v[:, 0])} | {worst:.3f} | {cell(v[:, 1], fraction=False)} s"
             print(f"| {run} | {world} | {text} |")
             sys.stdout.flush()
 
