@@ -26,21 +26,28 @@ PLANNERS = ("frontier", "greedy-search")
 
 
 def measure(cfg: Config, genome: np.ndarray | None, seeds: list[int]) -> dict[str, Any]:
-    """One controller's median episode on one core: ms per agent-minute, and each stage's
+    """One controller's median episode on one core: ms per agent-minute flown (an episode
+    that stops once every target is found counts the minutes to then), and each stage's
     share of the episode (what no stage counts is the rest of the loop)."""
     runs = []
     for seed in seeds:
         total, stages = _core.profile_episode(cfg.core(), genome, seed)
-        runs.append((total, dict(stages)))
-    total, stages = sorted(runs, key=lambda r: r[0])[len(runs) // 2]
-    minutes = cfg.agents.count * cfg.episode.duration / 60.0
+        runs.append((total / _flown(cfg, genome, seed), total, dict(stages)))
+    per_second, total, stages = sorted(runs, key=lambda r: r[0])[len(runs) // 2]
     shares = {name: seconds / total for name, seconds in stages.items()}
     shares["rest"] = max(0.0, 1.0 - sum(shares.values()))
     return {
-        "ms_per_agent_minute": 1e3 * total / minutes,
+        "ms_per_agent_minute": 1e3 * per_second * 60.0 / cfg.agents.count,
         "episode_ms": 1e3 * total,
         "shares": shares,
     }
+
+
+def _flown(cfg: Config, genome: np.ndarray | None, seed: int) -> float:
+    """The seconds episode ``seed`` runs: its duration, or until every target is found."""
+    if cfg.episode.stop == "duration":
+        return cfg.episode.duration
+    return _core.simulate(cfg.core(), genome, seed).ended_at
 
 
 def _timed(exp_controllers: list[ControllerSpec], has_targets: bool) -> list[ControllerSpec]:
