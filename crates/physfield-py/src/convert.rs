@@ -1,10 +1,10 @@
 //! NumPy arguments to slices, with errors that name the argument.
 
-use numpy::{PyReadonlyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{PyReadonlyArray, PyReadonlyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use physfield_core as core;
 use pyo3::PyResult;
 
-use crate::errors::InputError;
+use crate::errors::{py_err, InputError};
 
 /// A C-contiguous view of an array argument, or an error naming it.
 pub fn contiguous<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
@@ -12,6 +12,17 @@ pub fn contiguous<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
     a: &'a PyReadonlyArray<'_, T, D>,
 ) -> PyResult<&'a [T]> {
     a.as_slice().map_err(|_| InputError::new_err(format!("{name}: must be a C-contiguous array")))
+}
+
+/// The policy of an optional genome argument on `scn`'s network (none without a genome).
+pub fn genome_policy(
+    scn: &core::Scenario,
+    genome: &Option<PyReadonlyArray1<'_, f64>>,
+) -> PyResult<Option<core::Policy>> {
+    match genome {
+        Some(g) => Ok(Some(scn.policy(contiguous("genome", g)?).map_err(py_err)?)),
+        None => Ok(None),
+    }
 }
 
 /// A 2-D argument of `columns` columns.

@@ -11,7 +11,7 @@ use physfield_core as core;
 use pyo3::prelude::*;
 
 use crate::config::CoreConfig;
-use crate::convert::{as_flat, contiguous};
+use crate::convert::{as_flat, contiguous, genome_policy};
 use crate::errors::{py_err, InputError};
 use crate::pools::detached;
 use crate::record::EpisodeRecord;
@@ -63,10 +63,7 @@ impl Pilot {
         starts: Option<PyReadonlyArrayDyn<'_, f64>>,
     ) -> PyResult<Self> {
         let scn = Arc::clone(config.scenario());
-        let policy = match &genome {
-            Some(g) => Some(scn.policy(contiguous("genome", g)?).map_err(py_err)?),
-            None => None,
-        };
+        let policy = genome_policy(&scn, &genome)?;
         let n = scn.config.agents.count;
         let starts = match &starts {
             Some(s) => Some(pairs(as_flat("starts", s, &[n, 2])?)),
