@@ -213,7 +213,8 @@ def test_a_profiled_episode_splits_its_time_into_stages() -> None:
 
     cfg = pf.Config.preset("rooms").with_overrides({"episode.duration": 10.0})
     genome = np.random.default_rng(2).standard_normal(pf.genome_size(cfg))
-    total, stages = _core.profile_episode(cfg.core(), genome, 5)
+    total, flown, stages = _core.profile_episode(cfg.core(), genome, 5)
+    assert flown == 10.0  # the whole duration: nothing stops this episode early
     names = [name for name, _ in stages]
     assert names == ["rapier", "policy", "field", "controller", "coverage", "sensing"]
     assert all(s >= 0 for _, s in stages) and sum(s for _, s in stages) <= total

@@ -31,8 +31,8 @@ def measure(cfg: Config, genome: np.ndarray | None, seeds: list[int]) -> dict[st
     share of the episode (what no stage counts is the rest of the loop)."""
     runs = []
     for seed in seeds:
-        total, stages = _core.profile_episode(cfg.core(), genome, seed)
-        runs.append((total / _flown(cfg, genome, seed), total, dict(stages)))
+        total, flown, stages = _core.profile_episode(cfg.core(), genome, seed)
+        runs.append((total / flown, total, dict(stages)))
     per_second, total, stages = sorted(runs, key=lambda r: r[0])[len(runs) // 2]
     shares = {name: seconds / total for name, seconds in stages.items()}
     shares["rest"] = max(0.0, 1.0 - sum(shares.values()))
@@ -41,13 +41,6 @@ def measure(cfg: Config, genome: np.ndarray | None, seeds: list[int]) -> dict[st
         "episode_ms": 1e3 * total,
         "shares": shares,
     }
-
-
-def _flown(cfg: Config, genome: np.ndarray | None, seed: int) -> float:
-    """The seconds episode ``seed`` runs: its duration, or until every target is found."""
-    if cfg.episode.stop == "duration":
-        return cfg.episode.duration
-    return _core.simulate(cfg.core(), genome, seed).ended_at
 
 
 def _timed(exp_controllers: list[ControllerSpec], has_targets: bool) -> list[ControllerSpec]:

@@ -9,7 +9,7 @@ use physfield_core as core;
 use pyo3::prelude::*;
 
 use crate::config::CoreConfig;
-use crate::convert::{check_columns, check_tile, contiguous};
+use crate::convert::{check_columns, check_tile, contiguous, genome_policy};
 use crate::errors::py_err;
 use crate::pools::{detached, on_pool, thread_pool, watched};
 use crate::record::EpisodeRecord;
@@ -114,16 +114,17 @@ pub fn simulate<'py>(
     seed: u64,
 ) -> PyResult<EpisodeRecord> {
     let scn = config.scenario();
-    let policy = match &genome {
-        Some(g) => Some(scn.policy(contiguous("genome", g)?).map_err(py_err)?),
-        None => None,
-    };
+    let policy = genome_policy(scn, &genome)?;
     let ep = detached(py, "simulate", || core::run_episode(scn, policy.as_ref(), seed, true))?;
     EpisodeRecord::new(py, scn, ep)
 }
 
-/// Where one unrecorded episode's time goes on this thread: its seconds, and each stage's
-/// (`core::stages::STAGES`, by name), for `physfield bench --worlds`.
+/// An episode's profile: its seconds, the simulated seconds it ran, each stage's seconds.
+type Profile = (f64, f64, Vec<(&'static str, f64)>);
+
+/// Where one unrecorded episode's time goes on this thread: its seconds, the simulated
+/// seconds it ran (less than the duration where it stops once every target is found), and
+/// each stage's seconds (`core::stages::STAGES`, by name), for `physfield bench --worlds`.
 #[pyfunction]
 #[pyo3(signature = (config, genome, seed))]
 pub fn profile_episode<'py>(
@@ -131,18 +132,15 @@ pub fn profile_episode<'py>(
     config: &CoreConfig,
     genome: Option<PyReadonlyArray1<'py, f64>>,
     seed: u64,
-) -> PyResult<(f64, Vec<(&'static str, f64)>)> {
+) -> PyResult<Profile> {
     let scn = config.scenario();
-    let policy = match &genome {
-        Some(g) => Some(scn.policy(contiguous("genome", g)?).map_err(py_err)?),
-        None => None,
-    };
+    let policy = genome_policy(scn, &genome)?;
     let (ep, total, seconds) = detached(py, "profile_episode", || {
         Ok(core::stages::profiled(|| core::run_episode(scn, policy.as_ref(), seed, false)))
     })?;
-    ep.map_err(py_err)?;
+    let ended_at = ep.map_err(py_err)?.ended_at;
     let named = core::stages::STAGES.iter().zip(seconds).map(|(s, v)| (s.name(), v)).collect();
-    Ok((total, named))
+    Ok((total, ended_at, named))
 }
 
 /// What building the path field of episode `seed`'s map costs: seconds (on a pool of
