@@ -278,15 +278,17 @@ class TargetsConfig(Section):
     miss_penalty: float = 60.0
 
 
+#: What evolution can score a genome by (``evolution.fitness``, and a mixture's worlds').
+Fitness = Literal["coverage", "coverage_mean", "idleness", "idleness_worst", "detection"]
+
+
 class EvolutionWorld(Section):
     """One world of a mixture (``evolution.worlds``): a preset, its weight, and the fitness
     it is scored by (its preset's own, unless named)."""
 
     preset: str
     weight: float = Field(1.0, gt=0.0, le=1.0e6)
-    fitness: (
-        Literal["coverage", "coverage_mean", "idleness", "idleness_worst", "detection"] | None
-    ) = None
+    fitness: Fitness | None = None
 
 
 class EvolutionConfig(Section):
@@ -295,13 +297,10 @@ class EvolutionConfig(Section):
     optimizer: Literal["ga", "cma"] = "ga"
     #: What evolution maximises: the area covered (the paper's), the area covered averaged
     #: over the episode (``coverage_mean``: among teams that cover it all, the sooner),
-    #: minus the mean idleness
-    #: (``idleness``: a patrol that leaves no place unseen for long), minus the worst
-    #: (``idleness_worst``: the place it neglects most), or minus the mean time to
-    #: detection (``detection``: a search that finds targets fast).
-    fitness: Literal["coverage", "coverage_mean", "idleness", "idleness_worst", "detection"] = (
-        "coverage"
-    )
+    #: minus the mean idleness (``idleness``: a patrol that leaves no place unseen for
+    #: long), minus the worst (``idleness_worst``: the place it neglects most), or minus
+    #: the mean time to detection (``detection``: a search that finds targets fast).
+    fitness: Fitness = "coverage"
     population: int = Field(50, ge=2, le=100_000)
     generations: int = Field(20, ge=1, le=100_000)
     episodes_per_eval: int = Field(1, ge=1, le=10_000)

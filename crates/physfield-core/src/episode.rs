@@ -177,16 +177,17 @@ impl Idleness {
     }
 
     fn mean_covered(&self) -> f64 {
-        if self.samples > 0 {
-            self.sum_of_covered / self.samples as f64
-        } else {
-            0.0
-        }
+        self.per_sample(self.sum_of_covered)
     }
 
     fn mean(&self) -> f64 {
+        self.per_sample(self.sum_of_means)
+    }
+
+    /// `sum` over the samples taken (0 before the first).
+    fn per_sample(&self, sum: f64) -> f64 {
         if self.samples > 0 {
-            self.sum_of_means / self.samples as f64
+            sum / self.samples as f64
         } else {
             0.0
         }
