@@ -111,6 +111,7 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("evolution", "duration_schedule"): [],
     ("evolution", "worlds"): [],
     ("evolution", "reference"): "frontier",
+    ("targets", "predict_flight"): False,
 }
 
 #: Sections added after checkpoints were first written: left out of `Config.fingerprint`
@@ -197,11 +198,13 @@ def reference_markdown() -> str:
 
 @functools.cache
 def _section_defaults(path: tuple[str, ...]) -> dict[str, Any]:
-    """The default values of the section at ``path``, as a fingerprint dumps them."""
+    """The default values of the section at ``path``, as a fingerprint dumps them (the
+    keys of ``_LATER_DEFAULTS`` already left out)."""
     node: Any = Config().model_dump(mode="json", exclude_none=True)
     for key in path:
         node = node[key]
-    return dict(node)
+    later = {p[-1] for p in _LATER_DEFAULTS if p[:-1] == path}
+    return {k: v for k, v in node.items() if k not in later}
 
 
 def presets() -> list[str]:

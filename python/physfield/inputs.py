@@ -39,6 +39,8 @@ _SPANS: dict[str, tuple[float, float, float]] = {
     "path_uncovered": (0, 1, 0.05),
     "target_probability": (0, 1, 1.0),
     "known": (0, 1, 1.0),
+    "target_nearby": (0, 1, 1.0),
+    "second_nearest_distance": (0, 0.8, 0.3),
 }
 
 INPUTS: dict[str, InputInfo] = {

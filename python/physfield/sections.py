@@ -261,7 +261,7 @@ class SensingConfig(Section):
 class TargetsConfig(Section):
     """Targets to find (docs/targets.md): ``count`` of them (0: none), moving by
     ``motion`` (``speed`` m/s; a ``drift`` velocity; evasive ones flee agents within
-    ``wariness`` metres), detected with probability ``detect_probability`` per second in
+    ``wariness`` metres, and with ``predict_flight`` the belief predicts it), detected with probability ``detect_probability`` per second in
     an agent's footprint, starting from a ``uniform`` or ``gaussian`` prior (``center``,
     ``sigma``); the ``detection`` fitness counts a target never found as the episode's end
     plus ``miss_penalty`` seconds."""
@@ -271,6 +271,7 @@ class TargetsConfig(Section):
     speed: float = 0.2
     drift: tuple[float, float] = (0.0, 0.0)
     wariness: float = 3.0
+    predict_flight: bool = False
     detect_probability: float = 0.9
     prior: Literal["uniform", "gaussian"] = "uniform"
     center: tuple[float, float] = (10.0, 10.0)

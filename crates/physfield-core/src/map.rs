@@ -12,8 +12,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::{
     ring_segments, Config, Obstacle, ObstacleKind,
     PolicyInput::{
-        self, Coverable, Covered, Known, ObstacleDistance, TargetProbability, TimeSinceVisit,
-        UncoveredNearby, VisitAge,
+        self, Coverable, Covered, Known, ObstacleDistance, TargetNearby, TargetProbability,
+        TimeSinceVisit, UncoveredNearby, VisitAge,
     },
     RandomObstacles, RandomRooms,
 };
@@ -164,7 +164,7 @@ impl Map {
             CellLists::default()
         };
         let r = cfg.policy.neighbourhood;
-        let nearby_cells = if uses(UncoveredNearby) {
+        let nearby_cells = if uses(UncoveredNearby) || uses(TargetNearby) {
             let lists = CellLists::build(g, |i| {
                 let [x, y] = at(i);
                 let keep = |c: [f64; 2]| (c[0] - x).powi(2) + (c[1] - y).powi(2) <= r * r;

@@ -9,7 +9,9 @@
 //! by the chance of missing a target there (negative information), and every control
 //! interval the motion model predicts it forward (a random walk diffuses it, a drift
 //! carries it along) and it is renormalised. Evasive targets are predicted as a random
-//! walk at their speed: the belief does not know whom they flee.
+//! walk at their speed, or with `predict_flight` as they move: the mass of a cell within
+//! `wariness` of a working agent flows away from the nearest one at their speed (the
+//! agents' true positions, with local comms too), and the rest diffuses as a walk.
 //!
 //! With local comms (`comms.mode = "local"`) each agent also holds a belief of its own,
 //! which only its own footprint informs; at every exchange a receiver takes in its
@@ -80,6 +82,22 @@ pub struct TargetBelief {
     diffusion: f64,
     drift: [f64; 2],
     scratch: Vec<f64>,
+    /// With `predict_flight`, how an evasive target flees.
+    flight: Option<Flight>,
+}
+
+/// The flight of an evasive target as the belief predicts it (`predict_flight`).
+#[derive(Clone, Debug)]
+struct Flight {
+    /// Every cell's centre (x-major).
+    centres: Vec<[f64; 2]>,
+    wariness: f64,
+    /// Cells moved per control interval.
+    cells_per_interval: f64,
+    /// Per cell this interval, its flight in cells along x and y ([0, 0]: no agent near),
+    /// and whether it flees.
+    velocity: Vec<[f64; 2]>,
+    flees: Vec<bool>,
 }
 
 /// A uniform direction.
@@ -207,8 +225,8 @@ impl Targets {
                 self.headings[k] = heading(&mut self.rng);
             }
         }
-        self.beliefs.team.predict();
-        self.beliefs.own.iter_mut().for_each(TargetBelief::predict);
+        self.beliefs.team.predict(positions, working);
+        self.beliefs.own.iter_mut().for_each(|b| b.predict(positions, working));
     }
 
     /// An exchange of beliefs (local comms): each receiver takes in what its sender held.
@@ -265,6 +283,23 @@ fn nearest(p: [f64; 2], positions: &[[f64; 2]], working: &[bool], radius: f64) -
     best.map(|(_, d)| d)
 }
 
+impl Flight {
+    /// This interval's flight of every cell: away from the nearest working agent within
+    /// `wariness` of its centre, as `Targets::advance` moves a target there.
+    fn aim(&mut self, positions: &[[f64; 2]], working: &[bool]) {
+        for ((c, v), flees) in self.centres.iter().zip(&mut self.velocity).zip(&mut self.flees) {
+            (*v, *flees) = match nearest(*c, positions, working, self.wariness) {
+                Some([dx, dy]) => {
+                    let r = libm::hypot(dx, dy).max(1e-9);
+                    let k = self.cells_per_interval / r;
+                    ([k * dx, k * dy], true)
+                }
+                None => ([0.0; 2], false),
+            };
+        }
+    }
+}
+
 impl TargetBelief {
     fn new(cfg: &Config, grid: &CoverageGrid) -> Self {
         let t = &cfg.targets;
@@ -305,6 +340,13 @@ impl TargetBelief {
             _ => [0.0, 0.0],
         };
         let max = prior.iter().copied().fold(0.0, f64::max);
+        let flight = (t.predict_flight && t.motion == TargetMotion::Evasive).then(|| Flight {
+            centres: (0..n).map(|i| grid.centre_of(i)).collect(),
+            wariness: t.wariness,
+            cells_per_interval: t.speed * dt / cell,
+            velocity: vec![[0.0; 2]; n],
+            flees: vec![false; n],
+        });
         Self {
             p: prior.clone(),
             total: 1.0,
@@ -315,6 +357,7 @@ impl TargetBelief {
             diffusion,
             drift,
             scratch: vec![0.0; n],
+            flight,
         }
     }
 
@@ -355,8 +398,9 @@ impl TargetBelief {
         self.max = self.p.iter().copied().fold(0.0, f64::max) / self.total;
     }
 
-    /// One control interval of the motion model, then renormalisation.
-    fn predict(&mut self) {
+    /// One control interval of the motion model (the agents at `positions`, those
+    /// `working` fled), then renormalisation.
+    fn predict(&mut self, positions: &[[f64; 2]], working: &[bool]) {
         let total: f64 = self.p.iter().sum();
         if total > 1e-300 {
             self.p.iter_mut().for_each(|p| *p /= total);
@@ -364,29 +408,47 @@ impl TargetBelief {
             // Everything was searched with a sure sensor: start again from the prior.
             self.p.copy_from_slice(&self.prior);
         }
+        let mut flight = self.flight.take();
+        if let Some(f) = &mut flight {
+            f.aim(positions, working);
+        }
         if self.diffusion > 0.0 {
             let steps = (self.diffusion / SUBSTEP_SHARE).ceil().max(1.0);
             let share = self.diffusion / steps;
             for _ in 0..steps as usize {
-                self.flow(|_, _| share, true);
+                match &flight {
+                    None => self.flow(|_, _, _| share, true),
+                    // A fleeing target does not wander.
+                    Some(f) => self.flow(|i, _, _| if f.flees[i] { 0.0 } else { share }, true),
+                }
             }
         }
+        if let Some(f) = &flight {
+            let fastest = f.velocity.iter().fold(0.0_f64, |m, v| m.max(v[0].abs()).max(v[1].abs()));
+            if fastest > 0.0 {
+                let steps = (fastest / SUBSTEP_SHARE).ceil().max(1.0);
+                for _ in 0..steps as usize {
+                    self.flow(|i, ax, sign| sign * f.velocity[i][ax] / steps, false);
+                }
+            }
+        }
+        self.flight = flight;
         let [dx, dy] = self.drift;
         if dx != 0.0 || dy != 0.0 {
             let steps = (dx.abs().max(dy.abs()) / SUBSTEP_SHARE).ceil().max(1.0);
             for _ in 0..steps as usize {
-                self.flow(|ax, sign| if ax == 0 { sign * dx } else { sign * dy } / steps, false);
+                self.flow(|_, ax, sign| if ax == 0 { sign * dx } else { sign * dy } / steps, false);
             }
         }
         self.total = self.p.iter().sum();
         self.max = self.p.iter().copied().fold(0.0, f64::max) / self.total;
     }
 
-    /// Moves mass between open side neighbours: from each cell, `share(axis, ±1)` of it to
-    /// the neighbour in that direction (a negative share moves none: upwind drift), or
-    /// with `both`, `share` to each side (diffusion). A blocked or outside neighbour takes
-    /// nothing: the mass stays, as a target stays when it meets a wall.
-    fn flow(&mut self, share: impl Fn(usize, f64) -> f64, both: bool) {
+    /// Moves mass between open side neighbours: from cell `i`, `share(i, axis, ±1)` of it
+    /// to the neighbour in that direction (a negative share moves none: upwind drift), or
+    /// with `both`, `share(i, axis, 1)` to each side (diffusion). A blocked or outside
+    /// neighbour takes nothing: the mass stays, as a target stays when it meets a wall.
+    fn flow(&mut self, share: impl Fn(usize, usize, f64) -> f64, both: bool) {
         let (nx, ny) = self.cells;
         let out = &mut self.scratch;
         out.copy_from_slice(&self.p);
@@ -404,7 +466,7 @@ impl TargetBelief {
                     (1, -1.0, (iy > 0).then(|| i - 1)),
                 ];
                 for (axis, sign, j) in sides {
-                    let s = if both { share(axis, 1.0) } else { share(axis, sign) };
+                    let s = if both { share(i, axis, 1.0) } else { share(i, axis, sign) };
                     if let (Some(j), true) = (j, s > 0.0) {
                         if self.open[j] {
                             out[i] -= s * m;
@@ -527,6 +589,47 @@ mod tests {
         targets.advance(&grid, &[[9.0, 10.0], [1.0, 1.0]], &[true, true]);
         assert!((targets.positions()[0][0] - 10.05).abs() < 1e-12);
         assert_eq!(targets.positions()[0][1], 10.0);
+    }
+
+    #[test]
+    fn a_predicted_flight_empties_the_cells_near_an_agent_and_fills_those_beyond() {
+        let mut cfg = config(TargetMotion::Evasive);
+        (cfg.targets.speed, cfg.targets.wariness) = (0.5, 3.0);
+        let grid = CoverageGrid::new(&cfg);
+        let at = [[10.0, 10.0]];
+        let mass = |predict_flight: bool| {
+            let mut cfg = cfg.clone();
+            cfg.targets.predict_flight = predict_flight;
+            let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+            for _ in 0..40 {
+                targets.advance(&grid, &at, &[true]);
+            }
+            let p = targets.beliefs.team.probabilities();
+            assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            assert!(p.iter().all(|&v| v >= 0.0));
+            let within = |r: f64| -> f64 {
+                (0..p.len())
+                    .filter(|&i| {
+                        libm::hypot(grid.centre_of(i)[0] - 10.0, grid.centre_of(i)[1] - 10.0) < r
+                    })
+                    .map(|i| p[i])
+                    .sum()
+            };
+            (within(2.0), within(4.0) - within(3.0))
+        };
+        let (walk_near, walk_ring) = mass(false);
+        let (flight_near, flight_ring) = mass(true);
+        // A walk keeps the uniform prior; a flight (4 s at 0.5 m/s) all but clears 2 m round the
+        // agent and piles up just past the wariness.
+        assert!((walk_near - 12.0 / 400.0).abs() < 1e-9, "{walk_near}");
+        assert!(flight_near < 0.2 * walk_near, "{flight_near}");
+        assert!(flight_ring > 1.5 * walk_ring, "{flight_ring} against {walk_ring}");
+        // A failed agent scares nothing.
+        let mut cfg = cfg.clone();
+        cfg.targets.predict_flight = true;
+        let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+        targets.advance(&grid, &at, &[false]);
+        assert!((targets.beliefs.team.probability(10 * 20 + 10) - 1.0 / 400.0).abs() < 1e-12);
     }
 
     #[test]

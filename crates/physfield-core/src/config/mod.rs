@@ -72,6 +72,9 @@ pub struct TargetsConfig {
     pub drift: [f64; 2],
     /// An evasive target flees the nearest working agent within this distance, metres.
     pub wariness: f64,
+    /// Whether the belief predicts an evasive target's flight (away from the nearest
+    /// working agent within `wariness`), not a random walk at its speed.
+    pub predict_flight: bool,
     /// The chance per second that an agent whose footprint holds a target detects it.
     pub detect_probability: f64,
     /// Where they start: uniform over the free area, or a Gaussian around `center`.
@@ -117,6 +120,7 @@ impl Default for TargetsConfig {
             speed: 0.2,
             drift: [0.0, 0.0],
             wariness: 3.0,
+            predict_flight: false,
             detect_probability: 0.9,
             prior: TargetPrior::Uniform,
             center: [10.0, 10.0],
@@ -180,6 +184,8 @@ pub enum PolicyInput {
     VisitAge,
     TargetProbability,
     Known,
+    TargetNearby,
+    SecondNearestDistance,
 }
 
 impl PolicyInput {
@@ -223,6 +229,14 @@ impl PolicyInput {
             Known => {
                 "known fraction of the cells of the generator's own square (1 with known \
                  obstacles)"
+            }
+            TargetNearby => {
+                "the target belief's mass within policy.neighbourhood / the largest \
+                 generator's (0 without targets)"
+            }
+            SecondNearestDistance => {
+                "distance to the second-nearest working agent / area diagonal (1: fewer than \
+                 two working)"
             }
         }
     }

@@ -279,6 +279,31 @@ impl<'a> FieldController<'a> {
         }
     }
 
+    /// The `target_nearby` input: each generator's belief mass within
+    /// `policy.neighbourhood`, over the largest (0 without targets).
+    fn target_nearby(view: &View, out: &mut [f64]) {
+        let Some(belief) = view.target_belief(view.believer) else {
+            out.fill(0.0);
+            return;
+        };
+        // The mass before each cell, so a run's mass is one difference.
+        let mut before = Vec::with_capacity(view.coverage.visits().len() + 1);
+        let mut sum = 0.0;
+        before.push(0.0);
+        for p in belief.probabilities() {
+            sum += p;
+            before.push(sum);
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            let (runs, _) = view.map.nearby_cells.of(i);
+            *o = runs.iter().map(|&[a, b]| before[b as usize] - before[a as usize]).sum();
+        }
+        let max = out.iter().copied().fold(0.0, f64::max);
+        if max > 0.0 {
+            out.iter_mut().for_each(|o| *o /= max);
+        }
+    }
+
     /// One input of every interior generator, into `out` (one value per generator). Input
     /// by input over all generators, so the distance sums are plain loops the compiler
     /// vectorizes; each generator's sum still adds the agents in their order.
@@ -366,6 +391,20 @@ impl<'a> FieldController<'a> {
                 }
             }
             PolicyInput::TargetProbability => Self::target_probability(view, out),
+            PolicyInput::TargetNearby => Self::target_nearby(view, out),
+            PolicyInput::SecondNearestDistance if n < 2.0 => out.fill(1.0),
+            PolicyInput::SecondNearestDistance => {
+                // The two smallest distances of each generator, the agents in their order.
+                let mut first = vec![f64::INFINITY; g];
+                out.fill(f64::INFINITY);
+                for (p, _) in working() {
+                    for (((o, f), &x), &y) in out.iter_mut().zip(&mut first).zip(xs).zip(ys) {
+                        let d = distance(*p, [x, y]);
+                        (*f, *o) = if d < *f { (d, *f) } else { (*f, o.min(d)) };
+                    }
+                }
+                out.iter_mut().for_each(|o| *o /= self.diagonal);
+            }
             PolicyInput::Known => {
                 for (i, o) in out.iter_mut().enumerate() {
                     let cells = view.map.square_cells.of(i);
@@ -709,6 +748,43 @@ mod tests {
         let view = View::of_team(0, 1.0, &at, &[false], &grid, &scn.fixed_map);
         inputs_for(under, &view, &mut out);
         assert_eq!(out[2], 1.0);
+    }
+
+    #[test]
+    fn the_cornering_inputs_read_the_second_agent_and_the_belief_around() {
+        let mut cfg = Config::default();
+        cfg.agents.count = 3;
+        cfg.policy.inputs = vec![SecondNearestDistance, TargetNearby];
+        cfg.policy.neighbourhood = 1.0;
+        cfg.targets.count = 1;
+        let scn = Scenario::new(cfg.clone()).unwrap();
+        let mut field = FieldController::new(&scn, None, 0);
+        let grid = scn.fixed_map.grid.clone();
+        let mut targets = crate::targets::Targets::new(&cfg, &grid, 1).unwrap().unwrap();
+        // Three sweeps of the agent at (3.5, 4.5) empty its cell of the belief.
+        for step in 0..180 {
+            targets.sense(&grid, &[[3.5, 4.5]], &[true], step as f64 / 60.0);
+        }
+        let at = [[3.5, 4.5], [6.5, 4.5], [3.5, 0.5]];
+        let mut view = View::of_team(0, 0.0, &at, &[true, true, false], &grid, &scn.fixed_map);
+        view.targets = Some(&targets.beliefs);
+        field.gather_inputs(&view);
+        let g = field.generators.interior;
+        let (under, corner) = (3 * 20 + 4, 19 * 20 + 19);
+        let diagonal = 20f64.hypot(20.0);
+        // Under agent 0 the second nearest is agent 1, 3 m off; the failed one counts not.
+        assert_eq!(field.batch[under], 3.0 / diagonal);
+        assert_eq!(field.batch[corner], 16f64.hypot(15.0) / diagonal, "agent 0, after 1");
+        // Round the searched cell the belief is one cell short: 4 of 5, against 5 of 5
+        // wherever nobody looked.
+        let nearby = |i: usize| field.batch[g + i];
+        assert_eq!(nearby(10 * 20 + 10), 1.0);
+        assert!((nearby(under) - 0.8).abs() < 1e-3, "{}", nearby(under));
+        // With one agent working there is no second.
+        let view = View::of_team(0, 0.0, &at, &[true, false, false], &grid, &scn.fixed_map);
+        field.gather_inputs(&view);
+        assert_eq!(field.batch[under], 1.0);
+        assert_eq!(field.batch[g + under], 0.0, "no targets in this view");
     }
 
     #[test]
