@@ -4,12 +4,14 @@ as markdown tables of the mean and 95% interval.
 
     python scripts/ablate.py reading            # the hand rule, read each way
     python scripts/ablate.py fields RUN ...     # evolved fields (run directories) on their worlds
+        [--set KEY=VALUE]                       # with an option set on every world
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import tomllib
 from typing import Any
 
 import numpy as np
@@ -68,11 +70,23 @@ def cell(values: np.ndarray, fraction: bool = True) -> str:
 
 
 def scores(cfg: pf.Config, seeds: list[int], genome: np.ndarray | None = None) -> np.ndarray:
-    """Coverage fraction, time to 99%, worst and mean idleness of each seed's episode."""
+    """Coverage fraction, time to 99%, worst and mean idleness, targets found (fraction)
+    and the time to find them all of each seed's episode."""
     eps = [pf.simulate(cfg, genome, seed=s) for s in seeds]
-    return np.array(
-        [[e.coverage_fraction, e.time_to_99, e.idleness_worst, e.idleness_mean] for e in eps]
-    )
+    rows = []
+    for e in eps:
+        d = e.detection_metrics()
+        rows.append(
+            [
+                e.coverage_fraction,
+                e.time_to_99,
+                e.idleness_worst,
+                e.idleness_mean,
+                d["found_fraction"],
+                d["time_to_all"],
+            ]
+        )
+    return np.array(rows)
 
 
 def reading(seeds: list[int]) -> None:
@@ -94,18 +108,21 @@ def reading(seeds: list[int]) -> None:
         sys.stdout.flush()
 
 
-def fields(seeds: list[int], runs: list[str], worlds: list[str]) -> None:
+def fields(seeds: list[int], runs: list[str], worlds: list[str], sets: dict[str, Any]) -> None:
     print(
         f"Evolved fields, {len(seeds)} validation seeds; coverage fraction, its mean over the"
-        " worst quarter of seeds, time to 99% (patrol worlds: worst and mean idleness)"
+        " worst quarter of seeds, time to 99% (patrol worlds: worst and mean idleness; target"
+        " worlds: the fraction found and the time to find all)"
     )
     for run in runs:
         source = parse_source(run)
         for world in worlds:
-            base = pf.Config.preset(world)
+            base = pf.Config.preset(world).with_overrides(sets)
             cfg = base.with_overrides({"controller.kind": "physfield", **network_of(source, base)})
             v = scores(cfg, seeds, genome_of(source))
-            if world.startswith("patrol"):
+            if cfg.targets.count:
+                text = f"{cell(v[:, 4])} | {cell(v[:, 5], fraction=False)} s"
+            elif world.startswith("patrol"):
                 text = f"{cell(v[:, 2], fraction=False)} s | {cell(v[:, 3], fraction=False)} s"
             else:
                 worst = np.sort(v[:, 0])[: max(1, len(seeds) // 4)].mean()
@@ -120,12 +137,17 @@ def main() -> None:
     parser.add_argument("runs", nargs="*")
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--worlds", default=",".join(WORLDS))
+    parser.add_argument("--set", action="append", default=[], help="KEY=VALUE on every world")
     args = parser.parse_args()
+    sets = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        sets[key] = tomllib.loads(f"v = {value}")["v"]
     seeds = [int(s) for s in streams.seeds(0, streams.VALIDATION, args.seeds)]
     if args.table == "reading":
         reading(seeds)
     else:
-        fields(seeds, args.runs, args.worlds.split(","))
+        fields(seeds, args.runs, args.worlds.split(","), sets)
 
 
 if __name__ == "__main__":

@@ -158,3 +158,65 @@ def test_coverage_mean_is_the_covered_area_averaged_over_the_episode_each_second
     samples = [ep.coverage_curve[int(np.argmin(np.abs(ep.times - t)))] for t in at]
     assert score == pytest.approx(np.mean(samples))
     assert 0 < score < ep.coverage_m2  # covering takes time: the mean is below the end
+
+
+def test_restarts_grow_the_population_within_a_budget_in_episodes(tmp_path: Path) -> None:
+    cfg = pf.Config.preset("paper-30s").with_overrides(
+        {
+            "episode.duration": 5.0,
+            "evolution.optimizer": "cma",
+            "evolution.population": 4,
+            "evolution.test_seeds": 2,
+            "evolution.restarts": 2,
+            "evolution.restart_patience": 1,
+            "evolution.budget": 30,
+        }
+    )
+    summary = evolve(cfg, tmp_path / "run")
+    history = (tmp_path / "run" / "history.csv").read_text().splitlines()[1:]
+    spent = [int(line.split(",")[1]) for line in history]
+    # 4 + 4 (or a restart at 8) ... never past the budget, and the next would not fit.
+    assert spent[-1] <= 30 and spent == sorted(spent) and spent[0] == 4, spent
+    sizes = np.diff([0, *spent])
+    assert set(sizes) <= {4, 8, 16} and 30 - spent[-1] < sizes[-1] * 2, sizes
+    assert summary["best"]["mean"] > 0
+    # Stopped after its first generation and resumed, the run ends in the same files.
+    again = tmp_path / "again"
+    with pytest.raises(pf.Interrupted):
+        evolve(cfg, again, should_stop=lambda: True)
+    evolve(cfg, again, resume=True)
+    assert (again / "best.npz").read_bytes() == (tmp_path / "run" / "best.npz").read_bytes()
+    assert (again / "history.npz").read_bytes() == (tmp_path / "run" / "history.npz").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "words"),
+    [
+        ({"evolution.restarts": 2}, 'evolution.restarts: needs optimizer = "cma"'),
+        ({"evolution.budget": 10}, "evolution.budget: must be 0 or at least one generation"),
+        ({"evolution.restart_regime": "sep"}, "evolution.restart_regime"),
+    ],
+)
+def test_a_bad_search_setting_is_refused_by_name(overrides: dict[str, object], words: str) -> None:
+    with pytest.raises(pf.ConfigError) as err:
+        pf.Config.preset("paper-30s").with_overrides(overrides)
+    assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_a_predicted_flight_changes_an_evasive_search_and_nothing_else() -> None:
+    cfg = pf.Config.preset("targets-evasive-sharp").with_overrides(
+        {"episode.duration": 30.0, "episode.stop": "duration"}
+    )
+    genome = np.random.default_rng(3).standard_normal(pf.genome_size(cfg))
+    flight = cfg.with_overrides({"targets.predict_flight": True})
+    walk_run = pf.simulate(cfg, genome, seed=2)
+    flight_run = pf.simulate(flight, genome, seed=2)
+    # The network reads the belief, so the agents fly elsewhere.
+    assert not np.array_equal(walk_run.trajectory, flight_run.trajectory)
+    # On drifting targets the option does nothing: their belief already follows them.
+    drift = pf.Config.preset("targets-sharp").with_overrides({"episode.duration": 20.0})
+    on = drift.with_overrides({"targets.predict_flight": True})
+    g = np.random.default_rng(4).standard_normal(pf.genome_size(drift))
+    assert np.array_equal(
+        pf.simulate(drift, g, seed=1).trajectory, pf.simulate(on, g, seed=1).trajectory
+    )

@@ -121,3 +121,38 @@ def test_cmaes_tell_takes_only_the_population_it_proposed() -> None:
         es.tell(population, np.zeros(3))
     es.tell(population, -np.square(population).sum(axis=1))
     assert not np.array_equal(es.ask(), population)
+
+
+@pytest.mark.parametrize("regime", ["ipop", "bipop"])
+def test_cmaes_restarts_when_it_stalls_with_the_regimes_population(regime: str) -> None:
+    # A fitness that only falls: every `patience` generations the run starts again.
+    es = CMAES(genome_size=3, population=4, seed=2, restarts=3, regime=regime, patience=2)
+    noise = np.random.default_rng(0)
+    sizes = []
+    for k in range(10):
+        x = es.ask()
+        sizes.append(len(x))
+        es.tell(x, -10.0 * k - noise.random(len(x)))
+    if regime == "ipop":
+        assert sizes == [4, 4, 4, 8, 8, 8, 16, 16, 16, 32]
+    else:
+        # The first run counts as large: a small run (at most the first's size) comes
+        # next, and large runs (twice the last large) whenever the small ones have spent
+        # as much.
+        assert sizes[:3] == [4, 4, 4] and 2 <= sizes[3] <= 4 and 8 in sizes, sizes
+        assert 16 not in sizes, sizes
+    assert es.restarts_left == 0
+    # The state is the tells: a fresh optimizer replays them to the same proposals.
+    state, upcoming = es.save_state(), es.ask()
+    again = CMAES(genome_size=3, population=4, seed=2, restarts=3, regime=regime, patience=2)
+    again.load_state(*state)
+    np.testing.assert_array_equal(again.ask(), upcoming)
+
+
+def test_cmaes_without_restarts_keeps_its_checkpoint_shape() -> None:
+    es = CMAES(genome_size=3, population=4, seed=2)
+    for _ in range(2):
+        x = es.ask()
+        es.tell(x, np.zeros(4))
+    scalars, arrays = es.save_state()
+    assert scalars == {"tells": 2} and arrays["populations"].shape == (2, 4, 3)

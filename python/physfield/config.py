@@ -112,6 +112,10 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("evolution", "worlds"): [],
     ("evolution", "reference"): "frontier",
     ("targets", "predict_flight"): False,
+    ("evolution", "restarts"): 0,
+    ("evolution", "restart_regime"): "ipop",
+    ("evolution", "restart_patience"): 5,
+    ("evolution", "budget"): 0,
 }
 
 #: Sections added after checkpoints were first written: left out of `Config.fingerprint`
@@ -151,6 +155,7 @@ _EVOLUTION_SHAPES = {
     "worlds": "`[{preset, weight, fitness}, ...]`: presets, weights in (0, 1e6], each scored "
     "by `fitness` (its preset's own unless given)",
     "reference": "a baseline kind (`controller.kind`), e.g. `frontier`",
+    "budget": "[0, 1e12]: episodes; 0: `generations` decides, else at least one generation",
 }
 
 

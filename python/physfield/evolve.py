@@ -83,7 +83,9 @@ def make_optimizer(cfg: Config) -> Optimizer:
     e = cfg.evolution
     d = genome_size(cfg)
     if e.optimizer == "cma":
-        return CMAES(d, e.population, e.cma_sigma, e.seed)
+        return CMAES(
+            d, e.population, e.cma_sigma, e.seed, e.restarts, e.restart_regime, e.restart_patience
+        )
     return GeneticAlgorithm(
         d, e.population, e.selectivity, e.mutation_rate, e.mutation_sigma, e.seed
     )
@@ -309,6 +311,26 @@ def _gain(a: float, b: float) -> float:
     return (a - b) / abs(b)
 
 
+def _generation_episodes(cfg: Config, population: int) -> int:
+    """The episodes one generation of ``population`` genomes flies (in every world)."""
+    e = cfg.evolution
+    return population * e.episodes_per_eval * max(1, len(e.worlds))
+
+
+def _episodes_spent(state: dict[str, Any]) -> int:
+    history = state["history"]
+    return history[-1].evaluations if history else 0
+
+
+def _goes_on(cfg: Config, state: dict[str, Any], population: int) -> bool:
+    """Whether another generation of ``population`` runs: within ``evolution.budget``
+    episodes where one is set, else up to ``evolution.generations``."""
+    e = cfg.evolution
+    if e.budget:
+        return _episodes_spent(state) + _generation_episodes(cfg, population) <= e.budget
+    return state["generation"] < e.generations
+
+
 def evolve(
     cfg: Config,
     out: str | Path,
@@ -378,10 +400,11 @@ def _evolve_locked(
         }
     started = time.perf_counter() - state["wall_seconds"]
     optimizer: Optimizer = state["optimizer"]
-    while state["generation"] < e.generations:
+    while _goes_on(cfg, state, len(optimizer.ask())):
         g = state["generation"]
         population = optimizer.ask()
-        before = g * e.population * e.episodes_per_eval
+        spent = _episodes_spent(state)
+        before = spent // max(1, len(e.worlds))
         progress = None if on_episodes is None else (lambda n, b=before: on_episodes(b + n))
         seeds = generation_seeds(e.seed, g, e.episodes_per_eval)
         fitness = generation_fitness(cfg, population, g, seeds, backend, progress)
@@ -406,7 +429,7 @@ def _evolve_locked(
         state["wall_seconds"] = time.perf_counter() - started
         record = GenerationRecord(
             generation=g,
-            evaluations=(g + 1) * e.population * e.episodes_per_eval * max(1, len(e.worlds)),
+            evaluations=spent + _generation_episodes(cfg, len(population)),
             min=float(fitness.min()),
             mean=float(fitness.mean()),
             max=float(fitness.max()),
@@ -419,7 +442,7 @@ def _evolve_locked(
         _write_files(out, cfg, state)
         if on_generation:
             on_generation(record)
-        if should_stop and should_stop() and state["generation"] < e.generations:
+        if should_stop and should_stop() and _goes_on(cfg, state, len(optimizer.ask())):
             raise Interrupted(out, g)
 
     summary = _summary(cfg, state["best"]["genome"], backend)

@@ -122,24 +122,76 @@ class GeneticAlgorithm:
 
 
 class CMAES:
-    """CMA-ES from the ``cma`` (pycma) library, maximising fitness."""
+    """CMA-ES from the ``cma`` (pycma) library, maximising fitness, with ``restarts``.
+
+    A run restarts from scratch when pycma's own stop rules fire or when its best fitness
+    has not risen for ``patience`` generations, while restarts are left. ``ipop`` doubles
+    the population at each restart (Auger & Hansen 2005); ``bipop`` also runs small
+    populations with smaller steps, as long as they have spent fewer evaluations than the
+    large ones (Hansen 2009): size ``⌊λ₀ (½ λ_large / λ₀)^(u²)⌋``, step ``σ₀ 10^(−2u)``, u
+    uniform in [0, 1) from the run's own stream. Every decision depends only on what was
+    told, so replaying the tells rebuilds the state.
+    """
 
     def __init__(
-        self, genome_size: int, population: int = 50, sigma: float = 1.0, seed: int = 0
+        self,
+        genome_size: int,
+        population: int = 50,
+        sigma: float = 1.0,
+        seed: int = 0,
+        restarts: int = 0,
+        regime: str = "ipop",
+        patience: int = 5,
     ) -> None:
         if population < 2:
             raise ValueError(f"population: must be at least 2, got {population}")
+        if regime not in ("ipop", "bipop"):
+            raise ValueError(f"regime: must be ipop or bipop, got {regime!r}")
         with warnings.catch_warnings():
             # pycma warns when matplotlib is missing; plotting is not used here.
             warnings.simplefilter("ignore")
             import cma
 
-        options = {"popsize": population, "seed": seed + 1, "verbose": -9}
-        self.es = cma.CMAEvolutionStrategy(np.zeros(genome_size), sigma, options)
-        self.genome_size, self.population = genome_size, population
+        self._cma = cma
+        self.genome_size, self.first_population, self.sigma, self.seed = (
+            genome_size,
+            population,
+            sigma,
+            seed,
+        )
+        self.restarts_left, self.regime, self.patience = restarts, regime, patience
+        self.restarts = restarts
+        self._rng = streams.rng(seed, streams.CMA_RESTARTS)
+        self._large, self._spent = population, {"large": 0, "small": 0}
+        self._regime_now = "large"
+        self._runs = 0
+        self._start(population, sigma)
         self._asked: list[np.ndarray] | None = None
         # Every (population, fitness) told so far: the state, replayed on load.
         self._told: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def _start(self, population: int, sigma: float) -> None:
+        """A fresh run of ``population`` from the origin (each run its own pycma seed)."""
+        options = {"popsize": population, "seed": self.seed + 1 + 7919 * self._runs, "verbose": -9}
+        self.es = self._cma.CMAEvolutionStrategy(np.zeros(self.genome_size), sigma, options)
+        self.population = population
+        self._runs += 1
+        self._run_best, self._stalled = -np.inf, 0
+
+    def _restart(self) -> None:
+        self.restarts_left -= 1
+        small_turn = self._spent["small"] < self._spent["large"]
+        if self.regime == "bipop" and small_turn:
+            u = float(self._rng.random())
+            size = int(
+                self.first_population * (0.5 * self._large / self.first_population) ** (u * u)
+            )
+            self._regime_now = "small"
+            self._start(max(2, size), self.sigma * 10.0 ** (-2.0 * u))
+        else:
+            self._large *= 2
+            self._regime_now = "large"
+            self._start(self._large, self.sigma)
 
     def ask(self) -> np.ndarray:
         if self._asked is None:
@@ -160,8 +212,28 @@ class CMAES:
         self.es.tell(self._asked, list(-fitness))
         self._told.append((np.array(self._asked), fitness.copy()))
         self._asked = None
+        if self.restarts_left > 0:
+            self._spent[self._regime_now] += self.population
+            best = float(fitness.max())
+            self._run_best, self._stalled = (
+                (best, 0) if best > self._run_best else (self._run_best, self._stalled + 1)
+            )
+            if self._stalled >= self.patience or self.es.stop():
+                self._restart()
 
     def save_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        if self.restarts:
+            # Populations of several sizes: every row in one array, with the sizes.
+            rows = [p for p, _ in self._told]
+            populations = (
+                np.vstack(rows) if rows else np.zeros((0, self.genome_size), dtype=np.float64)
+            )
+            fitness = np.concatenate([f for _, f in self._told]) if rows else np.zeros(0)
+            sizes = [len(p) for p in rows]
+            return {"tells": len(rows), "sizes": sizes}, {
+                "populations": populations,
+                "fitness": fitness,
+            }
         shape = (len(self._told), self.population)
         populations = np.array([p for p, _ in self._told]).reshape(*shape, self.genome_size)
         fitness = np.array([f for _, f in self._told]).reshape(shape)
@@ -171,11 +243,26 @@ class CMAES:
         populations = np.asarray(arrays["populations"], dtype=np.float64)
         fitness = np.asarray(arrays["fitness"], dtype=np.float64)
         tells = int(scalars["tells"])
-        if populations.shape != (tells, self.population, self.genome_size) or (
-            fitness.shape != (tells, self.population)
-        ):
-            raise ValueError(f"{tells} tells do not match arrays of shape {populations.shape}")
-        for population, f in zip(populations, fitness, strict=True):
+        if self.restarts:
+            sizes = [int(n) for n in scalars.get("sizes", [])]
+            total = sum(sizes)
+            if (
+                len(sizes) != tells
+                or populations.shape != (total, self.genome_size)
+                or (fitness.shape != (total,))
+            ):
+                raise ValueError(f"{tells} tells do not match arrays of shape {populations.shape}")
+            ends = np.cumsum(sizes)
+            told = list(
+                zip(np.split(populations, ends[:-1]), np.split(fitness, ends[:-1]), strict=True)
+            )
+        else:
+            if populations.shape != (tells, self.population, self.genome_size) or (
+                fitness.shape != (tells, self.population)
+            ):
+                raise ValueError(f"{tells} tells do not match arrays of shape {populations.shape}")
+            told = list(zip(populations, fitness, strict=True))
+        for population, f in told[:tells]:
             asked = self.ask()
             if not np.array_equal(asked, population):
                 raise ValueError("replayed CMA-ES proposals differ from the recorded ones")

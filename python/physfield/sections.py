@@ -261,10 +261,10 @@ class SensingConfig(Section):
 class TargetsConfig(Section):
     """Targets to find (docs/targets.md): ``count`` of them (0: none), moving by
     ``motion`` (``speed`` m/s; a ``drift`` velocity; evasive ones flee agents within
-    ``wariness`` metres, and with ``predict_flight`` the belief predicts it), detected with probability ``detect_probability`` per second in
-    an agent's footprint, starting from a ``uniform`` or ``gaussian`` prior (``center``,
-    ``sigma``); the ``detection`` fitness counts a target never found as the episode's end
-    plus ``miss_penalty`` seconds."""
+    ``wariness`` metres, and with ``predict_flight`` the belief predicts it), detected with
+    probability ``detect_probability`` per second in an agent's footprint, starting from a
+    ``uniform`` or ``gaussian`` prior (``center``, ``sigma``); the ``detection`` fitness
+    counts a target never found as the episode's end plus ``miss_penalty`` seconds."""
 
     count: int = 0
     motion: Literal["static", "random_walk", "drift", "evasive"] = "static"
@@ -324,6 +324,29 @@ class EvolutionConfig(Section):
     #: the mean of a reference controller's (``reference``) on the same seeds, weighted.
     worlds: tuple[EvolutionWorld, ...] = ()
     reference: str = "frontier"
+    #: CMA-ES restarts: a run starts again once pycma's stop rules fire or its best has not
+    #: risen for ``restart_patience`` generations, ``restarts`` times at most, with twice
+    #: the population (``ipop``) or, in turn, small populations too (``bipop``).
+    restarts: int = Field(0, ge=0, le=1000)
+    restart_regime: Literal["ipop", "bipop"] = "ipop"
+    restart_patience: int = Field(5, ge=1, le=100_000)
+    #: Episodes the run may spend (0: ``generations`` decides). With a budget the run goes
+    #: on while the next generation fits in it, whatever ``generations`` says.
+    budget: int = Field(0, ge=0, le=10**12)
+
+    @model_validator(mode="after")
+    def _restarts_need_cma(self) -> EvolutionConfig:
+        if self.restarts and self.optimizer != "cma":
+            raise ValueError(
+                f'config evolution.restarts: needs optimizer = "cma", got {self.restarts} '
+                f"restarts with {self.optimizer!r}"
+            )
+        if self.budget and self.budget < self.population * self.episodes_per_eval:
+            raise ValueError(
+                f"config evolution.budget: must be 0 or at least one generation "
+                f"({self.population * self.episodes_per_eval} episodes), got {self.budget}"
+            )
+        return self
 
     @model_validator(mode="after")
     def _schedule_ascends(self) -> EvolutionConfig:

@@ -8,6 +8,7 @@ import numpy as np
 
 __all__ = [
     "BENCHMARK",
+    "CMA_RESTARTS",
     "COMMS",
     "COMPARE",
     "EXPERIMENT_FILE",
@@ -55,6 +56,8 @@ BENCHMARK = 12
 #: The seeds recipes and options are chosen on (``scripts/ablate.py``): never the
 #: benchmark's, which only score.
 VALIDATION = 13
+#: CMA-ES's BIPOP restarts: each small-population run's size and step.
+CMA_RESTARTS = 14
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:

@@ -27,8 +27,13 @@ class EvolveProgress:
 
     def __init__(self, cfg: Config, quiet: bool, on_terminal: bool) -> None:
         e = cfg.evolution
-        self.generations = e.generations
-        self.total = e.generations * e.population * e.episodes_per_eval
+        # With a budget in episodes the generations' count is not known ahead.
+        self.generations = "" if e.budget else f"/{e.generations}"
+        self.total = (
+            e.budget // max(1, len(e.worlds))
+            if e.budget
+            else e.generations * e.population * e.episodes_per_eval
+        )
         self.quiet, self.on_terminal = quiet, on_terminal
         self.unit = FITNESS_UNITS[e.fitness][1]
         self.bar: Any = None
@@ -56,10 +61,11 @@ class EvolveProgress:
         u = self.unit
         stats = f"mean {r.mean:6.1f} {u}  max {r.max:6.1f} {u}  best {r.best_so_far:6.1f} {u}"
         if self.bar is not None:
-            self.bar.set_description(f"generation {done}/{self.generations}")
+            self.bar.set_description(f"generation {done}{self.generations}")
             self.bar.set_postfix_str(stats, refresh=True)
         else:
-            click.echo(f"generation {done:>3}/{self.generations}  {stats}  {r.wall_seconds:6.1f} s")
+            line = f"generation {done:>3}{self.generations}  {stats}  {r.wall_seconds:6.1f} s"
+            click.echo(line if self.generations else f"{line}  {r.evaluations} episodes")
 
 
 #: Printed (to stderr) once the first Ctrl-C is seen: a test waits for this line.
