@@ -156,3 +156,15 @@ def test_cmaes_without_restarts_keeps_its_checkpoint_shape() -> None:
         es.tell(x, np.zeros(4))
     scalars, arrays = es.save_state()
     assert scalars == {"tells": 2} and arrays["populations"].shape == (2, 4, 3)
+
+
+def test_cmaes_does_not_restart_on_a_flat_start() -> None:
+    # Nothing found yet: every genome scores the same, as in a target world's first
+    # generations. Only `patience` generations without a rise restart the run.
+    es = CMAES(genome_size=3, population=4, seed=2, restarts=3, patience=4)
+    sizes = []
+    for _ in range(6):
+        x = es.ask()
+        sizes.append(len(x))
+        es.tell(x, np.full(len(x), -600.0))
+    assert sizes == [4, 4, 4, 4, 4, 8], sizes

@@ -23,11 +23,13 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 import physfield as pf
 from physfield import _core
+from physfield.backend import LocalBackend
 
 
 def median_seconds(fn: Callable[[], object], repeats: int) -> float:
@@ -41,18 +43,46 @@ def median_seconds(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
-def evolution_seconds(preset: str, repeats: int) -> list[float]:
-    """Wall time of whole ``evolve`` runs (50 × 20 and the final comparison), all cores."""
+class _TimedBackend(LocalBackend):
+    """All cores, with the seconds spent flying episodes summed."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seconds = 0.0
+
+    def evaluate(self, *args: Any, **kwargs: Any) -> np.ndarray:
+        start = time.perf_counter()
+        try:
+            return super().evaluate(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - start
+
+
+def evolution_seconds(preset: str, repeats: int) -> list[tuple[float, float]]:
+    """Wall time of whole ``evolve`` runs (50 × 20 and the final comparison), all cores,
+    each with evolution's own share of its generations: the time outside the episodes
+    (the optimizer's step, the records and the checkpoint of every generation)."""
     from physfield.evolve import evolve
 
     os.environ["RAYON_NUM_THREADS"] = str(os.cpu_count() or 1)
-    times = []
+    runs = []
     for i in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
+            backend = _TimedBackend()
+            marks: list[tuple[float, float]] = []
             start = time.perf_counter()
-            evolve(pf.Config.preset(preset).with_overrides({"evolution.seed": i}), tmp)
-            times.append(time.perf_counter() - start)
-    return times
+            evolve(
+                pf.Config.preset(preset).with_overrides({"evolution.seed": i}),
+                tmp,
+                on_generation=lambda _, b=backend, m=marks: m.append(
+                    (time.perf_counter(), b.seconds)
+                ),
+                backend=backend,
+            )
+            total = time.perf_counter() - start
+            generations, episodes = marks[-1][0] - start, marks[-1][1]
+            runs.append((total, (generations - episodes) / generations))
+    return runs
 
 
 def cluster_figures(repeats: int = 11) -> None:
@@ -321,12 +351,18 @@ def main(
         return
     if evolve:
         # Real time of the original (ROS + Gazebo at 1x): 1000 episodes of 30 s or 120 s.
-        for preset, original in (("paper-30s", "8.3 h"), ("paper", "33 h")):
-            times = evolution_seconds(preset, 3)
+        for preset, original in (
+            ("paper-30s", "; the original took 8.3 h"),
+            ("paper", "; the original took 33 h"),
+            ("coverage", ", the cheapest shipped recipe (CMA-ES)"),
+        ):
+            runs = evolution_seconds(preset, 3)
+            times = [t for t, _ in runs]
             print(
                 f"evolve --preset {preset} (50 x 20): median {statistics.median(times):.1f} s "
-                f"of {len(times)} runs ({', '.join(f'{t:.1f}' for t in times)}); "
-                f"the original took {original}"
+                f"of {len(times)} runs ({', '.join(f'{t:.1f}' for t in times)}){original}; "
+                f"evolution's own share of the generations: median "
+                f"{100 * statistics.median(o for _, o in runs):.1f}%"
             )
         return
     cfg = pf.Config.preset("paper")

@@ -121,11 +121,16 @@ class GeneticAlgorithm:
         self._next = nxt
 
 
+#: pycma's stop rules that fire when a generation's genomes all score the same.
+_FLAT_STOPS = {"tolfun", "tolfunhist", "tolflatfitness"}
+
+
 class CMAES:
     """CMA-ES from the ``cma`` (pycma) library, maximising fitness, with ``restarts``.
 
-    A run restarts from scratch when pycma's own stop rules fire or when its best fitness
-    has not risen for ``patience`` generations, while restarts are left. ``ipop`` doubles
+    A run restarts from scratch when pycma's own stop rules fire (but not for equal fitness) or
+    when its best fitness has not risen for ``patience`` generations, while restarts are
+    left. ``ipop`` doubles
     the population at each restart (Auger & Hansen 2005); ``bipop`` also runs small
     populations with smaller steps, as long as they have spent fewer evaluations than the
     large ones (Hansen 2009): size ``⌊λ₀ (½ λ_large / λ₀)^(u²)⌋``, step ``σ₀ 10^(−2u)``, u
@@ -218,7 +223,10 @@ class CMAES:
             self._run_best, self._stalled = (
                 (best, 0) if best > self._run_best else (self._run_best, self._stalled + 1)
             )
-            if self._stalled >= self.patience or self.es.stop():
+            # Equal fitness is no reason: worlds whose first generations score every
+            # genome the same (nothing found yet) would restart before they begin.
+            stopped = set(self.es.stop()) - _FLAT_STOPS
+            if self._stalled >= self.patience or stopped:
                 self._restart()
 
     def save_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:

@@ -324,9 +324,10 @@ class EvolutionConfig(Section):
     #: the mean of a reference controller's (``reference``) on the same seeds, weighted.
     worlds: tuple[EvolutionWorld, ...] = ()
     reference: str = "frontier"
-    #: CMA-ES restarts: a run starts again once pycma's stop rules fire or its best has not
-    #: risen for ``restart_patience`` generations, ``restarts`` times at most, with twice
-    #: the population (``ipop``) or, in turn, small populations too (``bipop``).
+    #: CMA-ES restarts: a run starts again once pycma's stop rules fire (not for equal
+    #: fitness) or its best has not risen for ``restart_patience`` generations, ``restarts``
+    #: times at most, with twice the population (``ipop``) or, in turn, small populations
+    #: too (``bipop``).
     restarts: int = Field(0, ge=0, le=1000)
     restart_regime: Literal["ipop", "bipop"] = "ipop"
     restart_patience: int = Field(5, ge=1, le=100_000)
