@@ -220,3 +220,38 @@ def test_a_predicted_flight_changes_an_evasive_search_and_nothing_else() -> None
     assert np.array_equal(
         pf.simulate(drift, g, seed=1).trajectory, pf.simulate(on, g, seed=1).trajectory
     )
+
+
+def test_reselect_keeps_the_generation_best_that_scores_best_on_fresh_episodes(
+    tmp_path: Path,
+) -> None:
+    from physfield.backend import LocalBackend
+    from physfield.fitness import reselect_fitness
+
+    cfg = pf.Config.preset("paper-30s").with_overrides(
+        {
+            "episode.duration": 5.0,
+            "evolution.optimizer": "cma",
+            "evolution.population": 4,
+            "evolution.generations": 4,
+            "evolution.test_seeds": 2,
+            "evolution.reselect": 3,
+        }
+    )
+    run = tmp_path / "run"
+    summary = evolve(cfg, run)
+    history = np.load(run / "history.npz")
+    best = np.load(run / "best.npz")
+    # Every generation's best, scored again on 3 episodes of their own: the top one wins.
+    again = reselect_fitness(cfg, history["genomes"], LocalBackend())
+    pick = int(np.argmax(again))
+    assert summary["reselect"]["generation"] == pick == int(best["generation"])
+    assert summary["reselect"]["fitness"] == pytest.approx(list(again))
+    np.testing.assert_array_equal(best["genome"], history["genomes"][pick])
+    assert float(best["fitness"]) == again[pick]
+    # The episodes are not the generations' own: their scores differ from the training's.
+    assert not np.allclose(again, history["fitness"])
+    # A finished run resumed chooses the same again.
+    before = (run / "best.npz").read_bytes()
+    evolve(cfg, run, resume=True)
+    assert (run / "best.npz").read_bytes() == before

@@ -116,6 +116,7 @@ _LATER_DEFAULTS: dict[tuple[str, ...], object] = {
     ("evolution", "restart_regime"): "ipop",
     ("evolution", "restart_patience"): 5,
     ("evolution", "budget"): 0,
+    ("evolution", "reselect"): 0,
 }
 
 #: Sections added after checkpoints were first written: left out of `Config.fingerprint`
@@ -156,6 +157,8 @@ _EVOLUTION_SHAPES = {
     "by `fitness` (its preset's own unless given)",
     "reference": "a baseline kind (`controller.kind`), e.g. `frontier`",
     "budget": "[0, 1e12]: episodes; 0: `generations` decides, else at least one generation",
+    "reselect": "[0, 10000]: episodes each generation's best is scored on again at the end; "
+    "0: none",
 }
 
 

@@ -26,7 +26,7 @@ from physfield.config import Config
 from physfield.episode import atomic_write
 from physfield.errors import ClusterError, Interrupted, RunError
 from physfield.files import FileFormatError, read_npz
-from physfield.fitness import generation_fitness, stage_seconds
+from physfield.fitness import generation_fitness, reselect_fitness, stage_seconds
 from physfield.optimizers import CMAES, GeneticAlgorithm, Optimizer
 from physfield.rundir import RunDir
 from physfield.simulation import genome_size
@@ -331,6 +331,24 @@ def _goes_on(cfg: Config, state: dict[str, Any], population: int) -> bool:
     return state["generation"] < e.generations
 
 
+def _reselect(cfg: Config, state: dict[str, Any], backend: Backend) -> dict[str, Any]:
+    """Makes the generation best with the best fitness on ``evolution.reselect`` fresh
+    episodes the run's best (its fitness: that score); returns what the summary says."""
+    bests = state["generation_bests"]
+    scores = reselect_fitness(cfg, np.array([b["genome"] for b in bests]), backend)
+    pick = int(np.argmax(scores))
+    state["best"] = {
+        "genome": np.asarray(bests[pick]["genome"], dtype=np.float64),
+        "fitness": float(scores[pick]),
+        "generation": pick,
+    }
+    return {
+        "episodes": cfg.evolution.reselect,
+        "generation": pick,
+        "fitness": [float(f) for f in scores],
+    }
+
+
 def evolve(
     cfg: Config,
     out: str | Path,
@@ -445,7 +463,13 @@ def _evolve_locked(
         if should_stop and should_stop() and _goes_on(cfg, state, len(optimizer.ask())):
             raise Interrupted(out, g)
 
+    reselected = None
+    if e.reselect and state["generation_bests"]:
+        reselected = _reselect(cfg, state, backend)
+        _write_files(out, cfg, state)
     summary = _summary(cfg, state["best"]["genome"], backend)
+    if reselected is not None:
+        summary["reselect"] = reselected
     summary["wall_seconds"] = time.perf_counter() - started
     text = json.dumps(summary, indent=2).encode()
     atomic_write(out / SUMMARY, lambda f: f.write(text))

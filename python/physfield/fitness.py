@@ -22,6 +22,7 @@ __all__ = [
     "mixture",
     "mixture_fitness",
     "normalised",
+    "reselect_fitness",
     "stage_config",
     "stage_seconds",
 ]
@@ -98,20 +99,42 @@ def normalised(fitness: np.ndarray, reference: float) -> np.ndarray:
     return fitness
 
 
+def reselect_fitness(cfg: Config, genomes: np.ndarray, backend: Backend) -> np.ndarray:
+    """Each genome's fitness on ``evolution.reselect`` episodes of their own stream, at the
+    full episode length (on a mixture of worlds, that many in each)."""
+    e = cfg.evolution
+    if e.worlds:
+        return mixture_fitness(
+            cfg,
+            genomes,
+            0,
+            backend,
+            seeds_of=lambda k: streams.seeds(e.seed, streams.RESELECT, e.reselect, k),
+        )
+    scores = backend.evaluate(cfg, genomes, streams.seeds(e.seed, streams.RESELECT, e.reselect))
+    return aggregate(scores, e.aggregate, e.cvar_fraction)
+
+
 def mixture_fitness(
     cfg: Config,
     population: np.ndarray,
     generation: int,
     backend: Backend,
     progress: Callable[[int], None] | None = None,
+    seeds_of: Callable[[int], np.ndarray] | None = None,
 ) -> np.ndarray:
     """Each genome's fitness on the mixture of worlds: in each world (its own seeds of this
-    generation), its fitness over the reference controller's mean on the same seeds, then
-    the weighted mean over the worlds. No world outweighs another by its units."""
+    generation, or ``seeds_of(world's index)``), its fitness over the reference
+    controller's mean on the same seeds, then the weighted mean over the worlds. No world
+    outweighs another by its units."""
     e = cfg.evolution
     total, weights, done = np.zeros(len(population)), 0.0, 0
     for k, (world, weight) in enumerate(mixture(cfg)):
-        seeds = streams.seeds(e.seed, streams.GENERATION, e.episodes_per_eval, generation, k)
+        seeds = (
+            streams.seeds(e.seed, streams.GENERATION, e.episodes_per_eval, generation, k)
+            if seeds_of is None
+            else seeds_of(k)
+        )
         ref_cfg = world.with_overrides({"controller.kind": e.reference})
         reference = float(backend.evaluate(ref_cfg, None, seeds)[0].mean())
         counted = None if progress is None else (lambda n, d=done: progress(d + n))

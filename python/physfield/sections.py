@@ -334,6 +334,10 @@ class EvolutionConfig(Section):
     #: Episodes the run may spend (0: ``generations`` decides). With a budget the run goes
     #: on while the next generation fits in it, whatever ``generations`` says.
     budget: int = Field(0, ge=0, le=10**12)
+    #: Episodes each generation's best genome is scored on again once the run ends (0:
+    #: none): the one with the best fitness there becomes the run's best. A generation's
+    #: best won on that generation's own few seeds, some easier than others.
+    reselect: int = Field(0, ge=0, le=10_000)
 
     @model_validator(mode="after")
     def _restarts_need_cma(self) -> EvolutionConfig:

@@ -17,6 +17,7 @@ __all__ = [
     "GENERATION",
     "MAPS",
     "RANDOM_GENOMES",
+    "RESELECT",
     "ROOMS",
     "SHAPES",
     "TARGETS",
@@ -58,6 +59,8 @@ BENCHMARK = 12
 VALIDATION = 13
 #: CMA-ES's BIPOP restarts: each small-population run's size and step.
 CMA_RESTARTS = 14
+#: The episodes ``evolution.reselect`` scores every generation's best on again.
+RESELECT = 15
 
 
 def seeds(seed: int, tag: int, count: int, *more: int) -> np.ndarray:
