@@ -14,7 +14,7 @@ import io
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -158,7 +158,8 @@ def _history_csv(rows: list[GenerationRecord]) -> bytes:
     writer = csv.writer(text, lineterminator="\n")
     writer.writerow(GenerationRecord.__dataclass_fields__)
     for row in rows:
-        writer.writerow(repr(v) if isinstance(v, float) else v for v in asdict(row).values())
+        # vars, not asdict: a flat record needs no deep copy (one per row per generation).
+        writer.writerow(repr(v) if isinstance(v, float) else v for v in vars(row).values())
     return text.getvalue().encode()
 
 
@@ -185,7 +186,7 @@ def _write_files(out: Path, cfg: Config, state: dict[str, Any]) -> None:
             genome=best["genome"],
             fitness=best["fitness"],
             generation=best["generation"],
-            config_hash=np.array(cfg.fingerprint()),
+            config_hash=np.array(state["config_hash"]),
         ),
     )
     scalars, arrays = _checkpoint(state, genomes)
@@ -205,7 +206,7 @@ def _checkpoint(
         "config_hash": state["config_hash"],
         "generation": state["generation"],
         "wall_seconds": state["wall_seconds"],
-        "history": [asdict(r) for r in state["history"]],
+        "history": [dict(vars(r)) for r in state["history"]],
         "best_fitness": state["best"]["fitness"],
         "best_generation": state["best"]["generation"],
         "generation_fitness": [b["fitness"] for b in bests],
