@@ -59,6 +59,9 @@ def test_the_defaults_read_the_field_as_the_paper_does() -> None:
         ({"evolution.cvar_fraction": 0.0}, "evolution.cvar_fraction"),
         ({"evolution.duration_schedule": [[0, 10.0], [0, 30.0]]}, "generations must ascend"),
         ({"evolution.duration_schedule": [[0, 10.0], [5, 20.0]]}, "its last stage must be"),
+        ({"evolution.restarts": 2}, 'evolution.restarts: needs optimizer = "cma"'),
+        ({"evolution.budget": 10}, "evolution.budget: must be 0 or at least one generation"),
+        ({"evolution.restart_regime": "sep"}, "evolution.restart_regime"),
     ],
 )
 def test_a_bad_lever_is_refused_by_name(overrides: dict[str, object], words: str) -> None:
@@ -187,20 +190,6 @@ def test_restarts_grow_the_population_within_a_budget_in_episodes(tmp_path: Path
     evolve(cfg, again, resume=True)
     assert (again / "best.npz").read_bytes() == (tmp_path / "run" / "best.npz").read_bytes()
     assert (again / "history.npz").read_bytes() == (tmp_path / "run" / "history.npz").read_bytes()
-
-
-@pytest.mark.parametrize(
-    ("overrides", "words"),
-    [
-        ({"evolution.restarts": 2}, 'evolution.restarts: needs optimizer = "cma"'),
-        ({"evolution.budget": 10}, "evolution.budget: must be 0 or at least one generation"),
-        ({"evolution.restart_regime": "sep"}, "evolution.restart_regime"),
-    ],
-)
-def test_a_bad_search_setting_is_refused_by_name(overrides: dict[str, object], words: str) -> None:
-    with pytest.raises(pf.ConfigError) as err:
-        pf.Config.preset("paper-30s").with_overrides(overrides)
-    assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
 
 
 def test_a_predicted_flight_changes_an_evasive_search_and_nothing_else() -> None:

@@ -419,7 +419,7 @@ def _evolve_locked(
         }
     started = time.perf_counter() - state["wall_seconds"]
     optimizer: Optimizer = state["optimizer"]
-    while _goes_on(cfg, state, len(optimizer.ask())):
+    while _goes_on(cfg, state, optimizer.population):
         g = state["generation"]
         population = optimizer.ask()
         spent = _episodes_spent(state)
@@ -461,7 +461,7 @@ def _evolve_locked(
         _write_files(out, cfg, state)
         if on_generation:
             on_generation(record)
-        if should_stop and should_stop() and _goes_on(cfg, state, len(optimizer.ask())):
+        if should_stop and should_stop() and _goes_on(cfg, state, optimizer.population):
             raise Interrupted(out, g)
 
     reselected = None

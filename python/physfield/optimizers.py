@@ -25,6 +25,9 @@ __all__ = ["CMAES", "GeneticAlgorithm", "Optimizer", "elite_count", "roulette_pr
 class Optimizer(Protocol):
     """Proposes a population, then learns from its fitness."""
 
+    #: The size of the population the next ``ask`` proposes.
+    population: int
+
     def ask(self) -> np.ndarray:
         """The next population, shape (population, genome size)."""
         ...
@@ -128,13 +131,13 @@ _FLAT_STOPS = {"tolfun", "tolfunhist", "tolflatfitness"}
 class CMAES:
     """CMA-ES from the ``cma`` (pycma) library, maximising fitness, with ``restarts``.
 
-    A run restarts from scratch when pycma's own stop rules fire (but not for equal fitness) or
-    when its best fitness has not risen for ``patience`` generations, while restarts are
-    left. ``ipop`` doubles
-    the population at each restart (Auger & Hansen 2005); ``bipop`` also runs small
-    populations with smaller steps, as long as they have spent fewer evaluations than the
-    large ones (Hansen 2009): size ``⌊λ₀ (½ λ_large / λ₀)^(u²)⌋``, step ``σ₀ 10^(−2u)``, u
-    uniform in [0, 1) from the run's own stream. Every decision depends only on what was
+    A run restarts from scratch when pycma's own stop rules fire (but not for equal
+    fitness) or when its best fitness has not risen for ``patience`` generations, while
+    restarts are left. ``ipop`` doubles the population at each restart (Auger & Hansen
+    2005); ``bipop`` also runs small populations with smaller steps, as long as they have
+    spent fewer evaluations than the large ones (Hansen 2009): size
+    ``⌊λ₀ (½ λ_large / λ₀)^(u²)⌋``, step ``σ₀ 10^(−2u)``, u uniform in [0, 1) from the
+    run's own stream. Every decision depends only on what was
     told, so replaying the tells rebuilds the state.
     """
 
@@ -158,14 +161,10 @@ class CMAES:
             import cma
 
         self._cma = cma
-        self.genome_size, self.first_population, self.sigma, self.seed = (
-            genome_size,
-            population,
-            sigma,
-            seed,
-        )
-        self.restarts_left, self.regime, self.patience = restarts, regime, patience
-        self.restarts = restarts
+        self.genome_size, self.first_population = genome_size, population
+        self.sigma, self.seed = sigma, seed
+        self.restarts, self.restarts_left = restarts, restarts
+        self.regime, self.patience = regime, patience
         self._rng = streams.rng(seed, streams.CMA_RESTARTS)
         self._large, self._spent = population, {"large": 0, "small": 0}
         self._regime_now = "large"
@@ -220,9 +219,10 @@ class CMAES:
         if self.restarts_left > 0:
             self._spent[self._regime_now] += self.population
             best = float(fitness.max())
-            self._run_best, self._stalled = (
-                (best, 0) if best > self._run_best else (self._run_best, self._stalled + 1)
-            )
+            if best > self._run_best:
+                self._run_best, self._stalled = best, 0
+            else:
+                self._stalled += 1
             # Equal fitness is no reason: worlds whose first generations score every
             # genome the same (nothing found yet) would restart before they begin.
             stopped = set(self.es.stop()) - _FLAT_STOPS
