@@ -34,6 +34,12 @@ const START_TRIES: usize = 100_000;
 /// Most of a cell one diffusion or drift substep moves (keeps the scheme stable).
 const SUBSTEP_SHARE: f64 = 0.2;
 
+/// The sub-steps a flow whose largest share is `largest` takes, so none moves more than
+/// `SUBSTEP_SHARE` of a cell at once.
+fn substeps(largest: f64) -> f64 {
+    (largest / SUBSTEP_SHARE).ceil().max(1.0)
+}
+
 /// The targets of one episode and the team's belief.
 #[derive(Clone, Debug)]
 pub struct Targets {
@@ -413,7 +419,7 @@ impl TargetBelief {
             f.aim(positions, working);
         }
         if self.diffusion > 0.0 {
-            let steps = (self.diffusion / SUBSTEP_SHARE).ceil().max(1.0);
+            let steps = substeps(self.diffusion);
             let share = self.diffusion / steps;
             for _ in 0..steps as usize {
                 match &flight {
@@ -426,7 +432,7 @@ impl TargetBelief {
         if let Some(f) = &flight {
             let fastest = f.velocity.iter().fold(0.0_f64, |m, v| m.max(v[0].abs()).max(v[1].abs()));
             if fastest > 0.0 {
-                let steps = (fastest / SUBSTEP_SHARE).ceil().max(1.0);
+                let steps = substeps(fastest);
                 for _ in 0..steps as usize {
                     self.flow(|i, ax, sign| sign * f.velocity[i][ax] / steps, false);
                 }
@@ -435,7 +441,7 @@ impl TargetBelief {
         self.flight = flight;
         let [dx, dy] = self.drift;
         if dx != 0.0 || dy != 0.0 {
-            let steps = (dx.abs().max(dy.abs()) / SUBSTEP_SHARE).ceil().max(1.0);
+            let steps = substeps(dx.abs().max(dy.abs()));
             for _ in 0..steps as usize {
                 self.flow(|_, ax, sign| if ax == 0 { sign * dx } else { sign * dy } / steps, false);
             }
