@@ -32,12 +32,13 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use super::boustrophedon::{PathFinder, Search};
+use super::path_finder::PathFinder;
 use super::{Controller, ControllerStats, View};
 use crate::comms::{merge_one_hop, Delivery};
 use crate::config::{CommsMode, Config};
 use crate::coverage::CoverageGrid;
 use crate::map::Map;
+use crate::paths::BestFirst;
 
 /// Room the paths keep from obstacles beyond the agent's radius, metres (as the lawnmower's).
 const PLAN_SLACK: f64 = 0.1;
@@ -94,7 +95,7 @@ pub struct Frontier {
     /// the paths given up since.
     blocked: Vec<usize>,
     replans: u32,
-    search: Search,
+    search: BestFirst,
     plans: Vec<Plan>,
     /// claims[a][j]: the claim agent `a` knows teammate `j` holds (global comms: one row,
     /// the team's); `sent` keeps the senders' rows during an exchange.
@@ -151,7 +152,7 @@ impl Frontier {
             paths: vec![paths; grids],
             blocked: vec![0; grids],
             replans: 0,
-            search: Search::default(),
+            search: BestFirst::default(),
             plans: vec![Plan::default(); n],
             claims: vec![vec![NO_CLAIM; n]; if local { n } else { 1 }],
             sent: Vec::new(),

@@ -18,7 +18,8 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use super::boustrophedon::{decompose, lanes_of, Cell, Lane, PathFinder};
+use super::boustrophedon::{decompose, lanes_of, Cell, Lane};
+use super::path_finder::PathFinder;
 use super::{Controller, View};
 use crate::comms::Beliefs;
 use crate::config::{CommsMode, Config, Obstacle, Partition};

@@ -11,6 +11,7 @@ mod frontier;
 mod lawnmower;
 mod marks;
 mod online_lawnmower;
+mod path_finder;
 mod pherphys;
 mod pulls;
 mod random_walk;

@@ -23,11 +23,13 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use super::boustrophedon::{line_of_sight, Lane, PathFinder, Search};
+use super::boustrophedon::{line_of_sight, Lane};
 use super::lawnmower::{ease_toward, on_newly_believed_failed, Lawnmower, StallWatch, PLAN_SLACK};
+use super::path_finder::PathFinder;
 use super::{Controller, ControllerStats, View};
 use crate::config::{CommsMode, Config, Obstacle};
 use crate::map::Map;
+use crate::paths::BestFirst;
 
 /// A teammate whose body is this near a stalled agent's may be what holds it, metres.
 const CROWD_SLACK: f64 = 0.5;
@@ -61,7 +63,7 @@ pub struct OnlineLawnmower {
     /// How many of the known-occupied cells each path grid and its pieces have taken in.
     blocked: Vec<usize>,
     sweepers: Vec<Sweeper>,
-    search: Search,
+    search: BestFirst,
     margin: f64,
     /// The agents' radius, and how near a teammate must be to a stalled agent to be what
     /// holds it, metres.
@@ -95,7 +97,7 @@ impl OnlineLawnmower {
             paths: vec![PathFinder::new(cfg, map.grid(), &[], margin); grids],
             blocked: vec![0; grids],
             sweepers,
-            search: Search::default(),
+            search: BestFirst::default(),
             margin,
             radius: cfg.agents.radius,
             crowd: 2.0 * cfg.agents.radius + CROWD_SLACK,
@@ -318,7 +320,7 @@ impl OnlineLawnmower {
 /// first); `search` keeps its predecessors for `PathFinder::route`.
 fn reach(
     paths: &PathFinder,
-    search: &mut Search,
+    search: &mut BestFirst,
     from: usize,
     goal: impl Fn(usize) -> bool,
 ) -> Option<usize> {
