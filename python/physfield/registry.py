@@ -32,6 +32,8 @@ class ControllerInfo:
     needs_targets: bool
     #: Plans on the map known in advance: refused where obstacles are sensed in flight.
     known_map: bool
+    #: Reads the coverage of each generator's own square (the map keeps its cells).
+    reads_squares: bool
     note: str | None
 
     @property

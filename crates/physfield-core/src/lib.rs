@@ -23,6 +23,7 @@ pub mod coverage;
 pub mod episode;
 pub mod error;
 pub mod field;
+mod inputs;
 pub mod map;
 pub mod map_beliefs;
 mod neighbours;

@@ -9,88 +9,19 @@ use std::sync::OnceLock;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::{
-    ring_segments, Config, Obstacle, ObstacleKind,
-    PolicyInput::{
-        self, Coverable, Covered, Known, ObstacleDistance, TargetNearby, TargetProbability,
-        TimeSinceVisit, UncoveredNearby, VisitAge,
-    },
-    RandomObstacles, RandomRooms,
-};
+use crate::config::{ring_segments, Config, Obstacle, ObstacleKind, RandomObstacles, RandomRooms};
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
 use crate::field::Generators;
-use crate::paths::PathField;
+use crate::inputs::InputCells;
+use crate::paths::{silent_generators, PathField};
 use crate::rooms;
-use crate::sensing::MapBelief;
 use crate::streams::{stream, STREAM_MAP, STREAM_ROOMS};
 
 /// Whole maps drawn before a config's random obstacles are declared impossible.
 pub const MAP_ATTEMPTS: usize = 100;
 /// Places tried for one obstacle before its map is drawn again.
 const PLACE_ATTEMPTS: usize = 100;
-/// Slack on "inside the generator's square", metres, for centres on its edge.
-const EDGE_SLACK: f64 = 1e-9;
-
-/// One list of cell indices per generator, stored flat: list `i` is
-/// `cells[offsets[i]..offsets[i + 1]]`.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct CellLists {
-    offsets: Vec<usize>,
-    cells: Vec<usize>,
-}
-
-impl CellLists {
-    fn build(count: usize, mut cells_of: impl FnMut(usize) -> Vec<usize>) -> Self {
-        let mut lists = Self { offsets: vec![0], cells: Vec::new() };
-        for i in 0..count {
-            lists.cells.extend(cells_of(i));
-            lists.offsets.push(lists.cells.len());
-        }
-        lists
-    }
-
-    pub(crate) fn of(&self, i: usize) -> &[usize] {
-        &self.cells[self.offsets[i]..self.offsets[i + 1]]
-    }
-}
-
-/// `CellLists` kept as runs of consecutive cell indices, `[first, end)`: a count over a
-/// list is a few differences of a prefix sum, not a look at every cell.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct CellRuns {
-    offsets: Vec<usize>,
-    runs: Vec<[u32; 2]>,
-    /// Cells in each list.
-    counts: Vec<usize>,
-}
-
-impl CellRuns {
-    fn of_lists(lists: &CellLists) -> Self {
-        let mut out = Self { offsets: vec![0], runs: Vec::new(), counts: Vec::new() };
-        for i in 0..lists.offsets.len() - 1 {
-            let cells = lists.of(i);
-            let first_run = out.runs.len();
-            for &c in cells {
-                let c = c as u32;
-                let own = out.runs.len() > first_run;
-                match out.runs.last_mut() {
-                    Some(run) if own && run[1] == c => run[1] += 1,
-                    _ => out.runs.push([c, c + 1]),
-                }
-            }
-            out.offsets.push(out.runs.len());
-            out.counts.push(cells.len());
-        }
-        out
-    }
-
-    /// List `i`'s runs and its number of cells.
-    pub(crate) fn of(&self, i: usize) -> (&[[u32; 2]], usize) {
-        (&self.runs[self.offsets[i]..self.offsets[i + 1]], self.counts[i])
-    }
-}
-
 /// An episode's obstacles and everything derived from them that its run reads.
 #[derive(Clone, Debug)]
 pub struct Map {
@@ -98,21 +29,8 @@ pub struct Map {
     pub obstacles: Vec<Obstacle>,
     /// The empty coverage grid of this map.
     pub(crate) grid: CoverageGrid,
-    /// Per interior generator: the coverable cells of its own square (`covered`,
-    /// `time_since_visit`, the coverage field); every cell of it on a sensed map.
-    pub(crate) own_cells: CellLists,
-    /// Per interior generator: every cell of its own square, coverable or not (`known`;
-    /// `coverable` on a sensed map).
-    pub(crate) square_cells: CellLists,
-    /// Per interior generator: the coverable cells within `policy.neighbourhood` (every
-    /// cell on a sensed map).
-    pub(crate) nearby_cells: CellRuns,
-    /// Per interior generator, the `obstacle_distance` input (empty unless asked for, and
-    /// on a sensed map).
-    pub(crate) obstacle_distance: Vec<f64>,
-    /// Per interior generator, the `coverable` input (empty unless asked for, and on a
-    /// sensed map).
-    pub(crate) coverable: Vec<f64>,
+    /// What the policy inputs and the controller read of it, per interior generator.
+    pub(crate) inputs: InputCells,
     /// Whether the config reads path distances, and the path field, built on first use
     /// (a config that draws maps never uses the one of its fixed obstacles alone).
     uses_paths: bool,
@@ -124,128 +42,8 @@ impl Map {
     /// controller need of it.
     pub fn new(cfg: &Config, generators: &Generators, obstacles: Vec<Obstacle>) -> Self {
         let grid = CoverageGrid::with_obstacles(cfg, &obstacles);
-        let uses = |name: PolicyInput| cfg.policy.inputs.contains(&name);
-        let field_kind = matches!(
-            cfg.controller.kind,
-            crate::config::ControllerKind::CoverageField
-                | crate::config::ControllerKind::ProbabilityField
-        );
-        let g = generators.interior;
-        let half = cfg.field.generator_spacing / 2.0;
-        let at = |i: usize| [generators.xs[i], generators.ys[i]];
-        let in_square = |[x, y]: [f64; 2], c: [f64; 2]| {
-            (c[0] - x).abs() <= half + EDGE_SLACK && (c[1] - y).abs() <= half + EDGE_SLACK
-        };
-        // On a sensed map nobody knows which cells are coverable: the lists hold every cell,
-        // and the inputs count those not known occupied.
-        let truth = !cfg.senses_obstacles();
-        let own_cells = if uses(Covered)
-            || uses(TimeSinceVisit)
-            || uses(VisitAge)
-            || uses(TargetProbability)
-            || field_kind
-            || cfg.field.endgame > 0.0
-        {
-            CellLists::build(g, |i| {
-                let keep = |c| in_square(at(i), c);
-                match truth {
-                    true => grid.coverable_cells_near(at(i), half + EDGE_SLACK, keep),
-                    false => grid.cells_near(at(i), half + EDGE_SLACK, keep),
-                }
-            })
-        } else {
-            CellLists::default()
-        };
-        let square_cells = if uses(Known) || (uses(Coverable) && cfg.senses_obstacles()) {
-            CellLists::build(g, |i| {
-                grid.cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c))
-            })
-        } else {
-            CellLists::default()
-        };
-        let r = cfg.policy.neighbourhood;
-        let nearby_cells = if uses(UncoveredNearby) || uses(TargetNearby) {
-            let lists = CellLists::build(g, |i| {
-                let [x, y] = at(i);
-                let keep = |c: [f64; 2]| (c[0] - x).powi(2) + (c[1] - y).powi(2) <= r * r;
-                match truth {
-                    true => grid.coverable_cells_near(at(i), r + EDGE_SLACK, keep),
-                    false => grid.cells_near(at(i), r + EDGE_SLACK, keep),
-                }
-            });
-            CellRuns::of_lists(&lists)
-        } else {
-            CellRuns::default()
-        };
-        let diagonal = libm::hypot(cfg.area.width, cfg.area.height);
-        // On a sensed map the controller computes these from the belief instead.
-        let obstacle_distance = if uses(ObstacleDistance) && truth {
-            (0..g).map(|i| clearance_at(cfg, &obstacles, at(i)) / diagonal).collect()
-        } else {
-            Vec::new()
-        };
-        let coverable = if uses(Coverable) && truth {
-            (0..g)
-                .map(|i| {
-                    let cells = grid.cells_near(at(i), half + EDGE_SLACK, |c| in_square(at(i), c));
-                    let open = cells.iter().filter(|&&c| grid.is_coverable(c)).count();
-                    if cells.is_empty() {
-                        0.0
-                    } else {
-                        open as f64 / cells.len() as f64
-                    }
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        Self {
-            obstacles,
-            grid,
-            own_cells,
-            square_cells,
-            nearby_cells,
-            obstacle_distance,
-            coverable,
-            uses_paths: cfg.uses_paths(),
-            paths: OnceLock::new(),
-        }
-    }
-
-    /// The `obstacle_distance` and `coverable` inputs of the map as the team believes it
-    /// (sensed obstacles, docs/maps.md#unknown-maps) into `distance` and `coverable`, each
-    /// left empty unless the config asks for it: the area's walls and the cells known
-    /// occupied, each a box one cell across; unknown cells count as free.
-    pub(crate) fn believed_obstacle_inputs(
-        &self,
-        cfg: &Config,
-        generators: &Generators,
-        belief: &MapBelief,
-        distance: &mut Vec<f64>,
-        coverable: &mut Vec<f64>,
-    ) {
-        let g = generators.interior;
-        let inputs = &cfg.policy.inputs;
-        distance.clear();
-        if inputs.contains(&ObstacleDistance) {
-            let diagonal = libm::hypot(cfg.area.width, cfg.area.height);
-            distance.extend((0..g).map(|i| {
-                let at = [generators.xs[i], generators.ys[i]];
-                belief.clearance(at, clearance_at(cfg, &[], at)) / diagonal
-            }));
-        }
-        coverable.clear();
-        if inputs.contains(&Coverable) {
-            coverable.extend((0..g).map(|i| {
-                let cells = self.square_cells.of(i);
-                let open = cells.iter().filter(|&&c| !belief.is_occupied(c)).count();
-                if cells.is_empty() {
-                    0.0
-                } else {
-                    open as f64 / cells.len() as f64
-                }
-            }));
-        }
+        let inputs = InputCells::new(cfg, generators, &grid, &obstacles);
+        Self { obstacles, grid, inputs, uses_paths: cfg.uses_paths(), paths: OnceLock::new() }
     }
 
     /// The coverage grid of this map, nothing sensed yet.
@@ -258,31 +56,11 @@ impl Map {
     pub fn paths(&self, generators: &Generators) -> Option<&PathField> {
         self.uses_paths.then(|| {
             self.paths.get_or_init(|| {
-                // Without influence: a generator inside an obstacle, and one of the fixed
-                // rings at weight 0 (whose sweep would be spent for nothing).
-                let silent: Vec<bool> = (0..generators.len())
-                    .map(|i| {
-                        let at = [generators.xs[i], generators.ys[i]];
-                        let fixed_zero = i >= generators.interior && generators.weights[i] == 0.0;
-                        fixed_zero || self.obstacles.iter().any(|o| o.distance(at) < 0.0)
-                    })
-                    .collect();
+                let silent = silent_generators(generators, &self.obstacles);
                 PathField::new(&self.grid, generators, &silent)
             })
         })
     }
-}
-
-/// Distance from `p` to the nearest wall or obstacle surface (0 inside an obstacle).
-pub fn clearance_at(cfg: &Config, obstacles: &[Obstacle], p: [f64; 2]) -> f64 {
-    signed_clearance([cfg.area.width, cfg.area.height], obstacles, p).max(0.0)
-}
-
-/// Distance from `p` to the nearest wall of a `[width, height]` area or obstacle surface,
-/// negative outside the area or inside an obstacle.
-pub fn signed_clearance([w, h]: [f64; 2], obstacles: &[Obstacle], p: [f64; 2]) -> f64 {
-    let walls = p[0].min(w - p[0]).min(p[1]).min(h - p[1]);
-    obstacles.iter().fold(walls, |d, o| d.min(o.distance(p)))
 }
 
 /// The obstacles of episode `seed`: the config's fixed ones; then, under
@@ -426,6 +204,7 @@ fn rings_cross(a: &[[f64; 2]], b: &[[f64; 2]]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::clearance_at;
 
     fn random_config() -> Config {
         let mut cfg = Config::default();
@@ -533,18 +312,18 @@ mod tests {
         let diagonal = 20f64.hypot(20.0);
         let index = |x: f64, y: f64| ((x - 0.5) as usize) * 20 + (y - 0.5) as usize;
         // Inside the box: no distance, no coverable cell.
-        assert_eq!(map.obstacle_distance[index(4.5, 4.5)], 0.0);
-        assert_eq!(map.coverable[index(4.5, 4.5)], 0.0);
+        assert_eq!(map.inputs.obstacle_distance[index(4.5, 4.5)], 0.0);
+        assert_eq!(map.inputs.coverable[index(4.5, 4.5)], 0.0);
         // (7.5, 5.5): 1.5 m right of the box; its wall is 7.5 m away.
-        assert!((map.obstacle_distance[index(7.5, 5.5)] - 1.5 / diagonal).abs() < 1e-15);
-        assert_eq!(map.coverable[index(7.5, 5.5)], 1.0);
+        assert!((map.inputs.obstacle_distance[index(7.5, 5.5)] - 1.5 / diagonal).abs() < 1e-15);
+        assert_eq!(map.inputs.coverable[index(7.5, 5.5)], 1.0);
         // (0.5, 10.5): half a metre from the left wall, nearest of all.
-        assert!((map.obstacle_distance[index(0.5, 10.5)] - 0.5 / diagonal).abs() < 1e-15);
+        assert!((map.inputs.obstacle_distance[index(0.5, 10.5)] - 0.5 / diagonal).abs() < 1e-15);
         // (15.5, 12.5): its centre lies inside the circle.
-        assert_eq!(map.coverable[index(15.5, 12.5)], 0.0);
-        assert_eq!(map.obstacle_distance[index(15.5, 12.5)], 0.0);
+        assert_eq!(map.inputs.coverable[index(15.5, 12.5)], 0.0);
+        assert_eq!(map.inputs.obstacle_distance[index(15.5, 12.5)], 0.0);
         // (17.5, 12.5): the circle's surface is 2.5 − 1.2 m away.
         let expected = (2.5f64.hypot(0.5) - 1.2) / diagonal;
-        assert!((map.obstacle_distance[index(17.5, 12.5)] - expected).abs() < 1e-15);
+        assert!((map.inputs.obstacle_distance[index(17.5, 12.5)] - expected).abs() < 1e-15);
     }
 }

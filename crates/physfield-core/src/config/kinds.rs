@@ -29,6 +29,8 @@ pub struct ControllerInfo {
     pub needs_targets: bool,
     /// Plans on the map as known in advance: refused where obstacles are sensed in flight.
     pub known_map: bool,
+    /// Reads the coverage of each generator's own square, so a map keeps their cell lists.
+    pub reads_squares: bool,
     /// What a reader must know to read its row fairly (for those that do not sweep).
     pub note: Option<&'static str>,
 }
@@ -61,21 +63,21 @@ controller_kinds! {
     Physfield = "physfield" {
         label: "evolved field",
         summary: "the paper: the genome's policy reshapes the field every 2 s",
-        section: None, needs_genome: true, sweeps: true, drops_marks: false, replans: false, needs_targets: false, known_map: false,
+        section: None, needs_genome: true, sweeps: true, drops_marks: false, replans: false, needs_targets: false, known_map: false, reads_squares: false,
         note: None,
     }
     /// The random initial field, never updated, whatever genome is given.
     StaticField = "static-field" {
         label: "static field",
         summary: "the random initial field, never updated",
-        section: None, needs_genome: false, sweeps: false, drops_marks: false, replans: false, needs_targets: false, known_map: false,
+        section: None, needs_genome: false, sweeps: false, drops_marks: false, replans: false, needs_targets: false, known_map: false, reads_squares: false,
         note: Some("never updated"),
     }
     /// The agents' noise term alone.
     RandomWalk = "random-walk" {
         label: "random walk",
         summary: "the agents' zero-mean noise alone: a noise-only reference",
-        section: None, needs_genome: false, sweeps: false, drops_marks: false, replans: false, needs_targets: false, known_map: false,
+        section: None, needs_genome: false, sweeps: false, drops_marks: false, replans: false, needs_targets: false, known_map: false, reads_squares: false,
         note: Some("noise only"),
     }
     /// Howard, Matarić & Sukhatme (2002): agents repel each other, the walls and obstacles.
@@ -83,42 +85,42 @@ controller_kinds! {
         label: "repulsive deployment",
         summary: "Howard et al. (2002): agents repel each other and the walls, then stop",
         section: Some("repulsive"), needs_genome: false, sweeps: false, drops_marks: false,
-        replans: false, needs_targets: false, known_map: false, note: Some("static deployment"),
+        replans: false, needs_targets: false, known_map: false, reads_squares: false, note: Some("static deployment"),
     }
     /// Virtual pheromones with physics (the paper's reference [4]).
     Pherphys = "pherphys" {
         label: "PherPhys",
         summary: "virtual pheromones with physics: decaying marks repel with the field's kernel",
         section: Some("pherphys"), needs_genome: false, sweeps: true, drops_marks: true,
-        replans: false, needs_targets: false, known_map: false, note: None,
+        replans: false, needs_targets: false, known_map: false, reads_squares: false, note: None,
     }
     /// StiCo (Ranjbar-Sahraei et al. 2012): circling agents reverse on sensing a trail.
     Stico = "stico" {
         label: "StiCo",
         summary: "StiCo (Ranjbar-Sahraei et al. 2012): circling agents reverse on a trail",
         section: Some("stico"), needs_genome: false, sweeps: true, drops_marks: true,
-        replans: false, needs_targets: false, known_map: false, note: None,
+        replans: false, needs_targets: false, known_map: false, reads_squares: false, note: None,
     }
     /// Boustrophedon sweeps, one strip per agent.
     Lawnmower = "lawnmower" {
         label: "lawnmower",
         summary: "boustrophedon strips, or the cell decomposition of a map: the planner",
         section: Some("lawnmower"), needs_genome: false, sweeps: true, drops_marks: false,
-        replans: true, needs_targets: false, known_map: false, note: None,
+        replans: true, needs_targets: false, known_map: false, reads_squares: false, note: None,
     }
     /// Full speed with a jittered heading, reflecting off walls: the honest floor.
     CorrelatedWalk = "correlated-walk" {
         label: "correlated walk",
         summary: "full speed, heading jittered, reflecting off walls: the floor",
         section: Some("correlated_walk"), needs_genome: false, sweeps: true, drops_marks: false,
-        replans: false, needs_targets: false, known_map: false, note: None,
+        replans: false, needs_targets: false, known_map: false, reads_squares: false, note: None,
     }
     /// The hand-set coverage field: covered generators repel, uncovered ones attract.
     CoverageField = "coverage-field" {
         label: "coverage field",
         summary: "the hand-set field: covered generators repel, uncovered ones attract",
         section: Some("coverage_field"), needs_genome: false, sweeps: true, drops_marks: false,
-        replans: false, needs_targets: false, known_map: false, note: None,
+        replans: false, needs_targets: false, known_map: false, reads_squares: true, note: None,
     }
     /// Frontier coverage (Yamauchi 1997, coordinated as Burgard et al. 2005): each agent
     /// heads for an uncovered cell by path distance, teammates' targets discounted.
@@ -126,7 +128,7 @@ controller_kinds! {
         label: "frontier",
         summary: "frontier coverage (Yamauchi 1997; Burgard et al. 2005), by path distance",
         section: Some("frontier"), needs_genome: false, sweeps: true, drops_marks: false,
-        replans: false, needs_targets: false, known_map: false, note: None,
+        replans: false, needs_targets: false, known_map: false, reads_squares: false, note: None,
     }
     /// The hand-set search field: a generator's weight falls with the target belief's mass
     /// in its square, so the field pulls agents to where a target most likely is.
@@ -134,7 +136,7 @@ controller_kinds! {
         label: "probability field",
         summary: "the hand-set search field: weights fall with the target probability",
         section: Some("probability_field"), needs_genome: false, sweeps: true,
-        drops_marks: false, replans: false, needs_targets: true, known_map: false, note: None,
+        drops_marks: false, replans: false, needs_targets: true, known_map: false, reads_squares: true, note: None,
     }
     /// A greedy searcher: each agent heads for the most probable cell near it by path
     /// distance, teammates' goals discounted as `frontier` does.
@@ -142,7 +144,7 @@ controller_kinds! {
         label: "greedy search",
         summary: "each agent heads for the most probable cell near it, deconflicted",
         section: Some("greedy_search"), needs_genome: false, sweeps: true, drops_marks: false,
-        replans: false, needs_targets: true, known_map: false, note: None,
+        replans: false, needs_targets: true, known_map: false, reads_squares: false, note: None,
     }
     /// The cyclic patrol (Chevaleyre 2004): one closed tour through every coverable cell,
     /// the agents spaced evenly along it, re-spaced when one fails.
@@ -150,7 +152,7 @@ controller_kinds! {
         label: "cyclic patrol",
         summary: "Chevaleyre (2004): one closed tour of every cell, agents spaced evenly on it",
         section: Some("cyclic_patrol"), needs_genome: false, sweeps: true, drops_marks: false,
-        replans: false, needs_targets: false, known_map: true, note: None,
+        replans: false, needs_targets: false, known_map: true, reads_squares: false, note: None,
     }
 }
 

@@ -25,7 +25,9 @@ pub use coverage::*;
 pub use episode::*;
 pub use field::*;
 pub use kinds::{registry_json, ControllerInfo, ControllerKind, REGISTRY};
-pub use obstacle::{obstacles_json, ring_area, ring_segments, Obstacle};
+pub use obstacle::{
+    clearance_at, obstacles_json, ring_area, ring_segments, signed_clearance, Obstacle,
+};
 pub use policy::*;
 pub use schema::{schema_json, variants, End, Range, RANGES, RULES};
 pub use sensing::*;

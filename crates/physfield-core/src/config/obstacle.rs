@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::Config;
+
 /// An axis-aligned box, a circle, or a simple polygon (its ring of vertices, not closed:
 /// the last vertex joins the first), in area coordinates (origin at the lower-left corner).
 /// Polygons are what real areas become: the parts of the bounding box outside an outline,
@@ -150,6 +152,18 @@ fn nearest_on_ring(points: &[[f64; 2]], p: [f64; 2]) -> [f64; 2] {
         }
     }
     best.1
+}
+
+/// Distance from `p` to the nearest wall or obstacle surface (0 inside an obstacle).
+pub fn clearance_at(cfg: &Config, obstacles: &[Obstacle], p: [f64; 2]) -> f64 {
+    signed_clearance([cfg.area.width, cfg.area.height], obstacles, p).max(0.0)
+}
+
+/// Distance from `p` to the nearest wall of a `[width, height]` area or obstacle surface,
+/// negative outside the area or inside an obstacle.
+pub fn signed_clearance([w, h]: [f64; 2], obstacles: &[Obstacle], p: [f64; 2]) -> f64 {
+    let walls = p[0].min(w - p[0]).min(p[1]).min(h - p[1]);
+    obstacles.iter().fold(walls, |d, o| d.min(o.distance(p)))
 }
 
 #[cfg(test)]

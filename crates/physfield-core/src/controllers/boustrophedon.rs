@@ -9,9 +9,9 @@
 //! cell is a stack of consecutive columns with one run each, sweepable by vertical lanes,
 //! and the cells tile the free grid exactly.
 
+use crate::config::clearance_at;
 use crate::config::{Config, Obstacle};
 use crate::coverage::CoverageGrid;
-use crate::map::clearance_at;
 
 /// One column's run of free grid cells: column `ix`, rows `iy0..=iy1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -22,7 +22,7 @@ use crate::config::{
 use crate::field::{Generators, SplitField};
 use crate::map::Map;
 use crate::neighbours::NeighbourGrid;
-use crate::paths::{Cells, GridSearch, PathField, PathScratch};
+use crate::paths::{silent_generators, Cells, GridSearch, PathField, PathScratch};
 use crate::policy::Policy;
 use crate::scenario::Scenario;
 use crate::sensing::MapBelief;
@@ -218,7 +218,7 @@ impl<'a> FieldController<'a> {
         let (cfg, gens) = (&self.scn.config, &self.scn.generators);
         let b = &mut self.believed[slot];
         b.occupied = Some(occupied);
-        view.map.believed_obstacle_inputs(
+        view.map.inputs.believed_obstacle_inputs(
             cfg,
             gens,
             belief,
@@ -229,10 +229,9 @@ impl<'a> FieldController<'a> {
             let grid = view.map.grid();
             let free = (0..grid.visits().len()).map(|i| !belief.is_occupied(i)).collect();
             let cells = Cells::new(grid.cells_x, grid.cells_y, grid.cell(), free);
-            // Without influence: the fixed rings at weight 0 (a generator in a cell known
-            // occupied has none either).
-            let silent: Vec<bool> =
-                (0..gens.len()).map(|i| i >= gens.interior && gens.weights[i] == 0.0).collect();
+            // No obstacle is known in advance: a generator in a cell known occupied is
+            // blocked by the cells themselves.
+            let silent = silent_generators(gens, &[]);
             b.paths = Some(Arc::new(PathField::believed(grid, cells, gens, &silent)));
         }
     }
@@ -248,7 +247,7 @@ impl<'a> FieldController<'a> {
     /// Covered fraction of generator `i`'s own square (1 when it holds no coverable cell);
     /// on a sensed map, of its cells not known occupied.
     fn covered(&self, i: usize, view: &View) -> f64 {
-        let cells = view.map.own_cells.of(i);
+        let cells = view.map.inputs.own_cells.of(i);
         let visits = view.coverage.visits();
         let (done, all) = match view.map_belief {
             None => (cells.iter().filter(|&&c| visits[c] > 0).count(), cells.len()),
@@ -271,7 +270,7 @@ impl<'a> FieldController<'a> {
             return;
         };
         for (i, o) in out.iter_mut().enumerate() {
-            *o = view.map.own_cells.of(i).iter().map(|&c| belief.probability(c)).sum();
+            *o = view.map.inputs.own_cells.of(i).iter().map(|&c| belief.probability(c)).sum();
         }
         let max = out.iter().copied().fold(0.0, f64::max);
         if max > 0.0 {
@@ -295,7 +294,7 @@ impl<'a> FieldController<'a> {
             before.push(sum);
         }
         for (i, o) in out.iter_mut().enumerate() {
-            let (runs, _) = view.map.nearby_cells.of(i);
+            let (runs, _) = view.map.inputs.nearby_cells.of(i);
             *o = runs.iter().map(|&[a, b]| before[b as usize] - before[a as usize]).sum();
         }
         let max = out.iter().copied().fold(0.0, f64::max);
@@ -355,7 +354,7 @@ impl<'a> FieldController<'a> {
                 };
                 let seen = view.coverage.last_seen();
                 for (i, o) in out.iter_mut().enumerate() {
-                    let cells = view.map.own_cells.of(i);
+                    let cells = view.map.inputs.own_cells.of(i);
                     let last = cells.iter().map(|&c| seen[c]).fold(f64::NEG_INFINITY, f64::max);
                     *o = ((view.t - last) / scale).min(1.0);
                 }
@@ -381,7 +380,7 @@ impl<'a> FieldController<'a> {
                     runs.iter().map(|&[a, b]| prefix[b as usize] - prefix[a as usize]).sum()
                 };
                 for (i, o) in out.iter_mut().enumerate() {
-                    let (runs, cells) = view.map.nearby_cells.of(i);
+                    let (runs, cells) = view.map.inputs.nearby_cells.of(i);
                     let open = count(&before, runs);
                     let cells = match view.map_belief {
                         Some(_) => count(&free_before, runs) as usize,
@@ -407,7 +406,7 @@ impl<'a> FieldController<'a> {
             }
             PolicyInput::Known => {
                 for (i, o) in out.iter_mut().enumerate() {
-                    let cells = view.map.square_cells.of(i);
+                    let cells = view.map.inputs.square_cells.of(i);
                     *o = match view.map_belief {
                         Some(b) if !cells.is_empty() => {
                             cells.iter().filter(|&&c| b.is_known(c)).count() as f64
@@ -419,11 +418,11 @@ impl<'a> FieldController<'a> {
             }
             PolicyInput::ObstacleDistance => out.copy_from_slice(match view.map_belief {
                 Some(_) => &self.believed[self.slot(view.believer)].obstacle_distance,
-                None => &view.map.obstacle_distance,
+                None => &view.map.inputs.obstacle_distance,
             }),
             PolicyInput::Coverable => out.copy_from_slice(match view.map_belief {
                 Some(_) => &self.believed[self.slot(view.believer)].coverable,
-                None => &view.map.coverable,
+                None => &view.map.inputs.coverable,
             }),
             PolicyInput::PathNearestDistance => {
                 let paths = self.paths(view.map, view.believer);

@@ -22,8 +22,9 @@ use super::boustrophedon::{decompose, lanes_of, Cell, Lane};
 use super::path_finder::PathFinder;
 use super::{Controller, View};
 use crate::comms::Beliefs;
+use crate::config::signed_clearance;
 use crate::config::{CommsMode, Config, Obstacle, Partition};
-use crate::map::{signed_clearance, Map};
+use crate::map::Map;
 
 /// One agent's plan: the waypoints it flies in order, and for each the lane it sweeps or
 /// flies to (an index into `lanes`, its lanes in the order it takes them).

@@ -3,9 +3,9 @@
 //! along segments that keep it too, searched by the grid layer's Dijkstra and A* and
 //! shortened by line of sight.
 
+use crate::config::clearance_at;
 use crate::config::{Config, Obstacle};
 use crate::coverage::CoverageGrid;
-use crate::map::clearance_at;
 use crate::paths::{BestFirst, Graph, MOVES};
 
 use super::boustrophedon::line_of_sight;

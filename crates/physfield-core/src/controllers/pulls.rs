@@ -78,7 +78,7 @@ impl Pulls {
         let visits = coverage.visits();
         let open = |c: usize| belief.is_none_or(|b| !b.is_occupied(c));
         for i in 0..interior {
-            let cells = map.own_cells.of(i);
+            let cells = map.inputs.own_cells.of(i);
             let (done, all) = cells
                 .iter()
                 .filter(|&&c| open(c))

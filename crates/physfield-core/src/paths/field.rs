@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use super::grid::{distance, BestFirst, Cells, Graph};
 use super::visibility::{sweep_generators, CellMarks, Light, VIEW_LIGHT};
+use crate::config::Obstacle;
 use crate::coverage::CoverageGrid;
 use crate::field::Generators;
 
@@ -349,6 +350,19 @@ impl PathField {
             Views::Lazy(lazy) => &self.view(lazy, cell).corners,
         }
     }
+}
+
+/// The generators without influence on a path field: one of the fixed rings at weight 0
+/// (whose sweep would be spent for nothing), and one inside any of `obstacles` (the map's;
+/// none for a map believed, where a generator in a cell known occupied is blocked anyway).
+pub(crate) fn silent_generators(generators: &Generators, obstacles: &[Obstacle]) -> Vec<bool> {
+    (0..generators.len())
+        .map(|i| {
+            let at = [generators.xs[i], generators.ys[i]];
+            let fixed_zero = i >= generators.interior && generators.weights[i] == 0.0;
+            fixed_zero || obstacles.iter().any(|o| o.distance(at) < 0.0)
+        })
+        .collect()
 }
 
 /// Per cell, the sources (by index) whose lists hold it, ascending: flat, with offsets.

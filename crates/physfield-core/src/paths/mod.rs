@@ -24,6 +24,7 @@ mod kernel;
 mod tests;
 mod visibility;
 
+pub(crate) use field::silent_generators;
 pub use field::PathField;
 pub(crate) use grid::{BestFirst, Cells, Graph, GridSearch, MOVES};
 pub(crate) use kernel::PathScratch;
