@@ -19,6 +19,7 @@ from test_evolve import cli, reproducible, small_cfg
 
 import physfield as pf
 import physfield.evolve as evolve_module
+import physfield.run_state as run_state
 from physfield.cli.progress import STOPPING
 from physfield.evolve import RunError, evolve
 from physfield.files import FileFormatError
@@ -254,11 +255,14 @@ def test_a_failing_disk_stops_the_run_and_keeps_the_checkpoint(
             raise OSError(code, os.strerror(code), str(path))
         real(path, write)
 
-    monkeypatch.setattr(evolve_module, "atomic_write", failing)
+    # The loop writes config.toml and the summary, run_state the generation's files.
+    for module in (evolve_module, run_state):
+        monkeypatch.setattr(module, "atomic_write", failing)
     with pytest.raises(RunError, match=r"cannot write .*the last checkpoint is intact"):
         evolve(small_cfg(), run)
     kept = (run / "checkpoint.npz").read_bytes()
-    monkeypatch.setattr(evolve_module, "atomic_write", real)
+    for module in (evolve_module, run_state):
+        monkeypatch.setattr(module, "atomic_write", real)
     with np.load(run / "checkpoint.npz", allow_pickle=False) as data:
         assert '"generation": 2' in str(data["state_json"])
     assert kept  # whole, loadable, and resumable to the uninterrupted result
