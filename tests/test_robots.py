@@ -206,21 +206,20 @@ def team(endpoint: str, mode: str = "listen", robots: int = 5) -> Iterator[FakeT
 REALTIME = ["--preset", "coverage-30s", "--set", "controller.kind=coverage-field", "--seed", "1"]
 
 
-def test_a_stale_pose_gets_zero_and_a_malformed_one_a_logged_line() -> None:
+def test_a_real_time_flight_on_the_wall_clock_logs_a_malformed_pose_and_clips() -> None:
+    # The one flight on the wall clock; staleness and its lines are timed on a virtual
+    # clock (test_team.py), where a busy machine cannot move them.
     endpoint = f"tcp/127.0.0.1:{free_ports()}"
     with team(endpoint) as robots:
         args = ["fly", *REALTIME, "--set", "episode.duration=3", "--connect", endpoint]
-        with started(*args, "--stale-after", "0.3") as flyer:
+        with started(*args) as flyer:
             robots.wait_commands(3)
-            robots.silent.add(2)
             robots.pubs[0].put(b"\x00\x01\x00\x00not a pose")
             code, out, err = finished(flyer)
         assert code == 0, err
-        assert "robot 2 silent" in err and "zero commands" in err
         assert err.count("malformed geometry_msgs/msg/PoseStamped") == 1
         assert "loop latency" in out
-        late = robots.commands[2][-10:]
-        assert all(c == (0.0, 0.0) for c in late)
+        assert all(c[-1] == (0.0, 0.0) for c in robots.commands)  # zero at the end
         speeds = [np.hypot(*c) for c in robots.commands[1][5:-1]]
         assert max(speeds) > 0.0 and max(speeds) <= 1.0 + 1e-12  # clipped to max_speed
 
@@ -262,20 +261,6 @@ def test_a_killed_router_stops_the_flight_with_zero_commands() -> None:
         if router.poll() is None:
             router.kill()
         router.communicate(timeout=30)
-
-
-def test_a_stale_storm_is_a_line_per_event() -> None:
-    endpoint = f"tcp/127.0.0.1:{free_ports()}"
-    world = ["--set", "agents.count=50", "--set", "episode.duration=3"]
-    with team(endpoint, robots=50) as robots:
-        args = ["fly", *REALTIME, *world, "--connect", endpoint, "--fail-after", "0.8"]
-        with started(*args) as flyer:
-            robots.wait_commands(3)
-            robots.silent.update(range(50))
-            code, _out, err = finished(flyer)
-    assert code == 0, err
-    assert len(err.splitlines()) <= 3, err
-    assert "50 robots (0–49) silent" in err and "zero commands" in err
 
 
 def test_no_robot_matched_stops_before_anything_is_sent() -> None:

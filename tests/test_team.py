@@ -1,6 +1,8 @@
 """The robot-bridge protocol without a network: ``fly`` flies any ``Team``. A team of
 PhysField's own bodies in this process, in lockstep, is flown exactly as ``simulate`` flies
-the episode; a silent robot is failed and commanded zero."""
+the episode; a silent robot is failed and commanded zero. In real time the same bodies fly
+on a virtual clock, so staleness, storms of silence and their lines are measured in
+simulated seconds: the same on any machine, however busy."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import numpy as np
 
 import physfield as pf
 from physfield import _core
+from physfield.robots.clock import VirtualClock
 from physfield.robots.fly import fly
 from physfield.robots.team import Mailbox, Team
 
@@ -37,6 +40,10 @@ class BodiesTeam:
     @property
     def robots(self) -> int:
         return len(self.bodies.starts)
+
+    @property
+    def lockstep(self) -> bool:
+        return True
 
     @property
     def poses(self) -> Mailbox:
@@ -72,7 +79,7 @@ def test_fly_on_any_team_in_lockstep_is_simulate_bit_for_bit() -> None:
     cfg = pf.Config.preset("paper-30s").with_overrides({"episode.duration": 4.0})
     genome = np.random.default_rng(3).standard_normal(pf.genome_size(cfg))
     team: Team = BodiesTeam(cfg, seed=5)
-    flown = fly(cfg, genome, 5, team, lockstep=True, log=lambda _: None).episode
+    flown = fly(cfg, genome, 5, team, log=lambda _: None).episode
     ep = pf.simulate(cfg, genome, seed=5)
     bits = np.testing.assert_array_equal
     bits(flown.trajectory.view(np.uint64), ep.trajectory.view(np.uint64))
@@ -86,7 +93,7 @@ def test_a_silent_robot_is_failed_and_commanded_zero() -> None:
     )
     team = BodiesTeam(cfg, seed=2, silent=1)
     lines: list[str] = []
-    result = fly(cfg, None, 2, team, lockstep=True, stale_after=0.05, log=lines.append)
+    result = fly(cfg, None, 2, team, stale_after=0.05, log=lines.append)
     assert [robot for _, robot in result.stale] == [1]
     assert any("robot 1 silent" in line for line in lines)
     assert all(np.all(sent[1] == 0.0) for sent in team.sent[1:])
@@ -125,7 +132,7 @@ def test_the_live_view_gets_the_field_and_coverage_about_once_a_second() -> None
         seen.append((t, pilot.field_weights(), visits.copy(), m2))
         assert pilot.generators.shape == (len(pilot.field_weights()), 2)  # type: ignore[arg-type]
 
-    flown = fly(cfg, genome, 5, BodiesTeam(cfg, 5), lockstep=True, on_grids=grids).episode
+    flown = fly(cfg, genome, 5, BodiesTeam(cfg, 5), on_grids=grids).episode
     assert [round(t, 6) for t, *_ in seen] == [0.0, 1.0, 2.0, 3.0]
     # What the live view saw is what the episode recorded at that moment.
     at = {round(float(t), 6): k for k, t in enumerate(flown.times)}
@@ -134,3 +141,101 @@ def test_the_live_view_gets_the_field_and_coverage_about_once_a_second() -> None
         row = np.searchsorted(flown.field_times, t, side="right") - 1
         np.testing.assert_array_equal(weights, flown.field_weights[row])
         assert visits.shape == flown.visits.shape
+
+
+class RealtimeTeam(BodiesTeam):
+    """The same bodies in real time on a virtual clock, as ``physfield robots`` plays them:
+    stepped every physics step with the latest command, each pose published every control
+    interval; robots in ``silent`` stop publishing from ``silent_from`` seconds on."""
+
+    def __init__(
+        self,
+        cfg: pf.Config,
+        seed: int,
+        silent: set[int] | frozenset[int] = frozenset(),
+        silent_from: float = 0.0,
+    ) -> None:
+        self.clock = VirtualClock()
+        self.quiet, self.silent_from = set(silent), silent_from
+        super().__init__(cfg, seed)
+        self._poses = Mailbox(cfg.agents.count, "pose", notify=False, clock=self.clock)
+        self.commands = np.zeros((cfg.agents.count, 2))
+        self._post(self.bodies.starts)
+        self.clock.every(self.dt, self._step, first=self.dt)
+
+    @property
+    def lockstep(self) -> bool:
+        return False
+
+    def _post(self, positions: np.ndarray) -> None:
+        if not hasattr(self, "clock"):
+            return  # (the lockstep team's first post, from BodiesTeam)
+        t = self.clock.now()
+        for i, (x, y) in enumerate(positions):
+            if i not in self.quiet or t < self.silent_from:
+                self._poses.put(i, x, y, round(t * 1e9), t)
+
+    def _step(self, t: float) -> None:
+        if self.done == self.steps:
+            return
+        self.bodies.step(self.commands)
+        self.done += 1
+        if self.done % self.per_control == 0:
+            self._post(self.bodies.positions())
+
+    def send(self, commands: np.ndarray) -> None:
+        self.sent.append(commands.copy())
+        self.commands = commands.copy()
+
+
+def coverage_field(duration: float, **more: object) -> pf.Config:
+    return pf.Config.preset("coverage-30s").with_overrides(
+        {"episode.duration": duration, "controller.kind": "coverage-field", **more}
+    )
+
+
+def test_a_realtime_flight_on_a_virtual_clock_flies_as_simulate_does_every_time() -> None:
+    cfg = coverage_field(5.0)
+    flights = [fly(cfg, None, 4, RealtimeTeam(cfg, 4), log=print) for _ in range(2)]
+    first, again = (f.episode for f in flights)
+    # Virtual time: the same flight every time, on any machine.
+    np.testing.assert_array_equal(first.trajectory, again.trajectory)
+    assert flights[0].missed_steps == 0 and flights[0].stale == []
+    # Real time a step behind the robots, as on hardware: where simulate's agents fly, and
+    # within a cell or two of their coverage (1 m cells).
+    ep = pf.simulate(cfg, None, seed=4)
+    flew = first.trajectory[-1] - first.trajectory[0]
+    simulated = ep.trajectory[-1] - ep.trajectory[0]
+    lengths = np.linalg.norm(flew, axis=1), np.linalg.norm(simulated, axis=1)
+    cosines = (flew * simulated).sum(axis=1) / (lengths[0] * lengths[1])
+    assert np.all(cosines > 0.9), cosines
+    assert abs(first.coverage_m2 - ep.coverage_m2) <= 0.1 * ep.coverage_m2
+    # Pose received to command sent: the loop's poll, a fraction of a millisecond.
+    assert 0.0 <= flights[0].latencies_ms.max() < 1.0
+
+
+def test_a_robot_silent_in_real_time_gets_zero_and_one_line() -> None:
+    cfg = coverage_field(3.0)
+    team = RealtimeTeam(cfg, 1, silent={2}, silent_from=1.0)
+    lines: list[str] = []
+    result = fly(cfg, None, 1, team, stale_after=0.3, fail_after=5.0, log=lines.append)
+    assert [robot for _, robot in result.stale] == [2]
+    ((t, _),) = result.stale
+    # Stale once its last pose (the last before 1 s) is 0.3 s old: at the first step then.
+    ci = cfg.episode.control_interval
+    assert 1.3 - ci < t <= 1.3 + ci, t
+    assert lines == [line for line in lines if "robot 2 silent" in line] and len(lines) == 1
+    late = [sent[2] for sent in team.sent[-10:]]
+    assert all(np.all(c == 0.0) for c in late)
+    speeds = [np.hypot(*sent[1]) for sent in team.sent[5:-1]]
+    assert 0.0 < max(speeds) <= cfg.agents.max_speed + 1e-12  # clipped to max_speed
+
+
+def test_a_storm_of_silence_is_a_line_per_event() -> None:
+    cfg = coverage_field(3.0, **{"agents.count": 50})
+    team = RealtimeTeam(cfg, 1, silent=set(range(50)), silent_from=1.0)
+    lines: list[str] = []
+    fly(cfg, None, 1, team, fail_after=0.8, log=lines.append)
+    assert len(lines) == 2, lines  # stale, then failed: one line each
+    assert "50 robots (0–49) silent" in lines[0] and "zero commands" in lines[0]
+    assert "50 robots (0–49) unheard 0.8 s: failed" in lines[1]

@@ -12,9 +12,12 @@ clipped to ``agents.max_speed``; Ctrl-C, a lost router or peer, and any error se
 commands to every robot before the call returns or raises. Reports are one line per event
 (``5 robots (0–4) silent 0.57 s: zero commands``), at most one a second, the cause first.
 
-In lockstep (``lockstep=True``) the robots' poses carry simulated time, one per physics
-step, and each step waits for every working robot's pose before it goes on: a robot
-silent for ``stale_after`` seconds of wall time is failed. Against ``physfield robots`` in
+Real time is the clock of the team's mailbox: the wall clock, or a ``VirtualClock`` that a
+test drives, on which a flight takes no wall time and gives the same lines anywhere.
+
+In lockstep (a team whose ``lockstep`` is true) the robots' poses carry simulated time, one
+per physics step, and each step waits for every working robot's pose before it goes on: a
+robot silent for ``stale_after`` seconds of wall time is failed. Against ``physfield robots`` in
 lockstep this reproduces ``simulate`` bit for bit.
 """
 
@@ -22,7 +25,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +34,7 @@ import numpy as np
 from physfield import _core
 from physfield.config import Config
 from physfield.episode import Episode, parse_obstacles
+from physfield.robots.clock import WALL, Clock
 from physfield.robots.team import Team, robots_text
 
 __all__ = ["FlyResult", "LinkLost", "fly"]
@@ -71,6 +74,7 @@ class _Flight:
     on_sample: Callable[[float, np.ndarray], None] | None
     log: Callable[[str], None]
     on_grids: Callable[[float, Any], None] | None = None
+    clock: Clock = WALL
     grids_at: float = -math.inf
     per_control: int = field(init=False)
 
@@ -94,7 +98,6 @@ def fly(
     seed: int,
     team: Team,
     *,
-    lockstep: bool = False,
     stale_after: float = 0.5,
     fail_after: float = 5.0,
     first_pose_timeout: float = 10.0,
@@ -104,9 +107,10 @@ def fly(
     on_map: Callable[[tuple[Any, ...]], None] | None = None,
     on_grids: Callable[[float, Any], None] | None = None,
 ) -> FlyResult:
-    """Flies one episode of ``cfg`` (its duration) on ``team``, whose mailbox keeps poses
-    by step when ``lockstep``. ``on_map(obstacles)`` is called once with the episode's
-    map, ``on_sample(t, positions)`` every control step and ``on_grids(t, pilot)`` about
+    """Flies one episode of ``cfg`` (its duration) on ``team``, in lockstep or real time as
+    the team says (real time on its mailbox's clock). ``on_map(obstacles)`` is called once
+    with the episode's map, ``on_sample(t, positions)`` every control step and
+    ``on_grids(t, pilot)`` about
     once a second (the live view: the pilot's field and coverage). Raises
     ``LinkLost`` or ``TimeoutError`` after sending zero commands, and ``ConnectionError``
     before sending anything when no robot hears its commands."""
@@ -126,23 +130,24 @@ def fly(
             f"physfield fly: {robots_text(unheard)} hear no commands after {match_timeout:g} s "
             f"({team.channels(unheard[0])[1]} …): flying the others"
         )
-    started = time.monotonic()
+    lockstep, clock = team.lockstep, poses.clock
+    started = clock.now()
     try:
 
         def first() -> bool:
             if lockstep:
-                return all(0 in s for s in poses.by_step)
-            return bool(np.isfinite(poses.received).all())
+                return all(poses.has_step(i, 0) for i in range(n))
+            return bool(np.isfinite(poses.latest()[1]).all())
 
         if not poses.poll(first, first_pose_timeout):
-            silent = [team.channels(int(i))[0] for i in np.nonzero(~np.isfinite(poses.received))[0]]
+            unheard = np.nonzero(~np.isfinite(poses.latest()[1]))[0]
+            silent = [team.channels(int(i))[0] for i in unheard]
             raise TimeoutError(f"no pose in {first_pose_timeout:g} s from {', '.join(silent)}")
-        with poses.changed:
-            starts = np.array([s[0] for s in poses.by_step]) if lockstep else poses.xy.copy()
+        starts = poses.at_step(0) if lockstep else poses.latest()[0]
         pilot = _core.Pilot(cfg.core(), genome, seed, starts)
         if on_map is not None:
             on_map(parse_obstacles(pilot.obstacles()))
-        flight = _Flight(cfg, pilot, team, stale_after, fail_after, on_sample, log, on_grids)
+        flight = _Flight(cfg, pilot, team, stale_after, fail_after, on_sample, log, on_grids, clock)
         result = _lockstep(flight) if lockstep else _realtime(flight)
     except BaseException as err:
         team.send(zero)
@@ -150,7 +155,7 @@ def fly(
         log(f"physfield fly: {cause}; sent zero commands to {n} robots")
         raise
     team.send(zero)
-    wall = time.monotonic() - started
+    wall = clock.now() - started
     record = pilot.finish()
     episode = Episode.from_core(record, cfg, genome, seed, wall)
     return FlyResult(episode, *result)
@@ -171,12 +176,12 @@ def _lockstep(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         done = step + 1
 
         def arrived(done: int = done) -> bool:
-            return all(failed[i] or done in poses.by_step[i] for i in range(n))
+            return all(failed[i] or poses.has_step(i, done) for i in range(n))
 
         if not poses.wait_for(arrived, f.stale_after):
             if not f.team.connected():
                 raise LinkLost(f.team.lost)
-            silent = [i for i in range(n) if not failed[i] and done not in poses.by_step[i]]
+            silent = [i for i in range(n) if not failed[i] and not poses.has_step(i, done)]
             for i in silent:
                 failed[i] = True
                 stale.append((done * dt, i))
@@ -184,18 +189,16 @@ def _lockstep(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
                 f"physfield fly: {robots_text(silent)} silent {f.stale_after:g} s: "
                 "failed, zero commands"
             )
-        with poses.changed:
-            for i in range(n):
-                if not failed[i]:
-                    last[i] = poses.by_step[i].pop(done)
-                    poses.by_step[i].pop(done - 1, None)
+        for i in range(n):
+            if not failed[i]:
+                last[i] = poses.take_step(i, done)
         commands = pilot.advance(last, failed, 1)
         step = done
     return np.zeros(0), stale, 0
 
 
 def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
-    pilot, poses, team = f.pilot, f.team.poses, f.team
+    pilot, poses, team, clock = f.pilot, f.team.poses, f.team, f.clock
     n = f.cfg.agents.count
     period = f.cfg.episode.control_interval
     failed = np.zeros(n, dtype=bool)
@@ -204,7 +207,7 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
     latencies: list[float] = []
     missed = taken = 0
     lost_since: float | None = None
-    started = time.monotonic()
+    started = clock.now()
     reports = _Reports(f.log, f.fail_after)
     commands = pilot.decide()
     team.send(commands)
@@ -215,23 +218,20 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         # robots' publishing, so a pose waits for the loop only as long as the loop takes,
         # and the controller's clock keeps the wall clock's.
         due_at = started + (taken + 1) * period
-        delay = due_at - period / 2 - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
+        clock.sleep(due_at - period / 2 - clock.now())
         skip = failed | was_stale
 
-        def fresh(since: float = time.monotonic(), skip: np.ndarray = skip) -> bool:
+        def fresh(since: float = clock.now(), skip: np.ndarray = skip) -> bool:
             return bool(np.all(skip | (poses.received > since)))
 
-        poses.poll(fresh, max(0.0, due_at + period / 2 - time.monotonic()))
-        now = time.monotonic()
+        poses.poll(fresh, max(0.0, due_at + period / 2 - clock.now()))
+        now = clock.now()
         # A step whose whole slot passed while the loop was late is missed: it is flown now,
         # with the next one, and counted.
         due = max(taken + 1, int((now - started) / period))
         missed += due - taken - 1
         steps, taken = due - taken, due
-        with poses.changed:
-            positions, received = poses.xy.copy(), poses.received.copy()
+        positions, received = poses.latest()
         age = now - received
         is_stale = age > f.stale_after
         for i in np.nonzero(is_stale & ~was_stale)[0]:
@@ -246,7 +246,7 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         team.send(np.where(is_stale[:, None], 0.0, commands))
         fresh_poses = received[~is_stale]
         if len(fresh_poses):
-            latencies.append((time.monotonic() - fresh_poses.max()) * 1e3)
+            latencies.append((clock.now() - fresh_poses.max()) * 1e3)
         f.sampled(now - started, positions)
         if team.connected():
             lost_since = None

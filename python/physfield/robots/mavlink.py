@@ -190,6 +190,10 @@ class MavlinkTeam:
         return len(self._systems)
 
     @property
+    def lockstep(self) -> bool:
+        return False  # MAVLink vehicles fly in real time
+
+    @property
     def poses(self) -> Mailbox:
         return self._poses
 
@@ -316,7 +320,7 @@ def play_vehicles(
     PX4 heartbeats at 1 Hz, ``LOCAL_POSITION_NED`` at ``rate_hz``, velocity setpoints
     obeyed (a vehicle hovers a second after its last); the trajectory flown, one row per
     control interval and the start."""
-    from physfield.robots.standin import EpisodeBodies
+    from physfield.robots.standin import EpisodeBodies, paced
 
     n = cfg.agents.count
     dt = cfg.episode.physics_dt
@@ -382,8 +386,7 @@ def play_vehicles(
         while not commands.count.any() and time.monotonic() < deadline:
             publish(positions, np.zeros((n, 2)))
             time.sleep(per_sample * dt)
-        next_at = time.monotonic()
-        for step in range(steps):
+        for step in paced(steps, dt):
             with commands.changed:
                 now = time.monotonic()
                 current = commands.xy.copy()
@@ -396,10 +399,6 @@ def play_vehicles(
                 publish(positions, velocities)
             if done % per_control == 0:
                 trajectory.append(np.where(working[:, None], positions, np.nan))
-            next_at += dt
-            delay = next_at - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
         return np.array(trajectory)
     finally:
         stop.set()

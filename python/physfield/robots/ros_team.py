@@ -20,7 +20,7 @@ class RosTeam:
         pose_topics, cmd_topics = options.topics(robots)
         # In lockstep the loop waits on every pose and keeps each by its step; in real time
         # it polls the latest.
-        lockstep = options.lockstep
+        lockstep = self._lockstep = options.lockstep
         self._poses = Mailbox(robots, "pose", physics_dt if lockstep else None, notify=lockstep)
         self._link: Link = options.open(node)
         self._pose_topics, self._cmd_topics = pose_topics, cmd_topics
@@ -35,6 +35,10 @@ class RosTeam:
     @property
     def robots(self) -> int:
         return len(self._pose_topics)
+
+    @property
+    def lockstep(self) -> bool:
+        return self._lockstep
 
     @property
     def poses(self) -> Mailbox:

@@ -14,17 +14,18 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
 from physfield import _core
 from physfield.config import Config
 from physfield.robots import ros
+from physfield.robots.clock import WALL, Clock
 from physfield.robots.link import Link, LinkOptions, wait_matched
 from physfield.robots.team import Mailbox
 
-__all__ = ["EpisodeBodies", "play_robots"]
+__all__ = ["EpisodeBodies", "paced", "play_robots"]
 
 
 class EpisodeBodies:
@@ -55,6 +56,18 @@ class EpisodeBodies:
             self.working[i] = False
             self.log(f"physfield robots: {self.noun} {i} fails at {t:.2f} s")
         return self.bodies.positions()
+
+
+def paced(steps: int, dt: float, clock: Clock | None = WALL) -> Iterator[int]:
+    """Physics steps 0 … ``steps`` − 1, each begun ``dt`` after the one before on ``clock``
+    (late ones at once, catching up); without a clock, at once (lockstep, paced by the
+    commands instead). The one pacing loop of both stand-ins."""
+    next_at = clock.now() if clock is not None else 0.0
+    for step in range(steps):
+        yield step
+        if clock is not None:
+            next_at += dt
+            clock.sleep(next_at - clock.now())
 
 
 def play_robots(
@@ -107,8 +120,7 @@ def _play(
     positions = bodies.starts
     trajectory = [positions.copy()]
     publish(positions, stamp(0))
-    next_at = time.monotonic()
-    for step in range(steps):
+    for step in paced(steps, dt, None if lockstep else WALL):
         if lockstep and step % per_control == 0:
             wanted = step // per_control + 1
 
@@ -129,9 +141,4 @@ def _play(
             publish(positions, stamp(done))
         if done % per_control == 0:
             trajectory.append(np.where(working[:, None], positions, np.nan))
-        if not lockstep:
-            next_at += dt
-            delay = next_at - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
     return np.array(trajectory)

@@ -1,18 +1,20 @@
 """What ``fly`` needs of a team of robots, whatever carries their messages: the ``Team``
-protocol (poses in, commands out, matched, connected, close) and ``Mailbox``, every
-robot's latest message, which a transport fills from its own threads. Zenoh/ROS 2
-(``ros_team.RosTeam``) is the first transport."""
+protocol (poses in, commands out, matched, connected, lockstep, close) and ``Mailbox``,
+every robot's latest message, which a transport fills from its own threads and ``fly``
+reads through its methods alone. Zenoh/ROS 2 (``ros_team.RosTeam``) and MAVLink
+(``mavlink.MavlinkTeam``) are the transports (``cli/transports.py``)."""
 
 from __future__ import annotations
 
 import math
 import sys
 import threading
-import time
 from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
+
+from physfield.robots.clock import WALL, Clock
 
 __all__ = ["Mailbox", "Team", "robots_text"]
 
@@ -35,14 +37,20 @@ def robots_text(robots: list[int]) -> str:
 class Mailbox:
     """Every robot's latest message, a pair (a pose's x, y or a command's vx, vy): ``xy``,
     its ``stamp`` (ns; 0 for a message without one), when it was ``received`` (monotonic
-    seconds, −∞ for never) and how many came (``count``). With ``physics_dt`` each message
-    is also kept by the physics steps done at its stamp (``by_step``), for lockstep.
+    seconds on ``clock``, −∞ for never) and how many came (``count``). With ``physics_dt``
+    each message is also kept by the physics steps done at its stamp (``by_step``), for
+    lockstep.
 
     ``notify``: wake ``wait_for`` on every message. A real-time loop polls instead, so
     that hundreds of robots do not wake it hundreds of times a step."""
 
     def __init__(
-        self, robots: int, what: str, physics_dt: float | None = None, notify: bool = True
+        self,
+        robots: int,
+        what: str,
+        physics_dt: float | None = None,
+        notify: bool = True,
+        clock: Clock = WALL,
     ) -> None:
         self.changed = threading.Condition()
         self.xy = np.zeros((robots, 2))
@@ -50,7 +58,7 @@ class Mailbox:
         self.received = np.full(robots, -math.inf)
         self.count = np.zeros(robots, dtype=np.int64)
         self.by_step: list[dict[int, tuple[float, float]]] = [{} for _ in range(robots)]
-        self.what, self.dt, self.notify = what, physics_dt, notify
+        self.what, self.dt, self.notify, self.clock = what, physics_dt, notify, clock
 
     def put(self, robot: int, x: float, y: float, stamp: int, received: float) -> None:
         """Robot ``robot``'s message; one that is not finite is dropped with a line."""
@@ -83,13 +91,34 @@ class Mailbox:
             return self.changed.wait_for(ready, timeout)
 
     def poll(self, ready: Callable[[], bool], timeout: float) -> bool:
-        """Until ``ready()`` (checked every 0.2 ms), or ``timeout`` s."""
-        deadline = time.monotonic() + timeout
+        """Until ``ready()`` (checked every 0.2 ms of ``clock``), or ``timeout`` s."""
+        deadline = self.clock.now() + timeout
         while not ready():
-            if time.monotonic() >= deadline:
+            if self.clock.now() >= deadline:
                 return False
-            time.sleep(0.0002)
+            self.clock.sleep(0.0002)
         return True
+
+    def latest(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every robot's latest message and when it was received, copied together."""
+        with self.changed:
+            return self.xy.copy(), self.received.copy()
+
+    def has_step(self, robot: int, step: int) -> bool:
+        """Whether robot ``robot``'s message at physics step ``step`` came (lockstep)."""
+        return step in self.by_step[robot]
+
+    def at_step(self, step: int) -> np.ndarray:
+        """Every robot's message at physics step ``step``, which each has sent (lockstep)."""
+        with self.changed:
+            return np.array([s[step] for s in self.by_step])
+
+    def take_step(self, robot: int, step: int) -> tuple[float, float]:
+        """Robot ``robot``'s message at physics step ``step`` (which came), forgotten with
+        the one before it (lockstep: the loop never looks back)."""
+        with self.changed:
+            self.by_step[robot].pop(step - 1, None)
+            return self.by_step[robot].pop(step)
 
 
 class Team(Protocol):
@@ -99,6 +128,12 @@ class Team(Protocol):
     @property
     def robots(self) -> int:
         """How many robots."""
+        ...
+
+    @property
+    def lockstep(self) -> bool:
+        """Whether the poses carry simulated time, one per physics step, and every step
+        waits for every robot's (else real time)."""
         ...
 
     @property
