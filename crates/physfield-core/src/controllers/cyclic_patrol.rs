@@ -19,7 +19,8 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use super::lawnmower::{ease_toward, lane_spacing, whole_sweep, Planner, StallWatch};
+use super::lawnmower::{lane_spacing, whole_sweep, Planner};
+use super::waypoints::{ease_toward, StallWatch};
 use super::{Controller, View};
 use crate::config::{CommsMode, Config, Partition};
 use crate::map::Map;

@@ -33,6 +33,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::path_finder::PathFinder;
+use super::waypoints::{arrive, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::comms::{merge_one_hop, Delivery};
 use crate::config::{CommsMode, Config};
@@ -40,12 +41,6 @@ use crate::coverage::CoverageGrid;
 use crate::map::Map;
 use crate::paths::BestFirst;
 
-/// Room the paths keep from obstacles beyond the agent's radius, metres (as the lawnmower's).
-const PLAN_SLACK: f64 = 0.1;
-/// How long an agent may gain nothing on its next waypoint before it looks again, seconds.
-const STALL_SECONDS: f64 = 1.5;
-/// The least gain that counts as progress, metres.
-const STALL_GAIN: f64 = 0.05;
 /// With no target left, seconds before an agent looks again.
 const IDLE_SECONDS: f64 = 1.0;
 /// A greedy searcher's goal holds at least this share of the belief's largest cell.
@@ -69,10 +64,8 @@ struct Plan {
     target: Option<usize>,
     points: Vec<[f64; 2]>,
     next: usize,
-    /// The waypoint watched for progress, the nearest the agent came to it, and since when.
-    watched: usize,
-    best: f64,
-    since: f64,
+    /// The watch on progress toward the next waypoint: stalled, it looks again.
+    stall: StallWatch,
     /// With nothing to head for, when to look again.
     idle_until: f64,
 }
@@ -282,7 +275,7 @@ impl Frontier {
             Some((target, points)) => {
                 plan.target = Some(target);
                 plan.points = points;
-                (plan.watched, plan.best, plan.since) = (0, f64::INFINITY, view.t);
+                plan.stall = StallWatch::watching(0, view.t);
                 Claim { cell: target as u32, t: view.t }
             }
             None => Claim { cell: NONE, t: view.t },
@@ -303,9 +296,7 @@ impl Frontier {
         let p = view.positions[a];
         let w = plan.points[plan.next];
         let dist = libm::hypot(w[0] - p[0], w[1] - p[1]);
-        if plan.watched != plan.next || dist < plan.best - STALL_GAIN {
-            (plan.watched, plan.best, plan.since) = (plan.next, dist, view.t);
-        } else if view.t - plan.since > STALL_SECONDS {
+        if plan.stall.stalled(plan.next, dist, view.t) {
             return true;
         }
         match self.goal {
@@ -332,17 +323,12 @@ impl Controller for Frontier {
             }
             let p = view.positions[a];
             let plan = &mut self.plans[a];
-            while let Some(&w) = plan.points.get(plan.next) {
-                let (dx, dy) = (w[0] - p[0], w[1] - p[1]);
-                let dist = libm::hypot(dx, dy);
-                if dist >= self.arrival_radius {
-                    // Full speed: a target reached is followed by the next at once, so
-                    // easing in to each would only slow the sweep.
-                    let speed = self.max_speed;
-                    *command = [speed * dx / dist, speed * dy / dist];
-                    break;
-                }
-                plan.next += 1;
+            let ahead = arrive(&plan.points, &mut plan.next, p, self.arrival_radius, libm::hypot);
+            if let Some(([dx, dy], dist)) = ahead {
+                // Full speed: a target reached is followed by the next at once, so easing
+                // in to each would only slow the sweep.
+                let speed = self.max_speed;
+                *command = [speed * dx / dist, speed * dy / dist];
             }
         }
     }

@@ -20,10 +20,10 @@ use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{decompose, lanes_of, Cell, Lane};
 use super::path_finder::PathFinder;
+use super::waypoints::{arrive, ease_toward, StallWatch, PLAN_SLACK};
 use super::{Controller, View};
 use crate::comms::Beliefs;
-use crate::config::signed_clearance;
-use crate::config::{CommsMode, Config, Obstacle, Partition};
+use crate::config::{signed_clearance, CommsMode, Config, Obstacle, Partition};
 use crate::map::Map;
 
 /// One agent's plan: the waypoints it flies in order, and for each the lane it sweeps or
@@ -87,15 +87,6 @@ pub(super) fn whole_sweep(cfg: &Config, map: &Map) -> (Vec<[f64; 2]>, Option<Pla
         .map_or(0, |lane| route.points.iter().position(|&p| p == lane[0]).unwrap_or(0));
     (route.points[first..].to_vec(), mower.planner.take())
 }
-
-/// How long an agent may gain nothing on its waypoint before it flies a path around what
-/// blocks it (say a teammate pushed it behind an obstacle), or, where the straight line is
-/// clear, gives the waypoint up; seconds, and only when planning around obstacles.
-const STALL_SECONDS: f64 = 1.5;
-/// The least gain that counts as progress, metres.
-const STALL_GAIN: f64 = 0.05;
-/// Extra room the plan keeps from obstacles beyond the agent's radius, metres.
-pub(super) const PLAN_SLACK: f64 = 0.1;
 
 pub struct Lawnmower {
     routes: Vec<Route>,
@@ -443,47 +434,6 @@ pub(super) fn on_newly_believed_failed(
     }
 }
 
-/// The watch on an agent's progress toward its waypoint: the waypoint watched, the nearest
-/// the agent came to it, and when.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct StallWatch {
-    waypoint: usize,
-    best: f64,
-    since: f64,
-}
-
-impl Default for StallWatch {
-    fn default() -> Self {
-        Self::NEW
-    }
-}
-
-impl StallWatch {
-    /// Nothing watched yet.
-    pub(super) const NEW: Self = Self { waypoint: usize::MAX, best: f64::INFINITY, since: 0.0 };
-
-    /// Whether the agent, `dist` from waypoint `next` at time `t`, has gained nothing on it
-    /// for `STALL_SECONDS`; a stall starts the watch afresh.
-    pub(super) fn stalled(&mut self, next: usize, dist: f64, t: f64) -> bool {
-        if self.waypoint != next || dist < self.best - STALL_GAIN {
-            *self = Self { waypoint: next, best: dist, since: t };
-            false
-        } else if t - self.since > STALL_SECONDS {
-            self.best = f64::INFINITY;
-            true
-        } else {
-            false
-        }
-    }
-}
-
-/// Full speed along `d` (`dist` long, not zero), easing in over the last metre so the lag
-/// does not overshoot.
-pub(super) fn ease_toward(d: [f64; 2], dist: f64, max_speed: f64) -> [f64; 2] {
-    let speed = max_speed.min(dist);
-    [speed * d[0] / dist, speed * d[1] / dist]
-}
-
 /// Adds `lane` to `route`, entered from the end nearer `at`, after the path there; the
 /// point the route then ends at.
 fn append_lane(route: &mut Route, planner: Option<&Planner>, at: [f64; 2], lane: Lane) -> [f64; 2] {
@@ -556,17 +506,10 @@ impl Controller for Lawnmower {
                 self.next[i] = 0;
             }
             let route = &self.routes[i].points;
-            let mut d = [0.0, 0.0];
-            let mut dist = 0.0;
-            while self.next[i] < route.len() {
-                let target = route[self.next[i]];
-                d = [target[0] - p[0], target[1] - p[1]];
-                dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-                if dist >= self.arrival_radius {
-                    break;
-                }
-                self.next[i] += 1;
-            }
+            // (A plain root, not hypot: the lawnmower's plans have always flown by it.)
+            let root = |dx: f64, dy: f64| (dx * dx + dy * dy).sqrt();
+            let (mut d, mut dist) = arrive(route, &mut self.next[i], p, self.arrival_radius, root)
+                .unwrap_or(([0.0, 0.0], 0.0));
             if let (Some(planner), true) = (&self.planner, self.next[i] < route.len()) {
                 if self.stall[i].stalled(self.next[i], dist, view.t) {
                     let target = route[self.next[i]];

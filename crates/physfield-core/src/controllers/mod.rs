@@ -17,6 +17,7 @@ mod pulls;
 mod random_walk;
 mod repulsive;
 mod stico;
+mod waypoints;
 
 use std::borrow::Cow;
 use std::sync::Arc;

@@ -24,8 +24,9 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{line_of_sight, Lane};
-use super::lawnmower::{ease_toward, on_newly_believed_failed, Lawnmower, StallWatch, PLAN_SLACK};
+use super::lawnmower::{on_newly_believed_failed, Lawnmower};
 use super::path_finder::PathFinder;
+use super::waypoints::{arrive, ease_toward, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::config::{CommsMode, Config, Obstacle};
 use crate::map::Map;
@@ -262,19 +263,10 @@ impl OnlineLawnmower {
     fn fly(&mut self, a: usize, view: &View) -> [f64; 2] {
         let p = view.positions[a];
         let s = &mut self.sweepers[a];
-        let (mut d, mut dist) = ([0.0, 0.0], 0.0);
-        while s.next < s.leg.len() {
-            let w = s.leg[s.next];
-            d = [w[0] - p[0], w[1] - p[1]];
-            dist = libm::hypot(d[0], d[1]);
-            if dist >= self.arrival_radius {
-                break;
-            }
-            s.next += 1;
-        }
-        if s.next >= s.leg.len() || dist == 0.0 {
+        let ahead = arrive(&s.leg, &mut s.next, p, self.arrival_radius, libm::hypot);
+        let Some((mut d, mut dist)) = ahead.filter(|&(_, dist)| dist > 0.0) else {
             return [0.0, 0.0];
-        }
+        };
         if !s.stall.stalled(s.next, dist, view.t) {
             return ease_toward(d, dist, self.max_speed);
         }
