@@ -36,6 +36,13 @@ def describe(values: np.ndarray) -> dict[str, Any]:
     return {"n": n, "mean": mean, "std": std, "ci95": [mean - half, mean + half]}
 
 
+def interval(s: dict[str, Any], spec: str = ".3f") -> str:
+    """A ``describe`` summary as a table shows it: ``mean [low, high]``, each as ``spec``
+    formats it (``.1f``, ``.3g``, …)."""
+    lo, hi = s["ci95"]
+    return f"{s['mean']:{spec}} [{lo:{spec}}, {hi:{spec}}]"
+
+
 def verdict(a: dict[str, Any], b: dict[str, Any]) -> str:
     """How mean ``a`` stands against ``b`` (two ``describe`` summaries): above or below
     with the 95% intervals apart, or overlapping."""

@@ -18,7 +18,7 @@ import numpy as np
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
-from physfield.episode import NO_COMMS, Episode, atomic_write
+from physfield.episode import NO_COMMS, Episode
 from physfield.experiments.runner import (
     ExperimentProgress,
     described,
@@ -27,7 +27,9 @@ from physfield.experiments.runner import (
     shipped,
     shipped_text,
     write_results,
+    write_tables,
 )
+from physfield.stats import interval
 
 __all__ = [
     "LOSSES",
@@ -89,8 +91,7 @@ class CommsReport:
 
 
 def _cell(s: dict[str, object]) -> str:
-    lo, hi = s["ci95"]  # type: ignore[misc]
-    return f"{s['mean']:.1f} [{lo:.1f}, {hi:.1f}]"
+    return interval(s, ".1f")
 
 
 def _above(a: dict[str, object], b: dict[str, object]) -> bool:
@@ -130,11 +131,8 @@ def run_comms(
     report = CommsReport(coverage, costs, Setting(cfg.comms.range, cfg.comms.loss))
     table = _csv(results, {s.label: s for s in chosen})
     md = markdown(report, cfg, seeds, [f.label for f in fields]).encode()
-    atomic_write(out / "comms.csv", lambda f: f.write(table))
-    atomic_write(out / "comms.md", lambda f: f.write(md))
-    try:
-        from physfield import plot
-    except ImportError:
+    plot = write_tables(out, "comms", table, md)
+    if plot is None:
         return report
     png = plot.comms_figure(
         report.coverage, RANGES, LOSSES, lambda r, loss: Setting(r, loss).label, out / "comms"

@@ -11,15 +11,16 @@ import numpy as np
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
-from physfield.episode import atomic_write, coverage_curves
+from physfield.episode import coverage_curves
 from physfield.experiments.runner import (
     ExperimentProgress,
     nested,
     run_experiment,
     shipped,
     write_results,
+    write_tables,
 )
-from physfield.stats import describe
+from physfield.stats import describe, interval
 
 __all__ = ["run_failures"]
 
@@ -69,20 +70,12 @@ def run_failures(
         cells = []
         for c in names:
             s = summary[c][label]
-            lo, hi = s["ci95"]  # type: ignore[misc]
-            cells += [
-                f"{s['mean']:.1f} [{lo:.1f}, {hi:.1f}]",
-                str(s["time_to_50"]),
-                str(s["time_to_90"]),
-            ]
+            cells += [interval(s, ".1f"), str(s["time_to_50"]), str(s["time_to_90"])]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     md = ("\n".join(lines) + "\n").encode()
     table = csv_bytes(header, rows)
-    atomic_write(out / "failures.csv", lambda f: f.write(table))
-    atomic_write(out / "failures.md", lambda f: f.write(md))
-    try:
-        from physfield import plot
-    except ImportError:
+    plot = write_tables(out, "failures", table, md)
+    if plot is None:
         return summary
     failing = results[names[1]]
     curves = {label: coverage_curves(eps) for label, eps in failing.items()}

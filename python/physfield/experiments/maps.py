@@ -18,15 +18,16 @@ import numpy as np
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, compare, csv_bytes
 from physfield.config import Config
-from physfield.episode import Episode, atomic_write
+from physfield.episode import Episode
 from physfield.experiments.runner import (
     ExperimentProgress,
     nested,
     run_experiment,
     shipped,
     write_results,
+    write_tables,
 )
-from physfield.stats import describe
+from physfield.stats import describe, interval
 
 __all__ = ["DENSE", "MapsReport", "run_maps", "training_seeds"]
 
@@ -79,8 +80,7 @@ def _summaries(cfg: Config, episodes: list[Episode]) -> dict[str, dict[str, obje
 def _cell(s: dict[str, object]) -> str:
     if "mean" not in s:
         return f"n = {s['n']}"
-    lo, hi = s["ci95"]  # type: ignore[misc]
-    return f"{s['mean']:.3f} [{lo:.3f}, {hi:.3f}] (n = {s['n']})"
+    return f"{interval(s, '.3f')} (n = {s['n']})"
 
 
 def run_maps(
@@ -168,11 +168,8 @@ def run_maps(
             f"of its training maps, {_cell(test_s)} on the held-out maps."
         )
     md = ("\n".join(lines).rstrip() + "\n").encode()
-    atomic_write(out / "maps.csv", lambda f: f.write(table))
-    atomic_write(out / "maps.md", lambda f: f.write(md))
-    try:
-        from physfield import plot
-    except ImportError:
+    plot = write_tables(out, "maps", table, md)
+    if plot is None:
         return MapsReport(fractions, gap)  # type: ignore[arg-type]
     png = plot.map_gallery(results["no failures"]["evolved field"][:GALLERY], out / "maps_gallery")
     write_results(exp, flat, out, figure=False, figures=(png,))

@@ -22,7 +22,7 @@ import numpy as np
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
-from physfield.episode import Episode, atomic_write
+from physfield.episode import Episode
 from physfield.experiments.runner import (
     ExperimentProgress,
     described,
@@ -31,8 +31,9 @@ from physfield.experiments.runner import (
     shipped,
     shipped_text,
     write_results,
+    write_tables,
 )
-from physfield.stats import verdict
+from physfield.stats import interval, verdict
 
 __all__ = ["PHERPHYS_OWN", "RoomsReport", "run_rooms"]
 
@@ -56,8 +57,7 @@ class RoomsReport:
 
 
 def _cell(s: dict[str, object]) -> str:
-    lo, hi = s["ci95"]  # type: ignore[misc]
-    return f"{s['mean']:.3f} [{lo:.3f}, {hi:.3f}]"
+    return interval(s, ".3f")
 
 
 def run_rooms(
@@ -84,11 +84,8 @@ def run_rooms(
     fractions = described(results, lambda ep: ep.coverage_fraction)
     table = _csv(results)
     md = _markdown(cfg, seeds, fractions).encode()
-    atomic_write(out / "rooms.csv", lambda f: f.write(table))
-    atomic_write(out / "rooms.md", lambda f: f.write(md))
-    try:
-        from physfield import plot
-    except ImportError:
+    plot = write_tables(out, "rooms", table, md)
+    if plot is None:
         return RoomsReport(fractions)
     figure = plot.grouped_fractions(
         fractions, out / "rooms", f"{seeds} held-out seeds, mean and 95% CI"

@@ -19,6 +19,7 @@ import json
 import math
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -39,7 +40,7 @@ from physfield.experiments.loading import (
     shipped,
     shipped_text,
 )
-from physfield.stats import describe, verdict
+from physfield.stats import describe, interval, verdict
 
 __all__ = [
     "Experiment",
@@ -52,7 +53,22 @@ __all__ = [
     "run_experiment",
     "shipped",
     "shipped_text",
+    "write_tables",
 ]
+
+
+def write_tables(out: Path, name: str, table: bytes, markdown: str | bytes) -> ModuleType | None:
+    """A shipped experiment's ``NAME.csv`` and ``NAME.md`` into ``out``, each atomically;
+    the plot module its figures are drawn with, or None without the ``plot`` extra."""
+    md = markdown.encode() if isinstance(markdown, str) else markdown
+    atomic_write(out / f"{name}.csv", lambda f: f.write(table))
+    atomic_write(out / f"{name}.md", lambda f: f.write(md))
+    try:
+        from physfield import plot
+    except ImportError:
+        return None
+    return plot
+
 
 #: Told, after every episode, the condition's place and name, the episodes done, and all.
 ExperimentProgress = Callable[[int, str, int, int], None]
@@ -219,8 +235,7 @@ def write_report(
 def _cell(s: dict[str, Any]) -> str:
     if s["n"] == 0:
         return "never"
-    lo, hi = s["ci95"]
-    text = f"{s['mean']:.3g} [{lo:.3g}, {hi:.3g}]"
+    text = interval(s, ".3g")
     return text if s["n"] == s["of"] else f"{text} ({s['n']}/{s['of']})"
 
 

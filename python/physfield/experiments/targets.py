@@ -16,7 +16,6 @@ from physfield.config import Config
 from physfield.episode import (
     DETECTION_METRICS,
     Episode,
-    atomic_write,
     coverage_curves,
     found_curves,
 )
@@ -25,8 +24,9 @@ from physfield.experiments.runner import (
     run_experiment,
     shipped,
     write_results,
+    write_tables,
 )
-from physfield.stats import describe, verdict
+from physfield.stats import describe, interval, verdict
 
 __all__ = ["run_targets"]
 
@@ -70,11 +70,8 @@ def run_targets(
     }
     table = _csv(results)
     md = _markdown(cfg, seeds, summary, field.label).encode()
-    atomic_write(out / "targets.csv", lambda f: f.write(table))
-    atomic_write(out / "targets.md", lambda f: f.write(md))
-    try:
-        from physfield import plot
-    except ImportError:
+    plot = write_tables(out, "targets", table, md)
+    if plot is None:
         return summary
     figures = []
     for condition, by_label in results.items():
@@ -134,9 +131,7 @@ def _markdown(
         for label, stats in by_label.items():
             cells = []
             for metric, _, digits in COLUMNS:
-                s = stats[metric]
-                lo, hi = s["ci95"]  # type: ignore[misc]
-                cells.append(f"{s['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]")
+                cells.append(interval(stats[metric], f".{digits}f"))
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
         ours = by_label[field]["time_to_all"]

@@ -15,7 +15,7 @@ import numpy as np
 from physfield.backend import Backend
 from physfield.compare import ControllerSpec, csv_bytes
 from physfield.config import Config
-from physfield.episode import Episode, atomic_write
+from physfield.episode import Episode
 from physfield.experiments.runner import (
     Experiment,
     ExperimentProgress,
@@ -24,8 +24,9 @@ from physfield.experiments.runner import (
     shipped,
     summaries,
     write_results,
+    write_tables,
 )
-from physfield.stats import describe, verdict
+from physfield.stats import describe, interval, verdict
 
 __all__ = ["has_obstacles", "run_unknown"]
 
@@ -75,11 +76,8 @@ def run_unknown(
     lost = _lost(results)
     table = _csv(results)
     md = _markdown(cfg, seeds, summary, lost, field.label).encode()
-    atomic_write(out / "unknown.csv", lambda f: f.write(table))
-    atomic_write(out / "unknown.md", lambda f: f.write(md))
-    try:
-        from physfield import plot
-    except ImportError:
+    plot = write_tables(out, "unknown", table, md)
+    if plot is None:
         return summary
     figure = plot.grouped_fractions(
         {"coverage lost when the map is unknown": lost},
@@ -143,8 +141,7 @@ def _csv(results: dict[str, dict[str, dict[str, list[Episode]]]]) -> bytes:
 def _cell(s: dict[str, object], digits: int) -> str:
     if not s["n"]:
         return "never"
-    lo, hi = s["ci95"]  # type: ignore[misc]
-    return f"{s['mean']:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+    return interval(s, f".{digits}f")
 
 
 def _markdown(

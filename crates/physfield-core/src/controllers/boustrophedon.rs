@@ -158,17 +158,19 @@ pub fn line_of_sight(obstacles: &[Obstacle], a: [f64; 2], b: [f64; 2], margin: f
     })
 }
 
+/// The default area holding `obstacles`, and its coverage grid (the planners' tests).
+#[cfg(test)]
+pub(super) fn grid_of(obstacles: Vec<Obstacle>) -> (Config, CoverageGrid) {
+    let mut cfg = Config::default();
+    cfg.area.obstacles = obstacles;
+    let grid = CoverageGrid::new(&cfg);
+    (cfg, grid)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::collections::HashSet;
-
-    fn grid_of(obstacles: Vec<Obstacle>) -> (Config, CoverageGrid) {
-        let mut cfg = Config::default();
-        cfg.area.obstacles = obstacles;
-        let grid = CoverageGrid::new(&cfg);
-        (cfg, grid)
-    }
 
     /// Every coverable cell in exactly one decomposition cell, and nothing else.
     fn assert_tiles_exactly(grid: &CoverageGrid, cells: &[Cell]) {

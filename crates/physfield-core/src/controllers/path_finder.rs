@@ -275,13 +275,7 @@ fn pull_string(points: &[[f64; 2]], clear: impl Fn([f64; 2], [f64; 2]) -> bool) 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn grid_of(obstacles: Vec<Obstacle>) -> (Config, CoverageGrid) {
-        let mut cfg = Config::default();
-        cfg.area.obstacles = obstacles;
-        let grid = CoverageGrid::new(&cfg);
-        (cfg, grid)
-    }
+    use crate::controllers::boustrophedon::grid_of;
 
     #[test]
     fn blocking_an_obstacle_builds_the_grid_new_would_with_it() {
