@@ -21,21 +21,20 @@ from physfield.cli.options import (
     seed_option,
     with_config_options,
 )
-from physfield.cli.transports import COMMON_OPTIONS, TRANSPORTS, Transport, chosen
+from physfield.cli.transports import OPTIONS, Transport, chosen
 from physfield.genomes import GenomeSource
 
 
 def link_options(f: Callable[..., Any]) -> Callable[..., Any]:
     """Every transport's options (``transports.py``), as both verbs take them: handed to the
     verb as one ``link``, the transport the options choose and its options object."""
-    options = [*COMMON_OPTIONS, *(option for t in TRANSPORTS for option in t.options)]
 
     @functools.wraps(f)
     def verb(**kwargs: Any) -> Any:
-        values = {key: kwargs.pop(key) for key, _ in options}
+        values = {key: kwargs.pop(key) for _, key, _ in OPTIONS}
         return f(link=chosen(values), **kwargs)
 
-    for _, option in reversed(options):
+    for _, _, option in reversed(OPTIONS):
         verb = option(verb)
     return verb
 

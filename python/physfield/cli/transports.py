@@ -14,7 +14,7 @@ import numpy as np
 
 from physfield.config import Config
 
-__all__ = ["COMMON_OPTIONS", "TRANSPORTS", "Transport", "chosen"]
+__all__ = ["OPTIONS", "TRANSPORTS", "Transport", "chosen"]
 
 Decorator = Callable[[Callable[..., Any]], Callable[..., Any]]
 
@@ -27,8 +27,6 @@ class Transport:
     name: str
     #: The optional extra its module needs (``pip install physfield[EXTRA]``).
     extra: str
-    #: Its own options, with the keys they hand the verb.
-    options: tuple[tuple[str, Decorator], ...]
     #: Those of its options that only it reads: given with another transport, refused.
     marks: tuple[str, ...]
     #: Whether the verb's option values choose it (the last row: when no other does).
@@ -42,12 +40,15 @@ class Transport:
 
     @property
     def keys(self) -> tuple[str, ...]:
-        return tuple(key for key, _ in self.options)
+        """The keys of its own options."""
+        return tuple(key for name, key, _ in OPTIONS if name == self.name)
 
 
-#: Options every transport reads.
-COMMON_OPTIONS: tuple[tuple[str, Decorator], ...] = (
+#: Every transport's options, in the order the help shows them: the transport that reads
+#: it (``None``: every one), the key the verb gets, and the option.
+OPTIONS: tuple[tuple[str | None, str, Decorator], ...] = (
     (
+        None,
         "stale_after",
         click.option(
             "--stale-after",
@@ -58,6 +59,7 @@ COMMON_OPTIONS: tuple[tuple[str, Decorator], ...] = (
         ),
     ),
     (
+        None,
         "match_timeout",
         click.option(
             "--match-timeout",
@@ -65,6 +67,111 @@ COMMON_OPTIONS: tuple[tuple[str, Decorator], ...] = (
             default=10.0,
             show_default=True,
             help="Seconds to wait for the robots' command subscriptions; none matched: stop.",
+        ),
+    ),
+    (
+        "ros",
+        "connect",
+        click.option(
+            "--connect",
+            multiple=True,
+            metavar="ENDPOINT",
+            help="A Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (an rmw_zenohd router).",
+        ),
+    ),
+    (
+        "ros",
+        "listen",
+        click.option(
+            "--listen",
+            multiple=True,
+            metavar="ENDPOINT",
+            help="A Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7448 (the other side connects)",
+        ),
+    ),
+    (
+        "ros",
+        "scout",
+        click.option("--scout", is_flag=True, help="Turn Zenoh's multicast scouting on."),
+    ),
+    (
+        "ros",
+        "domain",
+        click.option(
+            "--domain",
+            type=click.IntRange(0, 232),
+            default=0,
+            show_default=True,
+            help="ROS_DOMAIN_ID.",
+        ),
+    ),
+    (
+        "ros",
+        "pose_topic",
+        click.option(
+            "--pose-topic",
+            default="/uav{i}/pose",
+            show_default=True,
+            help="Pose topics ({i}: robot).",
+        ),
+    ),
+    (
+        "ros",
+        "cmd_topic",
+        click.option(
+            "--cmd-topic", default="/uav{i}/cmd_vel", show_default=True, help="Command topics."
+        ),
+    ),
+    (
+        "ros",
+        "sim_time",
+        click.option(
+            "--sim-time",
+            is_flag=True,
+            help="Lockstep: poses carry simulated time, every step waits for every robot.",
+        ),
+    ),
+    (
+        "ros",
+        "distro",
+        click.option(
+            "--distro",
+            type=click.Choice(["humble", "jazzy", "rolling"]),
+            default="jazzy",
+            show_default=True,
+            help="The ROS 2 distribution whose rmw_zenoh keys and tokens to write.",
+        ),
+    ),
+    (
+        "mavlink",
+        "mavlink",
+        click.option(
+            "--mavlink",
+            metavar="URL",
+            help="Fly MAVLink vehicles (PX4, ArduPilot) instead of ROS 2 robots: a "
+            "pymavlink connection string, udpin:HOST:PORT (robot i on PORT + i), udpout:, "
+            "tcp: or serial.",
+        ),
+    ),
+    (
+        "mavlink",
+        "mavlink_shared",
+        click.option(
+            "--mavlink-shared",
+            is_flag=True,
+            help="Every vehicle on the one --mavlink connection, told apart by system ids 1…N.",
+        ),
+    ),
+    (
+        "mavlink",
+        "mavlink_origins",
+        click.option(
+            "--mavlink-origin",
+            "mavlink_origins",
+            multiple=True,
+            metavar="X,Y",
+            help="Where a vehicle's local NED origin lies in the area, m (once for all, or "
+            "once per robot; default the area's corner).",
         ),
     ),
 )
@@ -115,75 +222,6 @@ def _zenoh_play(cfg: Config, seed: int, options: Any, log: Callable[[str], None]
 ZENOH = Transport(
     name="ros",
     extra="ros",
-    options=(
-        (
-            "connect",
-            click.option(
-                "--connect",
-                multiple=True,
-                metavar="ENDPOINT",
-                help="A Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (an rmw_zenohd "
-                "router).",
-            ),
-        ),
-        (
-            "listen",
-            click.option(
-                "--listen",
-                multiple=True,
-                metavar="ENDPOINT",
-                help="A Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7448 (the other side "
-                "connects)",
-            ),
-        ),
-        (
-            "scout",
-            click.option("--scout", is_flag=True, help="Turn Zenoh's multicast scouting on."),
-        ),
-        (
-            "domain",
-            click.option(
-                "--domain",
-                type=click.IntRange(0, 232),
-                default=0,
-                show_default=True,
-                help="ROS_DOMAIN_ID.",
-            ),
-        ),
-        (
-            "pose_topic",
-            click.option(
-                "--pose-topic",
-                default="/uav{i}/pose",
-                show_default=True,
-                help="Pose topics ({i}: robot).",
-            ),
-        ),
-        (
-            "cmd_topic",
-            click.option(
-                "--cmd-topic", default="/uav{i}/cmd_vel", show_default=True, help="Command topics."
-            ),
-        ),
-        (
-            "sim_time",
-            click.option(
-                "--sim-time",
-                is_flag=True,
-                help="Lockstep: poses carry simulated time, every step waits for every robot.",
-            ),
-        ),
-        (
-            "distro",
-            click.option(
-                "--distro",
-                type=click.Choice(["humble", "jazzy", "rolling"]),
-                default="jazzy",
-                show_default=True,
-                help="The ROS 2 distribution whose rmw_zenoh keys and tokens to write.",
-            ),
-        ),
-    ),
     marks=("connect", "listen", "scout", "sim_time"),
     picks=lambda values: True,
     read=_zenoh_read,
@@ -232,37 +270,6 @@ def _mavlink_play(cfg: Config, seed: int, options: Any, log: Callable[[str], Non
 MAVLINK = Transport(
     name="mavlink",
     extra="mavlink",
-    options=(
-        (
-            "mavlink",
-            click.option(
-                "--mavlink",
-                metavar="URL",
-                help="Fly MAVLink vehicles (PX4, ArduPilot) instead of ROS 2 robots: a "
-                "pymavlink connection string, udpin:HOST:PORT (robot i on PORT + i), udpout:, "
-                "tcp: or serial.",
-            ),
-        ),
-        (
-            "mavlink_shared",
-            click.option(
-                "--mavlink-shared",
-                is_flag=True,
-                help="Every vehicle on the one --mavlink connection, told apart by system ids 1…N.",
-            ),
-        ),
-        (
-            "mavlink_origins",
-            click.option(
-                "--mavlink-origin",
-                "mavlink_origins",
-                multiple=True,
-                metavar="X,Y",
-                help="Where a vehicle's local NED origin lies in the area, m (once for all, or "
-                "once per robot; default the area's corner).",
-            ),
-        ),
-    ),
     marks=("mavlink_shared", "mavlink_origins"),
     picks=lambda values: values["mavlink"] is not None,
     read=_mavlink_read,
