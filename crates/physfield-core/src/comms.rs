@@ -12,6 +12,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::config::Config;
 use crate::coverage::CoverageGrid;
+use crate::shared::merge_one_hop;
+pub use crate::shared::Delivery;
 use crate::streams::{stream, STREAM_COMMS};
 
 /// Bytes a message spends on one known cell (index u32, time f32), one teammate entry
@@ -26,9 +28,6 @@ pub struct Heard {
     pub at: [f64; 2],
     pub t: f64,
 }
-
-/// One delivered message: from `.0` to `.1`.
-pub type Delivery = (usize, usize);
 
 /// What an episode's comms cost and how well its beliefs kept up.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -229,31 +228,6 @@ impl Beliefs {
             known: mean(self.known_sum, self.samples),
             ..self.stats
         }
-    }
-}
-
-/// One hop of an exchange over `held` (one item per agent): each receiver of `deliveries`
-/// (sender-major) merges what its sender held before any merge. `sent` keeps the senders'
-/// copies, reused from exchange to exchange.
-pub(crate) fn merge_one_hop<T: Clone>(
-    held: &mut [T],
-    sent: &mut Vec<T>,
-    deliveries: &[Delivery],
-    merge: impl Fn(&mut T, &T),
-) {
-    let Some(first) = held.first() else { return };
-    if sent.len() < held.len() {
-        sent.resize(held.len(), first.clone());
-    }
-    let mut last = None;
-    for &(s, _) in deliveries {
-        if last != Some(s) {
-            sent[s].clone_from(&held[s]);
-            last = Some(s);
-        }
-    }
-    for &(s, r) in deliveries {
-        merge(&mut held[r], &sent[s]);
     }
 }
 

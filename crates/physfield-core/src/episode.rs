@@ -18,9 +18,10 @@ use crate::map_beliefs::MapBeliefs;
 use crate::policy::Policy;
 use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
+use crate::shared::Exchanged;
 use crate::stages::{self, Stage};
 use crate::streams::{stream, STREAM_NOISE};
-use crate::targets::Targets;
+use crate::targets::{TargetBeliefs, Targets};
 
 /// The team's `View` at (`step`, `t`) of a run's fields, each borrowed on its own so that
 /// the caller may hold the controller mutably beside it.
@@ -35,7 +36,7 @@ macro_rules! team_view {
             coverage: $grid,
             map: $map,
             beliefs: $beliefs.as_ref(),
-            targets: $targets.as_ref().map(|t| &t.beliefs),
+            targets: $targets.as_ref(),
             believer: None,
             map_belief: $map_belief.as_ref().map(MapBeliefs::team),
             map_beliefs: $map_belief.as_ref(),
@@ -123,8 +124,10 @@ pub(crate) struct Run<'a> {
     failed_at: Vec<Option<f64>>,
     distance_flown: f64,
     pub(crate) idleness: Idleness,
-    /// The targets to find and the team's belief, when the config has targets.
+    /// The targets to find, when the config has targets, and what the team (and with local
+    /// comms each agent) believes of where they are.
     pub(crate) targets: Option<Targets>,
+    pub(crate) target_beliefs: Option<TargetBeliefs>,
     /// What the team has sensed of the map, when obstacles are found in flight.
     pub(crate) map_belief: Option<MapBeliefs>,
     /// The moving obstacles now (shape, speed), and their centres at the end of the step.
@@ -283,6 +286,8 @@ impl<'a> Run<'a> {
         world: &mut World,
     ) -> Result<Self> {
         let targets = Targets::new(&scn.config, &map.grid, seed)?;
+        let target_beliefs =
+            targets.as_ref().map(|_| TargetBeliefs::of_targets(&scn.config, &map.grid));
         let starts = starts.to_vec();
         let n = starts.len();
         let mut run = Run {
@@ -303,6 +308,7 @@ impl<'a> Run<'a> {
             distance_flown: 0.0,
             idleness: Idleness { next_at: 1.0, ..Idleness::default() },
             targets,
+            target_beliefs,
             map_belief: None,
             moving: scn
                 .config
@@ -319,7 +325,7 @@ impl<'a> Run<'a> {
             run.grid.observe(*p, None, 0.0);
         }
         if scn.config.senses_obstacles() {
-            run.map_belief = Some(MapBeliefs::new(&scn.config, &run.map.grid));
+            run.map_belief = Some(MapBeliefs::of_map(&scn.config, &run.map.grid));
         }
         run.sense_map();
         run.fail_due(world, 0, 0.0);
@@ -341,12 +347,13 @@ impl<'a> Run<'a> {
             scn,
             map,
             beliefs,
-            targets,
+            target_beliefs,
             map_belief,
             ..
         } = self;
         let t = step as f64 * scn.config.episode.physics_dt;
-        let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
+        let view =
+            team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
         controller.decide(policy, &view, out)
     }
 
@@ -365,12 +372,20 @@ impl<'a> Run<'a> {
                     grid,
                     map,
                     beliefs,
-                    targets,
+                    target_beliefs,
                     map_belief,
                     ..
                 } = self;
                 let view = team_view!(
-                    step, t, positions, working, grid, map, beliefs, targets, map_belief
+                    step,
+                    t,
+                    positions,
+                    working,
+                    grid,
+                    map,
+                    beliefs,
+                    target_beliefs,
+                    map_belief
                 );
                 controller.on_failure(agent, &view);
             }
@@ -391,7 +406,7 @@ impl<'a> Run<'a> {
             recording,
             map,
             beliefs,
-            targets,
+            target_beliefs,
             map_belief,
             ..
         } = self;
@@ -401,19 +416,19 @@ impl<'a> Run<'a> {
         let clock = stages::start();
         if let (Some(b), true) = (beliefs.as_mut(), exchange) {
             b.exchange(t, positions, working);
-            if let Some(targets) = targets.as_mut() {
-                targets.exchange(b.deliveries());
-                let senders = working.iter().filter(|&&ok| ok).count() as u64;
-                b.count_bytes(senders * targets.message_bytes());
-            }
-            if let Some(maps) = map_belief.as_mut() {
-                maps.exchange(b.deliveries());
-                let senders = working.iter().filter(|&&ok| ok).count() as u64;
-                b.count_bytes(senders * maps.message_bytes());
+            let senders = working.iter().filter(|&&ok| ok).count() as u64;
+            let shared = [
+                target_beliefs.as_mut().map(|t| t as &mut dyn Exchanged),
+                map_belief.as_mut().map(|m| m as &mut dyn Exchanged),
+            ];
+            for held in shared.into_iter().flatten() {
+                held.exchange(b.deliveries());
+                b.count_bytes(senders * held.message_bytes());
             }
         }
         clock.stop(Stage::Sensing);
-        let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
+        let view =
+            team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
         let clock = stages::start();
         let reshaped = controller.before_step(&view);
         clock.stop(Stage::Policy);
@@ -427,7 +442,8 @@ impl<'a> Run<'a> {
             let senders = (0..working.len()).filter(|&s| working[s]);
             b.count_bytes(senders.map(|s| controller.message_bytes(s)).sum());
         }
-        let view = team_view!(step, t, positions, working, grid, map, beliefs, targets, map_belief);
+        let view =
+            team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
         if step % self.scn.steps_per_control == 0 {
             let clock = stages::start();
             controller.command(&view, commands, noise);
@@ -493,8 +509,11 @@ impl<'a> Run<'a> {
         self.previous.copy_from_slice(&self.positions);
         clock.stop(Stage::Coverage);
         let clock = stages::start();
-        if let Some(targets) = self.targets.as_mut() {
+        if let (Some(targets), Some(beliefs)) =
+            (self.targets.as_mut(), self.target_beliefs.as_mut())
+        {
             targets.sense(&self.grid, &self.positions, &self.working, t);
+            beliefs.sense(&self.grid, &self.positions, &self.working, targets.miss_per_step());
         }
         self.fail_due(world, done, t);
         if done % self.scn.steps_per_control == 0 {
@@ -502,8 +521,11 @@ impl<'a> Run<'a> {
                 beliefs.sample(&self.grid, &self.working);
             }
             self.idleness.sample(&self.grid, t);
-            if let Some(targets) = self.targets.as_mut() {
+            if let (Some(targets), Some(beliefs)) =
+                (self.targets.as_mut(), self.target_beliefs.as_mut())
+            {
                 targets.advance(&self.grid, &self.positions, &self.working);
+                beliefs.advance(&self.positions, &self.working);
             }
             self.sense_map();
         }

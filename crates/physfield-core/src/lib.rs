@@ -33,6 +33,7 @@ pub mod policy;
 pub mod rooms;
 pub mod scenario;
 pub mod sensing;
+pub mod shared;
 pub mod sigmoid;
 pub mod stages;
 pub mod stepping;

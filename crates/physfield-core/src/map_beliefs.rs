@@ -5,72 +5,44 @@
 //! it does not; a message carries two bits per cell. With global comms there is only the
 //! team's.
 
-use crate::comms::{merge_one_hop, Delivery};
-use crate::config::{CommsMode, Config};
+use crate::config::Config;
 use crate::coverage::CoverageGrid;
 use crate::sensing::MapBelief;
+use crate::shared::{Belief, Shared};
 
-#[derive(Clone, Debug)]
-pub struct MapBeliefs {
-    team: MapBelief,
-    /// Each agent's own, with local comms (empty with global comms).
-    own: Vec<MapBelief>,
-    /// The senders' copies at an exchange, reused from exchange to exchange.
-    sent: Vec<MapBelief>,
-}
+/// The team's map belief, and with local comms each agent's own.
+pub type MapBeliefs = Shared<MapBelief>;
 
-impl MapBeliefs {
+impl Shared<MapBelief> {
     /// Nothing known yet, on the grid of `truth` (the episode's true map).
-    pub fn new(cfg: &Config, truth: &CoverageGrid) -> Self {
-        let team = MapBelief::new(cfg, truth);
-        let own = match cfg.comms.mode {
-            CommsMode::Local => vec![team.clone(); cfg.agents.count],
-            CommsMode::Global => Vec::new(),
-        };
-        Self { team, own, sent: Vec::new() }
-    }
-
-    /// What the team has seen.
-    pub fn team(&self) -> &MapBelief {
-        &self.team
-    }
-
-    /// What `agent` believes (its own belief with local comms), or with `None` or global
-    /// comms the team's.
-    pub fn of(&self, agent: Option<usize>) -> &MapBelief {
-        agent.and_then(|a| self.own.get(a)).unwrap_or(&self.team)
+    pub fn of_map(cfg: &Config, truth: &CoverageGrid) -> Self {
+        Shared::new(MapBelief::new(cfg, truth), cfg.comms.mode, cfg.agents.count)
     }
 
     /// Every working agent looks round from where it is, in agent order.
     pub fn sense(&mut self, truth: &CoverageGrid, positions: &[[f64; 2]], working: &[bool]) {
         for (a, p) in positions.iter().enumerate().filter(|&(a, _)| working[a]) {
-            self.team.sense(truth, *p);
-            if let Some(own) = self.own.get_mut(a) {
-                own.sense(truth, *p);
-            }
+            self.learn(a, |belief| belief.sense(truth, *p));
         }
     }
+}
 
-    /// One exchange: each receiver of `deliveries` takes in its sender's belief as it was
-    /// before any merge.
-    pub fn exchange(&mut self, deliveries: &[Delivery]) {
-        merge_one_hop(&mut self.own, &mut self.sent, deliveries, MapBelief::merge_from);
+impl Belief for MapBelief {
+    fn merge_from(&mut self, other: &Self) {
+        MapBelief::merge_from(self, other);
     }
 
-    /// Bytes one message spends on its sender's map belief (0 with global comms).
-    pub fn message_bytes(&self) -> u64 {
-        if self.own.is_empty() {
-            0
-        } else {
-            self.team.message_bytes()
-        }
+    fn message_bytes(&self) -> u64 {
+        MapBelief::message_bytes(self)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::CommsMode;
     use crate::config::{Obstacle, SensedObstacles};
+    use crate::shared::Exchanged;
 
     #[test]
     fn an_agent_knows_what_it_saw_and_what_it_was_told() {
@@ -79,7 +51,7 @@ mod tests {
             (SensedObstacles::Sensed, CommsMode::Local, 3);
         cfg.area.obstacles = vec![Obstacle::Box { center: [10.5, 10.5], size: [1.0, 1.0] }];
         let truth = CoverageGrid::with_obstacles(&cfg, &cfg.area.obstacles);
-        let mut beliefs = MapBeliefs::new(&cfg, &truth);
+        let mut beliefs = MapBeliefs::of_map(&cfg, &truth);
         let at = [[8.5, 10.5], [2.5, 2.5], [17.5, 17.5]];
         beliefs.sense(&truth, &at, &[true, true, true]);
         let box_cell = 10 * 20 + 10;

@@ -21,10 +21,10 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::comms::{merge_one_hop, Delivery};
-use crate::config::{CommsMode, Config, TargetMotion, TargetPrior, TargetsConfig};
+use crate::config::{Config, TargetMotion, TargetPrior, TargetsConfig};
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
+use crate::shared::{Belief, Shared};
 use crate::streams::{stream, STREAM_TARGETS};
 
 /// Mean length of a random walk's straight leg, seconds.
@@ -40,7 +40,8 @@ fn substeps(largest: f64) -> f64 {
     (largest / SUBSTEP_SHARE).ceil().max(1.0)
 }
 
-/// The targets of one episode and the team's belief.
+/// The targets of one episode: where they are, and which the team has found (what it
+/// believes of them is a `TargetBeliefs`, apart).
 #[derive(Clone, Debug)]
 pub struct Targets {
     cfg: TargetsConfig,
@@ -53,22 +54,34 @@ pub struct Targets {
     miss_per_step: f64,
     control_interval: f64,
     area: [f64; 2],
-    pub(crate) beliefs: TargetBeliefs,
 }
 
 /// The team's target belief, and with local comms each agent's own.
-#[derive(Clone, Debug)]
-pub struct TargetBeliefs {
-    team: TargetBelief,
-    own: Vec<TargetBelief>,
-    sent: Vec<TargetBelief>,
-}
+pub type TargetBeliefs = Shared<TargetBelief>;
 
-impl TargetBeliefs {
-    /// What `agent` believes (its own belief with local comms), or with `None` or global
-    /// comms the team's.
-    pub fn of(&self, agent: Option<usize>) -> &TargetBelief {
-        agent.and_then(|a| self.own.get(a)).unwrap_or(&self.team)
+impl Shared<TargetBelief> {
+    /// The prior over `grid`'s cells, for the team and (local comms) each agent.
+    pub fn of_targets(cfg: &Config, grid: &CoverageGrid) -> Self {
+        Shared::new(TargetBelief::new(cfg, grid), cfg.comms.mode, cfg.agents.count)
+    }
+
+    /// After a physics step: nothing was seen in each working agent's footprint, which
+    /// misses a target there with chance `miss` (the team's belief and the agent's own).
+    pub fn sense(
+        &mut self,
+        grid: &CoverageGrid,
+        positions: &[[f64; 2]],
+        working: &[bool],
+        miss: f64,
+    ) {
+        for (i, (p, _)) in positions.iter().zip(working).enumerate().filter(|(_, (_, &ok))| ok) {
+            self.learn(i, |belief| grid.for_each_sensed(*p, |c| belief.scale(c, miss)));
+        }
+    }
+
+    /// Every control interval: every belief predicted forward and renormalised.
+    pub fn advance(&mut self, positions: &[[f64; 2]], working: &[bool]) {
+        self.each(|belief| belief.predict(positions, working));
     }
 }
 
@@ -154,11 +167,6 @@ impl Targets {
         }
         let headings = (0..t.count).map(|_| heading(&mut rng)).collect();
         let dt = cfg.episode.physics_dt;
-        let team = TargetBelief::new(cfg, grid);
-        let own = match cfg.comms.mode {
-            CommsMode::Local => vec![team.clone(); cfg.agents.count],
-            CommsMode::Global => Vec::new(),
-        };
         Ok(Some(Self {
             cfg: t.clone(),
             positions,
@@ -168,16 +176,15 @@ impl Targets {
             miss_per_step: libm::pow(1.0 - t.detect_probability, dt),
             control_interval: cfg.episode.control_interval,
             area,
-            beliefs: TargetBeliefs { team, own, sent: Vec::new() },
         }))
     }
 
     /// After a physics step ending at `t`: each working agent senses its footprint; a
-    /// target there is detected with the step's chance, and the belief learns that
-    /// nothing was seen in the footprint's cells.
+    /// target there is detected with the step's chance (`TargetBeliefs::sense` learns that
+    /// nothing was seen there).
     pub fn sense(&mut self, grid: &CoverageGrid, positions: &[[f64; 2]], working: &[bool], t: f64) {
         let detect = 1.0 - self.miss_per_step;
-        for (i, (p, _)) in positions.iter().zip(working).enumerate().filter(|(_, (_, &ok))| ok) {
+        for (p, _) in positions.iter().zip(working).filter(|(_, &ok)| ok) {
             for (k, q) in self.positions.iter().enumerate() {
                 if self.found_at[k].is_none()
                     && grid.senses_cell(*p, grid.index_at(*q))
@@ -185,11 +192,6 @@ impl Targets {
                 {
                     self.found_at[k] = Some(t);
                 }
-            }
-            let (miss, beliefs) = (self.miss_per_step, &mut self.beliefs);
-            grid.for_each_sensed(*p, |c| beliefs.team.scale(c, miss));
-            if let Some(own) = beliefs.own.get_mut(i) {
-                grid.for_each_sensed(*p, |c| own.scale(c, miss));
             }
         }
     }
@@ -231,24 +233,11 @@ impl Targets {
                 self.headings[k] = heading(&mut self.rng);
             }
         }
-        self.beliefs.team.predict(positions, working);
-        self.beliefs.own.iter_mut().for_each(|b| b.predict(positions, working));
     }
 
-    /// An exchange of beliefs (local comms): each receiver takes in what its sender held.
-    pub fn exchange(&mut self, deliveries: &[Delivery]) {
-        let TargetBeliefs { own, sent, .. } = &mut self.beliefs;
-        merge_one_hop(own, sent, deliveries, TargetBelief::merge_from);
-    }
-
-    /// Bytes one message spends on its sender's belief: an f32 per cell (0 with global
-    /// comms, where no message carries it).
-    pub fn message_bytes(&self) -> u64 {
-        if self.beliefs.own.is_empty() {
-            0
-        } else {
-            4 * self.beliefs.team.p.len() as u64
-        }
+    /// The chance that one agent misses a target in its footprint for one physics step.
+    pub fn miss_per_step(&self) -> f64 {
+        self.miss_per_step
     }
 
     /// Whether every target has been found.
@@ -391,7 +380,7 @@ impl TargetBelief {
 
     /// Takes in `other`'s negative information: cell by cell the smaller probability,
     /// renormalised (commutative and idempotent).
-    fn merge_from(&mut self, other: &TargetBelief) {
+    fn merge_in(&mut self, other: &TargetBelief) {
         let (mine, theirs) = (self.total, other.total);
         for (p, q) in self.p.iter_mut().zip(&other.p) {
             *p = (*p / mine).min(q / theirs);
@@ -486,9 +475,45 @@ impl TargetBelief {
     }
 }
 
+impl Belief for TargetBelief {
+    fn merge_from(&mut self, other: &Self) {
+        self.merge_in(other);
+    }
+
+    /// An f32 per cell.
+    fn message_bytes(&self) -> u64 {
+        4 * self.p.len() as u64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::CommsMode;
+    use crate::shared::Exchanged;
+
+    /// Episode `seed`'s targets and the team's belief of them, stepped as a run steps them.
+    struct Searched {
+        truth: Targets,
+        beliefs: TargetBeliefs,
+    }
+
+    impl Searched {
+        fn new(cfg: &Config, grid: &CoverageGrid, seed: u64) -> Self {
+            let truth = Targets::new(cfg, grid, seed).unwrap().unwrap();
+            Self { truth, beliefs: TargetBeliefs::of_targets(cfg, grid) }
+        }
+
+        fn sense(&mut self, grid: &CoverageGrid, at: &[[f64; 2]], working: &[bool], t: f64) {
+            self.truth.sense(grid, at, working, t);
+            self.beliefs.sense(grid, at, working, self.truth.miss_per_step());
+        }
+
+        fn advance(&mut self, grid: &CoverageGrid, at: &[[f64; 2]], working: &[bool]) {
+            self.truth.advance(grid, at, working);
+            self.beliefs.advance(at, working);
+        }
+    }
 
     fn config(motion: TargetMotion) -> Config {
         let mut cfg = Config::default();
@@ -507,15 +532,15 @@ mod tests {
     fn the_belief_is_a_distribution_that_drops_where_agents_look() {
         let cfg = config(TargetMotion::RandomWalk);
         let grid = CoverageGrid::new(&cfg);
-        let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+        let mut targets = Searched::new(&cfg, &grid, 4);
         let at = [[3.5, 3.5]];
-        let before = targets.beliefs.team.probability(3 * 20 + 3);
+        let before = targets.beliefs.team().probability(3 * 20 + 3);
         assert!((before - 1.0 / 400.0).abs() < 1e-12);
         for step in 0..60 {
             targets.sense(&grid, &at, &[true], step as f64 / 60.0);
         }
         targets.advance(&grid, &at, &[true]);
-        let p = targets.beliefs.team.probabilities();
+        let p = targets.beliefs.team().probabilities();
         assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         let looked = p[3 * 20 + 3];
         assert!(looked < 0.2 * before, "{looked}");
@@ -528,7 +553,7 @@ mod tests {
         let mut cfg = config(TargetMotion::Static);
         cfg.comms.mode = CommsMode::Local;
         let grid = CoverageGrid::new(&cfg);
-        let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+        let mut targets = Searched::new(&cfg, &grid, 4);
         let mut at = vec![[15.5, 15.5]; 5];
         at[0] = [3.5, 3.5];
         for step in 0..60 {
@@ -540,9 +565,9 @@ mod tests {
         assert!(b.of(Some(0)).probability(looked) < 0.2 / 400.0);
         assert!(b.of(Some(1)).probability(looked) > 1.0 / 400.0, "agent 1 did not look there");
         assert!(b.of(None).probability(looked) < 0.2 / 400.0, "the team saw it all");
-        assert_eq!(targets.message_bytes(), 4 * 400);
+        assert_eq!(targets.beliefs.message_bytes(), 4 * 400);
         // Agent 0 tells agent 1: now both know.
-        targets.exchange(&[(0, 1)]);
+        targets.beliefs.exchange(&[(0, 1)]);
         let b = &targets.beliefs;
         assert!(b.of(Some(1)).probability(looked) < 0.2 / 400.0);
         let p = b.of(Some(1)).probabilities();
@@ -555,15 +580,15 @@ mod tests {
         let mut cfg = config(TargetMotion::Drift);
         (cfg.targets.drift, cfg.targets.speed) = ([1.0, 0.0], 0.0);
         let grid = CoverageGrid::new(&cfg);
-        let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+        let mut targets = Searched::new(&cfg, &grid, 4);
         for _ in 0..300 {
             targets.advance(&grid, &[], &[]);
         }
-        let p = targets.beliefs.team.probabilities();
+        let p = targets.beliefs.team().probabilities();
         let right: f64 = p[19 * 20..].iter().sum();
         assert!(right > 0.9, "after 30 s at 1 m/s the mass lies on the right wall: {right}");
         assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        for q in targets.positions() {
+        for q in targets.truth.positions() {
             assert!(q[0] > 18.0 && q[0] < 20.0, "{q:?}");
         }
     }
@@ -573,16 +598,16 @@ mod tests {
         let mut cfg = config(TargetMotion::Static);
         cfg.targets.detect_probability = 1.0;
         let grid = CoverageGrid::new(&cfg);
-        let mut targets = Targets::new(&cfg, &grid, 9).unwrap().unwrap();
-        let on = targets.positions()[1];
+        let mut targets = Searched::new(&cfg, &grid, 9);
+        let on = targets.truth.positions()[1];
         targets.sense(&grid, &[on], &[true], 0.5);
-        let times = targets.detection_times();
+        let times = targets.truth.detection_times();
         assert_eq!(times[1], 0.5);
         // A failed agent sees nothing.
-        let other = targets.positions()[0];
+        let other = targets.truth.positions()[0];
         targets.sense(&grid, &[other], &[false], 0.6);
-        assert!(targets.detection_times()[0].is_nan());
-        assert!(!targets.all_found());
+        assert!(targets.truth.detection_times()[0].is_nan());
+        assert!(!targets.truth.all_found());
     }
 
     #[test]
@@ -590,11 +615,11 @@ mod tests {
         let mut cfg = config(TargetMotion::Evasive);
         (cfg.targets.count, cfg.targets.speed) = (1, 0.5);
         let grid = CoverageGrid::new(&cfg);
-        let mut targets = Targets::new(&cfg, &grid, 2).unwrap().unwrap();
-        targets.positions[0] = [10.0, 10.0];
+        let mut targets = Searched::new(&cfg, &grid, 2);
+        targets.truth.positions[0] = [10.0, 10.0];
         targets.advance(&grid, &[[9.0, 10.0], [1.0, 1.0]], &[true, true]);
-        assert!((targets.positions()[0][0] - 10.05).abs() < 1e-12);
-        assert_eq!(targets.positions()[0][1], 10.0);
+        assert!((targets.truth.positions()[0][0] - 10.05).abs() < 1e-12);
+        assert_eq!(targets.truth.positions()[0][1], 10.0);
     }
 
     #[test]
@@ -606,11 +631,11 @@ mod tests {
         let mass = |predict_flight: bool| {
             let mut cfg = cfg.clone();
             cfg.targets.predict_flight = predict_flight;
-            let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+            let mut targets = Searched::new(&cfg, &grid, 4);
             for _ in 0..40 {
                 targets.advance(&grid, &at, &[true]);
             }
-            let p = targets.beliefs.team.probabilities();
+            let p = targets.beliefs.team().probabilities();
             assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
             assert!(p.iter().all(|&v| v >= 0.0));
             let within = |r: f64| -> f64 {
@@ -633,9 +658,9 @@ mod tests {
         // A failed agent scares nothing.
         let mut cfg = cfg.clone();
         cfg.targets.predict_flight = true;
-        let mut targets = Targets::new(&cfg, &grid, 4).unwrap().unwrap();
+        let mut targets = Searched::new(&cfg, &grid, 4);
         targets.advance(&grid, &at, &[false]);
-        assert!((targets.beliefs.team.probability(10 * 20 + 10) - 1.0 / 400.0).abs() < 1e-12);
+        assert!((targets.beliefs.team().probability(10 * 20 + 10) - 1.0 / 400.0).abs() < 1e-12);
     }
 
     #[test]
@@ -645,14 +670,15 @@ mod tests {
         (cfg.targets.prior, cfg.targets.center, cfg.targets.sigma) =
             (TargetPrior::Gaussian, [5.0, 15.0], 1.0);
         let grid = CoverageGrid::new(&cfg);
-        let targets = Targets::new(&cfg, &grid, 3).unwrap().unwrap();
+        let targets = Searched::new(&cfg, &grid, 3);
         let near = targets
+            .truth
             .positions()
             .iter()
             .filter(|p| libm::hypot(p[0] - 5.0, p[1] - 15.0) < 3.0)
             .count();
         assert!(near > 190, "{near}");
-        let centre = targets.beliefs.team.probability(5 * 20 + 15);
-        assert!(centre > 0.1 && (centre - targets.beliefs.team.max_probability()).abs() < 1e-15);
+        let centre = targets.beliefs.team().probability(5 * 20 + 15);
+        assert!(centre > 0.1 && (centre - targets.beliefs.team().max_probability()).abs() < 1e-15);
     }
 }

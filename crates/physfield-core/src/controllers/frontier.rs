@@ -35,11 +35,11 @@ use rand_chacha::ChaCha8Rng;
 use super::path_finder::PathFinder;
 use super::waypoints::{arrive, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
-use crate::comms::{merge_one_hop, Delivery};
 use crate::config::{CommsMode, Config};
 use crate::coverage::CoverageGrid;
 use crate::map::Map;
 use crate::paths::BestFirst;
+use crate::shared::{merge_one_hop, Delivery};
 
 /// With no target left, seconds before an agent looks again.
 const IDLE_SECONDS: f64 = 1.0;

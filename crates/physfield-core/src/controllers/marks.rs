@@ -3,7 +3,7 @@
 //! the marks it dropped and those it heard of. Every list is kept oldest first, by
 //! (time dropped, owner), the order in which the team's one list receives them.
 
-use crate::comms::{merge_one_hop, Delivery};
+use crate::shared::{merge_one_hop, Delivery};
 
 /// A mark's place in a list: (time dropped, owner), unique to the mark.
 pub(crate) trait Mark: Clone {

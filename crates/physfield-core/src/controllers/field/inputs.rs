@@ -304,14 +304,15 @@ mod tests {
         let scn = Scenario::new(cfg.clone()).unwrap();
         let mut field = FieldController::new(&scn, None, 0);
         let grid = scn.fixed_map.grid.clone();
-        let mut targets = crate::targets::Targets::new(&cfg, &grid, 1).unwrap().unwrap();
+        let mut beliefs = crate::targets::TargetBeliefs::of_targets(&cfg, &grid);
         // Three sweeps of the agent at (3.5, 4.5) empty its cell of the belief.
-        for step in 0..180 {
-            targets.sense(&grid, &[[3.5, 4.5]], &[true], step as f64 / 60.0);
+        let miss = crate::targets::Targets::new(&cfg, &grid, 1).unwrap().unwrap().miss_per_step();
+        for _ in 0..180 {
+            beliefs.sense(&grid, &[[3.5, 4.5]], &[true], miss);
         }
         let at = [[3.5, 4.5], [6.5, 4.5], [3.5, 0.5]];
         let mut view = View::of_team(0, 0.0, &at, &[true, true, false], &grid, &scn.fixed_map);
-        view.targets = Some(&targets.beliefs);
+        view.targets = Some(&beliefs);
         field.gather_inputs(&view);
         let g = field.generators.interior;
         let (under, corner) = (3 * 20 + 4, 19 * 20 + 19);
