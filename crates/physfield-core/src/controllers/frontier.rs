@@ -32,7 +32,7 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use super::path_finder::PathFinder;
+use super::path_finder::{BelievedPaths, PathFinder};
 use super::waypoints::{arrive, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::config::{CommsMode, Config};
@@ -83,10 +83,8 @@ enum Goal {
 pub struct Frontier {
     goal: Goal,
     /// The team's path grid; on a sensed map with local comms, each agent's own.
-    paths: Vec<PathFinder>,
-    /// On a sensed map: how many of the known-occupied cells each grid has taken in, and
-    /// the paths given up since.
-    blocked: Vec<usize>,
+    paths: BelievedPaths,
+    /// On a sensed map, the paths given up for an obstacle found on them.
     replans: u32,
     search: BestFirst,
     plans: Vec<Plan>,
@@ -142,8 +140,7 @@ impl Frontier {
             .collect();
         Self {
             goal,
-            paths: vec![paths; grids],
-            blocked: vec![0; grids],
+            paths: BelievedPaths::new(paths, grids),
             replans: 0,
             search: BestFirst::default(),
             plans: vec![Plan::default(); n],
@@ -162,7 +159,7 @@ impl Frontier {
 
     /// The path grid agent `a` plans on.
     fn finder(&self, a: usize) -> &PathFinder {
-        &self.paths[a.min(self.paths.len() - 1)]
+        self.paths.of(a)
     }
 
     /// Whether agent `a` arriving at passable cell `c` would sense an uncovered cell.
@@ -185,36 +182,27 @@ impl Frontier {
     /// each agent's from its own belief), and has every agent whose path one now blocks
     /// choose again.
     fn take_in_new_obstacles(&mut self, view: &View) {
+        let (plans, replans) = (&mut self.plans, &mut self.replans);
         let own = self.paths.len() > 1;
-        for k in 0..self.paths.len() {
-            let belief = if own { view.map_belief_of(k) } else { view.map_belief };
-            let Some(belief) = belief else { return };
-            let new = belief.occupied_since(self.blocked[k]);
-            if new.is_empty() {
-                continue;
-            }
-            for &c in new {
-                self.paths[k].block(&belief.cell_box(c));
-            }
-            self.blocked[k] += new.len();
-            let planners = if own { k..k + 1 } else { 0..self.plans.len() };
+        self.paths.take_in(view, |k, grid, _| {
+            let planners = if own { k..k + 1 } else { 0..plans.len() };
             for a in planners {
-                let plan = &mut self.plans[a];
+                let plan = &mut plans[a];
                 if plan.target.is_none() {
                     continue;
                 }
                 let mut from = view.positions[a];
                 let mut clear = true;
                 for &w in &plan.points[plan.next.min(plan.points.len())..] {
-                    clear &= self.paths[k].is_clear(from, w);
+                    clear &= grid.is_clear(from, w);
                     from = w;
                 }
                 if !clear {
                     *plan = Plan::default();
-                    self.replans += 1;
+                    *replans += 1;
                 }
             }
-        }
+        });
     }
 
     /// What heading for passable cell `c` is worth to agent `a`, in [0, 1] (`None`: not a

@@ -25,7 +25,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{line_of_sight, Lane};
 use super::lawnmower::{on_newly_believed_failed, Lawnmower};
-use super::path_finder::PathFinder;
+use super::path_finder::{BelievedPaths, PathFinder};
 use super::waypoints::{arrive, ease_toward, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::config::{CommsMode, Config, Obstacle};
@@ -60,9 +60,7 @@ pub struct OnlineLawnmower {
     /// The open-area plan: where each agent's own lanes lie, for handing out lanes.
     plan: Lawnmower,
     /// The team's path grid; with local comms each agent's own.
-    paths: Vec<PathFinder>,
-    /// How many of the known-occupied cells each path grid and its pieces have taken in.
-    blocked: Vec<usize>,
+    paths: BelievedPaths,
     sweepers: Vec<Sweeper>,
     search: BestFirst,
     margin: f64,
@@ -95,8 +93,7 @@ impl OnlineLawnmower {
         let grids = if cfg.comms.mode == CommsMode::Local { starts.len() } else { 1 };
         Self {
             plan,
-            paths: vec![PathFinder::new(cfg, map.grid(), &[], margin); grids],
-            blocked: vec![0; grids],
+            paths: BelievedPaths::new(PathFinder::new(cfg, map.grid(), &[], margin), grids),
             sweepers,
             search: BestFirst::default(),
             margin,
@@ -113,38 +110,19 @@ impl OnlineLawnmower {
         }
     }
 
-    /// Which path grid agent `a` plans on.
-    fn grid_of(&self, a: usize) -> usize {
-        a.min(self.paths.len() - 1)
-    }
-
     /// Takes the obstacles found since the last call (by the team, or with local comms by
     /// each agent as it believes the map) into the path grids and the pieces.
     fn take_in_new_obstacles(&mut self, view: &View) {
-        for k in 0..self.paths.len() {
-            let own = self.paths.len() > 1;
-            let Some(belief) = (if own { view.map_belief_of(k) } else { view.map_belief }) else {
-                return;
-            };
-            let new: Vec<Obstacle> = belief
-                .occupied_since(self.blocked[k])
-                .iter()
-                .map(|&c| belief.cell_box(c))
-                .collect();
-            self.blocked[k] += new.len();
-            self.take_in(k, view.positions, &new);
+        let mut found = Vec::new();
+        self.paths.take_in(view, |k, _, new| found.push((k, new.to_vec())));
+        for (k, new) in found {
+            self.recut(k, view.positions, &new);
         }
     }
 
-    /// Takes obstacles `new` into path grid `k` and the pieces of the agents planning on
-    /// it; an agent whose leg one of them blocks replans.
-    fn take_in(&mut self, k: usize, positions: &[[f64; 2]], new: &[Obstacle]) {
-        if new.is_empty() {
-            return;
-        }
-        for o in new {
-            self.paths[k].block(o);
-        }
+    /// Cuts obstacles `new`, just taken into path grid `k`, out of the pieces of the agents
+    /// planning on it; an agent whose leg one of them blocks replans.
+    fn recut(&mut self, k: usize, positions: &[[f64; 2]], new: &[Obstacle]) {
         let margin = self.margin;
         let shared = self.paths.len() == 1;
         for (a, s) in self.sweepers.iter_mut().enumerate() {
@@ -181,7 +159,7 @@ impl OnlineLawnmower {
         if s.todo.is_empty() {
             return;
         }
-        let paths = &self.paths[a.min(self.paths.len() - 1)];
+        let paths = self.paths.of(a);
         let Some(from) = paths.cell_near(p) else {
             s.todo.clear();
             return;
@@ -278,12 +256,14 @@ impl OnlineLawnmower {
             let r = self.radius;
             let center = [p[0] + 2.0 * r * d[0] / dist, p[1] + 2.0 * r * d[1] / dist];
             let bump = Obstacle::Box { center, size: [2.0 * r, 2.0 * r] };
-            self.take_in(self.grid_of(a), view.positions, &[bump]);
+            let k = self.paths.index_of(a);
+            self.paths.grid_mut(k).block(&bump);
+            self.recut(k, view.positions, &[bump]);
             if self.sweepers[a].lane.is_none() {
                 return [0.0, 0.0]; // a new leg is chosen next control step
             }
         }
-        let paths = &self.paths[a.min(self.paths.len() - 1)];
+        let paths = self.paths.of(a);
         let s = &mut self.sweepers[a];
         let w = s.leg[s.next];
         match (paths.is_clear(p, w), paths.cell_near(p), paths.cell_near(w)) {

@@ -9,6 +9,7 @@ use crate::coverage::CoverageGrid;
 use crate::paths::{BestFirst, Graph, MOVES};
 
 use super::boustrophedon::line_of_sight;
+use super::View;
 
 /// Collision-free paths on the coverage grid: A* over the cells whose centre keeps
 /// `margin` from every obstacle and wall, moving only along segments that keep it too (a
@@ -254,6 +255,68 @@ impl Graph for PathFinder {
                 self.centres[j][1] - self.centres[i][1],
             );
             step(j, length);
+        }
+    }
+}
+
+/// The planners' path grids: the team's, or on a sensed map with local comms each agent's
+/// own, each taking in the cells its believer has found occupied since it last looked.
+#[derive(Clone)]
+pub(crate) struct BelievedPaths {
+    grids: Vec<PathFinder>,
+    /// How many of its believer's known-occupied cells each grid has taken in.
+    taken: Vec<usize>,
+}
+
+impl BelievedPaths {
+    /// `grids` copies of `grid` (one: the team's; one per agent: each agent's own).
+    pub(crate) fn new(grid: PathFinder, grids: usize) -> Self {
+        Self { grids: vec![grid; grids], taken: vec![0; grids] }
+    }
+
+    /// How many grids there are.
+    pub(crate) fn len(&self) -> usize {
+        self.grids.len()
+    }
+
+    /// Which grid agent `a` plans on.
+    pub(crate) fn index_of(&self, a: usize) -> usize {
+        a.min(self.grids.len() - 1)
+    }
+
+    /// The grid agent `a` plans on.
+    pub(crate) fn of(&self, a: usize) -> &PathFinder {
+        &self.grids[self.index_of(a)]
+    }
+
+    /// Grid `k`, to block what its believer bumped into.
+    pub(crate) fn grid_mut(&mut self, k: usize) -> &mut PathFinder {
+        &mut self.grids[k]
+    }
+
+    /// Takes into each grid, in order, the cells its believer (the team, or agent `k`)
+    /// has found occupied since the last call, each as a box; then `found(k, grid, boxes)`
+    /// for each grid that took any in. Nothing on a map known in advance.
+    pub(crate) fn take_in(
+        &mut self,
+        view: &View,
+        mut found: impl FnMut(usize, &PathFinder, &[Obstacle]),
+    ) {
+        let own = self.grids.len() > 1;
+        for k in 0..self.grids.len() {
+            let Some(belief) = (if own { view.map_belief_of(k) } else { view.map_belief }) else {
+                return;
+            };
+            let new: Vec<Obstacle> =
+                belief.occupied_since(self.taken[k]).iter().map(|&c| belief.cell_box(c)).collect();
+            self.taken[k] += new.len();
+            if new.is_empty() {
+                continue;
+            }
+            for o in &new {
+                self.grids[k].block(o);
+            }
+            found(k, &self.grids[k], &new);
         }
     }
 }
