@@ -144,3 +144,36 @@ def test_no_module_imports_another_modules_private_names() -> None:
             if name is not None and name.startswith("_") and target != module:
                 wrong.append(f"{module} imports {target}.{name}")
     assert wrong == [], wrong
+
+
+def _members(path: Path, cls: str) -> set[str]:
+    """The methods and properties class ``cls`` of ``path`` defines (read, not imported)."""
+    tree = ast.parse(path.read_text())
+    node = next(n for n in ast.walk(tree) if isinstance(n, ast.ClassDef) and n.name == cls)
+    return {f.name for f in node.body if isinstance(f, ast.FunctionDef)}
+
+
+def test_a_transport_is_its_module_and_its_row_and_the_verbs_know_none() -> None:
+    # ARCHITECTURE.md's steps for a robot transport: a Team in its own module and its row
+    # in cli/transports.py; neither fly nor the verbs name a transport.
+    protocol = _members(PACKAGE / "robots" / "team.py", "Team")
+    assert {"robots", "lockstep", "poses", "send", "close"} <= protocol
+    for module, team in [("ros_team.py", "RosTeam"), ("mavlink.py", "MavlinkTeam")]:
+        missing = protocol - _members(PACKAGE / "robots" / module, team)
+        assert missing == set(), f"{team} lacks {missing}"
+    transport_names = {
+        "RosTeam", "MavlinkTeam", "LinkOptions", "MavlinkOptions", "play_robots",
+        "play_vehicles", "isinstance",
+        *(f"physfield.robots.{m}" for m in ("ros_team", "mavlink", "standin", "link", "ros")),
+    }  # fmt: skip
+    for verbs in [PACKAGE / "cli" / "fly.py", PACKAGE / "robots" / "fly.py"]:
+        used = set()
+        for node in ast.walk(ast.parse(verbs.read_text())):
+            if isinstance(node, ast.Name):
+                used.add(node.id)
+            elif isinstance(node, ast.Attribute):
+                used.add(node.attr)
+            elif isinstance(node, ast.ImportFrom):
+                used |= {node.module or "", *(a.name for a in node.names)}
+        named = sorted(used & transport_names)
+        assert named == [], f"{verbs.name} names {named}: pick through cli/transports.py"
