@@ -90,7 +90,7 @@ fn maps(c: &mut Criterion) {
     group.bench_function("draw_with_flood_fill", |b| {
         b.iter(|| {
             seed += 1;
-            physfield_core::map::draw_obstacles(&scn.config, black_box(seed)).unwrap()
+            physfield_core::drawing::draw_obstacles(&scn.config, black_box(seed)).unwrap()
         })
     });
     group.sample_size(20);

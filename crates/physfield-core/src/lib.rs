@@ -20,6 +20,7 @@ pub mod comms;
 pub mod config;
 pub mod controllers;
 pub mod coverage;
+pub mod drawing;
 pub mod episode;
 pub mod error;
 pub mod field;

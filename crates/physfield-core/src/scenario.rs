@@ -9,9 +9,10 @@ use std::collections::VecDeque;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::config::{Config, FieldDistance, FieldSolver, Obstacle, ValidConfig};
+use crate::drawing::draw_obstacles;
 use crate::error::{Error, Result};
 use crate::field::{Generators, SplitPlan};
-use crate::map::{draw_obstacles, Map};
+use crate::map::Map;
 use crate::policy::Policy;
 use crate::streams::{stream, STREAM_FAILURES, STREAM_STARTS};
 

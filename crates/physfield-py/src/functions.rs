@@ -99,7 +99,7 @@ pub fn draw_maps<'py>(
 ) -> PyResult<Vec<String>> {
     let cfg = config.config();
     let s = contiguous("seeds", &seeds)?;
-    let draw = || s.iter().map(|&seed| core::map::draw_obstacles(cfg, seed)).collect();
+    let draw = || s.iter().map(|&seed| core::drawing::draw_obstacles(cfg, seed)).collect();
     let maps: Vec<Vec<core::Obstacle>> = detached(py, "draw_maps", draw)?;
     Ok(maps.iter().map(|m| core::config::obstacles_json(m)).collect())
 }
@@ -156,7 +156,7 @@ pub fn path_field_cost(
     let scn = config.scenario();
     let pool = threads.map(thread_pool).transpose()?;
     let build = || {
-        let obstacles = core::map::draw_obstacles(&scn.config, seed)?;
+        let obstacles = core::drawing::draw_obstacles(&scn.config, seed)?;
         let map = core::map::Map::new(&scn.config, scn.generators(), obstacles);
         let start = std::time::Instant::now();
         let paths = map.paths(scn.generators()).ok_or_else(|| {
