@@ -61,16 +61,31 @@ impl Range {
 }
 
 macro_rules! ranges {
-    ($($key:literal $low:ident($lo:expr), $high:expr, $reason:expr, |$c:ident| $value:expr;)*) => {
-        /// Every number with a fixed range, in the order `validate` checks them.
+    ($($root:ident $(. $field:ident)* $([$index:literal])?
+       $low:ident($($lo:tt)+), $high:expr, $reason:expr;)*) => {
+        /// Every number with a fixed range, in the order `validate` checks them; each key
+        /// spelled from the very field it reads, so the two cannot disagree.
         pub static RANGES: &[Range] = &[
-            $(Range { key: $key, low: ranges!(@end $low $lo), high: $high, reason: $reason,
-                      value: |$c: &Config| $value as f64 },)*
+            $(Range {
+                key: ranges!(@key $root $(. $field)* $([$index])?),
+                low: ranges!(@end $low $($lo)+),
+                high: $high,
+                reason: $reason,
+                value: |c: &Config| c.$root $(. $field)* $([$index])? as f64,
+            },)*
         ];
+    };
+    (@key $root:ident $(. $field:ident)* $([$index:literal])?) => {
+        concat!(stringify!($root), $(".", stringify!($field),)* $("[", stringify!($index), "]")?)
     };
     (@end at $lo:expr) => { End::At($lo) };
     (@end above $lo:expr) => { End::Above($lo) };
-    (@end key $lo:expr) => { End::Key($lo.0, $lo.1) };
+    (@end key $root:ident $(. $field:ident)* $([$index:literal])?) => {
+        End::Key(
+            ranges!(@key $root $(. $field)* $([$index])?),
+            |c: &Config| c.$root $(. $field)* $([$index])? as f64,
+        )
+    };
 }
 
 const METRE: &str = "metres; a sanity bound above";
@@ -78,89 +93,78 @@ const GAIN: &str = "a gain: not negative";
 const SECONDS: &str = "seconds, positive";
 
 ranges! {
-    "area.width" above(0.0), 1.0e4, "metres, positive (10 km at most)", |c| c.area.width;
-    "area.height" above(0.0), 1.0e4, "metres, positive (10 km at most)", |c| c.area.height;
-    "field.generator_spacing" above(0.0), 1.0e3, METRE, |c| c.field.generator_spacing;
-    "field.border_weight" at(-1.0e6), 1.0e6, "a weight of either sign", |c| c.field.border_weight;
-    "field.k" at(0.0), 1.0e6, "the kernel's constant: not negative", |c| c.field.k;
-    "field.sharpness" at(0.0), 64.0, "β, the power of each pull: 0 averages the directions", |c| c.field.sharpness;
-    "field.endgame" at(0.0), 1.0, "a covered fraction of a square; 0: off", |c| c.field.endgame;
-    "field.endgame_weight" at(-100.0), 0.0, "an attracting weight (-100 to 0)", |c| c.field.endgame_weight;
-    "agents.count" at(1.0), 10_000.0, "a team of at least one", |c| c.agents.count;
-    "agents.radius" above(0.0), 100.0, "a body: positive", |c| c.agents.radius;
-    "agents.mass" above(0.0), 1.0e6, "a body: positive", |c| c.agents.mass;
-    "agents.velocity_scale" at(0.0), 1.0e6, GAIN, |c| c.agents.velocity_scale;
-    "agents.repulsion_radius" at(0.0), 1.0e4, METRE, |c| c.agents.repulsion_radius;
-    "agents.repulsion_gain" at(0.0), 1.0e6, GAIN, |c| c.agents.repulsion_gain;
-    "agents.noise" at(0.0), 1.0e3, "an amplitude: not negative", |c| c.agents.noise;
-    "agents.max_speed" above(0.0), 1.0e3, "m/s: agents that move", |c| c.agents.max_speed;
-    "agents.velocity_tau" above(0.0), 1.0e3, SECONDS, |c| c.agents.velocity_tau;
-    "agents.max_accel" above(0.0), 1.0e5, "m/s²: agents that can turn", |c| c.agents.max_accel;
-    "policy.field_update_interval" above(0.0), 1.0e6, SECONDS, |c| c.policy.field_update_interval;
-    "policy.neighbourhood" above(0.0), 1.0e4, METRE, |c| c.policy.neighbourhood;
-    "agents.failure_window[0]" at(0.0), 1.0e6, "seconds into the episode", |c| c.agents.failure_window[0];
-    "agents.failure_window[1]" key(("agents.failure_window[0]", |c: &Config| c.agents.failure_window[0])), 1.0e6,
-        "a window's end, not before its start", |c| c.agents.failure_window[1];
-    "controller.coverage_field.covered_weight" at(-100.0), 100.0, "a generator weight (±100)",
-        |c| c.controller.coverage_field.covered_weight;
-    "controller.coverage_field.uncovered_weight" at(-100.0), 100.0, "a generator weight (±100)",
-        |c| c.controller.coverage_field.uncovered_weight;
-    "coverage.cell" above(0.0), 1.0e3, METRE, |c| c.coverage.cell;
-    "coverage.sensor_radius" at(0.0), 1.0e3, "metres; 0: the cell under the agent", |c| c.coverage.sensor_radius;
-    "controller.repulsive.agent_gain" at(0.0), 1.0e6, GAIN, |c| c.controller.repulsive.agent_gain;
-    "controller.repulsive.wall_gain" at(0.0), 1.0e6, GAIN, |c| c.controller.repulsive.wall_gain;
-    "controller.repulsive.range" above(0.0), 1.0e4, METRE, |c| c.controller.repulsive.range;
-    "controller.repulsive.velocity_scale" at(0.0), 1.0e6, GAIN, |c| c.controller.repulsive.velocity_scale;
-    "controller.pherphys.drop_interval" above(0.0), 1.0e4, SECONDS, |c| c.controller.pherphys.drop_interval;
-    "controller.pherphys.initial_weight" at(0.0), 1.0e6, "a repelling weight: not negative",
-        |c| c.controller.pherphys.initial_weight;
-    "controller.pherphys.half_life" above(0.0), 1.0e6, SECONDS, |c| c.controller.pherphys.half_life;
-    "controller.pherphys.min_weight" above(0.0), 1.0e6, "a mark lapses below it: positive",
-        |c| c.controller.pherphys.min_weight;
-    "controller.pherphys.sense_range" at(0.0), 1.0e4, "metres; 0: unlimited", |c| c.controller.pherphys.sense_range;
-    "controller.stico.circle_radius" at(0.0), 1.0e3, "metres; 0: tile the area", |c| c.controller.stico.circle_radius;
-    "controller.stico.drop_interval" above(0.0), 1.0e4, SECONDS, |c| c.controller.stico.drop_interval;
-    "controller.stico.trail_lifetime" above(0.0), 1.0e6, SECONDS, |c| c.controller.stico.trail_lifetime;
-    "controller.stico.sense_distance" at(0.0), 1.0e3, METRE, |c| c.controller.stico.sense_distance;
-    "controller.stico.antenna_angle" at(0.0), 90.0, "degrees off the heading", |c| c.controller.stico.antenna_angle;
-    "controller.stico.sense_radius" above(0.0), 1.0e3, METRE, |c| c.controller.stico.sense_radius;
-    "controller.stico.cooldown" at(0.0), 1.0e4, "seconds, not negative", |c| c.controller.stico.cooldown;
-    "controller.lawnmower.lane_spacing" at(0.0), 1.0e3, "metres; 0: the sensor's width", |c| c.controller.lawnmower.lane_spacing;
-    "controller.lawnmower.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.lawnmower.arrival_radius;
-    "controller.cyclic_patrol.lane_spacing" at(0.0), 1.0e3, "metres; 0: the sensor's width", |c| c.controller.cyclic_patrol.lane_spacing;
-    "controller.cyclic_patrol.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.cyclic_patrol.arrival_radius;
-    "controller.frontier.cost_weight" at(0.0), 1.0e3, "a cost: not negative", |c| c.controller.frontier.cost_weight;
-    "controller.frontier.claim_radius" above(0.0), 1.0e4, METRE, |c| c.controller.frontier.claim_radius;
-    "controller.frontier.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.frontier.arrival_radius;
-    "controller.correlated_walk.turn_sigma" at(0.0), 360.0, "degrees per control interval",
-        |c| c.controller.correlated_walk.turn_sigma;
-    "controller.correlated_walk.levy_mu" above(1.0), 3.0, "a Lévy exponent: flights of finite mean need μ > 1",
-        |c| c.controller.correlated_walk.levy_mu;
-    "controller.correlated_walk.levy_min_flight" above(0.0), 1.0e4, METRE,
-        |c| c.controller.correlated_walk.levy_min_flight;
-    "episode.duration" above(0.0), 1.0e6, SECONDS, |c| c.episode.duration;
-    "episode.physics_dt" at(1.0e-4), 0.1, "seconds: Rapier is stable at 0.1 s and below", |c| c.episode.physics_dt;
-    "episode.control_interval" key(("episode.physics_dt", |c: &Config| c.episode.physics_dt)), 1.0e3,
-        "seconds, one physics step at least", |c| c.episode.control_interval;
-    "comms.range" at(0.0), 1.0e6, "metres, finite; past the area's: unlimited", |c| c.comms.range;
-    "comms.loss" at(0.0), 1.0, "a probability", |c| c.comms.loss;
-    "sensing.range" at(0.0), 1.0e4, "metres, finite: how far an agent sees obstacles", |c| c.sensing.range;
-    "targets.count" at(0.0), 1.0e4, "targets; 0: none", |c| c.targets.count;
-    "targets.speed" at(0.0), 1.0e3, "m/s, not negative", |c| c.targets.speed;
-    "targets.drift[0]" at(-1.0e3), 1.0e3, "m/s along x", |c| c.targets.drift[0];
-    "targets.drift[1]" at(-1.0e3), 1.0e3, "m/s along y", |c| c.targets.drift[1];
-    "targets.wariness" at(0.0), 1.0e4, METRE, |c| c.targets.wariness;
-    "targets.detect_probability" at(0.0), 1.0, "a probability per second", |c| c.targets.detect_probability;
-    "targets.sigma" above(0.0), 1.0e4, METRE, |c| c.targets.sigma;
-    "targets.miss_penalty" at(0.0), 1.0e6, "seconds, not negative", |c| c.targets.miss_penalty;
-    "controller.probability_field.probable_weight" at(-100.0), 100.0, "a generator weight (±100)",
-        |c| c.controller.probability_field.probable_weight;
-    "controller.probability_field.improbable_weight" at(-100.0), 100.0, "a generator weight (±100)",
-        |c| c.controller.probability_field.improbable_weight;
-    "controller.greedy_search.cost_weight" at(0.0), 1.0e3, "a cost: not negative", |c| c.controller.greedy_search.cost_weight;
-    "controller.greedy_search.claim_radius" above(0.0), 1.0e4, METRE, |c| c.controller.greedy_search.claim_radius;
-    "controller.greedy_search.arrival_radius" above(0.0), 1.0e3, METRE, |c| c.controller.greedy_search.arrival_radius;
-    "controller.greedy_search.replan_interval" above(0.0), 1.0e4, SECONDS, |c| c.controller.greedy_search.replan_interval;
+    area.width above(0.0), 1.0e4, "metres, positive (10 km at most)";
+    area.height above(0.0), 1.0e4, "metres, positive (10 km at most)";
+    field.generator_spacing above(0.0), 1.0e3, METRE;
+    field.border_weight at(-1.0e6), 1.0e6, "a weight of either sign";
+    field.k at(0.0), 1.0e6, "the kernel's constant: not negative";
+    field.sharpness at(0.0), 64.0, "β, the power of each pull: 0 averages the directions";
+    field.endgame at(0.0), 1.0, "a covered fraction of a square; 0: off";
+    field.endgame_weight at(-100.0), 0.0, "an attracting weight (-100 to 0)";
+    agents.count at(1.0), 10_000.0, "a team of at least one";
+    agents.radius above(0.0), 100.0, "a body: positive";
+    agents.mass above(0.0), 1.0e6, "a body: positive";
+    agents.velocity_scale at(0.0), 1.0e6, GAIN;
+    agents.repulsion_radius at(0.0), 1.0e4, METRE;
+    agents.repulsion_gain at(0.0), 1.0e6, GAIN;
+    agents.noise at(0.0), 1.0e3, "an amplitude: not negative";
+    agents.max_speed above(0.0), 1.0e3, "m/s: agents that move";
+    agents.velocity_tau above(0.0), 1.0e3, SECONDS;
+    agents.max_accel above(0.0), 1.0e5, "m/s²: agents that can turn";
+    policy.field_update_interval above(0.0), 1.0e6, SECONDS;
+    policy.neighbourhood above(0.0), 1.0e4, METRE;
+    agents.failure_window[0] at(0.0), 1.0e6, "seconds into the episode";
+    agents.failure_window[1] key(agents.failure_window[0]), 1.0e6, "a window's end, not before its start";
+    controller.coverage_field.covered_weight at(-100.0), 100.0, "a generator weight (±100)";
+    controller.coverage_field.uncovered_weight at(-100.0), 100.0, "a generator weight (±100)";
+    coverage.cell above(0.0), 1.0e3, METRE;
+    coverage.sensor_radius at(0.0), 1.0e3, "metres; 0: the cell under the agent";
+    controller.repulsive.agent_gain at(0.0), 1.0e6, GAIN;
+    controller.repulsive.wall_gain at(0.0), 1.0e6, GAIN;
+    controller.repulsive.range above(0.0), 1.0e4, METRE;
+    controller.repulsive.velocity_scale at(0.0), 1.0e6, GAIN;
+    controller.pherphys.drop_interval above(0.0), 1.0e4, SECONDS;
+    controller.pherphys.initial_weight at(0.0), 1.0e6, "a repelling weight: not negative";
+    controller.pherphys.half_life above(0.0), 1.0e6, SECONDS;
+    controller.pherphys.min_weight above(0.0), 1.0e6, "a mark lapses below it: positive";
+    controller.pherphys.sense_range at(0.0), 1.0e4, "metres; 0: unlimited";
+    controller.stico.circle_radius at(0.0), 1.0e3, "metres; 0: tile the area";
+    controller.stico.drop_interval above(0.0), 1.0e4, SECONDS;
+    controller.stico.trail_lifetime above(0.0), 1.0e6, SECONDS;
+    controller.stico.sense_distance at(0.0), 1.0e3, METRE;
+    controller.stico.antenna_angle at(0.0), 90.0, "degrees off the heading";
+    controller.stico.sense_radius above(0.0), 1.0e3, METRE;
+    controller.stico.cooldown at(0.0), 1.0e4, "seconds, not negative";
+    controller.lawnmower.lane_spacing at(0.0), 1.0e3, "metres; 0: the sensor's width";
+    controller.lawnmower.arrival_radius above(0.0), 1.0e3, METRE;
+    controller.cyclic_patrol.lane_spacing at(0.0), 1.0e3, "metres; 0: the sensor's width";
+    controller.cyclic_patrol.arrival_radius above(0.0), 1.0e3, METRE;
+    controller.frontier.cost_weight at(0.0), 1.0e3, "a cost: not negative";
+    controller.frontier.claim_radius above(0.0), 1.0e4, METRE;
+    controller.frontier.arrival_radius above(0.0), 1.0e3, METRE;
+    controller.correlated_walk.turn_sigma at(0.0), 360.0, "degrees per control interval";
+    controller.correlated_walk.levy_mu above(1.0), 3.0, "a Lévy exponent: flights of finite mean need μ > 1";
+    controller.correlated_walk.levy_min_flight above(0.0), 1.0e4, METRE;
+    episode.duration above(0.0), 1.0e6, SECONDS;
+    episode.physics_dt at(1.0e-4), 0.1, "seconds: Rapier is stable at 0.1 s and below";
+    episode.control_interval key(episode.physics_dt), 1.0e3, "seconds, one physics step at least";
+    comms.range at(0.0), 1.0e6, "metres, finite; past the area's: unlimited";
+    comms.loss at(0.0), 1.0, "a probability";
+    sensing.range at(0.0), 1.0e4, "metres, finite: how far an agent sees obstacles";
+    targets.count at(0.0), 1.0e4, "targets; 0: none";
+    targets.speed at(0.0), 1.0e3, "m/s, not negative";
+    targets.drift[0] at(-1.0e3), 1.0e3, "m/s along x";
+    targets.drift[1] at(-1.0e3), 1.0e3, "m/s along y";
+    targets.wariness at(0.0), 1.0e4, METRE;
+    targets.detect_probability at(0.0), 1.0, "a probability per second";
+    targets.sigma above(0.0), 1.0e4, METRE;
+    targets.miss_penalty at(0.0), 1.0e6, "seconds, not negative";
+    controller.probability_field.probable_weight at(-100.0), 100.0, "a generator weight (±100)";
+    controller.probability_field.improbable_weight at(-100.0), 100.0, "a generator weight (±100)";
+    controller.greedy_search.cost_weight at(0.0), 1.0e3, "a cost: not negative";
+    controller.greedy_search.claim_radius above(0.0), 1.0e4, METRE;
+    controller.greedy_search.arrival_radius above(0.0), 1.0e3, METRE;
+    controller.greedy_search.replan_interval above(0.0), 1.0e4, SECONDS;
 }
 
 /// Numbers whose range depends on other keys or modes, checked in `validate` by code
