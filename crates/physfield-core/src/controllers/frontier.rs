@@ -157,11 +157,6 @@ impl Frontier {
         }
     }
 
-    /// The path grid agent `a` plans on.
-    fn finder(&self, a: usize) -> &PathFinder {
-        self.paths.of(a)
-    }
-
     /// Whether agent `a` arriving at passable cell `c` would sense an uncovered cell.
     fn is_target(&self, c: usize, a: usize, grid: &CoverageGrid, view: &View) -> bool {
         let (nx, ny) = self.cells;
@@ -182,12 +177,11 @@ impl Frontier {
     /// each agent's from its own belief), and has every agent whose path one now blocks
     /// choose again.
     fn take_in_new_obstacles(&mut self, view: &View) {
-        let (plans, replans) = (&mut self.plans, &mut self.replans);
         let own = self.paths.len() > 1;
-        self.paths.take_in(view, |k, grid, _| {
-            let planners = if own { k..k + 1 } else { 0..plans.len() };
+        for (k, _) in self.paths.take_in(view) {
+            let planners = if own { k..k + 1 } else { 0..self.plans.len() };
             for a in planners {
-                let plan = &mut plans[a];
+                let (grid, plan) = (self.paths.of(a), &mut self.plans[a]);
                 if plan.target.is_none() {
                     continue;
                 }
@@ -199,10 +193,10 @@ impl Frontier {
                 }
                 if !clear {
                     *plan = Plan::default();
-                    *replans += 1;
+                    self.replans += 1;
                 }
             }
-        });
+        }
     }
 
     /// What heading for passable cell `c` is worth to agent `a`, in [0, 1] (`None`: not a
@@ -224,7 +218,7 @@ impl Frontier {
         (0..row.len())
             .filter(|&j| j != a && row[j].cell != NONE && view.working[j])
             .filter(|&j| view.beliefs.is_none_or(|b| !b.believes_failed(a, j, view.t)))
-            .map(|j| self.finder(a).centre(row[j].cell as usize))
+            .map(|j| self.paths.of(a).centre(row[j].cell as usize))
             .collect()
     }
 
@@ -234,7 +228,7 @@ impl Frontier {
         let others = self.held_by_others(a, view);
         let mut search = std::mem::take(&mut self.search);
         let mut best: Option<(usize, f64)> = None;
-        let paths = self.finder(a);
+        let paths = self.paths.of(a);
         if let Some(from) = paths.cell_near(p) {
             let (beta, diagonal, radius) = (self.cost_weight, self.diagonal, self.claim_radius);
             paths.explore(from, &mut search, |c, cost| {
@@ -256,7 +250,7 @@ impl Frontier {
                 false
             });
         }
-        let route = best.map(|(target, _)| (target, self.finder(a).route(&search, p, target)));
+        let route = best.map(|(target, _)| (target, self.paths.of(a).route(&search, p, target)));
         let plan = &mut self.plans[a];
         *plan = Plan { idle_until: view.t + IDLE_SECONDS, ..Plan::default() };
         let claim = match route {

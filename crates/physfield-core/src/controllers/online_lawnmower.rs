@@ -113,9 +113,7 @@ impl OnlineLawnmower {
     /// Takes the obstacles found since the last call (by the team, or with local comms by
     /// each agent as it believes the map) into the path grids and the pieces.
     fn take_in_new_obstacles(&mut self, view: &View) {
-        let mut found = Vec::new();
-        self.paths.take_in(view, |k, _, new| found.push((k, new.to_vec())));
-        for (k, new) in found {
+        for (k, new) in self.paths.take_in(view) {
             self.recut(k, view.positions, &new);
         }
     }

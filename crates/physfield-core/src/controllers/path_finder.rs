@@ -295,17 +295,14 @@ impl BelievedPaths {
     }
 
     /// Takes into each grid, in order, the cells its believer (the team, or agent `k`)
-    /// has found occupied since the last call, each as a box; then `found(k, grid, boxes)`
-    /// for each grid that took any in. Nothing on a map known in advance.
-    pub(crate) fn take_in(
-        &mut self,
-        view: &View,
-        mut found: impl FnMut(usize, &PathFinder, &[Obstacle]),
-    ) {
+    /// has found occupied since the last call, each as a box; the grids that took any in,
+    /// each with its boxes. Nothing on a map known in advance.
+    pub(crate) fn take_in(&mut self, view: &View) -> Vec<(usize, Vec<Obstacle>)> {
         let own = self.grids.len() > 1;
+        let mut found = Vec::new();
         for k in 0..self.grids.len() {
             let Some(belief) = (if own { view.map_belief_of(k) } else { view.map_belief }) else {
-                return;
+                break;
             };
             let new: Vec<Obstacle> =
                 belief.occupied_since(self.taken[k]).iter().map(|&c| belief.cell_box(c)).collect();
@@ -316,8 +313,9 @@ impl BelievedPaths {
             for o in &new {
                 self.grids[k].block(o);
             }
-            found(k, &self.grids[k], &new);
+            found.push((k, new));
         }
+        found
     }
 }
 
