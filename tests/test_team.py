@@ -27,10 +27,14 @@ class BodiesTeam:
         self.steps = round(cfg.episode.duration / self.dt)
         self.bodies = _core.Bodies(cfg.core(), seed)
         self.silent = silent
-        self._poses = Mailbox(cfg.agents.count, "pose", self.dt)
+        self._poses = self._mailbox(cfg)
         self.done = 0
         self.sent: list[np.ndarray] = []
         self._post(self.bodies.starts)
+
+    def _mailbox(self, cfg: pf.Config) -> Mailbox:
+        """Poses kept by the physics step at their stamp, for lockstep."""
+        return Mailbox(cfg.agents.count, "pose", self.dt)
 
     def _post(self, positions: np.ndarray) -> None:
         for i, (x, y) in enumerate(positions):
@@ -157,19 +161,19 @@ class RealtimeTeam(BodiesTeam):
     ) -> None:
         self.clock = VirtualClock()
         self.quiet, self.silent_from = set(silent), silent_from
-        super().__init__(cfg, seed)
-        self._poses = Mailbox(cfg.agents.count, "pose", notify=False, clock=self.clock)
         self.commands = np.zeros((cfg.agents.count, 2))
-        self._post(self.bodies.starts)
+        super().__init__(cfg, seed)
         self.clock.every(self.dt, self._step, first=self.dt)
+
+    def _mailbox(self, cfg: pf.Config) -> Mailbox:
+        """The latest pose, received on the virtual clock, polled (as a real-time team's)."""
+        return Mailbox(cfg.agents.count, "pose", notify=False, clock=self.clock)
 
     @property
     def lockstep(self) -> bool:
         return False
 
     def _post(self, positions: np.ndarray) -> None:
-        if not hasattr(self, "clock"):
-            return  # (the lockstep team's first post, from BodiesTeam)
         t = self.clock.now()
         for i, (x, y) in enumerate(positions):
             if i not in self.quiet or t < self.silent_from:

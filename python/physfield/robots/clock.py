@@ -1,7 +1,7 @@
 """The clock a real-time flight keeps: the wall clock, or a virtual one that a test (or a
-replay) drives. ``fly``, the mailboxes and the stand-ins read time and wait only through
-a ``Clock``, so a flight on a ``VirtualClock`` takes no wall time, and gives the same
-commands and the same lines on any machine, however busy."""
+replay) drives. ``fly`` and the mailboxes read time and wait only through a ``Clock`` (and
+the stand-ins pace their steps by one), so a flight on a ``VirtualClock`` takes no wall
+time, and gives the same commands and the same lines on any machine, however busy."""
 
 from __future__ import annotations
 

@@ -137,10 +137,10 @@ def fly(
         def first() -> bool:
             if lockstep:
                 return all(poses.has_step(i, 0) for i in range(n))
-            return bool(np.isfinite(poses.latest()[1]).all())
+            return bool(poses.heard_since(-math.inf).all())
 
         if not poses.poll(first, first_pose_timeout):
-            unheard = np.nonzero(~np.isfinite(poses.latest()[1]))[0]
+            unheard = np.nonzero(~poses.heard_since(-math.inf))[0]
             silent = [team.channels(int(i))[0] for i in unheard]
             raise TimeoutError(f"no pose in {first_pose_timeout:g} s from {', '.join(silent)}")
         starts = poses.at_step(0) if lockstep else poses.latest()[0]
@@ -222,7 +222,7 @@ def _realtime(f: _Flight) -> tuple[np.ndarray, list[tuple[float, int]], int]:
         skip = failed | was_stale
 
         def fresh(since: float = clock.now(), skip: np.ndarray = skip) -> bool:
-            return bool(np.all(skip | (poses.received > since)))
+            return bool(np.all(skip | poses.heard_since(since)))
 
         poses.poll(fresh, max(0.0, due_at + period / 2 - clock.now()))
         now = clock.now()

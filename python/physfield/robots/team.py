@@ -99,6 +99,11 @@ class Mailbox:
             self.clock.sleep(0.0002)
         return True
 
+    def heard_since(self, since: float) -> np.ndarray:
+        """Per robot, whether a message came after ``since`` (−∞: ever); read without the
+        lock, as a poll's test."""
+        return self.received > since
+
     def latest(self) -> tuple[np.ndarray, np.ndarray]:
         """Every robot's latest message and when it was received, copied together."""
         with self.changed:
