@@ -23,6 +23,7 @@ nav:
   - Swarm scale: scale.md
   - Decentralized coverage: comms.md
   - Targets and traffic: targets.md
+  - UAVs as they fly: uavs.md
   - Robots in the loop: robots.md
   - Clusters: clusters.md
   - RL environments: rl.md

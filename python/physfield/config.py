@@ -27,6 +27,7 @@ from physfield.errors import ConfigError, PhysFieldError
 from physfield.sections import (
     POLICY_INPUTS,
     AgentsConfig,
+    AirframeConfig,
     AreaConfig,
     CommsConfig,
     CoverageConfig,
@@ -38,6 +39,7 @@ from physfield.sections import (
     Section,
     SensingConfig,
     TargetsConfig,
+    WindConfig,
 )
 
 # The sections live in ``sections.py`` and ``controller_sections.py``; these names are
@@ -125,8 +127,11 @@ _LATER_SECTIONS: tuple[tuple[str, ...], ...] = (
     ("controller", "probability_field"),
     ("controller", "greedy_search"),
     ("targets",),
+    ("sensing", "position"),
     ("sensing",),
     ("controller", "cyclic_patrol"),
+    ("airframe",),
+    ("wind",),
 )
 
 
@@ -211,7 +216,7 @@ def _section_defaults(path: tuple[str, ...]) -> dict[str, Any]:
     node: Any = Config().model_dump(mode="json", exclude_none=True)
     for key in path:
         node = node[key]
-    later = {p[-1] for p in _LATER_DEFAULTS if p[:-1] == path}
+    later = {p[-1] for p in (*_LATER_DEFAULTS, *_LATER_SECTIONS) if p[:-1] == path}
     return {k: v for k, v in node.items() if k not in later}
 
 
@@ -234,6 +239,8 @@ class Config(Section):
     comms: CommsConfig = Field(default_factory=CommsConfig)
     targets: TargetsConfig = Field(default_factory=TargetsConfig)
     sensing: SensingConfig = Field(default_factory=SensingConfig)
+    airframe: AirframeConfig = Field(default_factory=AirframeConfig)
+    wind: WindConfig = Field(default_factory=WindConfig)
     evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
     # The core's reading of this config, made once on construction (which is when every

@@ -16,6 +16,7 @@ __all__ = [
     "PAPER_INPUTS",
     "POLICY_INPUTS",
     "AgentsConfig",
+    "AirframeConfig",
     "AreaConfig",
     "BoxObstacle",
     "CircleObstacle",
@@ -29,11 +30,13 @@ __all__ = [
     "PolicyConfig",
     "PolicyInput",
     "PolygonObstacle",
+    "PositionNoiseConfig",
     "RandomObstaclesConfig",
     "RandomRoomsConfig",
     "Section",
     "SensingConfig",
     "TargetsConfig",
+    "WindConfig",
     "read_area_file",
 ]
 
@@ -249,13 +252,49 @@ class CommsConfig(Section):
     failure_timeout: float = 5.0
 
 
+class PositionNoiseConfig(Section):
+    """The error on the positions the controllers and the network see, as a GPS fix has
+    it (docs/uavs.md#position-noise): ``sigma`` metres of fresh noise every control
+    interval plus a bias of ``bias_sigma`` metres drifting over ``bias_tau`` seconds, per
+    agent and axis. Coverage and physics keep the true positions. All zero: none."""
+
+    sigma: float = 0.0
+    bias_sigma: float = 0.0
+    bias_tau: float = 60.0
+
+
 class SensingConfig(Section):
     """What the agents know of the obstacles (docs/maps.md#unknown-maps): ``known``, every
     one from the start; ``sensed``, found in flight within ``range`` metres and in line of
-    sight."""
+    sight. ``position``: the error on the positions they see."""
 
     obstacles: Literal["known", "sensed"] = "known"
     range: float = 3.0
+    position: PositionNoiseConfig = Field(default_factory=PositionNoiseConfig)
+
+
+class AirframeConfig(Section):
+    """The vehicle every command passes through (docs/uavs.md#airframes): ``holonomic``,
+    any velocity (the paper's discs); ``unicycle``, along its heading, turning at most
+    ``max_turn_rate`` degrees a second and slowing for a turn; ``fixed_wing``, never below
+    ``min_speed`` m/s, circling at its least radius when told to stop. The top speed and
+    acceleration are ``agents.max_speed`` and ``agents.max_accel``."""
+
+    kind: Literal["holonomic", "unicycle", "fixed_wing"] = "holonomic"
+    max_turn_rate: float = 90.0
+    min_speed: float = 0.0
+
+
+class WindConfig(Section):
+    """The air the agents fly in (docs/uavs.md#wind): a ``mean`` (m/s, x and y) plus gusts
+    of ``sigma`` m/s per axis with correlation time ``tau`` seconds, per episode from its
+    seed. The controllers' commands are air velocities; with ``compensate`` each autopilot
+    takes the mean wind off them."""
+
+    mean: tuple[float, float] = (0.0, 0.0)
+    sigma: float = 0.0
+    tau: float = 5.0
+    compensate: bool = False
 
 
 class TargetsConfig(Section):

@@ -317,6 +317,43 @@ impl World {
         }
     }
 
+    /// `track` for air-relative commands in a wind that blows `before` over the last step
+    /// and `now` over the next: each body's air velocity (its velocity less the wind)
+    /// tracks its command as in still air, and the wind carries it.
+    pub fn track_in_wind(
+        &mut self,
+        arena: usize,
+        commands: &[[f64; 2]],
+        before: [f64; 2],
+        now: [f64; 2],
+    ) {
+        let Arena { bodies, turn, lag_gain, max_dv, .. } = &self.arenas[arena];
+        for (&h, cmd) in bodies.iter().zip(commands) {
+            let body = &mut self.world.bodies[h];
+            let v = body.linvel();
+            let [vx, vy] = turn.to_arena([v.x, v.y]);
+            let air = [vx as f64 - before[0], vy as f64 - before[1]];
+            let mut dv = [(cmd[0] - air[0]) * lag_gain, (cmd[1] - air[1]) * lag_gain];
+            let size = (dv[0] * dv[0] + dv[1] * dv[1]).sqrt();
+            if size > *max_dv {
+                dv = [dv[0] * max_dv / size, dv[1] * max_dv / size];
+            }
+            let ground = [air[0] + dv[0] + now[0], air[1] + dv[1] + now[1]];
+            let [x, y] = turn.to_world([ground[0] as Real, ground[1] as Real]);
+            body.set_linvel(Vector::new(x, y), true);
+        }
+    }
+
+    /// Sets each body's velocity for the next step to `velocities` (an airframe's motion,
+    /// which already bounds its own turns and acceleration).
+    pub fn set_velocities(&mut self, arena: usize, velocities: &[[f64; 2]]) {
+        let Arena { bodies, turn, .. } = &self.arenas[arena];
+        for (&h, v) in bodies.iter().zip(velocities) {
+            let [x, y] = turn.to_world([v[0] as Real, v[1] as Real]);
+            self.world.bodies[h].set_linvel(Vector::new(x, y), true);
+        }
+    }
+
     /// Where one arena's moving obstacles are at the end of the next step: their centres,
     /// in the config's order.
     pub fn move_obstacles(&mut self, arena: usize, centres: &[[f64; 2]]) {

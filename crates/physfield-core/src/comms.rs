@@ -150,13 +150,20 @@ impl Beliefs {
         self.stats.redundant_m2 += redundant;
     }
 
-    /// One exchange at `t`: every working agent broadcasts, and the deliveries are merged.
-    /// `deliveries` then lists them, sender-major, for the controller to merge its part.
-    pub fn exchange(&mut self, t: f64, positions: &[[f64; 2]], working: &[bool]) {
+    /// One exchange at `t`: every working agent broadcasts where it is `reported` to be
+    /// (its fix), heard by the teammates within range of where it truly is (`positions`),
+    /// and the deliveries are merged. `deliveries` then lists them, sender-major, for the
+    /// controller to merge its part.
+    pub fn exchange(
+        &mut self,
+        t: f64,
+        (positions, reported): (&[[f64; 2]], &[[f64; 2]]),
+        working: &[bool],
+    ) {
         let n = self.grids.len();
         for (a, heard) in self.heard.iter_mut().enumerate() {
             if working[a] {
-                heard[a] = Heard { at: positions[a], t };
+                heard[a] = Heard { at: reported[a], t };
             }
         }
         self.deliveries.clear();
@@ -321,10 +328,10 @@ mod tests {
         let mut beliefs = Beliefs::new(&cfg, &team, &starts, 0);
         let cell_of_0 = 2 * 20 + 10;
         let working = [true; 3];
-        beliefs.exchange(1.0, &starts, &working);
+        beliefs.exchange(1.0, (&starts, &starts), &working);
         assert!(beliefs.grid(1).visits()[cell_of_0] > 0);
         assert_eq!(beliefs.grid(2).visits()[cell_of_0], 0);
-        beliefs.exchange(2.0, &starts, &working);
+        beliefs.exchange(2.0, (&starts, &starts), &working);
         assert!(beliefs.grid(2).visits()[cell_of_0] > 0);
         // 2 learns where 0 was at the first exchange, through 1.
         assert_eq!(beliefs.heard(2, 0).t, 1.0);
@@ -339,7 +346,7 @@ mod tests {
         let starts = [[2.5, 2.5], [4.5, 2.5]];
         let team = CoverageGrid::new(&cfg);
         let mut beliefs = Beliefs::new(&cfg, &team, &starts, 0);
-        beliefs.exchange(1.0, &starts, &[true, false]);
+        beliefs.exchange(1.0, (&starts, &starts), &[true, false]);
         assert_eq!(beliefs.heard(0, 1).t, 0.0);
         assert!(!beliefs.believes_failed(0, 1, 5.0));
         assert!(beliefs.believes_failed(0, 1, 5.5));

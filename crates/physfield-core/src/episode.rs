@@ -13,9 +13,11 @@ use crate::config::{CommsMode, EpisodeStop, Obstacle};
 use crate::controllers::{self, Controller, ControllerStats, Steered, View};
 use crate::coverage::CoverageGrid;
 use crate::error::Result;
+use crate::flight::Flight;
 use crate::map::Map;
 use crate::map_beliefs::MapBeliefs;
 use crate::policy::Policy;
+use crate::position_noise::PositionNoise;
 use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
 use crate::shared::Exchanged;
@@ -118,6 +120,11 @@ pub(crate) struct Run<'a> {
     pub(crate) positions: Vec<[f64; 2]>,
     previous: Vec<[f64; 2]>,
     pub(crate) commands: Vec<[f64; 2]>,
+    /// What stands between the commands and the bodies: an airframe, the wind (`None`:
+    /// neither, and the bodies track the commands).
+    flight: Option<Flight>,
+    /// The errors on the positions the controllers see (`None`: they see the true ones).
+    position_noise: Option<PositionNoise>,
     /// False once an agent has failed.
     pub(crate) working: Vec<bool>,
     pub(crate) failures: FailureTimes,
@@ -290,6 +297,7 @@ impl<'a> Run<'a> {
             targets.as_ref().map(|_| TargetBeliefs::of_targets(&scn.config, &map.grid));
         let starts = starts.to_vec();
         let n = starts.len();
+        let position_noise = PositionNoise::new(&scn.config, seed, &starts, &map.grid);
         let mut run = Run {
             scn: Arc::clone(scn),
             arena: world.add_arena(&scn.config, &map.obstacles, &starts),
@@ -302,6 +310,8 @@ impl<'a> Run<'a> {
             positions: starts.clone(),
             previous: starts.clone(),
             commands: vec![[0.0; 2]; n],
+            flight: Flight::new(&scn.config, seed, &starts),
+            position_noise,
             working: vec![true; n],
             failures,
             failed_at: vec![None; n],
@@ -349,8 +359,10 @@ impl<'a> Run<'a> {
             beliefs,
             target_beliefs,
             map_belief,
+            position_noise,
             ..
         } = self;
+        let (positions, grid) = seen(position_noise, positions, grid);
         let t = step as f64 * scn.config.episode.physics_dt;
         let view =
             team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
@@ -374,8 +386,10 @@ impl<'a> Run<'a> {
                     beliefs,
                     target_beliefs,
                     map_belief,
+                    position_noise,
                     ..
                 } = self;
+                let (positions, grid) = seen(position_noise, positions, grid);
                 let view = team_view!(
                     step,
                     t,
@@ -408,14 +422,17 @@ impl<'a> Run<'a> {
             beliefs,
             target_beliefs,
             map_belief,
+            position_noise,
             ..
         } = self;
+        let truth = &positions[..];
+        let (positions, grid) = seen(position_noise, positions, grid);
         // Messages carry the state at their instant: the beliefs before the controller
         // acts on them, and the marks it drops at this step.
         let exchange = beliefs.is_some() && step % self.scn.steps_per_exchange == 0;
         let clock = stages::start();
         if let (Some(b), true) = (beliefs.as_mut(), exchange) {
-            b.exchange(t, positions, working);
+            b.exchange(t, (truth, positions), working);
             let senders = working.iter().filter(|&&ok| ok).count() as u64;
             let shared = [
                 target_beliefs.as_mut().map(|t| t as &mut dyn Exchanged),
@@ -458,7 +475,7 @@ impl<'a> Run<'a> {
                 controllers::steer_clear(
                     cfg,
                     &self.moving,
-                    &self.positions,
+                    seen(&self.position_noise, &self.positions, &self.grid).0,
                     &self.working,
                     &mut self.commands,
                 );
@@ -469,7 +486,10 @@ impl<'a> Run<'a> {
             world.move_obstacles(self.arena, &self.moving_next);
         }
         let clock = stages::start();
-        world.track(self.arena, &self.commands);
+        match self.flight.as_mut() {
+            Some(flight) => flight.fly(world, self.arena, &self.commands, &self.working),
+            None => world.track(self.arena, &self.commands),
+        }
         clock.stop(Stage::Rapier);
     }
 
@@ -488,9 +508,18 @@ impl<'a> Run<'a> {
         let done = step + 1;
         let t = done as f64 * self.scn.config.episode.physics_dt;
         let clock = stages::start();
+        if let Some(noise) = self.position_noise.as_mut() {
+            let new_fix = done % self.scn.steps_per_control == 0;
+            noise.after_step(&self.positions, &self.working, t, new_fix);
+        }
         if let Some(beliefs) = self.beliefs.as_mut() {
-            // Against the team's grid before this step: what it already held is redundant.
-            for (i, (p, q)) in self.positions.iter().zip(&self.previous).enumerate() {
+            // Each agent's own coverage lies where its fixes put it; against the team's
+            // grid before this step, what it already held is redundant.
+            let (now, before) = match &self.position_noise {
+                Some(noise) => (noise.seen(), noise.seen_before()),
+                None => (&self.positions[..], &self.previous[..]),
+            };
+            for (i, (p, q)) in now.iter().zip(before).enumerate() {
                 if self.working[i] {
                     beliefs.observe(i, *p, *q, t, &self.grid);
                 }
@@ -508,6 +537,7 @@ impl<'a> Run<'a> {
         }
         self.previous.copy_from_slice(&self.positions);
         clock.stop(Stage::Coverage);
+
         let clock = stages::start();
         if let (Some(targets), Some(beliefs)) =
             (self.targets.as_mut(), self.target_beliefs.as_mut())
@@ -541,6 +571,18 @@ impl<'a> Run<'a> {
         if found || done == self.scn.steps {
             self.ended_at = Some(t);
         }
+    }
+
+    /// Where the controllers see the agents: their true positions, or with
+    /// `[sensing.position]` each one's fix.
+    pub(crate) fn seen_positions(&self) -> &[[f64; 2]] {
+        seen(&self.position_noise, &self.positions, &self.grid).0
+    }
+
+    /// The coverage the controllers see: the team's, or with `[sensing.position]` the
+    /// coverage as the fixes place it.
+    pub(crate) fn seen_coverage(&self) -> &CoverageGrid {
+        seen(&self.position_noise, &self.positions, &self.grid).1
     }
 
     /// The fraction of the map the team knows (1 with known obstacles).
@@ -605,6 +647,16 @@ impl<'a> Run<'a> {
             recording: self.recording,
         }
     }
+}
+
+/// What the controllers see of agents at `positions` that covered `grid`: with position
+/// noise, their fixes and the coverage as the fixes place it.
+fn seen<'a>(
+    noise: &'a Option<PositionNoise>,
+    positions: &'a [[f64; 2]],
+    grid: &'a CoverageGrid,
+) -> (&'a [[f64; 2]], &'a CoverageGrid) {
+    noise.as_ref().map_or((positions, grid), |n| (n.seen(), n.grid()))
 }
 
 /// Runs one episode with the config's controller. For `physfield`, `policy = None` is the

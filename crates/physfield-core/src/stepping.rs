@@ -341,10 +341,10 @@ impl Episodes {
             let (coverage, rest) = o.split_at_mut(cells);
             let (agents, rest) = rest.split_at_mut(cells);
             let (weights, obstacles) = rest.split_at_mut(cells);
-            for (c, &v) in coverage.iter_mut().zip(run.grid.visits()) {
+            for (c, &v) in coverage.iter_mut().zip(run.seen_coverage().visits()) {
                 *c = if v > 0 { 1.0 } else { 0.0 };
             }
-            for (p, _) in run.positions.iter().zip(&run.working).filter(|(_, &ok)| ok) {
+            for (p, _) in run.seen_positions().iter().zip(&run.working).filter(|(_, &ok)| ok) {
                 let ix = ((p[0] / cell).max(0.0) as usize).min(cx - 1);
                 let iy = ((p[1] / cell).max(0.0) as usize).min(cy - 1);
                 agents[ix * cy + iy] += 1.0;
@@ -393,7 +393,9 @@ impl Episodes {
         tile.world.velocities(run.arena, velocities);
         let t = self.step() as f64 * cfg.episode.physics_dt;
         let (mut believed, mut believed_working) = (Vec::new(), Vec::new());
-        for ((i, p), o) in run.positions.iter().enumerate().zip(out.chunks_exact_mut(size)) {
+        // Where the agents see themselves and each other (with position noise, their fixes).
+        let seen = run.seen_positions();
+        for ((i, p), o) in seen.iter().enumerate().zip(out.chunks_exact_mut(size)) {
             o.fill(0.0);
             if !run.working[i] {
                 continue;
@@ -405,7 +407,7 @@ impl Episodes {
                     b.team_of(i, t, *p, &mut believed, &mut believed_working);
                     (b.grid(i).visits(), &believed[..], &believed_working[..])
                 }
-                None => (run.grid.visits(), &run.positions[..], &run.working[..]),
+                None => (run.seen_coverage().visits(), seen, &run.working[..]),
             };
             let clamp = |x: f64| x.clamp(-1.0, 1.0) as f32;
             o[0] = clamp(p[0] / w);

@@ -25,7 +25,7 @@ use crate::config::{Config, TargetMotion, TargetPrior, TargetsConfig};
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
 use crate::shared::{Belief, Shared};
-use crate::streams::{stream, STREAM_TARGETS};
+use crate::streams::{normal, stream, STREAM_TARGETS};
 
 /// Mean length of a random walk's straight leg, seconds.
 pub const LEG_SECONDS: f64 = 1.0;
@@ -123,13 +123,6 @@ struct Flight {
 fn heading(rng: &mut ChaCha8Rng) -> [f64; 2] {
     let a = rng.random::<f64>() * std::f64::consts::TAU;
     [libm::cos(a), libm::sin(a)]
-}
-
-/// A standard normal draw (Box–Muller).
-fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u = 1.0 - rng.random::<f64>();
-    let v = rng.random::<f64>();
-    libm::sqrt(-2.0 * libm::log(u)) * libm::cos(std::f64::consts::TAU * v)
 }
 
 impl Targets {

@@ -35,6 +35,12 @@ from physfield.scale import SIDES
     "on unknown-maps and unknown-rooms, on maps flown again and on maps flown once, instead.",
 )
 @click.option(
+    "--flight",
+    is_flag=True,
+    help="Time episodes with each flight section on (wind, a fixed-wing airframe, position "
+    "noise, all three) against the same episodes without it, per controller, instead.",
+)
+@click.option(
     "--worlds",
     is_flag=True,
     help="Time every benchmark world instead: its evolved field and its planner, ms per "
@@ -80,6 +86,7 @@ def command(
     envs: bool,
     paths: bool,
     sensing: bool,
+    flight: bool,
     worlds: bool,
     json_out: Path | None,
     against: Path | None,
@@ -91,6 +98,11 @@ def command(
     """Print the speed figures: field kernel per pair, one paper episode on one core, local
     comms against global, and evaluate throughput on one core versus all (criterion has
     the same in cargo bench)."""
+    if flight:
+        from physfield.flight_costs import print_flight_figures
+
+        print_flight_figures()
+        return
     if worlds:
         import json
 

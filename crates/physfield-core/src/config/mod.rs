@@ -9,6 +9,7 @@ mod controllers;
 mod coverage;
 mod episode;
 mod field;
+mod flight;
 mod kinds;
 mod obstacle;
 mod policy;
@@ -24,6 +25,7 @@ pub use controllers::*;
 pub use coverage::*;
 pub use episode::*;
 pub use field::*;
+pub use flight::*;
 pub use kinds::{registry_json, ControllerInfo, ControllerKind, REGISTRY};
 pub use obstacle::{
     clearance_at, obstacles_json, ring_area, ring_segments, signed_clearance, Obstacle,
@@ -51,6 +53,8 @@ pub struct Config {
     pub comms: CommsConfig,
     pub targets: TargetsConfig,
     pub sensing: SensingConfig,
+    pub airframe: AirframeConfig,
+    pub wind: WindConfig,
 }
 
 impl Config {

@@ -151,6 +151,14 @@ ranges! {
     comms.range at(0.0), 1.0e6, "metres, finite; past the area's: unlimited";
     comms.loss at(0.0), 1.0, "a probability";
     sensing.range at(0.0), 1.0e4, "metres, finite: how far an agent sees obstacles";
+    sensing.position.sigma at(0.0), 1.0e3, "metres per axis, not negative; 0: exact fixes";
+    sensing.position.bias_sigma at(0.0), 1.0e3, "metres per axis, not negative; 0: no bias";
+    sensing.position.bias_tau above(0.0), 1.0e6, SECONDS;
+    airframe.max_turn_rate above(0.0), 3600.0, "degrees per second: positive";
+    wind.mean[0] at(-1.0e3), 1.0e3, "m/s along x";
+    wind.mean[1] at(-1.0e3), 1.0e3, "m/s along y";
+    wind.sigma at(0.0), 1.0e3, "m/s per axis, not negative; 0: no gusts";
+    wind.tau above(0.0), 1.0e6, SECONDS;
     targets.count at(0.0), 1.0e4, "targets; 0: none";
     targets.speed at(0.0), 1.0e3, "m/s, not negative";
     targets.drift[0] at(-1.0e3), 1.0e3, "m/s along x";
@@ -191,6 +199,7 @@ pub static RULES: &[(&str, &str)] = &[
          fixed starts",
     ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
+    ("airframe.min_speed", "[0, agents.max_speed]; positive for a fixed wing"),
 ];
 
 /// The variants serde reads for the enum `T`, found by asking its `Deserialize` (which
@@ -252,6 +261,7 @@ pub fn enums() -> Vec<(&'static str, &'static [&'static str])> {
         ("targets.prior", variants::<TargetPrior>()),
         ("episode.stop", variants::<EpisodeStop>()),
         ("sensing.obstacles", variants::<SensedObstacles>()),
+        ("airframe.kind", variants::<AirframeKind>()),
     ]
 }
 

@@ -164,7 +164,27 @@ impl Config {
             ));
         }
         self.validate_comms()?;
+        self.validate_airframe()?;
         self.validate_targets()
+    }
+
+    /// The slowest flight lies in [0, agents.max_speed], and a fixed wing cannot hover.
+    fn validate_airframe(&self) -> Result<()> {
+        let a = &self.airframe;
+        let top = self.agents.max_speed;
+        if !(a.min_speed.is_finite() && (0.0..=top).contains(&a.min_speed)) {
+            return Err(Error::config(
+                "airframe.min_speed",
+                format!("must be in [0, agents.max_speed = {top}], got {}", a.min_speed),
+            ));
+        }
+        if a.kind == AirframeKind::FixedWing && a.min_speed <= 0.0 {
+            return Err(Error::config(
+                "airframe.min_speed",
+                "a fixed wing cannot hover: must be positive (up to agents.max_speed)",
+            ));
+        }
+        Ok(())
     }
 
     /// A moving obstacle: a positive size, a speed, and a loop that keeps it inside the

@@ -1,0 +1,50 @@
+"""``physfield bench --flight``: what each flight section (docs/uavs.md) costs, an episode
+with it against the same episode without it, measured interleaved on one core."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import physfield as pf
+from physfield.bench import interleaved_medians
+
+#: Each section as the figures turn it on: values a UAV study would use, scaled to the
+#: paper's square.
+SECTIONS: dict[str, dict[str, object]] = {
+    "wind": {"wind.mean": [0.3, 0.1], "wind.sigma": 0.2, "wind.compensate": True},
+    "fixed wing": {"airframe.kind": "fixed_wing", "airframe.min_speed": 0.5},
+    "unicycle": {"airframe.kind": "unicycle"},
+    "position noise": {"sensing.position.sigma": 0.3, "sensing.position.bias_sigma": 0.5},
+}
+
+#: The controllers the cost is measured for: the evolved field and a planner.
+KINDS = ("physfield", "lawnmower")
+
+
+def flight_cost_ratios(
+    repeats: int = 21, seeds: tuple[int, ...] = tuple(range(1, 9))
+) -> dict[tuple[str, str], tuple[float, float]]:
+    """Per (controller, section, or wind, a fixed wing and noise together), the median
+    one-core cost of a ``paper-30s`` episode with the section on and of the same episode
+    without it."""
+    base = pf.Config.preset("paper-30s")
+    genome = np.random.default_rng(5).standard_normal((1, pf.genome_size(base)))
+    every = {
+        k: v for name, section in SECTIONS.items() if name != "unicycle" for k, v in section.items()
+    }
+    out = {}
+    for kind in KINDS:
+        plain = base.with_overrides({"controller.kind": kind})
+        genes = genome if kind == "physfield" else None
+        for name, overrides in (*SECTIONS.items(), ("wind, fixed wing and noise", every)):
+            pair = (plain.with_overrides(overrides), plain)
+            out[kind, name] = interleaved_medians(pair, genes, list(seeds), repeats)
+    return out
+
+
+def print_flight_figures() -> None:
+    for (kind, name), (on, off) in flight_cost_ratios().items():
+        print(
+            f"paper-30s episode ({kind}), one core: {name} {on * 1e3:.2f} ms, without "
+            f"{off * 1e3:.2f} ms ({on / off:.2f}x)"
+        )
