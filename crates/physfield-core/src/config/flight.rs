@@ -41,6 +41,16 @@ impl AirframeConfig {
     pub fn has_heading(&self) -> bool {
         self.kind != AirframeKind::Holonomic
     }
+
+    /// The radius of the tightest circle a vehicle that cannot stop flies, metres (0 for
+    /// one that can): `min_speed` over the turn rate.
+    pub fn least_turn_radius(&self) -> f64 {
+        if self.has_heading() && self.min_speed > 0.0 {
+            self.min_speed / self.max_turn_rate.to_radians()
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The air the agents fly in (`[wind]`, docs/uavs.md#wind): a mean plus gusts, one wind

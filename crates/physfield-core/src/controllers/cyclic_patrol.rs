@@ -20,7 +20,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::lawnmower::{lane_spacing, whole_sweep, Planner};
-use super::waypoints::{ease_toward, StallWatch};
+use super::waypoints::{arrival_radius, ease_toward, StallWatch};
 use super::{Controller, View};
 use crate::config::{CommsMode, Config, Partition};
 use crate::map::Map;
@@ -107,7 +107,7 @@ impl CyclicPatrol {
             stall: vec![StallWatch::NEW; n],
             local: cfg.comms.mode == CommsMode::Local,
             max_speed: cfg.agents.max_speed,
-            arrival_radius: cp.arrival_radius,
+            arrival_radius: arrival_radius(cfg, cp.arrival_radius),
         };
         patrol.place(starts);
         patrol

@@ -33,7 +33,7 @@
 use rand_chacha::ChaCha8Rng;
 
 use super::path_finder::{BelievedPaths, PathFinder};
-use super::waypoints::{arrive, StallWatch, PLAN_SLACK};
+use super::waypoints::{self, arrive, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::config::{CommsMode, Config};
 use crate::coverage::CoverageGrid;
@@ -131,6 +131,7 @@ impl Frontier {
         let n = cfg.agents.count;
         let local = cfg.comms.mode == CommsMode::Local;
         let grids = if local && cfg.senses_obstacles() { n } else { 1 };
+        let arrival_radius = waypoints::arrival_radius(cfg, arrival_radius);
         let sure = (cfg.coverage.sensor_radius - arrival_radius).max(0.0);
         let reach = (sure / grid.cell()).ceil() as i64;
         let r2 = sure * sure;

@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::boustrophedon::{decompose, lanes_of, Cell, Lane};
 use super::path_finder::PathFinder;
-use super::waypoints::{arrive, ease_toward, StallWatch, PLAN_SLACK};
+use super::waypoints::{arrival_radius, arrive, ease_toward, StallWatch, PLAN_SLACK};
 use super::{Controller, View};
 use crate::comms::Beliefs;
 use crate::config::{signed_clearance, CommsMode, Config, Obstacle, Partition};
@@ -211,7 +211,7 @@ impl Lawnmower {
             home_x: vec![0.0; n],
             home_y: None,
             max_speed: cfg.agents.max_speed,
-            arrival_radius: cfg.controller.lawnmower.arrival_radius,
+            arrival_radius: arrival_radius(cfg, cfg.controller.lawnmower.arrival_radius),
             replan: cfg.controller.lawnmower.replan,
             repeat: cfg.controller.lawnmower.repeat,
             planner: None,

@@ -26,7 +26,7 @@ use rand_chacha::ChaCha8Rng;
 use super::boustrophedon::{line_of_sight, Lane};
 use super::lawnmower::{on_newly_believed_failed, Lawnmower};
 use super::path_finder::{BelievedPaths, PathFinder};
-use super::waypoints::{arrive, ease_toward, StallWatch, PLAN_SLACK};
+use super::waypoints::{arrival_radius, arrive, ease_toward, StallWatch, PLAN_SLACK};
 use super::{Controller, ControllerStats, View};
 use crate::config::{CommsMode, Config, Obstacle};
 use crate::map::Map;
@@ -100,7 +100,7 @@ impl OnlineLawnmower {
             radius: cfg.agents.radius,
             crowd: 2.0 * cfg.agents.radius + CROWD_SLACK,
             max_speed: cfg.agents.max_speed,
-            arrival_radius: lm.arrival_radius,
+            arrival_radius: arrival_radius(cfg, lm.arrival_radius),
             replan: lm.replan,
             repeat: lm.repeat,
             started: false,

@@ -2,6 +2,8 @@
 //! frontier and the cyclic patrol): arrival within a radius, the watch on progress that
 //! says an agent has stalled, easing in to a waypoint, and the room paths keep.
 
+use crate::config::Config;
+
 /// Extra room the planners' paths keep from obstacles beyond the agent's radius, metres.
 pub(super) const PLAN_SLACK: f64 = 0.1;
 /// How long an agent may gain nothing on its waypoint before it counts as stalled (and
@@ -9,6 +11,13 @@ pub(super) const PLAN_SLACK: f64 = 0.1;
 pub(super) const STALL_SECONDS: f64 = 1.5;
 /// The least gain that counts as progress, metres.
 pub(super) const STALL_GAIN: f64 = 0.05;
+
+/// The radius within which a planner's waypoint counts as reached: its own `radius`, or
+/// for an airframe that cannot stop at least its tightest turn's, since a waypoint inside
+/// the circle it turns on could only be circled.
+pub(super) fn arrival_radius(cfg: &Config, radius: f64) -> f64 {
+    radius.max(cfg.airframe.least_turn_radius())
+}
 
 /// Moves `next` past every waypoint of `points` within `radius` of `p`; the way from `p` to
 /// the first one beyond, and its length by `length(dx, dy)` (`None`: none left).
@@ -74,4 +83,24 @@ impl StallWatch {
 pub(super) fn ease_toward(d: [f64; 2], dist: f64, max_speed: f64) -> [f64; 2] {
     let speed = max_speed.min(dist);
     [speed * d[0] / dist, speed * d[1] / dist]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::AirframeKind;
+
+    #[test]
+    fn a_vehicle_that_cannot_stop_reaches_a_waypoint_within_its_least_turn_radius() {
+        let mut cfg = Config::default();
+        assert_eq!(arrival_radius(&cfg, 0.2), 0.2);
+        cfg.airframe.kind = AirframeKind::Unicycle;
+        assert_eq!(arrival_radius(&cfg, 0.2), 0.2, "a unicycle turns on the spot");
+        cfg.airframe.kind = AirframeKind::FixedWing;
+        cfg.airframe.min_speed = 0.5;
+        cfg.airframe.max_turn_rate = 90.0;
+        let least = 0.5 / std::f64::consts::FRAC_PI_2;
+        assert!((arrival_radius(&cfg, 0.2) - least).abs() < 1e-12);
+        assert_eq!(arrival_radius(&cfg, 1.0), 1.0, "a wider radius of its own stays");
+    }
 }
