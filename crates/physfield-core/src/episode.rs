@@ -18,6 +18,8 @@ use crate::map::Map;
 use crate::map_beliefs::MapBeliefs;
 use crate::policy::Policy;
 use crate::position_noise::PositionNoise;
+use crate::records::Idleness;
+pub use crate::records::Recording;
 use crate::scenario::FailureTimes;
 pub use crate::scenario::Scenario;
 use crate::shared::Exchanged;
@@ -44,26 +46,6 @@ macro_rules! team_view {
             map_beliefs: $map_belief.as_ref(),
         }
     };
-}
-
-/// What `record = true` keeps: samples every control interval, and every field update.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Recording {
-    /// Sample times, s (T).
-    pub times: Vec<f64>,
-    /// Covered m² at each sample (T).
-    pub coverage_curve: Vec<f64>,
-    /// Mean idleness over the coverable cells at each sample, seconds (T).
-    pub idleness_curve: Vec<f64>,
-    /// The fraction of the map the team knows at each sample (T; all 1 with known
-    /// obstacles).
-    pub known_curve: Vec<f64>,
-    /// Agent positions at each sample, T × agents × 2, flat.
-    pub trajectory: Vec<f64>,
-    /// Time of each row of `field_weights`: the initial random field, then every update.
-    pub field_times: Vec<f64>,
-    /// Interior generator weights, rows × generators, flat.
-    pub field_weights: Vec<f64>,
 }
 
 /// The outcome of one episode.
@@ -144,90 +126,6 @@ pub(crate) struct Run<'a> {
     /// (`episode.stop = "all_found"`); `None` while it runs.
     pub(crate) ended_at: Option<f64>,
     recording: Option<Recording>,
-}
-
-/// Idleness and the covered area, sampled once a simulated second (cheap on large grids,
-/// and enough for a patrol measured in minutes).
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Idleness {
-    sum_of_means: f64,
-    samples: usize,
-    worst: f64,
-    next_at: f64,
-    /// The covered m² summed over the samples (the `coverage_mean` fitness).
-    sum_of_covered: f64,
-}
-
-impl Idleness {
-    fn sample(&mut self, grid: &CoverageGrid, t: f64) {
-        if t + 1e-9 < self.next_at {
-            return;
-        }
-        let (mean, worst) = grid.idleness(t);
-        self.sum_of_means += mean;
-        self.sum_of_covered += grid.covered_m2();
-        self.samples += 1;
-        self.worst = self.worst.max(worst);
-        self.next_at += 1.0;
-    }
-
-    /// The sum of the per-second means so far (an RL reward's running total).
-    pub(crate) fn sum_of_means(&self) -> f64 {
-        self.sum_of_means
-    }
-
-    /// The worst idleness seen so far.
-    pub(crate) fn worst(&self) -> f64 {
-        self.worst
-    }
-
-    /// The covered m² summed over the samples so far (an RL reward's running total).
-    pub(crate) fn sum_of_covered(&self) -> f64 {
-        self.sum_of_covered
-    }
-
-    fn mean_covered(&self) -> f64 {
-        self.per_sample(self.sum_of_covered)
-    }
-
-    fn mean(&self) -> f64 {
-        self.per_sample(self.sum_of_means)
-    }
-
-    /// `sum` over the samples taken (0 before the first).
-    fn per_sample(&self, sum: f64) -> f64 {
-        if self.samples > 0 {
-            sum / self.samples as f64
-        } else {
-            0.0
-        }
-    }
-}
-
-impl Recording {
-    fn sample(
-        &mut self,
-        t: f64,
-        (grid, known): (&CoverageGrid, f64),
-        positions: &[[f64; 2]],
-        working: &[bool],
-    ) {
-        self.times.push(t);
-        self.known_curve.push(known);
-        self.coverage_curve.push(grid.covered_m2());
-        self.idleness_curve.push(grid.idleness(t).0);
-        for (p, &ok) in positions.iter().zip(working) {
-            // A failed agent is gone: NaN from its failure on.
-            self.trajectory.extend(if ok { *p } else { [f64::NAN; 2] });
-        }
-    }
-
-    fn field(&mut self, t: f64, controller: &dyn Controller) {
-        if let Some(weights) = controller.field_weights() {
-            self.field_times.push(t);
-            self.field_weights.extend_from_slice(weights);
-        }
-    }
 }
 
 impl<'a> Run<'a> {
@@ -316,7 +214,7 @@ impl<'a> Run<'a> {
             failures,
             failed_at: vec![None; n],
             distance_flown: 0.0,
-            idleness: Idleness { next_at: 1.0, ..Idleness::default() },
+            idleness: Idleness::first_at_one_second(),
             targets,
             target_beliefs,
             map_belief: None,
@@ -342,7 +240,7 @@ impl<'a> Run<'a> {
         let known = run.known_fraction();
         if let Some(rec) = run.recording.as_mut() {
             rec.sample(0.0, (&run.grid, known), &run.positions, &run.working);
-            rec.field(0.0, run.controller.as_ref());
+            rec.field(0.0, run.controller.field_weights());
         }
         Ok(run)
     }
@@ -451,7 +349,7 @@ impl<'a> Run<'a> {
         clock.stop(Stage::Policy);
         if reshaped {
             if let Some(rec) = recording.as_mut() {
-                rec.field(t, controller.as_ref());
+                rec.field(t, controller.field_weights());
             }
         }
         if let (Some(b), true) = (beliefs.as_mut(), exchange) {
@@ -629,7 +527,7 @@ impl<'a> Run<'a> {
             controller: self.controller.stats(),
             distance_flown: self.distance_flown,
             idleness_mean: self.idleness.mean(),
-            idleness_worst: self.idleness.worst,
+            idleness_worst: self.idleness.worst(),
             coverage_mean: self.idleness.mean_covered(),
             known_fraction: self.known_fraction(),
             detection_times: self

@@ -33,6 +33,7 @@ pub mod paths;
 pub mod pilot;
 pub mod policy;
 mod position_noise;
+mod records;
 pub mod rooms;
 pub mod scenario;
 pub mod sensing;
