@@ -1,7 +1,8 @@
 //! UAVs as they fly: the wind carries the agents off their air-relative commands (or not,
 //! when the autopilot takes the mean off), a fixed wing circles when told to stop, the
-//! lawnmower still sweeps with a heading to turn, and position noise changes what the controllers see but
-//! not what the team covers; every section keeps tiles bit-identical.
+//! lawnmower still sweeps with a heading to turn and gives up a waypoint the wind holds it
+//! off, and position noise changes what the controllers see but not what the team covers;
+//! every section keeps tiles bit-identical.
 
 use physfield_core::config::AirframeKind;
 use physfield_core::episode::run_tile;
@@ -162,4 +163,23 @@ fn tiles_stay_bit_identical_with_wind_an_airframe_and_position_noise() {
     for (ep, want) in run_tile(&scn, &jobs, true).into_iter().zip(&alone) {
         assert_eq!(format!("{:?}", ep.unwrap()), format!("{want:?}"));
     }
+}
+
+#[test]
+fn the_lawnmower_gives_up_a_waypoint_a_steady_wind_holds_it_short_of() {
+    // Easing in, it commands its distance as its speed: a 0.3 m/s wind holds it 0.3 m
+    // short of each waypoint, outside its 0.2 m arrival radius, until its stall watch
+    // gives the waypoint up.
+    let mut cfg = Config::default();
+    cfg.controller.kind = ControllerKind::Lawnmower;
+    cfg.episode.duration = 60.0;
+    let still = run(cfg.clone(), 5);
+    cfg.wind.mean = [0.3, 0.1];
+    let windy = run(cfg, 5);
+    assert!(
+        windy.coverage_m2 > 0.7 * still.coverage_m2,
+        "{} against {}",
+        windy.coverage_m2,
+        still.coverage_m2
+    );
 }

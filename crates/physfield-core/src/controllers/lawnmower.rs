@@ -98,6 +98,8 @@ pub struct Lawnmower {
     home_y: Option<Vec<f64>>,
     max_speed: f64,
     arrival_radius: f64,
+    /// Whether a stall in the open gives the waypoint up (in a wind; see `command`).
+    skips_stalls: bool,
     replan: bool,
     /// Sweep the route again, backwards, each time it is done.
     repeat: bool,
@@ -212,6 +214,7 @@ impl Lawnmower {
             home_y: None,
             max_speed: cfg.agents.max_speed,
             arrival_radius: arrival_radius(cfg, cfg.controller.lawnmower.arrival_radius),
+            skips_stalls: cfg.wind.blows(),
             replan: cfg.controller.lawnmower.replan,
             repeat: cfg.controller.lawnmower.repeat,
             planner: None,
@@ -510,30 +513,40 @@ impl Controller for Lawnmower {
             let root = |dx: f64, dy: f64| (dx * dx + dy * dy).sqrt();
             let (mut d, mut dist) = arrive(route, &mut self.next[i], p, self.arrival_radius, root)
                 .unwrap_or(([0.0, 0.0], 0.0));
-            if let (Some(planner), true) = (&self.planner, self.next[i] < route.len()) {
-                if self.stall[i].stalled(self.next[i], dist, view.t) {
-                    let target = route[self.next[i]];
-                    // A waypoint out of reach, or one the agent stalls on again after a
-                    // detour to it, is given up (flying round again would pin it there).
-                    let give_up = planner.out_of_reach(target) || self.detoured[i] == Some(target);
-                    let path = match give_up {
-                        true => Vec::new(),
-                        false => planner.paths.path(&planner.obstacles, p, target),
-                    };
-                    let route = &mut self.routes[i];
-                    if path.len() > 1 {
-                        self.detoured[i] = Some(target);
-                        let (at, lane) = (self.next[i], route.lane_of[self.next[i]]);
-                        let detour = path.len() - 1;
-                        route.points.splice(at..at, path[..detour].iter().copied());
-                        route.lane_of.splice(at..at, std::iter::repeat_n(lane, detour));
-                    } else {
-                        self.next[i] += 1;
-                    }
-                    if let Some(&target) = route.points.get(self.next[i]) {
-                        d = [target[0] - p[0], target[1] - p[1]];
-                        dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-                    }
+            let stalled =
+                self.next[i] < route.len() && self.stall[i].stalled(self.next[i], dist, view.t);
+            if let (Some(planner), true) = (&self.planner, stalled) {
+                let target = route[self.next[i]];
+                // A waypoint out of reach, or one the agent stalls on again after a
+                // detour to it, is given up (flying round again would pin it there).
+                let give_up = planner.out_of_reach(target) || self.detoured[i] == Some(target);
+                let path = match give_up {
+                    true => Vec::new(),
+                    false => planner.paths.path(&planner.obstacles, p, target),
+                };
+                let route = &mut self.routes[i];
+                if path.len() > 1 {
+                    self.detoured[i] = Some(target);
+                    let (at, lane) = (self.next[i], route.lane_of[self.next[i]]);
+                    let detour = path.len() - 1;
+                    route.points.splice(at..at, path[..detour].iter().copied());
+                    route.lane_of.splice(at..at, std::iter::repeat_n(lane, detour));
+                } else {
+                    self.next[i] += 1;
+                }
+                if let Some(&target) = route.points.get(self.next[i]) {
+                    d = [target[0] - p[0], target[1] - p[1]];
+                    dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                }
+            } else if stalled && self.skips_stalls && view.working[i] {
+                // In the open in a wind, a stall is the wind holding the agent off (its
+                // easing in cannot beat it): the waypoint is given up. Without wind it
+                // waits, as for traffic that moves on. (A failed agent's route is what
+                // its teammates take over, so it stays as it was.)
+                self.next[i] += 1;
+                if let Some(&target) = self.routes[i].points.get(self.next[i]) {
+                    d = [target[0] - p[0], target[1] - p[1]];
+                    dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
                 }
             }
             let route = &self.routes[i].points;
