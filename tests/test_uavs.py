@@ -105,3 +105,12 @@ def test_an_episode_in_wind_with_an_airframe_and_noisy_fixes_is_its_seeds_alone(
     speeds = np.linalg.norm(np.diff(a.trajectory, axis=0), axis=-1) / dt
     assert np.median(speeds) > 0.45
     assert a.coverage_m2 > 0.5 * plain.coverage_m2
+
+
+def test_bench_flight_times_every_section_for_every_controller_it_names() -> None:
+    from physfield.flight_costs import KINDS, SECTIONS, flight_cost_ratios
+
+    ratios = flight_cost_ratios(repeats=1, seeds=(1,))
+    names = [*SECTIONS, "wind, fixed wing and noise"]
+    assert list(ratios) == [(kind, name) for kind in KINDS for name in names]
+    assert all(on > 0 and off > 0 for on, off in ratios.values())
