@@ -16,6 +16,12 @@ SECTIONS: dict[str, dict[str, object]] = {
     "unicycle": {"airframe.kind": "unicycle"},
     "position noise": {"sensing.position.sigma": 0.3, "sensing.position.bias_sigma": 0.5},
 }
+#: The three a fixed-wing UAV study turns on together.
+SECTIONS["wind, fixed wing and noise"] = {
+    **SECTIONS["wind"],
+    **SECTIONS["fixed wing"],
+    **SECTIONS["position noise"],
+}
 
 #: The controllers the cost is measured for: the evolved field and a planner.
 KINDS = ("physfield", "lawnmower")
@@ -24,19 +30,15 @@ KINDS = ("physfield", "lawnmower")
 def flight_cost_ratios(
     repeats: int = 21, seeds: tuple[int, ...] = tuple(range(1, 9))
 ) -> dict[tuple[str, str], tuple[float, float]]:
-    """Per (controller, section, or wind, a fixed wing and noise together), the median
-    one-core cost of a ``paper-30s`` episode with the section on and of the same episode
-    without it."""
+    """Per (controller, section of ``SECTIONS``), the median one-core cost of a
+    ``paper-30s`` episode with the section on and of the same episode without it."""
     base = pf.Config.preset("paper-30s")
     genome = np.random.default_rng(5).standard_normal((1, pf.genome_size(base)))
-    every = {
-        k: v for name, section in SECTIONS.items() if name != "unicycle" for k, v in section.items()
-    }
     out = {}
     for kind in KINDS:
         plain = base.with_overrides({"controller.kind": kind})
         genes = genome if kind == "physfield" else None
-        for name, overrides in (*SECTIONS.items(), ("wind, fixed wing and noise", every)):
+        for name, overrides in SECTIONS.items():
             pair = (plain.with_overrides(overrides), plain)
             out[kind, name] = interleaved_medians(pair, genes, list(seeds), repeats)
     return out

@@ -30,11 +30,9 @@ pub(crate) fn stream(seed: u64, id: u64) -> ChaCha8Rng {
     rng
 }
 
-/// A standard normal draw from `rng` (Box–Muller, one of the pair).
+/// A standard normal draw from `rng`: the first of a Box–Muller pair.
 pub(crate) fn normal(rng: &mut ChaCha8Rng) -> f64 {
-    let u = 1.0 - rng.random::<f64>();
-    let v = rng.random::<f64>();
-    libm::sqrt(-2.0 * libm::log(u)) * libm::cos(std::f64::consts::TAU * v)
+    normal_pair(rng)[0]
 }
 
 /// Two independent standard normal draws from `rng` (Box–Muller, the whole pair).
@@ -45,9 +43,10 @@ pub(crate) fn normal_pair(rng: &mut ChaCha8Rng) -> [f64; 2] {
     [r * libm::cos(a), r * libm::sin(a)]
 }
 
-/// A first-order Gauss–Markov (Ornstein–Uhlenbeck) process in the plane, sampled every `dt`: standard
-/// deviation `sigma` when stationary, correlation time `tau`; `x' = a x + sigma √(1−a²) n`
-/// with `a = e^(−dt/τ)`, exact at the sample instants for any `dt`.
+/// A first-order Gauss–Markov (Ornstein–Uhlenbeck) process in the plane, sampled every
+/// `dt`: standard deviation `sigma` when stationary, correlation time `tau`;
+/// `x' = a x + sigma √(1−a²) n` with `a = e^(−dt/τ)`, exact at the sample instants for any
+/// `dt`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct GaussMarkov {
     sigma: f64,

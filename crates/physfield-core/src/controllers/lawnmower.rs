@@ -515,7 +515,7 @@ impl Controller for Lawnmower {
                 .unwrap_or(([0.0, 0.0], 0.0));
             let stalled =
                 self.next[i] < route.len() && self.stall[i].stalled(self.next[i], dist, view.t);
-            if let (Some(planner), true) = (&self.planner, stalled) {
+            let gave_way = if let (Some(planner), true) = (&self.planner, stalled) {
                 let target = route[self.next[i]];
                 // A waypoint out of reach, or one the agent stalls on again after a
                 // detour to it, is given up (flying round again would pin it there).
@@ -534,20 +534,20 @@ impl Controller for Lawnmower {
                 } else {
                     self.next[i] += 1;
                 }
-                if let Some(&target) = route.points.get(self.next[i]) {
-                    d = [target[0] - p[0], target[1] - p[1]];
-                    dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-                }
+                true
             } else if stalled && self.skips_stalls && view.working[i] {
                 // In the open in a wind, a stall is the wind holding the agent off (its
                 // easing in cannot beat it): the waypoint is given up. Without wind it
                 // waits, as for traffic that moves on. (A failed agent's route is what
                 // its teammates take over, so it stays as it was.)
                 self.next[i] += 1;
-                if let Some(&target) = self.routes[i].points.get(self.next[i]) {
-                    d = [target[0] - p[0], target[1] - p[1]];
-                    dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-                }
+                true
+            } else {
+                false
+            };
+            if let (true, Some(&target)) = (gave_way, self.routes[i].points.get(self.next[i])) {
+                d = [target[0] - p[0], target[1] - p[1]];
+                dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
             }
             let route = &self.routes[i].points;
             commands[i] = if self.next[i] >= route.len() || dist == 0.0 {
