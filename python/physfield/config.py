@@ -31,6 +31,7 @@ from physfield.sections import (
     AreaConfig,
     CommsConfig,
     CoverageConfig,
+    EnergyConfig,
     EpisodeConfig,
     EvolutionConfig,
     FieldConfig,
@@ -132,6 +133,7 @@ _LATER_SECTIONS: tuple[tuple[str, ...], ...] = (
     ("controller", "cyclic_patrol"),
     ("airframe",),
     ("wind",),
+    ("energy",),
 )
 
 
@@ -241,6 +243,7 @@ class Config(Section):
     sensing: SensingConfig = Field(default_factory=SensingConfig)
     airframe: AirframeConfig = Field(default_factory=AirframeConfig)
     wind: WindConfig = Field(default_factory=WindConfig)
+    energy: EnergyConfig = Field(default_factory=EnergyConfig)
     evolution: EvolutionConfig = Field(default_factory=EvolutionConfig)
 
     # The core's reading of this config, made once on construction (which is when every

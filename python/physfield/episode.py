@@ -29,6 +29,9 @@ __all__ = [
     "parse_obstacles",
 ]
 
+#: An episode's battery metrics (``Episode.energy_metrics``).
+ENERGY_METRICS = ("sorties", "ran_dry", "transit_share")
+
 #: An episode's target metrics (``Episode.detection_metrics``).
 DETECTION_METRICS = ("found_fraction", "time_to_first", "time_to_all", "detection_mean")
 
@@ -60,6 +63,9 @@ _FROM_RECORD = (
     "known_fraction",
     "failure_times",
 )
+#: Batteries (docs/uavs.md#endurance): what ``Episode.energy`` holds (sorties, agents run
+#: dry, agent-seconds to and from the bases, on the ground and in the air).
+ENERGY_STATS = ("sorties", "ran_dry", "to_base_s", "from_base_s", "ground_s", "airborne_s")
 _CONTACTS = ("agent_wall", "agent_obstacle", "agent_agent", "agent_moving")
 #: Arrays files from before targets and sensed maps lack: empty when read from one.
 _LATER_ARRAYS = ("detection_times", "idleness_curve", "known_curve")
@@ -192,6 +198,11 @@ class Episode:
     # ``message_bytes``, ``messages_delivered``, ``belief_staleness`` (s), ``belief_known``
     # (fraction) and ``stale_redundant_m2``.
     comms: dict[str, float] = field(default_factory=lambda: dict(NO_COMMS))
+    # Batteries (docs/uavs.md#endurance; empty in older files): ``ENERGY_STATS``, and each
+    # battery's charge as a share of a full one at each sample (T, agents; no rows without
+    # ``[energy]``).
+    energy: dict[str, float] = field(default_factory=dict)
+    energy_curve: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     def working(self, t: float) -> int:
         """How many agents still work at time ``t``."""
@@ -296,6 +307,21 @@ class Episode:
             "belief_staleness": float(self.comms["belief_staleness"]),
             "stale_redundant_m2": float(self.comms["stale_redundant_m2"]),
             **self.detection_metrics(),
+            **self.energy_metrics(),
+        }
+
+    def energy_metrics(self) -> dict[str, float]:
+        """Sorties, agents run dry and the transit share (the time flying to and from the
+        bases over the time in the air); NaN for all three without ``[energy]``."""
+        if not self.config.energy.capacity > 0 or not self.energy:
+            return dict.fromkeys(ENERGY_METRICS, float("nan"))
+        e = self.energy
+        airborne = e["airborne_s"]
+        transit = (e["to_base_s"] + e["from_base_s"]) / airborne if airborne else float("nan")
+        return {
+            "sorties": float(e["sorties"]),
+            "ran_dry": float(e["ran_dry"]),
+            "transit_share": transit,
         }
 
     @property
@@ -327,6 +353,8 @@ class Episode:
             ),
             wall_seconds=wall_seconds,
             obstacles=parse_obstacles(r.obstacles),
+            energy={name: getattr(r, name) for name in ENERGY_STATS},
+            energy_curve=r.energy_curve,
             **{name: getattr(r, name) for name in _FROM_RECORD},
         )
 
@@ -347,12 +375,14 @@ class Episode:
             "ended_at": self.ended_at,
             "wall_seconds": self.wall_seconds,
             "comms": self.comms,
+            "energy": self.energy,
             "obstacles": _OBSTACLES.dump_python(self.obstacles, mode="json"),
         }
         arrays = {name: getattr(self, name) for name in _ARRAYS}
         if self.genome is not None:
             arrays["genome"] = self.genome
         arrays["failure_times"] = self.failure_times
+        arrays["energy_curve"] = self.energy_curve
         arrays |= {name: getattr(self, name) for name in _LATER_ARRAYS}
         arrays["config_toml"] = np.array(self.config.to_toml())
         arrays["meta_json"] = np.array(json.dumps(meta))
@@ -373,6 +403,7 @@ class Episode:
         dtypes = {name: "f" for name in _ARRAYS if name not in ("visits", "coverable")}
         dtypes |= {"visits": "i", "coverable": "b", "config_toml": "U", "meta_json": "U"}
         dtypes |= dict.fromkeys(_LATER_ARRAYS, "f")
+        dtypes["energy_curve"] = "f"
         data = read_npz(path, what, [*_ARRAYS, "config_toml", "meta_json"], dtypes)
         try:
             meta = json.loads(str(data["meta_json"]))
@@ -384,6 +415,11 @@ class Episode:
             if not isinstance(meta["comms"], dict) or set(meta["comms"]) != set(NO_COMMS):
                 raise ValueError("its meta_json comms figures are malformed")
             failures = data.get("failure_times", np.full(config.agents.count, np.nan))
+            meta.setdefault("energy", {})
+            energy = meta["energy"]
+            if not isinstance(energy, dict) or not set(energy) <= set(ENERGY_STATS):
+                raise ValueError("its meta_json energy figures are malformed")
+            charge = data.get("energy_curve", np.zeros((0, config.agents.count)))
             later = {
                 name: np.asarray(data.get(name, np.zeros(0)), dtype=np.float64)
                 for name in _LATER_ARRAYS
@@ -396,6 +432,7 @@ class Episode:
                 config=config,
                 genome=data.get("genome"),
                 failure_times=np.asarray(failures, dtype=np.float64),
+                energy_curve=np.asarray(charge, dtype=np.float64),
                 **later,
                 **{name: data[name] for name in _ARRAYS},
                 **meta,

@@ -22,6 +22,7 @@ __all__ = [
     "CircleObstacle",
     "CommsConfig",
     "CoverageConfig",
+    "EnergyConfig",
     "EpisodeConfig",
     "EvolutionConfig",
     "FieldConfig",
@@ -295,6 +296,22 @@ class WindConfig(Section):
     sigma: float = 0.0
     tau: float = 5.0
     compensate: bool = False
+
+
+class EnergyConfig(Section):
+    """Battery endurance (docs/uavs.md#endurance): a full battery holds ``capacity`` seconds
+    of flight at cruise (``agents.max_speed``; 0: agents fly forever). An agent turns for the
+    nearest of ``bases`` by path when what is left reaches the flight home plus ``reserve``
+    seconds, lands, swaps for ``swap_time`` seconds and takes off again. Power at airspeed v
+    is ``hover + (1 - hover)·(v/cruise)²`` for a multirotor and ``induced·(cruise/v) +
+    (1 - induced)·(v/cruise)³`` for a fixed wing, as shares of the power at cruise."""
+
+    capacity: float = 0.0
+    reserve: float = 30.0
+    bases: list[tuple[float, float]] = Field(default_factory=list)
+    swap_time: float = 60.0
+    hover: float = 0.7
+    induced: float = 0.5
 
 
 class TargetsConfig(Section):

@@ -375,6 +375,14 @@ impl World {
         body.set_enabled(false);
     }
 
+    /// Agent `i` of `arena`, out of the simulation since `fail` (landed at a base), flies
+    /// again from where it is, at rest.
+    pub fn take_off(&mut self, arena: usize, i: usize) {
+        let body = &mut self.world.bodies[self.arenas[arena].bodies[i]];
+        body.set_enabled(true);
+        body.set_linvel(Vector::ZERO, true);
+    }
+
     pub fn contacts(&self, arena: usize) -> Contacts {
         let [wall, obstacle, agent, moving] = &self.counter.counts[arena];
         Contacts {

@@ -12,6 +12,8 @@ use crate::comms::{Beliefs, CommsStats};
 use crate::config::{CommsMode, EpisodeStop, Obstacle};
 use crate::controllers::{self, Controller, ControllerStats, Steered, View};
 use crate::coverage::CoverageGrid;
+pub use crate::energy::EnergyStats;
+use crate::energy::{Change, Energy};
 use crate::error::Result;
 use crate::flight::Flight;
 use crate::map::Map;
@@ -80,8 +82,11 @@ pub struct EpisodeResult {
     /// covered (x-major, as `visits`).
     pub obstacles: Vec<Obstacle>,
     pub coverable: Vec<bool>,
-    /// When each agent failed, seconds (`None`: it worked to the end).
+    /// When each agent failed, seconds (`None`: it worked to the end); with `[energy]`,
+    /// also when one ran dry.
     pub failure_times: Vec<Option<f64>>,
+    /// Sorties, agents run dry, and time to and from the bases (`[energy]`).
+    pub energy: EnergyStats,
     /// Messages, bytes and how well beliefs kept up (all zero with global comms).
     pub comms: CommsStats,
     pub recording: Option<Recording>,
@@ -107,8 +112,13 @@ pub(crate) struct Run<'a> {
     flight: Option<Flight>,
     /// The errors on the positions the controllers see (`None`: they see the true ones).
     position_noise: Option<PositionNoise>,
-    /// False once an agent has failed.
+    /// False once an agent has failed, and while it is on the ground at a base.
     pub(crate) working: Vec<bool>,
+    /// The batteries and the return rule (`None`: agents fly forever).
+    energy: Option<Energy>,
+    /// What the batteries changed at this instant, and who ran dry this step (reused).
+    changes: Vec<Change>,
+    ran_dry: Vec<usize>,
     pub(crate) failures: FailureTimes,
     failed_at: Vec<Option<f64>>,
     distance_flown: f64,
@@ -196,6 +206,7 @@ impl<'a> Run<'a> {
         let starts = starts.to_vec();
         let n = starts.len();
         let position_noise = PositionNoise::new(&scn.config, seed, &starts, &map.grid);
+        let energy = Energy::new(&scn.config, &map.grid, n)?;
         let mut run = Run {
             scn: Arc::clone(scn),
             arena: world.add_arena(&scn.config, &map.obstacles, &starts),
@@ -211,6 +222,9 @@ impl<'a> Run<'a> {
             flight: Flight::new(&scn.config, seed, &starts),
             position_noise,
             working: vec![true; n],
+            energy,
+            changes: Vec::new(),
+            ran_dry: Vec::new(),
             failures,
             failed_at: vec![None; n],
             distance_flown: 0.0,
@@ -241,6 +255,9 @@ impl<'a> Run<'a> {
         if let Some(rec) = run.recording.as_mut() {
             rec.sample(0.0, (&run.grid, known), &run.positions, &run.working);
             rec.field(0.0, run.controller.field_weights());
+            if let Some(energy) = &run.energy {
+                rec.energy.extend(energy.levels());
+            }
         }
         Ok(run)
     }
@@ -258,9 +275,11 @@ impl<'a> Run<'a> {
             target_beliefs,
             map_belief,
             position_noise,
+            energy,
             ..
         } = self;
         let (positions, grid) = seen(position_noise, positions, grid);
+        let working = on_duty(energy, working);
         let t = step as f64 * scn.config.episode.physics_dt;
         let view =
             team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
@@ -272,36 +291,76 @@ impl<'a> Run<'a> {
     fn fail_due(&mut self, world: &mut World, step: usize, t: f64) {
         for agent in 0..self.failures.len() {
             if self.working[agent] && self.failures[agent].is_some_and(|w| t >= w) {
-                self.working[agent] = false;
-                world.fail(self.arena, agent);
-                self.failed_at[agent] = Some(t);
-                let Run {
-                    controller,
-                    positions,
-                    working,
-                    grid,
-                    map,
-                    beliefs,
-                    target_beliefs,
-                    map_belief,
-                    position_noise,
-                    ..
-                } = self;
-                let (positions, grid) = seen(position_noise, positions, grid);
-                let view = team_view!(
-                    step,
-                    t,
-                    positions,
-                    working,
-                    grid,
-                    map,
-                    beliefs,
-                    target_beliefs,
-                    map_belief
-                );
-                controller.on_failure(agent, &view);
+                self.fail(world, agent, step, t);
             }
         }
+    }
+
+    /// Agent `agent` fails at (`step`, `t`): its body leaves the world, for good.
+    fn fail(&mut self, world: &mut World, agent: usize, step: usize, t: f64) {
+        self.working[agent] = false;
+        world.fail(self.arena, agent);
+        self.failed_at[agent] = Some(t);
+        if let Some(energy) = self.energy.as_mut() {
+            energy.is_out(agent);
+        }
+        self.tell_controller(step, t, |controller, view| controller.on_failure(agent, view));
+    }
+
+    /// Calls `tell` with the controller and the team's view at (`step`, `t`).
+    fn tell_controller(
+        &mut self,
+        step: usize,
+        t: f64,
+        tell: impl FnOnce(&mut dyn Controller, &View),
+    ) {
+        let Run {
+            controller,
+            positions,
+            working,
+            grid,
+            map,
+            beliefs,
+            target_beliefs,
+            map_belief,
+            position_noise,
+            energy,
+            ..
+        } = self;
+        let (positions, grid) = seen(position_noise, positions, grid);
+        let working = on_duty(energy, working);
+        let view =
+            team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
+        tell(controller.as_mut(), &view);
+    }
+
+    /// At a control instant: who turns for home (its work handed out), who lands (its body
+    /// out of the world) and who takes off again (a new agent joining its controller).
+    fn review_batteries(&mut self, world: &mut World, step: usize, t: f64) {
+        let Some(energy) = self.energy.as_mut() else {
+            return;
+        };
+        let mut changes = std::mem::take(&mut self.changes);
+        changes.clear();
+        energy.review(t, seen(&self.position_noise, &self.positions, &self.grid).0, &mut changes);
+        for &change in &changes {
+            match change {
+                Change::Leaves(i) => self.tell_controller(step, t, |c, v| c.on_leave(i, v)),
+                Change::Lands(i) => {
+                    self.working[i] = false;
+                    world.fail(self.arena, i);
+                }
+                Change::TakesOff(i) => {
+                    self.working[i] = true;
+                    world.take_off(self.arena, i);
+                    if let Some(flight) = self.flight.as_mut() {
+                        flight.take_off(i);
+                    }
+                    self.tell_controller(step, t, |c, v| c.on_rejoin(i, v));
+                }
+            }
+        }
+        self.changes = changes;
     }
 
     /// Before physics step `step`: the controller's housekeeping, commands every control
@@ -321,17 +380,20 @@ impl<'a> Run<'a> {
             target_beliefs,
             map_belief,
             position_noise,
+            energy,
             ..
         } = self;
         let truth = &positions[..];
         let (positions, grid) = seen(position_noise, positions, grid);
+        let flying = &working[..];
+        let working = on_duty(energy, working);
         // Messages carry the state at their instant: the beliefs before the controller
         // acts on them, and the marks it drops at this step.
         let exchange = beliefs.is_some() && step % self.scn.steps_per_exchange == 0;
         let clock = stages::start();
         if let (Some(b), true) = (beliefs.as_mut(), exchange) {
-            b.exchange(t, (truth, positions), working);
-            let senders = working.iter().filter(|&&ok| ok).count() as u64;
+            b.exchange(t, (truth, positions), flying);
+            let senders = flying.iter().filter(|&&ok| ok).count() as u64;
             let shared = [
                 target_beliefs.as_mut().map(|t| t as &mut dyn Exchanged),
                 map_belief.as_mut().map(|m| m as &mut dyn Exchanged),
@@ -362,6 +424,9 @@ impl<'a> Run<'a> {
         if step % self.scn.steps_per_control == 0 {
             let clock = stages::start();
             controller.command(&view, commands, noise);
+            if let Some(energy) = energy.as_ref() {
+                energy.steer(positions, commands);
+            }
             clock.stop(Stage::Controller);
         }
         let cfg = &self.scn.config;
@@ -425,13 +490,29 @@ impl<'a> Run<'a> {
         }
         clock.stop(Stage::Sensing);
         let clock = stages::start();
-        for ((p, q), &ok) in self.positions.iter().zip(&self.previous).zip(&self.working) {
+        for (i, ((p, q), &ok)) in
+            self.positions.iter().zip(&self.previous).zip(&self.working).enumerate()
+        {
             if !ok {
                 continue;
             }
-            self.grid.observe(*p, Some(*q), t);
+            match self.energy.as_mut().filter(|e| e.is_outbound(i)) {
+                Some(energy) => {
+                    let mut fresh = false;
+                    self.grid.observe_noting(*p, Some(*q), t, |_| fresh = true);
+                    if fresh {
+                        energy.covered_new(i);
+                    }
+                }
+                None => self.grid.observe(*p, Some(*q), t),
+            }
             let (dx, dy) = (p[0] - q[0], p[1] - q[1]);
             self.distance_flown += (dx * dx + dy * dy).sqrt();
+        }
+        if let Some(energy) = self.energy.as_mut() {
+            let wind = self.flight.as_ref().map_or([0.0; 2], Flight::wind);
+            let dt = self.scn.config.episode.physics_dt;
+            energy.drain((&self.previous, &self.positions), wind, dt, &mut self.ran_dry);
         }
         self.previous.copy_from_slice(&self.positions);
         clock.stop(Stage::Coverage);
@@ -444,7 +525,11 @@ impl<'a> Run<'a> {
             beliefs.sense(&self.grid, &self.positions, &self.working, targets.miss_per_step());
         }
         self.fail_due(world, done, t);
+        while let Some(agent) = self.ran_dry.pop() {
+            self.fail(world, agent, done, t);
+        }
         if done % self.scn.steps_per_control == 0 {
+            self.review_batteries(world, done, t);
             if let Some(beliefs) = self.beliefs.as_mut() {
                 beliefs.sample(&self.grid, &self.working);
             }
@@ -464,6 +549,9 @@ impl<'a> Run<'a> {
             let known = self.known_fraction();
             if let Some(rec) = self.recording.as_mut() {
                 rec.sample(t, (&self.grid, known), &self.positions, &self.working);
+                if let Some(energy) = &self.energy {
+                    rec.energy.extend(energy.levels());
+                }
             }
         }
         if found || done == self.scn.steps {
@@ -541,6 +629,10 @@ impl<'a> Run<'a> {
             coverable: self.grid.coverable_mask(),
             obstacles: self.map.obstacles.clone(),
             failure_times: self.failed_at,
+            energy: self.energy.as_ref().map_or(
+                EnergyStats { sorties: self.working.len() as u32, ..EnergyStats::default() },
+                Energy::stats,
+            ),
             comms: self.beliefs.as_ref().map(Beliefs::stats).unwrap_or_default(),
             recording: self.recording,
         }
@@ -555,6 +647,11 @@ fn seen<'a>(
     grid: &'a CoverageGrid,
 ) -> (&'a [[f64; 2]], &'a CoverageGrid) {
     noise.as_ref().map_or((positions, grid), |n| (n.seen(), n.grid()))
+}
+
+/// Who flies for the controller: the working agents, less those away at a base.
+fn on_duty<'a>(energy: &'a Option<Energy>, working: &'a [bool]) -> &'a [bool] {
+    energy.as_ref().map_or(working, Energy::duty)
 }
 
 /// Runs one episode with the config's controller. For `physfield`, `policy = None` is the

@@ -36,6 +36,19 @@ impl Flight {
         })
     }
 
+    /// The wind over the step just flown, m/s (none without `[wind]`).
+    pub(crate) fn wind(&self) -> [f64; 2] {
+        self.wind.as_ref().map_or([0.0; 2], Wind::now)
+    }
+
+    /// Agent `agent` takes off again after a swap: a fixed wing at its slowest, a unicycle
+    /// at rest, each along the heading it landed on.
+    pub(crate) fn take_off(&mut self, agent: usize) {
+        if let Some(airframe) = self.airframe.as_mut() {
+            airframe.state[agent].speed = airframe.min_speed;
+        }
+    }
+
     /// Moves the bodies of `arena` for the next physics step from the controller's
     /// `commands`: through the airframe, in the wind.
     pub(crate) fn fly(

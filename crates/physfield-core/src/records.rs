@@ -22,6 +22,9 @@ pub struct Recording {
     pub field_times: Vec<f64>,
     /// Interior generator weights, rows × generators, flat.
     pub field_weights: Vec<f64>,
+    /// With `[energy]`, each battery's charge at each sample as a share of a full one,
+    /// T × agents, flat (empty without).
+    pub energy: Vec<f64>,
 }
 
 /// Idleness and the covered area, sampled once a simulated second (cheap on large grids,

@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::config::{Config, FieldDistance, FieldSolver, Obstacle, ValidConfig};
 use crate::drawing::draw_obstacles;
+use crate::energy::Energy;
 use crate::error::{Error, Result};
 use crate::field::{Generators, SplitPlan};
 use crate::map::Map;
@@ -58,7 +59,18 @@ pub type FailureTimes = Vec<Option<f64>>;
 impl Scenario {
     /// Validates `config` and builds what its episodes share, once: runs hold it by `Arc`.
     pub fn new(config: Config) -> Result<Arc<Self>> {
-        Ok(Self::from_valid(ValidConfig::new(config)?))
+        Self::checked(ValidConfig::new(config)?)
+    }
+
+    /// [`Scenario::from_valid`], refusing what only the map shows is wrong: batteries that
+    /// cannot reach its far side and come back, or a base in an obstacle (a drawn map is
+    /// checked as each is drawn).
+    pub fn checked(config: ValidConfig) -> Result<Arc<Self>> {
+        let scn = Self::from_valid(config);
+        if !scn.config.draws_maps() {
+            Energy::new(&scn.config, &scn.fixed_map.grid, 0)?;
+        }
+        Ok(scn)
     }
 
     /// [`Scenario::new`] of a config already validated.

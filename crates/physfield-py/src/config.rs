@@ -33,7 +33,13 @@ impl CoreConfig {
     #[new]
     fn new(config_json: &str) -> PyResult<Self> {
         let config = core::ValidConfig::from_json(config_json).map_err(py_err)?;
-        Ok(Self { config, scenario: OnceLock::new() })
+        let scenario = OnceLock::new();
+        if config.energy.is_on() {
+            // What only the map can refuse (batteries too small for it) is refused here.
+            let scn = core::Scenario::checked(config.clone()).map_err(py_err)?;
+            let _ = scenario.set(scn);
+        }
+        Ok(Self { config, scenario })
     }
 
     /// Genes of the config's network (no scenario needed).

@@ -40,6 +40,17 @@ pub struct EpisodeRecord {
     stale_redundant_m2: f64,
     /// When each agent failed, s (NaN: it worked to the end), (agents,).
     failure_times: Py<PyArray1<f64>>,
+    /// Batteries (`[energy]`): flights begun, agents run dry, agent-seconds flying home,
+    /// flying out again, on the ground and in the air.
+    sorties: u32,
+    ran_dry: u32,
+    to_base_s: f64,
+    from_base_s: f64,
+    ground_s: f64,
+    airborne_s: f64,
+    /// Each battery's charge as a share of a full one at each sample (T, agents); (0,
+    /// agents) without batteries.
+    energy_curve: Py<PyArray2<f64>>,
     /// Sample times, s (T,).
     times: Py<PyArray1<f64>>,
     /// Covered m² at each sample (T,).
@@ -97,6 +108,16 @@ impl EpisodeRecord {
             belief_known: ep.comms.known,
             stale_redundant_m2: ep.comms.redundant_m2,
             failure_times: failed.into_pyarray(py).unbind(),
+            sorties: ep.energy.sorties,
+            ran_dry: ep.energy.ran_dry,
+            to_base_s: ep.energy.to_base_s,
+            from_base_s: ep.energy.from_base_s,
+            ground_s: ep.energy.ground_s,
+            airborne_s: ep.energy.airborne_s,
+            energy_curve: {
+                let rows = rec.energy.len() / agents.max(1);
+                rec.energy.into_pyarray(py).reshape([rows, agents])?.unbind()
+            },
             times: rec.times.into_pyarray(py).unbind(),
             coverage_curve: rec.coverage_curve.into_pyarray(py).unbind(),
             idleness_curve: rec.idleness_curve.into_pyarray(py).unbind(),

@@ -7,6 +7,7 @@ mod area;
 mod comms;
 mod controllers;
 mod coverage;
+mod energy;
 mod episode;
 mod field;
 mod flight;
@@ -23,6 +24,7 @@ pub use area::*;
 pub use comms::*;
 pub use controllers::*;
 pub use coverage::*;
+pub use energy::*;
 pub use episode::*;
 pub use field::*;
 pub use flight::*;
@@ -55,6 +57,7 @@ pub struct Config {
     pub sensing: SensingConfig,
     pub airframe: AirframeConfig,
     pub wind: WindConfig,
+    pub energy: EnergyConfig,
 }
 
 impl Config {

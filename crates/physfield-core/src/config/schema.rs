@@ -159,6 +159,11 @@ ranges! {
     wind.mean[1] at(-1.0e3), 1.0e3, "m/s along y";
     wind.sigma at(0.0), 1.0e3, "m/s per axis, not negative; 0: no gusts";
     wind.tau above(0.0), 1.0e6, SECONDS;
+    energy.capacity at(0.0), 1.0e7, "seconds of flight at cruise; 0: no batteries";
+    energy.reserve at(0.0), 1.0e6, "seconds at cruise, not negative";
+    energy.swap_time at(0.0), 1.0e6, "seconds, not negative";
+    energy.hover at(0.0), 10.0, "a share of the power at cruise, not negative";
+    energy.induced at(0.0), 1.0, "a share of the power at cruise, in [0, 1]";
     targets.count at(0.0), 1.0e4, "targets; 0: none";
     targets.speed at(0.0), 1.0e3, "m/s, not negative";
     targets.drift[0] at(-1.0e3), 1.0e3, "m/s along x";
@@ -200,6 +205,12 @@ pub static RULES: &[(&str, &str)] = &[
     ),
     ("episode.stop", "\"all_found\" needs targets.count > 0"),
     ("airframe.min_speed", "[0, agents.max_speed]; positive for a fixed wing"),
+    ("energy.bases", "with batteries: at least one, inside the area and off obstacles"),
+    (
+        "energy.capacity",
+        "with batteries: enough to reach the farthest coverable cell and back, plus the reserve; \
+         global comms",
+    ),
 ];
 
 /// The variants serde reads for the enum `T`, found by asking its `Deserialize` (which

@@ -165,6 +165,7 @@ impl Config {
         }
         self.validate_comms()?;
         self.validate_airframe()?;
+        self.validate_energy()?;
         self.validate_targets()
     }
 
@@ -182,6 +183,40 @@ impl Config {
             return Err(Error::config(
                 "airframe.min_speed",
                 "a fixed wing cannot hover: must be positive (up to agents.max_speed)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// With batteries: at least one base, each inside the area and off the fixed
+    /// obstacles, and global comms (what a teammate's absence means to local beliefs is
+    /// not built). The capacity is checked against each map (`energy.rs`).
+    fn validate_energy(&self) -> Result<()> {
+        let e = &self.energy;
+        if !e.is_on() {
+            return Ok(());
+        }
+        if e.bases.is_empty() {
+            return Err(Error::config(
+                "energy.bases",
+                "name at least one base [x, y] when energy.capacity > 0",
+            ));
+        }
+        let r = self.agents.radius;
+        for (i, p) in e.bases.iter().enumerate() {
+            in_range(&format!("energy.bases[{i}][0]"), p[0], r, self.area.width - r)?;
+            in_range(&format!("energy.bases[{i}][1]"), p[1], r, self.area.height - r)?;
+            if let Some(j) = self.area.obstacles.iter().position(|o| o.distance(*p) < r) {
+                return Err(Error::config(
+                    format!("energy.bases[{i}]"),
+                    format!("lies in area.obstacles[{j}]"),
+                ));
+            }
+        }
+        if self.comms.mode == CommsMode::Local {
+            return Err(Error::config(
+                "energy.capacity",
+                "batteries need comms.mode = \"global\" (sorties with local comms are not built)",
             ));
         }
         Ok(())

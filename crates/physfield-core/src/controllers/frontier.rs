@@ -322,6 +322,13 @@ impl Controller for Frontier {
         }
     }
 
+    /// Back from a swap, it chooses afresh from where it is.
+    fn on_rejoin(&mut self, agent: usize, _view: &View) {
+        let plan = &mut self.plans[agent];
+        (plan.target, plan.points, plan.next) = (None, Vec::new(), 0);
+        (plan.stall, plan.idle_until) = (StallWatch::NEW, 0.0);
+    }
+
     fn exchange(&mut self, deliveries: &[Delivery]) {
         merge_one_hop(&mut self.claims, &mut self.sent, deliveries, |mine, theirs| {
             for (m, t) in mine.iter_mut().zip(theirs) {

@@ -350,6 +350,9 @@ impl Lawnmower {
 
     /// Hands the failed agent's unswept lanes to the working agents.
     fn reassign(&mut self, failed: usize, working: &[bool]) {
+        if !working.contains(&true) {
+            return; // nobody to hand them to: they stay, for whoever comes back
+        }
         let route = &mut self.routes[failed];
         // The lane in progress is swept again, whole, from the first point leading to it.
         let (lane, first) = match route.lane_of.get(self.next[failed]) {
@@ -364,6 +367,85 @@ impl Lawnmower {
         for (agent, lanes) in taken.into_iter().enumerate() {
             self.append_lanes(agent, lanes);
         }
+    }
+
+    /// Agent `agent`, back from a swap: with lanes of its own left (nobody was on duty to
+    /// take them), it flies on; else it takes every lane left to teammates away at a base,
+    /// or if none the far half of the lanes left to the teammate on duty with the most, flown
+    /// from where it is. (A repeating route flown backwards keeps its lanes: only a pass in
+    /// planned order is cut.)
+    fn take_share(&mut self, agent: usize, view: &View) {
+        if self.next[agent] < self.routes[agent].points.len() {
+            return;
+        }
+        let away: Vec<usize> = (0..self.routes.len())
+            .filter(|&j| {
+                j != agent && !view.working[j] && self.next[j] < self.routes[j].points.len()
+            })
+            .collect();
+        if !away.is_empty() {
+            let mut lanes = Vec::new();
+            for j in away {
+                let route = &mut self.routes[j];
+                let lane = route.lane_of[self.next[j]];
+                let first = route.lane_of.iter().position(|&l| l == lane).unwrap_or(0);
+                lanes.extend(route.lanes.split_off(lane));
+                route.points.truncate(first);
+                route.lane_of.truncate(first);
+                self.next[j] = first;
+            }
+            return self.fly_lanes(agent, view.positions[agent], lanes);
+        }
+        let left = |j: usize| {
+            let route = &self.routes[j];
+            let in_order = route.lane_of.windows(2).all(|w| w[0] <= w[1]);
+            let now = route.lane_of.get(self.next[j]).copied().unwrap_or(route.lanes.len());
+            if in_order {
+                route.lanes.len().saturating_sub(now + 1)
+            } else {
+                0
+            }
+        };
+        let busiest = (0..self.routes.len())
+            .filter(|&j| j != agent && view.working[j])
+            .max_by_key(|&j| (left(j), std::cmp::Reverse(j)));
+        let Some((j, remaining)) = busiest.map(|j| (j, left(j))).filter(|&(_, r)| r > 0) else {
+            return;
+        };
+        let route = &mut self.routes[j];
+        let cut = route.lanes.len() - remaining.div_ceil(2);
+        let first = route.lane_of.iter().position(|&l| l >= cut).unwrap_or(route.points.len());
+        route.points.truncate(first);
+        route.lane_of.truncate(first);
+        let lanes = route.lanes.split_off(cut);
+        self.fly_lanes(agent, view.positions[agent], lanes);
+    }
+
+    /// `agent`'s route becomes `lanes` (in order, or reversed if its far end is nearer),
+    /// flown from `at`.
+    fn fly_lanes(&mut self, agent: usize, at: [f64; 2], mut lanes: Vec<Lane>) {
+        if lanes.is_empty() {
+            return;
+        }
+        let nearest_end = |lane: &Lane| dist(at, lane[0]).min(dist(at, lane[1]));
+        if nearest_end(&lanes[lanes.len() - 1]) < nearest_end(&lanes[0]) {
+            lanes.reverse();
+        }
+        let count = lanes.len() as f64;
+        let mid = |lane: &Lane, k: usize| lane.iter().map(|p| p[k]).sum::<f64>() / 2.0;
+        self.home_x[agent] = lanes.iter().map(|l| mid(l, 0)).sum::<f64>() / count;
+        if let Some(home_y) = self.home_y.as_mut() {
+            home_y[agent] = lanes.iter().map(|l| mid(l, 1)).sum::<f64>() / count;
+        }
+        let mine = &mut self.routes[agent];
+        mine.points.truncate(self.next[agent]);
+        mine.lane_of.truncate(self.next[agent]);
+        let mut from = at;
+        for lane in lanes {
+            from = append_lane(mine, self.planner.as_ref(), from, lane);
+        }
+        self.stall[agent] = StallWatch::NEW;
+        self.detoured[agent] = None;
     }
 
     /// Each lane to the `working` agent whose own lanes lie nearest it.
@@ -498,6 +580,18 @@ impl Controller for Lawnmower {
         if self.replan && self.local.is_none() {
             self.reassign(agent, view.working);
         }
+    }
+
+    /// A swap is planned for, not a surprise: the lanes are handed out with or without
+    /// `replan` (which is for failures).
+    fn on_leave(&mut self, agent: usize, view: &View) {
+        if self.local.is_none() {
+            self.reassign(agent, view.working);
+        }
+    }
+
+    fn on_rejoin(&mut self, agent: usize, view: &View) {
+        self.take_share(agent, view);
     }
 
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {

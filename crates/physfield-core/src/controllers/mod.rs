@@ -182,6 +182,16 @@ pub trait Controller: Send + Sync {
     /// Agent `agent` has just failed.
     fn on_failure(&mut self, _agent: usize, _view: &View) {}
 
+    /// Agent `agent` has just left for a base to swap its battery (`[energy]`): its work
+    /// is the others' now, as a failed agent's is (`on_rejoin` follows when it is back).
+    fn on_leave(&mut self, agent: usize, view: &View) {
+        self.on_failure(agent, view);
+    }
+
+    /// Agent `agent` has just taken off again after a swap: a new agent joining, in the
+    /// air over its base.
+    fn on_rejoin(&mut self, _agent: usize, _view: &View) {}
+
     /// The deliveries of this step's exchange of beliefs (local comms), for what the
     /// controller shares itself: the marks an agent knows.
     fn exchange(&mut self, _deliveries: &[Delivery]) {}

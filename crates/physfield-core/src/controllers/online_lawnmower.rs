@@ -364,6 +364,32 @@ impl Controller for OnlineLawnmower {
         }
     }
 
+    /// A swap is planned for: its pieces are handed out with or without `replan`.
+    fn on_leave(&mut self, agent: usize, view: &View) {
+        if self.believed_failed.is_none() {
+            self.reassign(agent, view.working);
+        }
+    }
+
+    /// Back from a swap, it takes the half of the pieces left to the busiest teammate on
+    /// duty that lie farthest from that teammate.
+    fn on_rejoin(&mut self, agent: usize, view: &View) {
+        let busiest = (0..self.sweepers.len())
+            .filter(|&j| j != agent && view.working[j])
+            .max_by_key(|&j| (self.sweepers[j].todo.len(), std::cmp::Reverse(j)));
+        let Some(j) = busiest.filter(|&j| self.sweepers[j].todo.len() > 1) else {
+            return;
+        };
+        let at = view.positions[j];
+        let near = |lane: &Lane| libm::hypot(lane[0][0] - at[0], lane[0][1] - at[1]);
+        let todo = &mut self.sweepers[j].todo;
+        todo.sort_by(|a, b| near(a).total_cmp(&near(b)));
+        let taken = todo.split_off(todo.len() / 2);
+        let s = &mut self.sweepers[agent];
+        (s.todo, s.leg, s.next, s.lane) = (taken, Vec::new(), 0, None);
+        s.stall = StallWatch::NEW;
+    }
+
     fn command(&mut self, view: &View, commands: &mut [[f64; 2]], _n: &mut ChaCha8Rng) {
         self.take_in_new_obstacles(view);
         self.infer_failures(view);
