@@ -17,7 +17,13 @@ import numpy as np
 
 from physfield.backend import Backend, LocalBackend, Progress
 from physfield.config import CONTROLLERS, Config
-from physfield.episode import DETECTION_METRICS, Episode, atomic_write, coverage_curves
+from physfield.episode import (
+    DETECTION_METRICS,
+    ENERGY_METRICS,
+    Episode,
+    atomic_write,
+    coverage_curves,
+)
 from physfield.errors import ArgumentError
 from physfield.genomes import GenomeSource, genome_of, network_of, parse_source
 from physfield.registry import controller, controllers
@@ -61,6 +67,7 @@ METRICS = (
     "known_fraction",
     "obstacle_contacts",
     "replans",
+    *ENERGY_METRICS,
 )
 
 #: The metrics of sensed maps (docs/maps.md#unknown-maps), shown only where obstacles were.
@@ -197,7 +204,8 @@ def metrics_of(results: dict[str, list[Episode]], comms: bool = False) -> tuple[
     """The metrics the results have: the target metrics only where the episodes had
     targets, contacts with moving obstacles only where there were any, the sensed-map
     metrics only where obstacles were sensed, and the comms metrics only where radios were
-    local (always, with ``comms``: an experiment's episodes.csv keeps its columns)."""
+    local (always, with ``comms``: an experiment's episodes.csv keeps its columns), and the
+    battery metrics only where agents had batteries."""
     episodes = [ep for eps in results.values() for ep in eps]
     targets = any(ep.config.targets.count > 0 for ep in episodes)
     moving = any(ep.config.area.moving_obstacles for ep in episodes)
@@ -205,6 +213,8 @@ def metrics_of(results: dict[str, list[Episode]], comms: bool = False) -> tuple[
     radios = comms or any(ep.config.comms.mode == "local" for ep in episodes)
     left_out = (() if targets else DETECTION_METRICS) + (() if moving else ("moving_contacts",))
     left_out += (() if sensed else SENSING_METRICS) + (() if radios else COMMS_METRICS)
+    batteries = any(ep.config.energy.capacity > 0 for ep in episodes)
+    left_out += () if batteries else ENERGY_METRICS
     return tuple(m for m in METRICS if m not in left_out)
 
 

@@ -3,7 +3,7 @@
 //! the power its airspeed draws; when what is left reaches the flight home by path plus the
 //! reserve, the agent leaves its controller, flies home, lands, swaps and takes off again.
 
-use crate::config::{AirframeKind, Config};
+use crate::config::{signed_clearance, AirframeKind, Config, Obstacle};
 use crate::coverage::CoverageGrid;
 use crate::error::{Error, Result};
 use crate::paths::{Cells, GridSearch, MOVES};
@@ -52,8 +52,12 @@ pub(crate) enum Change {
     TakesOff(usize),
 }
 
-/// The bases and every free cell's path distance to the nearest (Dial's search over the
-/// map's coverable cells).
+/// How far outside the clear cells an agent looks for the nearest one, cells.
+const REACH_FOR_CLEAR: i64 = 6;
+
+/// The bases and every clear cell's path distance to the nearest (Dial's search over the
+/// cells whose centre is clear of walls and obstacles by an agent's radius and half a
+/// cell: a path along them keeps the body off every face and corner).
 struct Homes {
     cells: Cells,
     search: GridSearch,
@@ -65,8 +69,17 @@ struct Homes {
 }
 
 impl Homes {
-    fn new(bases: &[[f64; 2]], grid: &CoverageGrid, size: [f64; 2]) -> Result<Self> {
-        let cells = Cells::of(grid);
+    fn new(cfg: &Config, grid: &CoverageGrid, obstacles: &[Obstacle]) -> Result<Self> {
+        let size = [cfg.area.width, cfg.area.height];
+        let margin = cfg.agents.radius + 0.5 * grid.cell();
+        let clear = (0..grid.cells_x * grid.cells_y)
+            .map(|c| {
+                grid.is_coverable(c)
+                    && signed_clearance(size, obstacles, grid.centre_of(c)) >= margin
+            })
+            .collect();
+        let cells = Cells::new(grid.cells_x, grid.cells_y, grid.cell(), clear);
+        let bases = &cfg.energy.bases;
         let mut base_cells = Vec::with_capacity(bases.len());
         for (i, &b) in bases.iter().enumerate() {
             match cells.free_at(b, |c| grid.centre_of(c)) {
@@ -74,7 +87,11 @@ impl Homes {
                 None => {
                     return Err(Error::config(
                         format!("energy.bases[{i}]"),
-                        format!("[{}, {}] lies in an obstacle of this map", b[0], b[1]),
+                        format!(
+                            "[{}, {}] lies in an obstacle of this map, or nearer one than an \
+                             agent can land ({margin} m)",
+                            b[0], b[1]
+                        ),
                     ))
                 }
             }
@@ -102,9 +119,26 @@ impl Homes {
             .expect("at least one base")
     }
 
-    /// The free cell `p` flies from, if a path from it reaches a base.
+    /// The clear cell `p` flies from, if a path from it reaches a base: its own or a
+    /// neighbour's, or beside a wall the nearest within `REACH_FOR_CLEAR` cells.
     fn cell_of(&self, p: [f64; 2]) -> Option<usize> {
-        self.cells.free_at(p, |c| self.centre_of(c)).filter(|&c| self.search.cost[c] != u32::MAX)
+        let reaches = |c: usize| self.search.cost[c] != u32::MAX;
+        if let Some(c) = self.cells.free_at(p, |c| self.centre_of(c)).filter(|&c| reaches(c)) {
+            return Some(c);
+        }
+        let ny = self.cells.ny as i64;
+        let at = self.cells.index_of(p) as i64;
+        let (ix, iy) = (at / ny, at % ny);
+        let r = REACH_FOR_CLEAR;
+        (-r..=r)
+            .flat_map(|dx| (-r..=r).map(move |dy| (ix + dx, iy + dy)))
+            .filter(|&(x, y)| self.cells.is_free(x, y))
+            .map(|(x, y)| (x * ny + y) as usize)
+            .filter(|&c| reaches(c))
+            .min_by(|&a, &b| {
+                let (da, db) = (distance(p, self.centre_of(a)), distance(p, self.centre_of(b)));
+                da.total_cmp(&db).then(a.cmp(&b))
+            })
     }
 
     /// The length of the flight home from `p`, metres: the path from its cell, plus the
@@ -207,15 +241,19 @@ impl Power {
 }
 
 impl Energy {
-    /// The batteries of an episode on `grid` with `n` agents, or `None` without
+    /// The batteries of an episode on `grid` of `obstacles` with `n` agents, or `None` without
     /// `[energy]`; an error when a base lies in an obstacle of this map, or a full battery
     /// cannot reach the farthest coverable cell and come back with the reserve.
-    pub(crate) fn new(cfg: &Config, grid: &CoverageGrid, n: usize) -> Result<Option<Self>> {
+    pub(crate) fn new(
+        cfg: &Config,
+        (grid, obstacles): (&CoverageGrid, &[Obstacle]),
+        n: usize,
+    ) -> Result<Option<Self>> {
         let e = &cfg.energy;
         if !e.is_on() {
             return Ok(None);
         }
-        let homes = Homes::new(&e.bases, grid, [cfg.area.width, cfg.area.height])?;
+        let homes = Homes::new(cfg, grid, obstacles)?;
         let cruise = cfg.agents.max_speed;
         let wind = libm::hypot(cfg.wind.mean[0], cfg.wind.mean[1]);
         let home_speed = (cruise - wind).max(0.25 * cruise);
@@ -407,12 +445,13 @@ mod tests {
         let mut cfg = Config::default();
         cfg.area.obstacles =
             vec![crate::config::Obstacle::Box { center: [10.0, 8.0], size: [2.0, 16.0] }];
+        cfg.energy.bases = vec![[2.0, 2.0]];
         let grid = CoverageGrid::with_obstacles(&cfg, &cfg.area.obstacles);
-        let homes = Homes::new(&[[2.0, 2.0]], &grid, [20.0, 20.0]).unwrap();
-        // From the far side, up past the wall's top (y = 16) and down again: about 37 m
-        // on the grid's eight moves (7 over, 15 up each way), not the straight 16.
+        let homes = Homes::new(&cfg, &grid, &cfg.area.obstacles).unwrap();
+        // From the far side, up past the wall's top (y = 16) and down again, a body's
+        // clearance off it: about 40 m on the grid's eight moves, not the straight 16.
         let far = homes.distance_home([18.0, 2.0]);
-        assert!((35.0..39.0).contains(&far), "{far}");
+        assert!((36.0..44.0).contains(&far), "{far}");
         let aim = homes.aim([12.0, 4.0]);
         assert!(aim[1] > 4.0, "heads up toward the gap, not into the wall: {aim:?}");
         assert_eq!(homes.aim([2.3, 2.2]), [2.0, 2.0], "the base itself, once its cell is near");

@@ -206,7 +206,7 @@ impl<'a> Run<'a> {
         let starts = starts.to_vec();
         let n = starts.len();
         let position_noise = PositionNoise::new(&scn.config, seed, &starts, &map.grid);
-        let energy = Energy::new(&scn.config, &map.grid, n)?;
+        let energy = Energy::new(&scn.config, (&map.grid, &map.obstacles), n)?;
         let mut run = Run {
             scn: Arc::clone(scn),
             arena: world.add_arena(&scn.config, &map.obstacles, &starts),

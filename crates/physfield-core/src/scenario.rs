@@ -68,7 +68,7 @@ impl Scenario {
     pub fn checked(config: ValidConfig) -> Result<Arc<Self>> {
         let scn = Self::from_valid(config);
         if !scn.config.draws_maps() {
-            Energy::new(&scn.config, &scn.fixed_map.grid, 0)?;
+            Energy::new(&scn.config, (&scn.fixed_map.grid, &scn.fixed_map.obstacles), 0)?;
         }
         Ok(scn)
     }
