@@ -132,3 +132,24 @@ def test_no_controller_runs_dry_in_any_shipped_world() -> None:
     assert not dry
     grounded = [n for n, ep in by_name.items() if ep.energy["sorties"] <= ep.config.agents.count]
     assert not grounded, "every team swapped at least once"
+
+
+def test_the_endurance_experiment_writes_its_tables_and_sortie_figures(tmp_path: Path) -> None:
+    """The sar mission cut to 12 minutes on 5-minute batteries (the multirotors keep
+    their 25): the table names every controller with its sorties, and no one runs dry."""
+    pytest.importorskip("matplotlib")
+    from physfield.compare import ControllerSpec
+    from physfield.experiments.endurance import run_endurance
+
+    sets = {"episode.duration": 720.0, "energy.capacity": 300.0, "energy.swap_time": 60.0}
+    cfg = pf.Config.preset("sar").with_overrides(sets)
+    field = ControllerSpec("evolved field", "coverage-field")
+    results = run_endurance(cfg, field, 2, tmp_path)
+    assert list(results) == ["fixed wing", "multirotor"]
+    fixed = results["fixed wing"]
+    assert {ep.energy["ran_dry"] for eps in fixed.values() for ep in eps} == {0}
+    assert all(ep.energy["sorties"] > 8 for eps in fixed.values() for ep in eps)
+    table = (tmp_path / "results.md").read_text()
+    assert "sorties" in table and "| frontier |" in table
+    for name in ("coverage_fixed_wing", "airborne_fixed_wing", "airborne_multirotor"):
+        assert (tmp_path / f"endurance_{name}.png").stat().st_size > 10_000

@@ -1,5 +1,5 @@
-"""``physfield experiment``: the shapes, failures, maps, rooms, comms, targets and unknown-maps
-experiments."""
+"""``physfield experiment``: the shapes, failures, maps, rooms, comms, targets, endurance and
+unknown-maps experiments."""
 
 from __future__ import annotations
 
@@ -285,6 +285,52 @@ def targets(
         )
     click.echo((out / "targets.md").read_text(), nl=False)
     click.echo(f"wrote {out}/ (targets.csv, targets.md, targets_found_*.png, report.html)")
+
+
+@group.command("endurance")
+@with_config_options
+@genome_option(
+    f"The field to fly (its run's network is used; the world is the sar preset unless "
+    f"--preset or --config is given): {GENOME_HELP}",
+    required=False,
+)
+@click.option(
+    "--seeds",
+    type=click.IntRange(2, 10_000),
+    default=10,
+    show_default=True,
+    help="Held-out seeds per controller and condition, the same for all (90-minute missions).",
+)
+@out_option("runs/endurance", "Folder for the tables, the figures and report.html.")
+@with_cluster_options
+def endurance(
+    preset: str | None,
+    config_file: Path | None,
+    sets: tuple[str, ...],
+    genome: GenomeSource | None,
+    seeds: int,
+    out: Path,
+    scheduler: str | None,
+    worker_wait: float,
+) -> None:
+    """Every controller on a 90-minute search with batteries, fixed wings then multirotors:
+    the evolved field (the search area's shipped field unless --genome is given), the
+    coverage field, the lawnmower, frontier, greedy search, the probability field and the
+    correlated walk. Writes results.md (coverage, t90, the mean time to detection, sorties,
+    the transit share and agents run dry) and figures of coverage and agents in the air
+    over time."""
+    from physfield.experiments.endurance import run_endurance
+    from physfield.genomes import parse_source
+
+    cfg = load_config(preset or (None if config_file else "sar"), config_file, sets)
+    if not cfg.energy.capacity > 0:
+        raise click.UsageError("the endurance experiment needs batteries: use --preset sar")
+    source = genome or parse_source("shipped:traffic-sharp", "genome")
+    field = field_with_own_network("evolved field", source, cfg)
+    with backend_for(scheduler, worker_wait) as backend, ExperimentBar() as bar:
+        run_endurance(cfg, field, seeds, out, backend=backend, progress=bar.progress)
+    click.echo((out / "results.md").read_text(), nl=False)
+    click.echo(f"wrote {out}/ (results.md, endurance_*.png, report.html)")
 
 
 @group.command("unknown")
