@@ -16,6 +16,13 @@ SECTIONS: dict[str, dict[str, object]] = {
     "unicycle": {"airframe.kind": "unicycle"},
     "position noise": {"sensing.position.sigma": 0.3, "sensing.position.bias_sigma": 0.5},
 }
+#: Batteries of a minute with a base in a corner: the drain and the return rule every
+#: step (an episode of 30 s sees agents turn home, not a swap).
+SECTIONS["batteries"] = {
+    "energy.capacity": 60.0,
+    "energy.reserve": 5.0,
+    "energy.bases": [[2.0, 2.0]],
+}
 #: The three a fixed-wing UAV study turns on together.
 SECTIONS["wind, fixed wing and noise"] = {
     **SECTIONS["wind"],
