@@ -22,7 +22,7 @@ from physfield.compare import (
     parse_controllers,
 )
 from physfield.config import CONTROLLERS
-from physfield.episode import DETECTION_METRICS
+from physfield.episode import DETECTION_METRICS, ENERGY_METRICS
 
 
 @pytest.mark.parametrize("kind", CONTROLLERS)
@@ -106,8 +106,9 @@ def test_compare_cli_writes_csv_table_and_figure(tmp_path: Path) -> None:
     assert md.index("sensor_radius = 0") < md.index("sensor_radius = 1 m")
     with open(out / "compare.csv") as f:
         rows = list(csv.DictReader(f))
-    # A known world without targets, traffic or radios has none of their columns.
+    # A known world without targets, traffic, radios or batteries has none of their columns.
     left_out = (*DETECTION_METRICS, "moving_contacts", *SENSING_METRICS, *COMMS_METRICS)
+    left_out += ENERGY_METRICS
     columns = {m for m in METRICS if m not in left_out}
     assert len(rows) == 12 and set(rows[0]) == {"controller", "sensor_radius", "seed", *columns}
     by_radius = {r: [x for x in rows if float(x["sensor_radius"]) == r] for r in (0.0, 1.0)}

@@ -111,7 +111,8 @@ def test_bench_flight_times_every_section_for_every_controller_it_names() -> Non
     from physfield.flight_costs import KINDS, SECTIONS, flight_cost_ratios
 
     ratios = flight_cost_ratios(repeats=1, seeds=(1,))
-    names = ["wind", "fixed wing", "unicycle", "position noise", "wind, fixed wing and noise"]
+    names = ["wind", "fixed wing", "unicycle", "position noise", "batteries"]
+    names.append("wind, fixed wing and noise")
     assert list(SECTIONS) == names
     assert list(ratios) == [(kind, name) for kind in KINDS for name in names]
     assert all(on > 0 and off > 0 for on, off in ratios.values())
