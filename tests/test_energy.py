@@ -153,3 +153,17 @@ def test_the_endurance_experiment_writes_its_tables_and_sortie_figures(tmp_path:
     assert "sorties" in table and "| frontier |" in table
     for name in ("coverage_fixed_wing", "airborne_fixed_wing", "airborne_multirotor"):
         assert (tmp_path / f"endurance_{name}.png").stat().st_size > 10_000
+
+
+def test_flying_real_vehicles_on_modelled_batteries_is_refused_before_any_link() -> None:
+    sets = ["energy.capacity=90", "energy.bases=[[2.0, 2.0]]"]
+    args = [a for s in sets for a in ("--set", s)]
+    link = ["--mavlink", "udpin:127.0.0.1:9"]
+    result = subprocess.run(
+        [sys.executable, "-m", "physfield.cli", "fly", *args, *link],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2
+    assert "energy.capacity: batteries are simulated only" in result.stderr

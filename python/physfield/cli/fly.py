@@ -93,6 +93,13 @@ def fly_command(
     from physfield.robots.fly import fly
 
     cfg, genes, _ = flown_genome(load_config(preset, config_file, sets, run=genome), preset, genome)
+    if cfg.energy.capacity > 0:
+        # A modelled battery would send real vehicles home on a guess: refused until the
+        # vehicles' own battery readings feed the return rule.
+        raise click.UsageError(
+            "energy.capacity: batteries are simulated only; physfield fly does not read real "
+            "ones yet (set energy.capacity = 0)"
+        )
     team = transport.team(options, cfg, arm)
     server = None
     try:
