@@ -264,26 +264,8 @@ impl<'a> Run<'a> {
 
     /// `decide` of the controller at the moment before physics step `step`.
     pub(crate) fn decide(&mut self, policy: &Policy, step: usize, out: &mut [f64]) -> bool {
-        let Run {
-            controller,
-            positions,
-            working,
-            grid,
-            scn,
-            map,
-            beliefs,
-            target_beliefs,
-            map_belief,
-            position_noise,
-            energy,
-            ..
-        } = self;
-        let (positions, grid) = seen(position_noise, positions, grid);
-        let working = on_duty(energy, working);
-        let t = step as f64 * scn.config.episode.physics_dt;
-        let view =
-            team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
-        controller.decide(policy, &view, out)
+        let t = step as f64 * self.scn.config.episode.physics_dt;
+        self.tell_controller(step, t, |controller, view| controller.decide(policy, view, out))
     }
 
     /// Agents fail at the first sample instant at or after their failure time, before that
@@ -307,13 +289,13 @@ impl<'a> Run<'a> {
         self.tell_controller(step, t, |controller, view| controller.on_failure(agent, view));
     }
 
-    /// Calls `tell` with the controller and the team's view at (`step`, `t`).
-    fn tell_controller(
+    /// Calls `tell` with the controller and the team's view at (`step`, `t`); its answer.
+    fn tell_controller<R>(
         &mut self,
         step: usize,
         t: f64,
-        tell: impl FnOnce(&mut dyn Controller, &View),
-    ) {
+        tell: impl FnOnce(&mut dyn Controller, &View) -> R,
+    ) -> R {
         let Run {
             controller,
             positions,
@@ -331,7 +313,7 @@ impl<'a> Run<'a> {
         let working = on_duty(energy, working);
         let view =
             team_view!(step, t, positions, working, grid, map, beliefs, target_beliefs, map_belief);
-        tell(controller.as_mut(), &view);
+        tell(controller.as_mut(), &view)
     }
 
     /// At a control instant: who turns for home (its work handed out), who lands (its body

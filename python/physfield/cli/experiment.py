@@ -31,9 +31,9 @@ def group() -> None:
     """Experiments of the paper, reproduced, and of what lies beyond it."""
 
 
-def seeds_option(what: str) -> Callable[[Any], Any]:
+def seeds_option(what: str, default: int = 30) -> Callable[[Any], Any]:
     return click.option(
-        "--seeds", type=click.IntRange(2, 10_000), default=30, show_default=True, help=what
+        "--seeds", type=click.IntRange(2, 10_000), default=default, show_default=True, help=what
     )
 
 
@@ -294,12 +294,9 @@ def targets(
     f"--preset or --config is given): {GENOME_HELP}",
     required=False,
 )
-@click.option(
-    "--seeds",
-    type=click.IntRange(2, 10_000),
+@seeds_option(
+    "Held-out seeds per controller and condition, the same for all (90-minute missions).",
     default=10,
-    show_default=True,
-    help="Held-out seeds per controller and condition, the same for all (90-minute missions).",
 )
 @out_option("runs/endurance", "Folder for the tables, the figures and report.html.")
 @with_cluster_options

@@ -202,16 +202,8 @@ impl Config {
                 "name at least one base [x, y] when energy.capacity > 0",
             ));
         }
-        let r = self.agents.radius;
-        for (i, p) in e.bases.iter().enumerate() {
-            in_range(&format!("energy.bases[{i}][0]"), p[0], r, self.area.width - r)?;
-            in_range(&format!("energy.bases[{i}][1]"), p[1], r, self.area.height - r)?;
-            if let Some(j) = self.area.obstacles.iter().position(|o| o.distance(*p) < r) {
-                return Err(Error::config(
-                    format!("energy.bases[{i}]"),
-                    format!("lies in area.obstacles[{j}]"),
-                ));
-            }
+        for (i, &p) in e.bases.iter().enumerate() {
+            self.validate_body_at(&format!("energy.bases[{i}]"), p, "lies in")?;
         }
         if self.comms.mode == CommsMode::Local {
             return Err(Error::config(
@@ -435,6 +427,18 @@ impl Config {
         Ok(())
     }
 
+    /// An agent's body at `p` (the point `field`) lies inside the area and off the fixed
+    /// obstacles; `meets` words the clash with one.
+    fn validate_body_at(&self, field: &str, p: [f64; 2], meets: &str) -> Result<()> {
+        let r = self.agents.radius;
+        in_range(&format!("{field}[0]"), p[0], r, self.area.width - r)?;
+        in_range(&format!("{field}[1]"), p[1], r, self.area.height - r)?;
+        match self.area.obstacles.iter().position(|o| o.distance(p) < r) {
+            Some(j) => Err(Error::config(field, format!("{meets} area.obstacles[{j}]"))),
+            None => Ok(()),
+        }
+    }
+
     fn validate_starts(&self, starts: &[[f64; 2]]) -> Result<()> {
         let field = "agents.start_positions";
         if starts.len() != self.agents.count {
@@ -445,14 +449,7 @@ impl Config {
         }
         let r = self.agents.radius;
         for (i, p) in starts.iter().enumerate() {
-            in_range(&format!("{field}[{i}][0]"), p[0], r, self.area.width - r)?;
-            in_range(&format!("{field}[{i}][1]"), p[1], r, self.area.height - r)?;
-            if let Some(j) = self.area.obstacles.iter().position(|o| o.distance(*p) < r) {
-                return Err(Error::config(
-                    format!("{field}[{i}]"),
-                    format!("overlaps area.obstacles[{j}]"),
-                ));
-            }
+            self.validate_body_at(&format!("{field}[{i}]"), *p, "overlaps")?;
             // Overlapping bodies would be pushed apart by Rapier: not the start asked for.
             if let Some(j) =
                 starts[..i].iter().position(|q| libm::hypot(p[0] - q[0], p[1] - q[1]) < 2.0 * r)

@@ -353,20 +353,29 @@ impl Lawnmower {
         if !working.contains(&true) {
             return; // nobody to hand them to: they stay, for whoever comes back
         }
-        let route = &mut self.routes[failed];
         // The lane in progress is swept again, whole, from the first point leading to it.
-        let (lane, first) = match route.lane_of.get(self.next[failed]) {
-            Some(&lane) => (lane, route.lane_of.iter().position(|&l| l == lane).unwrap_or(0)),
-            None => (route.lanes.len(), route.points.len()),
-        };
-        let lanes = route.lanes.split_off(lane);
-        route.points.truncate(first);
-        route.lane_of.truncate(first);
-        self.next[failed] = first;
+        let lanes = self.cut_route(failed, self.lane_in_progress(failed));
         let taken = self.share_out(lanes, working);
         for (agent, lanes) in taken.into_iter().enumerate() {
             self.append_lanes(agent, lanes);
         }
+    }
+
+    /// The lane `agent` flies now, or past its last lane when its route is done.
+    fn lane_in_progress(&self, agent: usize) -> usize {
+        let route = &self.routes[agent];
+        route.lane_of.get(self.next[agent]).copied().unwrap_or(route.lanes.len())
+    }
+
+    /// Cuts `agent`'s route before lane `lane`, from the first point leading to it, its next
+    /// waypoint no later than the cut; the lanes cut off.
+    fn cut_route(&mut self, agent: usize, lane: usize) -> Vec<Lane> {
+        let route = &mut self.routes[agent];
+        let first = route.lane_of.iter().position(|&l| l == lane).unwrap_or(route.points.len());
+        route.points.truncate(first);
+        route.lane_of.truncate(first);
+        self.next[agent] = self.next[agent].min(first);
+        route.lanes.split_off(lane)
     }
 
     /// Agent `agent`, back from a swap: with lanes of its own left (nobody was on duty to
@@ -386,24 +395,16 @@ impl Lawnmower {
         if !away.is_empty() {
             let mut lanes = Vec::new();
             for j in away {
-                let route = &mut self.routes[j];
-                let lane = route.lane_of[self.next[j]];
-                let first = route.lane_of.iter().position(|&l| l == lane).unwrap_or(0);
-                lanes.extend(route.lanes.split_off(lane));
-                route.points.truncate(first);
-                route.lane_of.truncate(first);
-                self.next[j] = first;
+                lanes.extend(self.cut_route(j, self.lane_in_progress(j)));
             }
             return self.fly_lanes(agent, view.positions[agent], lanes);
         }
         let left = |j: usize| {
             let route = &self.routes[j];
             let in_order = route.lane_of.windows(2).all(|w| w[0] <= w[1]);
-            let now = route.lane_of.get(self.next[j]).copied().unwrap_or(route.lanes.len());
-            if in_order {
-                route.lanes.len().saturating_sub(now + 1)
-            } else {
-                0
+            match in_order {
+                true => route.lanes.len().saturating_sub(self.lane_in_progress(j) + 1),
+                false => 0,
             }
         };
         let busiest = (0..self.routes.len())
@@ -412,12 +413,9 @@ impl Lawnmower {
         let Some((j, remaining)) = busiest.map(|j| (j, left(j))).filter(|&(_, r)| r > 0) else {
             return;
         };
-        let route = &mut self.routes[j];
-        let cut = route.lanes.len() - remaining.div_ceil(2);
-        let first = route.lane_of.iter().position(|&l| l >= cut).unwrap_or(route.points.len());
-        route.points.truncate(first);
-        route.lane_of.truncate(first);
-        let lanes = route.lanes.split_off(cut);
+        // An in-order route holds every lane's points, so the far half starts at its first.
+        let cut = self.routes[j].lanes.len() - remaining.div_ceil(2);
+        let lanes = self.cut_route(j, cut);
         self.fly_lanes(agent, view.positions[agent], lanes);
     }
 
